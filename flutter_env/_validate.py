@@ -1,0 +1,87 @@
+"""Argument checks shared by the physics modules.
+
+Every check raises :class:`FlutterInputError` (a ``ValueError``) whose message names the
+parameter, the offending value and the valid range, so that bad input never propagates
+into a silent NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+class FlutterInputError(ValueError):
+    """Raised for an argument outside its valid range."""
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return repr(value)
+
+
+def check_finite(name: str, value: Any) -> float:
+    """Return ``value`` as float, raising if it is not a finite real number."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FlutterInputError(f"{name} must be a real number, got {_fmt(value)}") from None
+    if not math.isfinite(v):
+        raise FlutterInputError(f"{name} must be finite, got {_fmt(value)}")
+    return v
+
+
+def check_positive(name: str, value: Any, unit: str = "") -> float:
+    """Return ``value`` as float if finite and > 0."""
+    v = check_finite(name, value)
+    if v <= 0.0:
+        u = f" {unit}" if unit else ""
+        raise FlutterInputError(f"{name} must be > 0{u} (valid range (0, inf)), got {_fmt(v)}")
+    return v
+
+
+def check_range(name: str, value: Any, low: float, high: float, *, low_open: bool = False,
+                high_open: bool = False, unit: str = "") -> float:
+    """Return ``value`` as float if it lies in the interval given by ``low``/``high``."""
+    v = check_finite(name, value)
+    bad_low = v <= low if low_open else v < low
+    bad_high = v >= high if high_open else v > high
+    if bad_low or bad_high:
+        lb = "(" if low_open else "["
+        hb = ")" if high_open else "]"
+        u = f" {unit}" if unit else ""
+        raise FlutterInputError(f"{name} must lie in {lb}{low:g}, {high:g}{hb}{u}, got {_fmt(v)}")
+    return v
+
+
+def check_mach(mach: Any) -> float:
+    """Subsonic Mach number, 0 <= M < 1 (the doublet-lattice kernel is subsonic only)."""
+    return check_range("mach", mach, 0.0, 1.0, high_open=True)
+
+
+def check_k_table(k: Any) -> np.ndarray:
+    """A table of reduced frequencies: finite, non-negative, strictly increasing, with k = 0."""
+    arr = np.asarray(k, dtype=float).ravel()
+    if arr.size < 2:
+        raise FlutterInputError(f"k_reduced needs at least 2 values, got {arr.tolist()}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0.0):
+        raise FlutterInputError(f"k_reduced must be finite and >= 0, got {arr.tolist()}")
+    if np.any(np.diff(arr) <= 0.0):
+        raise FlutterInputError(f"k_reduced must be strictly increasing, got {arr.tolist()}")
+    if arr[0] != 0.0:
+        raise FlutterInputError(
+            f"k_reduced must start with k = 0 (the steady value anchors the rational fit), "
+            f"got first value {arr[0]:g}")
+    return arr
+
+
+def check_array_finite(name: str, arr: np.ndarray) -> np.ndarray:
+    """Raise if an array holds NaN or inf (guards third-party kernels that fail silently)."""
+    a = np.asarray(arr)
+    if not np.all(np.isfinite(a)):
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        raise FlutterInputError(f"{name} contains {bad} non-finite values")
+    return a

@@ -1,0 +1,88 @@
+"""On-disk cache for costly arrays (doublet-lattice panel matrices).
+
+An entry is keyed by a SHA-256 hash of every input (arrays by their bytes, shapes and
+dtypes), written to a temporary file and renamed into place (never half-written), and
+carries a checksum of its content: a corrupt or truncated entry is detected, removed and
+rebuilt.  The folder is ``$FLUTTER_ENV_CACHE`` (``off`` disables the cache), else
+``~/.cache/flutter_env``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+
+def cache_dir() -> Path | None:
+    env = os.environ.get("FLUTTER_ENV_CACHE")
+    if env is not None and env.strip().lower() in ("off", "0", "none", "false"):
+        return None
+    return Path(env) if env else Path.home() / ".cache" / "flutter_env"
+
+
+def _feed(h: "hashlib._Hash", obj: Any) -> None:
+    if isinstance(obj, np.ndarray):
+        a = np.ascontiguousarray(obj)
+        h.update(f"nd{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    elif isinstance(obj, dict):
+        h.update(b"dict")
+        for k in sorted(obj):
+            _feed(h, str(k))
+            _feed(h, obj[k])
+    elif isinstance(obj, (list, tuple)):
+        h.update(f"seq{len(obj)}".encode())
+        for o in obj:
+            _feed(h, o)
+    elif isinstance(obj, float):
+        h.update(f"f{obj!r}".encode())
+    else:
+        h.update(f"{type(obj).__name__}:{obj!r}".encode())
+
+
+def key_of(*parts: Any) -> str:
+    """Hex digest identifying the inputs."""
+    h = hashlib.sha256()
+    for p in parts:
+        _feed(h, p)
+    return h.hexdigest()
+
+
+def _checksum(arr: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()
+
+
+def cached_array(name: str, key: str, compute: Callable[[], np.ndarray]) -> np.ndarray:
+    """Return the array stored under (name, key), computing and storing it when absent or
+    corrupt."""
+    folder = cache_dir()
+    if folder is None:
+        return compute()
+    path = folder / f"{name}-{key[:32]}.npz"
+    if path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                data = f["data"]
+                if str(f["checksum"]) == _checksum(data) and str(f["key"]) == key:
+                    return data
+        except Exception:  # noqa: BLE001 - any unreadable entry is rebuilt
+            pass
+        try:
+            path.unlink()
+        except OSError:
+            pass
+    data = compute()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, data=data, checksum=np.array(_checksum(data)), key=np.array(key))
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a read-only cache folder costs speed, not correctness
+    return data

@@ -1,0 +1,170 @@
+"""``flutter-bench``: the project's one command line.
+
+    flutter-bench modes --wing newsom --json
+    flutter-bench flutter --wing newsom --mach 0.9 --method rfa --json
+    flutter-bench describe --wing newsom --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Sequence
+
+import numpy as np
+
+from flutter_env._validate import FlutterInputError, check_mach, check_positive
+
+
+def _parse_sets(items: Sequence[str] | None) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item or not item.split("=", 1)[0].strip():
+            raise FlutterInputError(f"--set expects NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _wing(args):
+    from flutter_env.wings import get_wing
+
+    return get_wing(args.wing, **_parse_sets(getattr(args, "set", None)))
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _print(obj: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(_jsonable(obj), indent=2))
+        return
+    width = max(len(k) for k in obj)
+    for k, v in obj.items():
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], float):
+            v = ", ".join(f"{x:.4g}" for x in v)
+        print(f"{k:<{width}}  {v}")
+
+
+def cmd_modes(args) -> int:
+    wing = _wing(args)
+    st = wing.structure()
+    freqs = st.natural_frequencies / (2 * math.pi)
+    _print({"wing": wing.name, "frequencies_hz": [float(f) for f in freqs], "labels": list(st.labels)}, args.json)
+    return 0
+
+
+def flutter_summary(wing, mach: float | None, aero: str | None, method: str, sweep: str | None,
+                    density: float | None, velocity: float | None) -> dict:
+    """The flutter point of a wing as a plain dict (the ``flutter`` command's JSON)."""
+    from flutter_env.flutter import flutter_pk, flutter_rfa
+    from flutter_env.model import fit_at_flutter
+
+    mach = wing.machs[-1] if mach is None else check_mach(mach)
+    aero = wing.check_aero(aero)
+    st = wing.structure()
+    tb = wing.tables(mach, aero)
+    sw = wing.sweep_at(mach)
+    if sweep == "density" or velocity is not None:
+        sw = {"velocity": check_positive("velocity", velocity if velocity is not None else
+                                         sw.get("velocity") or mach * getattr(wing, "speed_of_sound", 340.0),
+                                         "m/s")}
+    elif sweep == "velocity" or density is not None:
+        sw = {"density": check_positive("density", density if density is not None else
+                                        sw.get("density") or 1.225, "kg/m^3")}
+    if method == "pk":
+        fp = flutter_pk(st, tb, **sw)
+        fit = None
+    elif method == "rfa":
+        fit, _ = fit_at_flutter(st, tb, sw, n_lags=wing.n_lags)
+        fp = flutter_rfa(st, fit, **sw)
+    else:
+        raise FlutterInputError(f"--method must be 'rfa' or 'pk', got {method!r}")
+    out = {"wing": wing.name, "mach": mach, "aero": aero, "method": method, "sweep": fp.sweep,
+           "qbar_pa": fp.qbar, "omega_rad_s": fp.omega, "frequency_hz": fp.omega / (2 * math.pi),
+           "k_reduced": fp.k_reduced, "velocity_m_s": fp.velocity, "density_kg_m3": fp.density}
+    if fit is not None:
+        out["lag_roots"] = [float(b) for b in fit.betas]
+    if wing.name == "typical-section":
+        out["speed_index"] = fp.velocity / (wing.semichord * wing.omega_alpha)
+        out["frequency_ratio"] = fp.omega / wing.omega_alpha
+    return out
+
+
+def cmd_flutter(args) -> int:
+    wing = _wing(args)
+    out = flutter_summary(wing, args.mach, args.aero, args.method, args.sweep, args.density, args.velocity)
+    _print(out, args.json)
+    return 0
+
+
+def cmd_describe(args) -> int:
+    from flutter_env.report import describe_wing
+
+    wing = _wing(args)
+    card = describe_wing(wing, args.out)
+    if args.json:
+        _print(card, True)
+    else:
+        print(card["markdown"])
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="flutter-bench", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def wing_args(sp):
+        sp.add_argument("--wing", default="newsom", help="newsom (default), goland, typical-section")
+        sp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a wing parameter")
+        sp.add_argument("--json", action="store_true", help="machine-readable output")
+
+    sp = sub.add_parser("modes", help="natural frequencies of a wing")
+    wing_args(sp)
+    sp.set_defaults(func=cmd_modes)
+
+    sp = sub.add_parser("flutter", help="open-loop flutter point")
+    wing_args(sp)
+    sp.add_argument("--mach", type=float, default=None)
+    sp.add_argument("--aero", default=None, help="dlm | strip (| theodorsen for the typical section)")
+    sp.add_argument("--method", default="rfa", help="rfa (root locus of the rational fit) | pk")
+    sp.add_argument("--sweep", default=None, choices=["density", "velocity"])
+    sp.add_argument("--density", type=float, default=None, help="fixed density for a velocity sweep (kg/m^3)")
+    sp.add_argument("--velocity", type=float, default=None, help="fixed airspeed for a density sweep (m/s)")
+    sp.set_defaults(func=cmd_flutter)
+
+    sp = sub.add_parser("describe", help="the wing's card and pictures (planform, modes, root locus)")
+    wing_args(sp)
+    sp.add_argument("--out", default=None, help="folder for card.md and PNG figures")
+    sp.set_defaults(func=cmd_describe)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except FlutterInputError as exc:
+        print(f"flutter-bench: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Figures a person would rather look at than read: planform and mesh, mode shapes,
+root loci, fit quality.  Matplotlib with the Agg backend; every function writes a PNG
+atomically and returns its path."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | Path) -> Path:
+    """Write a figure to ``path`` via a temporary file and rename (never half-written)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png.tmp")
+    os.close(fd)
+    fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    os.replace(tmp, path)
+    _plt().close(fig)
+    return path
+
+
+def plot_planform(wing, path: str | Path) -> Path:
+    """The paper's Fig. 1: planform, doublet-lattice boxes, control surface, elastic axis,
+    and the first mode shapes as contours of z."""
+    plt = _plt()
+    mesh = wing.mesh
+    nm = min(wing.modes.n, 5)
+    fig, axes = plt.subplots(1, 1 + nm, figsize=(3.2 * (1 + nm), 4.6), sharey=True)
+    ax = axes[0]
+    for c, on in zip(mesh.corners, mesh.on_surface):
+        poly = np.vstack([c[:, :2], c[:1, :2]])
+        ax.fill(poly[:, 1], poly[:, 0], color="tab:orange" if on else "white", ec="0.4", lw=0.5)
+    pf = wing.planform
+    ys = np.array([0.0, pf.semispan])
+    ax.plot(ys, pf.x_at(ys, wing.ea_fraction), "b--", lw=1.2, label="elastic axis")
+    ax.set_title(f"{wing.name}: {mesh.n} boxes, {mesh.n_surface} on the surface", fontsize=9)
+    ax.set_xlabel("y (m)")
+    ax.set_ylabel("x (m), aft")
+    ax.invert_yaxis()
+    ax.set_aspect("equal")
+    ax.legend(loc="lower left", fontsize=7)
+    yy, ff = np.meshgrid(np.linspace(0, pf.semispan, 60), np.linspace(0, 1, 25))
+    xx = pf.x_at(yy, ff)
+    z, _ = wing.modes.evaluate(xx.ravel(), yy.ravel())
+    for i in range(nm):
+        a = axes[i + 1]
+        zi = z[i].reshape(xx.shape)
+        lim = np.max(np.abs(zi)) or 1.0
+        a.contourf(yy, xx, zi, levels=21, cmap="RdBu_r", vmin=-lim, vmax=lim)
+        a.contour(yy, xx, zi, levels=[0.0], colors="k", linewidths=0.8)
+        a.set_title(f"mode {i + 1}: {wing.modes.frequencies_hz[i]:.2f} Hz\n{wing.modes.labels[i]}", fontsize=9)
+        a.set_aspect("equal")
+        a.set_xlabel("y (m)")
+    return save_figure(fig, path)
+
+
+def plot_root_locus(eigs: np.ndarray, qbars: np.ndarray, path: str | Path, title: str,
+                    flutter_qbar: float | None = None, imag_max: float | None = None) -> Path:
+    """Dynamic-pressure root locus (the paper's Figs. 3–6, 8–9): eigenvalues in the upper
+    half plane coloured by q̄ (kPa)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    e = np.asarray(eigs)
+    qq = np.repeat(np.asarray(qbars)[:, None], e.shape[1], axis=1)
+    up = e.imag >= -1e-9
+    sc = ax.scatter(e.real[up], e.imag[up], c=qq[up] / 1e3, s=4, cmap="viridis")
+    fig.colorbar(sc, ax=ax, label="dynamic pressure q̄ (kPa)")
+    ax.scatter(e[0].real[e[0].imag >= 0], e[0].imag[e[0].imag >= 0], marker="x", c="k", s=25, label="lowest q̄")
+    ax.axvline(0.0, color="r", lw=0.8)
+    ax.set_xlabel("real part (1/s)")
+    ax.set_ylabel("imaginary part (rad/s)")
+    if imag_max:
+        ax.set_ylim(-5, imag_max)
+    t = title if flutter_qbar is None else f"{title}\nflutter q̄ = {flutter_qbar / 1e3:.3f} kPa"
+    ax.set_title(t, fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+def plot_fit(tables, fit, path: str | Path, row: int = 0, col: int = 1) -> Path:
+    """The paper's Fig. 2: tabulated Q(ik) of one element against the Roger fit."""
+    plt = _plt()
+    k = np.asarray(tables.k_reduced)
+    data = tables.full()[:, row, col]
+    kk = np.linspace(0, k[-1], 200)
+    model = fit.evaluate(1j * kk)[:, row, col]
+    fig, ax = plt.subplots(figsize=(5.6, 4.6))
+    ax.plot(data.real, data.imag, "o", label="doublet lattice" if tables.method == "dlm" else tables.method)
+    ax.plot(model.real, model.imag, "-", label=f"Roger fit, β = {', '.join(f'{b:.3f}' for b in fit.betas)}")
+    for kv, d in zip(k, data):
+        ax.annotate(f"{kv:g}", (d.real, d.imag), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel(f"Re Q[{row + 1},{col + 1}]")
+    ax.set_ylabel(f"Im Q[{row + 1},{col + 1}]")
+    ax.set_title(f"Aerodynamic curve fit, Mach {tables.mach:g} (labels: k)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+def deg(x: float) -> float:
+    return math.degrees(x)

@@ -1,0 +1,94 @@
+"""The wing's card: a readable summary of planform, mesh, modes and flutter points, with
+figures when a folder is given."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write text atomically (temporary file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+def describe_wing(wing, out: str | Path | None = None) -> dict:
+    """Card (dict with a ``markdown`` entry) of a wing; with ``out``, also card.md,
+    card.json, planform.png and one root-locus PNG per Mach number."""
+    from flutter_env.flutter import root_locus
+
+    lines = [f"# Wing `{wing.name}`", ""]
+    desc = getattr(wing, "description", "")
+    if desc:
+        lines += [desc, ""]
+    card: dict = {"wing": wing.name}
+    st = wing.structure()
+    f = st.natural_frequencies / (2 * math.pi)
+    card["frequencies_hz"] = f.tolist()
+    card["labels"] = list(st.labels)
+    if hasattr(wing, "planform"):
+        pf = wing.planform
+        mesh = wing.mesh
+        card.update({"semispan_m": pf.semispan, "root_chord_m": pf.root_chord, "tip_chord_m": pf.tip_chord,
+                     "le_sweep_deg": math.degrees(pf.le_sweep), "aspect_ratio": pf.aspect_ratio,
+                     "ea_sweep_deg": math.degrees(wing.ea_sweep), "b_ref_m": wing.reference_semichord,
+                     "boxes": mesh.n, "boxes_on_control_surface": mesh.n_surface,
+                     "max_box_aspect_ratio": float(mesh.aspect_ratios().max()),
+                     "speed_of_sound_m_s": wing.speed_of_sound})
+        lines += ["## Planform and mesh", "",
+                  f"- semispan {pf.semispan:.4g} m, root chord {pf.root_chord:.4g} m, tip chord {pf.tip_chord:.4g} m",
+                  f"- leading-edge sweep {math.degrees(pf.le_sweep):.1f} deg, aspect ratio {pf.aspect_ratio:.2f}, "
+                  f"elastic-axis sweep {math.degrees(wing.ea_sweep):.1f} deg",
+                  f"- reference semichord b = {wing.reference_semichord:.4g} m",
+                  f"- {mesh.n} doublet-lattice boxes ({wing.n_span} strips x {wing.n_chord}), "
+                  f"{mesh.n_surface} on the control surface (hinge at {wing.hinge_fraction:.0%} chord), "
+                  f"largest box aspect ratio {mesh.aspect_ratios().max():.2f}", ""]
+    lines += ["## Natural modes", "", "| mode | frequency (Hz) | ω (rad/s) | kind |", "|---|---|---|---|"]
+    for i, fi in enumerate(f):
+        lab = st.labels[i] if i < len(st.labels) else ""
+        lines.append(f"| {i + 1} | {fi:.3f} | {2 * math.pi * fi:.2f} | {lab} |")
+    lines += ["", "## Open-loop flutter", "",
+              "| Mach | method | q̄ (kPa) | ω (rad/s) | k | U (m/s) | ρ (kg/m³) |", "|---|---|---|---|---|---|---|"]
+    card["flutter"] = []
+    models = {}
+    for mach in wing.machs:
+        m = wing.model(mach)
+        models[mach] = m
+        for method in ("rfa", "pk"):
+            fp = m.flutter(method)
+            card["flutter"].append({"mach": mach, **fp.as_dict()})
+            lines.append(f"| {mach:g} | {method} | {fp.qbar / 1e3:.4g} | {fp.omega:.4g} | {fp.k_reduced:.4g} | "
+                         f"{fp.velocity:.4g} | {fp.density:.4g} |")
+    lines.append("")
+    if out is not None:
+        from flutter_env.plots import plot_planform, plot_root_locus
+
+        out = Path(out)
+        figs = []
+        if hasattr(wing, "planform"):
+            figs.append(plot_planform(wing, out / "planform.png").name)
+        for mach, m in models.items():
+            fp = m.flutter("rfa")
+            qs = np.linspace(0.02, 1.6, 200) * fp.qbar
+            e = root_locus(m.structure, m.fit, qs, **m.sweep_kwargs())
+            figs.append(plot_root_locus(e, qs, out / f"root_locus_M{mach:g}.png",
+                                        f"{wing.name}, open loop, Mach {mach:g}", fp.qbar).name)
+        lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figs] + [""]
+        card["figures"] = figs
+    card["markdown"] = "\n".join(lines)
+    if out is not None:
+        write_text(Path(out) / "card.md", card["markdown"])
+        write_text(Path(out) / "card.json", json.dumps({k: v for k, v in card.items() if k != "markdown"},
+                                                       indent=2, default=float))
+    return card

@@ -1,0 +1,83 @@
+"""What every wing provides to the pipeline, and the frozen-parameter mechanics behind
+``--set NAME=VALUE`` overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from flutter_env._validate import FlutterInputError, check_mach
+from flutter_env.aero.tables import AeroTables
+from flutter_env.model import AeroelasticModel, fit_at_flutter
+from flutter_env.statespace import StructuralModel
+
+
+class Wing(ABC):
+    """A wing: structure, aerodynamic tables per Mach number, and how its flutter is swept.
+
+    Subclasses are frozen dataclasses whose fields are the wing's parameters."""
+
+    machs = (0.0,)
+    default_aero = "dlm"
+    aero_methods = ("dlm", "strip")
+    n_lags = 1
+
+    @abstractmethod
+    def structure(self) -> StructuralModel: ...
+
+    @abstractmethod
+    def tables(self, mach: float, aero: str | None = None) -> AeroTables: ...
+
+    @abstractmethod
+    def sweep_at(self, mach: float) -> dict:
+        """{'velocity': U} for a match-point (density) sweep, {'density': rho} for an
+        airspeed sweep."""
+
+    def parameters(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+
+    def with_overrides(self, **overrides) -> "Wing":
+        """A copy with parameters replaced; unknown names and bad values raise."""
+        names = {f.name: f for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        clean = {}
+        for key, value in overrides.items():
+            if key not in names:
+                raise FlutterInputError(
+                    f"unknown parameter {key!r} for wing {self.name!r}; valid: {', '.join(sorted(names))}")
+            current = getattr(self, key)
+            if isinstance(current, bool):
+                clean[key] = str(value).lower() in ("1", "true", "yes") if isinstance(value, str) else bool(value)
+            elif isinstance(current, int):
+                clean[key] = int(value)
+            elif isinstance(current, float):
+                clean[key] = float(value)
+            elif isinstance(current, tuple):
+                seq = value.split(",") if isinstance(value, str) else value
+                clean[key] = tuple(float(v) for v in seq)
+            else:
+                clean[key] = value
+        return dataclasses.replace(self, **clean)  # type: ignore[type-var]
+
+    def check_aero(self, aero: str | None) -> str:
+        aero = aero or self.default_aero
+        if aero not in self.aero_methods:
+            raise FlutterInputError(f"aero must be one of {self.aero_methods} for wing {self.name!r}, got {aero!r}")
+        return aero
+
+    def model(self, mach: float | None = None, aero: str | None = None) -> AeroelasticModel:
+        """The assembled model: structure, tables, Roger fit with β = k_F."""
+        mach = self.machs[-1] if mach is None else check_mach(mach)
+        aero = self.check_aero(aero)
+        st = self.structure()
+        tb = self.tables(mach, aero)
+        sw = self.sweep_at(mach)
+        fit, _ = fit_at_flutter(st, tb, sw, n_lags=self.n_lags)
+        sweep = "density" if "velocity" in sw else "velocity"
+        return AeroelasticModel(wing=self.name, mach=mach, structure=st, tables=tb, fit=fit,
+                                velocity=sw.get("velocity"), density=sw.get("density"), sweep=sweep)
+
+
+def k_table(values: tuple[float, ...]) -> np.ndarray:
+    return np.asarray(sorted(set(float(v) for v in values)), dtype=float)
