@@ -69,7 +69,8 @@ class AeroelasticModel:
 
 
 def fit_at_flutter(structure: StructuralModel, tables: AeroTables, sweep_kwargs: dict, n_lags: int = 1,
-                   tol: float = 1e-5, max_iter: int = 8, k_start: float | None = None) -> tuple[RogerFit, FlutterPoint]:
+                   tol: float = 1e-5, max_iter: int = 8, k_start: float | None = None,
+                   weights: np.ndarray | None = None) -> tuple[RogerFit, FlutterPoint]:
     """One-lag Roger fit with β equal to the open-loop flutter reduced frequency.
 
     Starts from the p-k flutter reduced frequency (or ``k_start``), then repeats fit → root-locus flutter
@@ -77,13 +78,13 @@ def fit_at_flutter(structure: StructuralModel, tables: AeroTables, sweep_kwargs:
     (Tiffany & Adams) and no iteration is needed."""
     kmax = float(tables.k_reduced[-1])
     if n_lags != 1:
-        fit = fit_roger(tables, default_lags(n_lags, kmax))
+        fit = fit_roger(tables, default_lags(n_lags, kmax), weights=weights)
         return fit, flutter_rfa(structure, fit, **sweep_kwargs)
     beta = k_start if k_start is not None else flutter_pk(structure, tables, **sweep_kwargs).k_reduced
     for _ in range(max_iter):
-        fit = fit_roger(tables, [beta])
+        fit = fit_roger(tables, [beta], weights=weights)
         fp = flutter_rfa(structure, fit, **sweep_kwargs)
         if abs(fp.k_reduced - beta) < tol * max(beta, 1e-6):
             break
         beta = fp.k_reduced
-    return fit_roger(tables, [fp.k_reduced]), fp
+    return fit_roger(tables, [fp.k_reduced], weights=weights), fp

@@ -24,8 +24,8 @@ from flutter_env.wings.newsom import NEWSOM
 NAMES = ["EI_root", "GJ_root", "ea_fraction", "cg_fraction", "gyration", "EI_exp", "GJ_exp", "mass_root"]
 LOG = {"EI_root", "GJ_root", "mass_root"}
 BOUNDS = {"EI_root": (1e3, 1e7), "GJ_root": (1e2, 1e6), "ea_fraction": (0.25, 0.55), "cg_fraction": (0.3, 0.65),
-          "gyration": (0.16, 0.40), "EI_exp": (0.5, 4.0), "GJ_exp": (0.5, 4.0), "mass_root": (1.0, 30.0)}
-WEIGHTS = {"q_pk_0.9": 0.5, "q_pk_0.7": 0.5}
+          "gyration": (0.16, 0.45), "EI_exp": (0.5, 4.0), "GJ_exp": (0.5, 4.0), "mass_root": (1.0, 30.0)}
+WEIGHTS = {"f1": 5.0, "f5": 5.0, "q_pk_0.9": 0.5, "q_pk_0.7": 0.5}
 TARGETS = {"f1": 5.92, "f5": 59.30, "q_rfa_0.9": 5003.0, "w_0.9": 70.0, "q_pk_0.9": 4908.0,
            "q_rfa_0.7": 6368.0, "w_0.7": 72.5, "q_pk_0.7": 6512.0}
 
@@ -37,7 +37,7 @@ def evaluate(wing) -> dict:
         tb = wing.tables(mach)
         sw = wing.sweep_at(mach)
         pk = flutter_pk(st, tb, **sw)
-        _, fp = fit_at_flutter(st, tb, sw, k_start=pk.k_reduced)
+        _, fp = fit_at_flutter(st, tb, sw, k_start=pk.k_reduced, weights=wing.fit_weights(tb.k_reduced))
         out[f"q_pk_{mach}"] = pk.qbar
         out[f"q_rfa_{mach}"] = fp.qbar
         out[f"w_{mach}"] = fp.omega

@@ -114,13 +114,16 @@ def test_high_panel_aspect_ratio_warns():
         build_mesh(Planform(4.0, 1.0, 1.0, 0.0), MeshSpec(2, 8, 1), None)
 
 
-def test_strip_and_dlm_agree_on_high_aspect_ratio_lift():
-    # Reference: two methods inside the project; strip theory over-predicts lift by the
-    # finite-span factor, so the DLM/strip ratio of the steady first-bending incidence
-    # force lies between the 3-D lift-curve-slope ratio bounds (0.6, 1.0).
-    from flutter_env.wings import GOLAND
+def test_strip_rigid_pitch_lift_equals_two_pi():
+    # Reference: strip theory's steady lift of a rigid wing at incidence α is 2π α q̄ S
+    # (each strip carries the two-dimensional lift-curve slope).
+    from flutter_env.aero.strip import strip_tables
+    from flutter_env.structure import modes_from_arrays
 
-    st = GOLAND.tables(0.0, "strip")
-    dl = GOLAND.with_overrides(k_values=(0.0, 0.1)).tables(0.0, "dlm")
-    ratio = dl.Q_hh[0, 1, 1].real / st.Q_hh[0, 1, 1].real
-    assert 0.6 < ratio < 1.0
+    pf = Planform(3.0, 1.0, 0.5, 0.0)
+    pts = np.array([[x, y] for x in np.linspace(0, 1, 6) for y in np.linspace(0, 3, 6)])
+    heave = np.ones((1, pts.shape[0]))  # rigid heave z = 1 picks out the total lift
+    pitch = -(pts[:, 0] - 0.5)[None]  # rigid pitch about x = 0.5, α = 1
+    md = modes_from_arrays([1.0, 2.0], [1.0, 1.0], pts, np.vstack([heave, pitch]))
+    tb = strip_tables(pf, md, 0.0, [0.0, 0.1], 0.5, None, n_strips=20)
+    assert tb.Q_hh[0, 0, 1].real == pytest.approx(2 * np.pi * pf.area, rel=1e-6)

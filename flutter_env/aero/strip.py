@@ -16,7 +16,7 @@ import numpy as np
 
 from flutter_env._validate import check_k_table, check_mach, check_positive
 from flutter_env.aero.tables import AeroTables
-from flutter_env.aero.theodorsen import section_coefficients, sears
+from flutter_env.aero.theodorsen import sears, section_coefficients
 from flutter_env.geometry import ControlSurface, Planform
 
 

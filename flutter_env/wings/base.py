@@ -60,6 +60,13 @@ class Wing(ABC):
                 clean[key] = value
         return dataclasses.replace(self, **clean)  # type: ignore[type-var]
 
+    def fit_weights(self, k: np.ndarray) -> np.ndarray | None:
+        """Least-squares weights of the tabulated k in the Roger fit (None: uniform)."""
+        return None
+
+    def _fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
+        return _fit_cached(st, tb, sw, self.n_lags, self.fit_weights(tb.k_reduced))
+
     def check_aero(self, aero: str | None) -> str:
         aero = aero or self.default_aero
         if aero not in self.aero_methods:
@@ -73,10 +80,22 @@ class Wing(ABC):
         st = self.structure()
         tb = self.tables(mach, aero)
         sw = self.sweep_at(mach)
-        fit, _ = fit_at_flutter(st, tb, sw, n_lags=self.n_lags)
+        fit = self._fit(st, tb, sw)
         sweep = "density" if "velocity" in sw else "velocity"
         return AeroelasticModel(wing=self.name, mach=mach, structure=st, tables=tb, fit=fit,
                                 velocity=sw.get("velocity"), density=sw.get("density"), sweep=sweep)
+
+
+def _fit_cached(st: StructuralModel, tb: AeroTables, sw: dict, n_lags: int, weights: np.ndarray | None):
+    """The β iteration is the costly part of a warm build: its result (the lag roots) is
+    cached on disk under a key of every input."""
+    from flutter_env.cache import cached_array, key_of
+    from flutter_env.rfa import fit_roger
+
+    key = key_of("roger-betas-v1", st.M, st.K, tb.Q_hh, tb.Q_hd, tb.Q_hg, tb.k_reduced, tb.b_ref, tb.mach,
+                 sorted(sw.items()), n_lags, weights)
+    betas = cached_array("betas", key, lambda: fit_at_flutter(st, tb, sw, n_lags=n_lags, weights=weights)[0].betas)
+    return fit_roger(tb, betas, weights=weights)
 
 
 def k_table(values: tuple[float, ...]) -> np.ndarray:

@@ -61,6 +61,7 @@ class BeamWing(Wing):
     fixed_density: float = 1.225
     aero: str = "dlm"
     n_strips: int = 40
+    fit_k_scale: float = 0.0  # > 0: Roger fit rows weighted by exp(-k / fit_k_scale)
 
     def __post_init__(self) -> None:
         check_range("ea_fraction", self.ea_fraction, 0.0, 1.0, low_open=True, high_open=True)
@@ -153,6 +154,14 @@ class BeamWing(Wing):
         if aero == "dlm":
             return generalized_forces(self.mesh, self.aic(mach), self.modes, mach, k, b)
         return strip_tables(self.planform, self.modes, mach, k, b, self.control_surface, int(self.n_strips))
+
+    def fit_weights(self, k: np.ndarray) -> np.ndarray | None:
+        """exp(-k / fit_k_scale): the fit follows the k range where the modes live (k of the
+        highest mode at the match point is about 0.3-0.4 on ``newsom``) rather than the
+        top of the table."""
+        if self.fit_k_scale <= 0:
+            return None
+        return np.exp(-np.asarray(k) / self.fit_k_scale)
 
     def sweep_at(self, mach: float) -> dict:
         if self.sweep_mode == "density":

@@ -21,7 +21,7 @@ import numpy as np
 
 from flutter_env._validate import check_positive, check_range
 from flutter_env.aero.tables import AeroTables
-from flutter_env.aero.theodorsen import section_coefficients, sears
+from flutter_env.aero.theodorsen import sears, section_coefficients
 from flutter_env.statespace import StructuralModel
 from flutter_env.wings.base import Wing, k_table
 

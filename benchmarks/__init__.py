@@ -1,0 +1,1 @@
+"""Benchmark scripts: speed and memory, measured here and never asserted in tests."""

@@ -1,0 +1,91 @@
+"""The command line (machine-readable output, clear errors) and the disk cache."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flutter_env.cache import cached_array, key_of
+from flutter_env.cli import main
+
+
+def _run(capsys, *argv):
+    rc = main(list(argv))
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_modes_json(capsys):
+    rc, out, _ = _run(capsys, "modes", "--wing", "goland", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["wing"] == "goland"
+    assert d["frequencies_hz"][0] == pytest.approx(48.15 / (2 * np.pi), rel=0.01)
+
+
+def test_flutter_json_typical_section(capsys):
+    rc, out, _ = _run(capsys, "flutter", "--wing", "typical-section", "--method", "pk", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    for key in ("wing", "mach", "aero", "method", "qbar_pa", "omega_rad_s", "k_reduced", "velocity_m_s",
+                "density_kg_m3", "speed_index", "frequency_ratio"):
+        assert key in d
+    assert d["speed_index"] == pytest.approx(2.1839, rel=0.005)
+
+
+def test_flutter_set_override(capsys):
+    rc, out, _ = _run(capsys, "flutter", "--wing", "typical-section", "--method", "pk", "--set", "mu=40", "--json")
+    assert rc == 0 and json.loads(out)["speed_index"] > 2.3
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["flutter", "--wing", "newsom", "--mach", "1.2"], "mach must lie in [0, 1)"),
+    (["flutter", "--wing", "goland", "--aero", "strip", "--density", "-1"], "density must be > 0"),
+    (["flutter", "--wing", "goland", "--aero", "strip", "--sweep", "density", "--velocity", "0"],
+     "velocity must be > 0"),
+    (["flutter", "--wing", "typical-section", "--set", "mu"], "NAME=VALUE"),
+    (["flutter", "--wing", "typical-section", "--set", "nonsense=3"], "unknown parameter 'nonsense'"),
+    (["flutter", "--wing", "typical-section", "--set", "mu=-3"], "mu must be > 0"),
+    (["modes", "--wing", "concorde"], "unknown wing 'concorde'"),
+    (["flutter", "--wing", "goland", "--set", "k_values=0.1,0.2"], "k = 0"),
+])
+def test_bad_input_clear_error(capsys, argv, needle):
+    rc, _, err = _run(capsys, *argv)
+    assert rc == 2
+    assert needle in err
+
+
+def test_cache_detects_corrupt_entry(tmp_path, monkeypatch):
+    monkeypatch.setenv("FLUTTER_ENV_CACHE", str(tmp_path))
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return np.arange(5.0)
+
+    key = key_of("x", np.ones(3))
+    a = cached_array("t", key, compute)
+    b = cached_array("t", key, compute)
+    assert len(calls) == 1 and np.array_equal(a, b)
+    (entry,) = list(tmp_path.glob("t-*.npz"))
+    entry.write_bytes(entry.read_bytes()[:40])  # truncate: corrupt
+    c = cached_array("t", key, compute)
+    assert len(calls) == 2 and np.array_equal(c, a)
+    assert key_of("x", np.ones(3)) != key_of("x", np.ones(4))
+
+
+def test_describe_writes_card_and_figures(tmp_path, capsys):
+    rc, out, _ = _run(capsys, "describe", "--wing", "newsom", "--out", str(tmp_path))
+    assert rc == 0
+    for name in ("card.md", "card.json", "planform.png", "root_locus_M0.9.png", "root_locus_M0.7.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    card = json.loads((tmp_path / "card.json").read_text())
+    assert card["boxes"] == 119 and card["boxes_on_control_surface"] == 8
+    assert "calibrated by the project" in (tmp_path / "card.md").read_text()
+
+
+def test_newsom_flutter_json_keys(capsys):
+    rc, out, _ = _run(capsys, "flutter", "--wing", "newsom", "--mach", "0.9", "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["method"] == "rfa" and d["aero"] == "dlm"
+    assert d["velocity_m_s"] == pytest.approx(0.9 * 295.07, rel=1e-3)
