@@ -70,14 +70,35 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             card["flutter"].append({"mach": mach, **fp.as_dict()})
             lines.append(f"| {mach:g} | {method} | {fp.qbar / 1e3:.4g} | {fp.omega:.4g} | {fp.k_reduced:.4g} | "
                          f"{fp.velocity:.4g} | {fp.density:.4g} |")
-    lines.append("")
+    lines += ["", "## Rational fit (Roger, one lag per Mach number)", "",
+              "| Mach | β | k range | worst element error, motion | control | gust |", "|---|---|---|---|---|---|"]
+    card["fit"] = []
+    for mach, m in models.items():
+        n = m.n_modes
+        err = m.fit.max_error
+        card["fit"].append({"mach": mach, "betas": m.fit.betas.tolist(), "max_error_per_element": err.tolist()})
+        k = m.tables.k_reduced
+        data = m.tables.full()
+        model = m.fit.evaluate(1j * k)
+        scale = np.abs(data).max(axis=0)
+        band = k <= 0.4
+        err_band = (np.abs(model - data)[band].max(axis=0) / np.where(scale > 0, scale, 1.0))
+        card["fit"][-1]["max_error_k_le_0.4"] = err_band.tolist()
+        b = ", ".join(f"{x:.4f}" for x in m.fit.betas)
+        for label, e in (("all tabulated k", err), ("k ≤ 0.4", err_band)):
+            lines.append(f"| {mach:g} | {b} | {label} | {e[:, :n].max():.1%} | {e[:, n].max():.1%} | "
+                         f"{e[:, n + 1].max():.1%} |")
+    lines += ["", "(error: max over the k range of |fit - table| / max over all k of |table|, per element; "
+              "the fit's rows are weighted toward the k range of the modes where the wing says so)", ""]
     if out is not None:
-        from flutter_env.plots import plot_planform, plot_root_locus
+        from flutter_env.plots import plot_fit, plot_planform, plot_root_locus
 
         out = Path(out)
         figs = []
         if hasattr(wing, "planform"):
             figs.append(plot_planform(wing, out / "planform.png").name)
+        m_last = models[wing.machs[-1]]
+        figs.append(plot_fit(m_last.tables, m_last.fit, out / "fit.png", row=0, col=min(1, m_last.n_modes - 1)).name)
         for mach, m in models.items():
             fp = m.flutter("rfa")
             qs = np.linspace(0.02, 1.6, 200) * fp.qbar
