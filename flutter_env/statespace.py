@@ -130,7 +130,7 @@ def roger_state_space(structure: StructuralModel, fit: RogerFit, velocity: float
     tau = fit.b_ref / U
     Mt = structure.M - qb * tau**2 * fit.motion(2)
     inv = np.linalg.inv(Mt)
-    Z, I = np.zeros((n, n)), np.eye(n)
+    I = np.eye(n)
     N = (2 + nl) * n
     A = np.zeros((N, N))
     A[:n, n:2 * n] = I
@@ -154,5 +154,4 @@ def roger_state_space(structure: StructuralModel, fit: RogerFit, velocity: float
         H[n:2 * n] = inv @ (qb / U * fit.gust(0))
     else:
         raise FlutterInputError(f"inputs must be 'paper' or 'quasi-steady', got {inputs!r}")
-    del Z
     return StateSpace(A=A, B=B, H=H, n=n, form="roger", velocity=U, density=rho)
