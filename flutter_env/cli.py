@@ -73,7 +73,6 @@ def flutter_summary(wing, mach: float | None, aero: str | None, method: str, swe
                     density: float | None, velocity: float | None) -> dict:
     """The flutter point of a wing as a plain dict (the ``flutter`` command's JSON)."""
     from flutter_env.flutter import flutter_pk, flutter_rfa
-    from flutter_env.model import fit_at_flutter
 
     mach = wing.machs[-1] if mach is None else check_mach(mach)
     aero = wing.check_aero(aero)
@@ -91,7 +90,7 @@ def flutter_summary(wing, mach: float | None, aero: str | None, method: str, swe
         fp = flutter_pk(st, tb, **sw)
         fit = None
     elif method == "rfa":
-        fit, _ = fit_at_flutter(st, tb, sw, n_lags=wing.n_lags)
+        fit = wing.fit(st, tb, sw)  # the wing's own fit (lags, weights), as its card uses
         fp = flutter_rfa(st, fit, **sw)
     else:
         raise FlutterInputError(f"--method must be 'rfa' or 'pk', got {method!r}")

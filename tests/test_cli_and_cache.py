@@ -89,3 +89,7 @@ def test_newsom_flutter_json_keys(capsys):
     d = json.loads(out)
     assert rc == 0 and d["method"] == "rfa" and d["aero"] == "dlm"
     assert d["velocity_m_s"] == pytest.approx(0.9 * 295.07, rel=1e-3)
+    # the command uses the wing's own fit, so it reports the flutter point of the wing's card
+    from flutter_env.wings import NEWSOM
+
+    assert d["qbar_pa"] == pytest.approx(NEWSOM.model(0.9).flutter("rfa").qbar, rel=1e-9)

@@ -64,7 +64,8 @@ class Wing(ABC):
         """Least-squares weights of the tabulated k in the Roger fit (None: uniform)."""
         return None
 
-    def _fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
+    def fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
+        """The Roger fit this wing uses (its lags and row weights; β = k_F, cached)."""
         return _fit_cached(st, tb, sw, self.n_lags, self.fit_weights(tb.k_reduced))
 
     def check_aero(self, aero: str | None) -> str:
@@ -80,7 +81,7 @@ class Wing(ABC):
         st = self.structure()
         tb = self.tables(mach, aero)
         sw = self.sweep_at(mach)
-        fit = self._fit(st, tb, sw)
+        fit = self.fit(st, tb, sw)
         sweep = "density" if "velocity" in sw else "velocity"
         return AeroelasticModel(wing=self.name, mach=mach, structure=st, tables=tb, fit=fit,
                                 velocity=sw.get("velocity"), density=sw.get("density"), sweep=sweep)
