@@ -19,14 +19,11 @@ import time
 
 import numpy as np
 
+from benchmarks._timing import best_of
+
 
 def _best(fn, repeat: int = 5) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+    return best_of(fn, repeat)
 
 
 def main() -> None:

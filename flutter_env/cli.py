@@ -124,6 +124,41 @@ def cmd_describe(args) -> int:
     return 0
 
 
+def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | None = None,
+                 band_factor: float = 1.5, out: str | None = None) -> dict:
+    """The von Kármán forming filter at the wing's airspeed (the ``gust`` command's JSON)."""
+    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec, filter_variance, max_band_error
+    from flutter_env.spectral import default_band
+
+    model = wing.model(mach)
+    velocity = model.velocity if model.sweep == "density" else model.flutter().velocity
+    band = default_band(model.structure.natural_frequencies, band_factor)
+    spec = GustSpec("von_karman", velocity, sigma=check_positive("sigma", sigma, "m/s"),
+                    scale=VON_KARMAN_SCALE if scale is None else scale, band=band)
+    f = spec.filter()
+    unit = GustSpec("von_karman", velocity, 1.0, spec.scale, band).filter()
+    num, den = unit.tf()
+    result = {"wing": wing.name, "mach": model.mach, "velocity_m_s": velocity, "sigma_m_s": spec.sigma,
+              "scale_m": spec.scale, "order": f.order, "band_rad_s": [0.0, band],
+              "max_band_error": max_band_error(f, spec),
+              "variance_fraction": filter_variance(f) / spec.sigma**2,
+              "zeros_rad_s": [float(z) for z in unit.zeros], "poles_rad_s": [float(p) for p in unit.poles],
+              "num": [float(c) for c in num], "den": [float(c) for c in den]}
+    if out:
+        from flutter_env.plots import plot_gust_filter
+
+        path = plot_gust_filter(spec, f, f"{out}/gust_psd_mach{model.mach:g}.png")
+        result["plot"] = str(path)
+    return result
+
+
+def cmd_gust(args) -> int:
+    wing = _wing(args)
+    out = gust_summary(wing, args.mach, args.sigma, args.scale, args.band_factor, args.out)
+    _print(out, args.json)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="flutter-bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -152,6 +187,15 @@ def build_parser() -> argparse.ArgumentParser:
     wing_args(sp)
     sp.add_argument("--out", default=None, help="folder for card.md and PNG figures")
     sp.set_defaults(func=cmd_describe)
+
+    sp = sub.add_parser("gust", help="von Kármán forming filter at the wing's airspeed, against the exact PSD")
+    wing_args(sp)
+    sp.add_argument("--mach", type=float, default=None)
+    sp.add_argument("--sigma", type=float, default=1.0, help="rms gust velocity (m/s)")
+    sp.add_argument("--scale", type=float, default=None, help="scale length L (m), default 762")
+    sp.add_argument("--band-factor", type=float, default=1.5, help="band top as a multiple of the highest mode")
+    sp.add_argument("--out", default=None, help="folder for the PSD comparison plot")
+    sp.set_defaults(func=cmd_gust)
     return p
 
 

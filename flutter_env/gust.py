@@ -17,13 +17,14 @@ proper, so rates have finite variance).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from flutter_env._validate import check_positive
+from flutter_env._validate import FlutterInputError, check_finite, check_positive
 
 VON_KARMAN_SCALE = 762.0  # m, the paper's characteristic gust length
 _A = 1.339
@@ -108,8 +109,17 @@ class RationalFilter:
 
 def fit_von_karman_filter(omega_max_nd: float = 4000.0, per_decade: float = 2.0) -> RationalFilter:
     """Fit G(Ω) with |G|² ≈ (1 + 8/3 Ω²)/(1 + Ω²)^(11/6) over 0 < Ω ≤ ``omega_max_nd``
-    (Ω = 1.339 L ω / U, non-dimensional), ``per_decade`` zero–pole pairs a decade."""
+    (Ω = 1.339 L ω / U, non-dimensional), ``per_decade`` zero–pole pairs a decade.
+
+    The top of the band is rounded up to a quarter decade so that nearby conditions share
+    one fit, which is memoised (the fit takes about half a second)."""
     top = check_positive("omega_max_nd", omega_max_nd)
+    top = float(10 ** (math.ceil(4 * math.log10(top) - 1e-9) / 4))
+    return _fit_von_karman(top, float(per_decade))
+
+
+@functools.lru_cache(maxsize=32)
+def _fit_von_karman(top: float, per_decade: float) -> RationalFilter:
     decades = math.log10(top) + 1.0
     npair = max(2, int(math.ceil(decades * per_decade)))
     period = decades / npair
@@ -163,3 +173,104 @@ def filter_variance(f: RationalFilter) -> float:
         return math.inf
     P = scipy.linalg.solve_continuous_lyapunov(A, -math.pi * B @ B.T)
     return float((C @ P @ C.T)[0, 0])
+
+
+GUST_KINDS = ("von_karman", "dryden", "white", "none")
+
+
+@dataclass(frozen=True)
+class GustSpec:
+    """A vertical-gust field: spectrum ``kind``, airspeed U (m/s), rms intensity σ_w (m/s),
+    scale length L (m) and ``band`` (rad/s): the band the von Kármán filter is fitted over,
+    and the band of the white-noise spectrum.
+
+    White noise is band-limited with Φ = σ_w²/band on 0 < ω ≤ band, so that ∫Φ = σ_w²."""
+
+    kind: str
+    velocity: float
+    sigma: float = 1.0
+    scale: float = VON_KARMAN_SCALE
+    band: float = 600.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in GUST_KINDS:
+            raise FlutterInputError(f"gust kind must be one of {GUST_KINDS}, got {self.kind!r}")
+        check_positive("velocity", self.velocity, "m/s")
+        check_positive("scale", self.scale, "m")
+        check_positive("band", self.band, "rad/s")
+        s = check_finite("sigma", self.sigma)
+        if s < 0:
+            raise FlutterInputError(f"sigma must be >= 0 m/s (valid range [0, inf)), got {s:g}")
+
+    def psd(self, omega: np.ndarray) -> np.ndarray:
+        """One-sided Φ(ω), (m/s)² per rad/s."""
+        om = np.asarray(omega, dtype=float)
+        if self.kind == "von_karman":
+            return von_karman_psd(om, self.velocity, self.sigma, self.scale)
+        if self.kind == "dryden":
+            return dryden_psd(om, self.velocity, self.sigma, self.scale)
+        if self.kind == "white":
+            return np.where(om <= self.band, self.sigma**2 / self.band, 0.0)
+        return np.zeros_like(om)
+
+    def filter(self) -> RationalFilter | None:
+        """The forming filter (None for white noise and no gust)."""
+        if self.kind == "von_karman":
+            return von_karman_filter(self.velocity, self.sigma, self.scale, self.band)
+        if self.kind == "dryden":
+            return dryden_filter(self.velocity, self.sigma, self.scale)
+        return None
+
+
+def max_band_error(f: RationalFilter, spec: GustSpec, n: int = 4000) -> float:
+    """Worst |Φ_filter/Φ_exact - 1| on a log grid over 0 < ω ≤ band (from 1e-4 rad/s)."""
+    om = np.logspace(-4, math.log10(spec.band), n)
+    return float(np.max(np.abs(f.psd(om) / spec.psd(om) - 1.0)))
+
+
+@dataclass(frozen=True, eq=False)
+class GustProcess:
+    """A forming filter sampled exactly at step dt (:mod:`flutter_env.discrete`):
+
+        x_{k+1} = Φ x_k + L ξ_k,  ξ_k ~ N(0, I),   w_g,k = C x_k
+
+    started stationary: x_0 ~ N(0, P) with A P + P Aᵀ + π B Bᵀ = 0, so even the first
+    sample has the field's intensity.  All randomness comes from the Generator passed in."""
+
+    filter: RationalFilter
+    dt: float
+    Phi: np.ndarray
+    noise_factor: np.ndarray
+    C: np.ndarray
+    stationary_factor: np.ndarray
+
+    @classmethod
+    def build(cls, f: RationalFilter, dt: float) -> "GustProcess":
+        from flutter_env.discrete import discretize, psd_factor, stationary_covariance
+
+        A, B, C, _ = f.state_space()
+        d = discretize(A, np.zeros((A.shape[0], 0)), B, dt)
+        P = stationary_covariance(A, B)
+        return cls(filter=f, dt=d.dt, Phi=d.Phi, noise_factor=d.noise_factor, C=C, stationary_factor=psd_factor(P))
+
+    @property
+    def n_states(self) -> int:
+        return int(self.Phi.shape[0])
+
+    def initial_state(self, rng: np.random.Generator) -> np.ndarray:
+        return self.stationary_factor @ rng.standard_normal(self.n_states)
+
+    def step(self, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return self.Phi @ x + self.noise_factor @ rng.standard_normal(self.n_states)
+
+    def sample(self, n_steps: int, rng: np.random.Generator, n_records: int | None = None) -> np.ndarray:
+        """A gust record w_g (m/s) of ``n_steps`` samples started stationary, or
+        ``n_records`` independent records as an (n_records, n_steps) array."""
+        m = 1 if n_records is None else int(n_records)
+        x = self.stationary_factor @ rng.standard_normal((self.n_states, m))
+        out = np.empty((m, int(n_steps)))
+        c = self.C[0]
+        for k in range(int(n_steps)):
+            out[:, k] = c @ x
+            x = self.Phi @ x + self.noise_factor @ rng.standard_normal((self.n_states, m))
+        return out[0] if n_records is None else out

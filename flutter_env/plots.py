@@ -112,5 +112,47 @@ def plot_fit(tables, fit, path: str | Path, row: int = 0, col: int = 1) -> Path:
     return save_figure(fig, path)
 
 
+def plot_gust_filter(spec, f, path: str | Path) -> Path:
+    """Exact von Kármán PSD against the fitted forming filter's |H|² (and Dryden), with the
+    ratio over the rms band."""
+    from flutter_env.gust import dryden_psd
+
+    plt = _plt()
+    om = np.logspace(-3, math.log10(spec.band * 3), 800)
+    exact = spec.psd(om)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.2), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    a1.loglog(om, exact, "k-", lw=2, label="von Kármán, exact")
+    a1.loglog(om, f.psd(om), "C1--", label=f"fitted filter, order {f.order}")
+    a1.loglog(om, dryden_psd(om, spec.velocity, spec.sigma, spec.scale), "C2:", label="Dryden")
+    a1.axvline(spec.band, color="0.5", lw=0.8)
+    a1.set_ylabel("Φ_w ((m/s)² per rad/s)")
+    a1.set_title(f"Vertical gust PSD, U = {spec.velocity:.1f} m/s, L = {spec.scale:g} m, σ_w = {spec.sigma:g} m/s",
+                 fontsize=10)
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3, which="both")
+    a2.semilogx(om, 100 * (f.psd(om) / exact - 1), "C1-")
+    a2.axhspan(-5, 5, color="C2", alpha=0.1, label="±5 %")
+    a2.axvline(spec.band, color="0.5", lw=0.8, label="rms band top")
+    a2.set_xlabel("ω (rad/s)")
+    a2.set_ylabel("filter / exact − 1 (%)")
+    a2.legend(fontsize=8)
+    a2.grid(alpha=0.3, which="both")
+    return save_figure(fig, path)
+
+
+def plot_output_psd(omega: np.ndarray, curves: dict, path: str | Path, title: str, ylabel: str) -> Path:
+    """PSDs of a response (the paper's Figs. 7 and 10): ``curves`` maps a label to Φ_R(ω)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for label, y in curves.items():
+        ax.semilogy(omega, np.maximum(y, 1e-300), label=label)
+    ax.set_xlabel("ω (rad/s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    return save_figure(fig, path)
+
+
 def deg(x: float) -> float:
     return math.degrees(x)

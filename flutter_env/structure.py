@@ -308,3 +308,19 @@ def modes_from_arrays(frequencies_hz: np.ndarray, generalized_masses: np.ndarray
     shapes = TabulatedShapes(points=pts, z=zz, dzdx=None if dzdx is None else np.atleast_2d(dzdx))
     return Modes(omega=2 * math.pi * f, generalized_mass=np.asarray(generalized_masses, dtype=float),
                  shapes=shapes, labels=tuple(labels) or tuple(f"mode {i + 1}" for i in range(f.size)))
+
+
+def root_bending_moment(shapes: BeamShapes) -> np.ndarray:
+    """Root bending moment of each mode per unit modal coordinate (N·m), by the mode-
+    displacement method: the elastic moment EI w'' carried by the first element,
+
+        M_root,i = [k_b,e0 u_e0,i]_moment at the root node,
+
+    the exact nodal reaction of the clamped finite-element beam.  Positive when the beam
+    bends upwards (tip up)."""
+    beam = shapes.beam
+    h = beam.nodes[1] - beam.nodes[0]
+    _, _, d2n = _hermite(_GAUSS_S, h)
+    kb = beam.EI[0] * (d2n * (_GAUSS_W * h)) @ d2n.T
+    ue = shapes.nodal[[0, 1, 3, 4]]
+    return -(kb @ ue)[1]

@@ -93,3 +93,16 @@ def test_newsom_flutter_json_keys(capsys):
     from flutter_env.wings import NEWSOM
 
     assert d["qbar_pa"] == pytest.approx(NEWSOM.model(0.9).flutter("rfa").qbar, rel=1e-9)
+
+
+def test_gust_command_json_and_plot(tmp_path, capsys):
+    # Reference: the exact von Kármán PSD (REFERENCE.md §5); keys as the turbulence issue asks
+    assert main(["gust", "--mach", "0.7", "--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("order", "velocity_m_s", "band_rad_s", "max_band_error", "variance_fraction", "num", "den"):
+        assert key in out
+    assert out["velocity_m_s"] == pytest.approx(0.7 * 295.07, rel=1e-4)
+    assert out["max_band_error"] < 0.05 and out["order"] >= 5
+    assert 0.99 < out["variance_fraction"] < 1.01
+    assert len(out["den"]) == out["order"] + 1 and len(out["num"]) == out["order"]
+    assert (tmp_path / "gust_psd_mach0.7.png").stat().st_size > 10_000

@@ -60,6 +60,11 @@ class Wing(ABC):
                 clean[key] = value
         return dataclasses.replace(self, **clean)  # type: ignore[type-var]
 
+    def modal_outputs(self) -> dict[str, np.ndarray]:
+        """Physical outputs linear in the modal coordinates, name → row r with value r·q
+        (SI units); their rates and accelerations follow from q̇, q̈."""
+        return {}
+
     def fit_weights(self, k: np.ndarray) -> np.ndarray | None:
         """Least-squares weights of the tabulated k in the Roger fit (None: uniform)."""
         return None

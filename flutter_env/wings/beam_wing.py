@@ -24,7 +24,7 @@ from flutter_env.aero.tables import AeroTables
 from flutter_env.cache import cached_array, key_of
 from flutter_env.geometry import ControlSurface, Mesh, MeshSpec, Planform, build_mesh
 from flutter_env.statespace import StructuralModel
-from flutter_env.structure import BeamModel, Modes, beam_modes
+from flutter_env.structure import BeamModel, Modes, beam_modes, root_bending_moment
 from flutter_env.wings.base import Wing, k_table
 
 
@@ -132,6 +132,15 @@ class BeamWing(Wing):
     @cached_property
     def modes(self) -> Modes:
         return beam_modes(self.beam, int(self.n_modes))
+
+    def modal_outputs(self) -> dict[str, np.ndarray]:
+        """``tip_deflection``: vertical displacement (m, up) at mid-chord of the tip;
+        ``root_bending_moment``: N·m, mode-displacement method (:func:`root_bending_moment`)."""
+        pf = self.planform
+        s = pf.semispan
+        x_tip = float(pf.x_at(np.array([s]), 0.5)[0])
+        z, _ = self.modes.evaluate(np.array([x_tip]), np.array([s]))
+        return {"tip_deflection": z[:, 0], "root_bending_moment": root_bending_moment(self.modes.shapes)}
 
     def structure(self) -> StructuralModel:
         md = self.modes
