@@ -159,6 +159,39 @@ def cmd_gust(args) -> int:
     return 0
 
 
+def cmd_paper(args) -> int:
+    from benchmarks.paper import build_report
+
+    wing = _wing(args)
+    data = build_report(wing, args.out, progress=not args.no_progress)
+    if args.json:
+        _print({k: v for k, v in data.items() if k != "markdown"}, True)
+    else:
+        print(data["markdown"])
+    return 0
+
+
+def linear_controller(name: str, model, qbar_ratio: float):
+    """A named linear law designed at ``qbar_ratio`` × q̄_F (its gains K)."""
+    from agents.lqr import LAW_NAMES, design_law
+
+    if name not in LAW_NAMES or name == "lqr":
+        valid = [n for n in LAW_NAMES if n != "lqr"]
+        raise FlutterInputError(f"unknown controller {name!r}; valid: {', '.join(valid)}")
+    return design_law(name, model, qbar_ratio)
+
+
+def cmd_evaluate(args) -> int:
+    from benchmarks.metrics import linear_metrics
+
+    wing = _wing(args)
+    model = wing.model(args.mach)
+    law = linear_controller(args.controller, model, check_positive("qbar-ratio", args.qbar_ratio))
+    out = {"controller": args.controller, **linear_metrics(model, law.gains, law.qbar)}
+    _print(out, args.json)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="flutter-bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -196,6 +229,19 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--band-factor", type=float, default=1.5, help="band top as a multiple of the highest mode")
     sp.add_argument("--out", default=None, help="folder for the PSD comparison plot")
     sp.set_defaults(func=cmd_gust)
+
+    sp = sub.add_parser("paper", help="the paper's study redone on the wing: report.md, report.json, figures")
+    wing_args(sp)
+    sp.add_argument("--out", default="out/paper", help="folder for the report (default out/paper)")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.set_defaults(func=cmd_paper)
+
+    sp = sub.add_parser("evaluate", help="metrics of a control law at a condition")
+    wing_args(sp)
+    sp.add_argument("--controller", default="lqr-partial", help="open-loop | lqr-full | lqr-partial | lqr-weighted")
+    sp.add_argument("--mach", type=float, default=0.9)
+    sp.add_argument("--qbar-ratio", type=float, default=1.5, help="dynamic pressure / open-loop flutter q̄")
+    sp.set_defaults(func=cmd_evaluate)
     return p
 
 

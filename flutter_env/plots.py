@@ -154,5 +154,26 @@ def plot_output_psd(omega: np.ndarray, curves: dict, path: str | Path, title: st
     return save_figure(fig, path)
 
 
+def plot_sweeps(sw: dict, path_r: str | Path, path_q: str | Path) -> tuple[str, str]:
+    """The paper's Figs. 11 (rms δ against R, Q fixed) and 12 (against Q, R fixed), von
+    Kármán and white noise, deg per m/s."""
+    plt = _plt()
+    names = []
+    for path, grid, key, fixed, label in ((path_r, "R_grid", "R_sweep", f"Q = {sw['Q_fixed']:g}", "R"),
+                                          (path_q, "Q_grid", "Q_sweep", f"R = {sw['R_fixed']:.3g}", "Q")):
+        fig, ax = plt.subplots(figsize=(6.0, 4.4))
+        x = np.asarray(sw[grid])
+        for spec, style in (("von_karman", "C0-o"), ("white", "C1-s")):
+            y = np.degrees(np.asarray(sw[f"{key}_{spec}"], dtype=float))
+            ax.semilogx(x, y, style, ms=3, label="von Kármán" if spec == "von_karman" else "white noise (band-limited)")
+        ax.set_xlabel(f"{label} (torsion-only state weight)" if label == "Q" else "R (control weight)")
+        ax.set_ylabel("rms δ (deg per m/s rms gust)")
+        ax.set_title(f"rms δ against {label}, {fixed}", fontsize=10)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        names.append(save_figure(fig, path).name)
+    return names[0], names[1]
+
+
 def deg(x: float) -> float:
     return math.degrees(x)

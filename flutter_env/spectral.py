@@ -273,3 +273,26 @@ def output_psd(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str], gus
     """One-sided PSD of each output, |H_R(iω)|² Φ_w(ω) (the paper's Figs. 7 and 10)."""
     Hr = frequency_response(ss, K, outputs, omega, modal_outputs)
     return np.abs(Hr) ** 2 * gust.psd(np.asarray(omega, dtype=float))[None, :]
+
+
+def rms_sampled(ss: StateSpace, K: np.ndarray, gust: GustSpec, dt: float) -> float:
+    """rms of δ at the sample instants for the continuous gains applied through a
+    zero-order hold at step ``dt`` (δ_k = K X_k held over the step), in the filtered gust:
+    the plant and filter are sampled exactly (:func:`flutter_env.discrete.discretize`) and
+    the stationary covariance solves P = A_d P A_dᵀ + Q_d."""
+    from flutter_env.discrete import discretize
+
+    f = gust.filter()
+    if f is None:
+        raise FlutterInputError(f"rms_sampled needs a forming filter; gust kind {gust.kind!r} has none")
+    k = gain_row(ss, K)
+    Aa, Ga, _ = augment_with_filter(ss.A, ss.H, f)
+    Ba = np.vstack([ss.B, np.zeros((Aa.shape[0] - ss.n_states, 1))])
+    d = discretize(Aa, Ba, Ga, dt)
+    Ka = np.hstack([k, np.zeros((1, Aa.shape[0] - ss.n_states))])
+    Acl = d.Phi + d.Gamma @ Ka
+    rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+    if rho >= 1:
+        raise FlutterInputError(f"the sampled loop is unstable at dt = {dt:g} s (spectral radius {rho:.6g})")
+    P = scipy.linalg.solve_discrete_lyapunov(Acl, d.Qd)
+    return float(np.sqrt(max(float((Ka @ P @ Ka.T)[0, 0]), 0.0)))
