@@ -65,3 +65,82 @@ def linear_metrics(model, K: np.ndarray, qbar: float, scale=None, ceiling: float
         out.update({"closed_loop_flutter_qbar_pa": None, "closed_loop_flutter_found": None,
                     "rms_delta_deg_per_mps": None, "rms_delta_rate_deg_s_per_mps": None, "within_allowable": False})
     return out
+
+
+OBSERVATION_OF = {"open-loop": "partial", "lqr-full": "full", "lqr-partial": "partial", "lqr-weighted": "full"}
+
+
+def _ci95(per: np.ndarray) -> list[float]:
+    """Normal-approximation 95 % interval of the mean of per-episode values."""
+    if per.size == 0:
+        return [math.nan, math.nan]
+    m = float(per.mean())
+    h = 1.96 * float(per.std(ddof=1)) / math.sqrt(per.size) if per.size > 1 else math.nan
+    return [m - h, m + h]
+
+
+def run_episodes(policy_for, env_kwargs: dict, episodes: int = 10, duration: float = 10.0, seed: int = 0,
+                 record: int = 0) -> dict:
+    """Time-domain metrics of a policy over ``episodes`` episodes of ``duration`` seconds run
+    side by side in the batched twin (episode i seeded ``seed + i``: common random numbers
+    across controllers).  ``policy_for(venv)`` returns an object with ``predict(obs,
+    deterministic=True)``.  Per-episode rms δ and δ̇ (deg, deg/s per m/s of gust intensity)
+    are taken over surviving episodes; ``record`` > 0 keeps the first episode's δ and tip
+    deflection histories (that many steps) for plots."""
+    from flutter_env.envs.sb3 import make_vec_env
+
+    n = int(episodes)
+    if n < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    kw = dict(env_kwargs)
+    dt = float(kw.get("dt", 0.002))
+    steps = int(round(float(duration) / dt))
+    if steps < 1:
+        raise ValueError(f"duration must be at least one step ({dt} s), got {duration}")
+    venv = make_vec_env(n, seed=int(seed), max_episode_steps=steps + 1, **kw)
+    obs = venv.reset()
+    policy = policy_for(venv)
+    core = venv.core
+    sigma = core.sigma if core.sigma > 0 else 1.0
+    alive = np.ones(n, dtype=bool)
+    sq = np.zeros((2, n))
+    peak = np.zeros((2, n))
+    at_limit = np.zeros(n)
+    returns = np.zeros(n)
+    counted = np.zeros(n)
+    hist = []
+    for k in range(steps):
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, rew, done, infos = venv.step(np.asarray(action, dtype=np.float32).reshape(n, 1))
+        d, r = core.delta, core.delta_rate
+        returns += np.where(alive, rew, 0.0)
+        term = done & alive
+        live = alive & ~term
+        sq += np.where(live, np.stack([d, r]) ** 2, 0.0)
+        peak = np.maximum(peak, np.where(live, np.abs(np.stack([d, r])), 0.0))
+        lim = (np.abs(d) >= core.position_limit * (1 - 1e-9))
+        if core.actuator == "limited":
+            lim |= np.abs(r) >= core.rate_limit * (1 - 1e-9)
+        at_limit += np.where(live, lim, 0.0)
+        counted += live
+        if record and k < record:
+            tip0 = float(core.z[0, :core.n_plant // 3] @ core.tip_row)
+            hist.append((float(d[0]), tip0, float(core.gust_velocity()[0])))
+        alive &= ~term
+    surv = alive
+    per = np.sqrt(sq[:, surv] / np.maximum(counted[surv], 1)) * (180 / math.pi) / sigma
+    out = {"episodes": n, "duration_s": steps * dt, "seed": int(seed), "survival_rate": float(surv.mean()),
+           "gust": core.gust, "gust_intensity_m_s": core.sigma, "actuator": core.actuator,
+           "position_limit_deg": math.degrees(core.position_limit), "rate_limit_deg_s": math.degrees(core.rate_limit),
+           "td_rms_delta_deg_per_mps": float(np.sqrt(np.mean(per[0] ** 2))) if surv.any() else None,
+           "td_rms_delta_rate_deg_s_per_mps": float(np.sqrt(np.mean(per[1] ** 2))) if surv.any() else None,
+           "td_rms_delta_deg_per_mps_ci95": _ci95(per[0]),
+           "td_rms_delta_rate_deg_s_per_mps_ci95": _ci95(per[1]),
+           "peak_delta_deg": float(np.degrees(peak[0].max())),
+           "peak_delta_rate_deg_s": float(np.degrees(peak[1].max())),
+           "limit_fraction": float(at_limit.sum() / max(counted.sum(), 1)),
+           "mean_return": float(returns.mean())}
+    if record:
+        out["history"] = {"dt": dt, "delta_rad": [h[0] for h in hist], "tip_m": [h[1] for h in hist],
+                          "w_g_m_s": [h[2] for h in hist]}
+    return out

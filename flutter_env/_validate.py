@@ -43,6 +43,22 @@ def check_positive(name: str, value: Any, unit: str = "") -> float:
     return v
 
 
+def check_nonnegative(name: str, value: Any, unit: str = "") -> float:
+    """Return ``value`` as float if finite and >= 0."""
+    v = check_finite(name, value)
+    if v < 0.0:
+        u = f" {unit}" if unit else ""
+        raise FlutterInputError(f"{name} must be >= 0{u} (valid range [0, inf)), got {_fmt(v)}")
+    return v
+
+
+def check_choice(name: str, value: Any, valid: tuple) -> Any:
+    """Return ``value`` if it is one of ``valid``."""
+    if value not in valid:
+        raise FlutterInputError(f"{name} must be one of {valid}, got {value!r}")
+    return value
+
+
 def check_range(name: str, value: Any, low: float, high: float, *, low_open: bool = False,
                 high_open: bool = False, unit: str = "") -> float:
     """Return ``value`` as float if it lies in the interval given by ``low``/``high``."""

@@ -181,13 +181,38 @@ def linear_controller(name: str, model, qbar_ratio: float):
     return design_law(name, model, qbar_ratio)
 
 
+def _env_kwargs(items: Sequence[str] | None) -> dict:
+    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as tuples, anything else as text."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise FlutterInputError(f"--env-kwarg needs NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        parts = v.split(",")
+        try:
+            vals = [float(p) for p in parts]
+            out[k] = vals[0] if len(vals) == 1 else tuple(vals)
+        except ValueError:
+            out[k] = v
+    return out
+
+
 def cmd_evaluate(args) -> int:
-    from benchmarks.metrics import linear_metrics
+    from benchmarks.metrics import OBSERVATION_OF, linear_metrics, run_episodes
 
     wing = _wing(args)
     model = wing.model(args.mach)
-    law = linear_controller(args.controller, model, check_positive("qbar-ratio", args.qbar_ratio))
-    out = {"controller": args.controller, **linear_metrics(model, law.gains, law.qbar)}
+    ratio = check_positive("qbar-ratio", args.qbar_ratio)
+    law = linear_controller(args.controller, model, 1.5)  # gains fixed at the design point
+    out = {"controller": args.controller, **linear_metrics(model, law.gains, ratio * model.flutter().qbar)}
+    out["law_design_qbar_pa"] = law.qbar
+    if args.episodes > 0:
+        kw = {"wing": wing, "mach": model.mach, "qbar_ratio": ratio, "actuator": args.actuator,
+              "gust_intensity": args.gust_intensity, "observation": OBSERVATION_OF[args.controller],
+              **_env_kwargs(args.env_kwarg)}
+        td = run_episodes(lambda venv: law.bind(venv.observation_layout(), venv.position_limit), kw,
+                          args.episodes, args.duration, args.seed)
+        out.update(td)
     _print(out, args.json)
     return 0
 
@@ -241,6 +266,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--controller", default="lqr-partial", help="open-loop | lqr-full | lqr-partial | lqr-weighted")
     sp.add_argument("--mach", type=float, default=0.9)
     sp.add_argument("--qbar-ratio", type=float, default=1.5, help="dynamic pressure / open-loop flutter q̄")
+    sp.add_argument("--episodes", type=int, default=10, help="time-domain episodes (0: frequency domain only)")
+    sp.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
+    sp.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
+    sp.add_argument("--actuator", default="limited", help="limited (default) | ideal")
+    sp.add_argument("--gust-intensity", type=float, default=1.0, help="rms gust velocity (m/s)")
+    sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="any environment argument")
     sp.set_defaults(func=cmd_evaluate)
     return p
 

@@ -85,13 +85,22 @@ def van_loan(A: np.ndarray, G: np.ndarray, dt: float, intensity: float = WHITE_N
 
 def psd_factor(P: np.ndarray) -> np.ndarray:
     """L with L Lᵀ = P for a symmetric positive semi-definite P (eigen-decomposition, so a
-    singular covariance such as noise entering few states is handled)."""
+    singular covariance such as noise entering few states is handled).  Columns are ordered
+    by decreasing size; directions with variance below 1e-14 of the largest (below double
+    precision) are zero, so that ``L[:, :rank]`` is the factor (see :func:`factor_rank`)."""
     w, V = np.linalg.eigh(0.5 * (P + P.T))
-    tol = max(float(w.max(initial=0.0)), 0.0) * 1e-12
+    order = np.argsort(w)[::-1]
+    w, V = w[order], V[:, order]
+    tol = max(float(w.max(initial=0.0)), 0.0) * 1e-14
     if w.min(initial=0.0) < -1e-8 * max(float(np.abs(w).max(initial=0.0)), 1e-300):
         raise FlutterInputError(f"covariance is not positive semi-definite (eigenvalue {w.min():.3g})")
     w = np.where(w > tol, w, 0.0)
     return V * np.sqrt(w)
+
+
+def factor_rank(L: np.ndarray) -> int:
+    """Number of non-zero columns of a :func:`psd_factor` result."""
+    return int(np.count_nonzero(np.any(L != 0.0, axis=0)))
 
 
 def discretize(A: np.ndarray, B: np.ndarray, G: np.ndarray | None, dt: float,

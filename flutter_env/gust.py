@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from flutter_env._validate import FlutterInputError, check_finite, check_positive
+from flutter_env._validate import check_choice, check_nonnegative, check_positive
 
 VON_KARMAN_SCALE = 762.0  # m, the paper's characteristic gust length
 _A = 1.339
@@ -193,14 +193,11 @@ class GustSpec:
     band: float = 600.0
 
     def __post_init__(self) -> None:
-        if self.kind not in GUST_KINDS:
-            raise FlutterInputError(f"gust kind must be one of {GUST_KINDS}, got {self.kind!r}")
+        check_choice("gust kind", self.kind, GUST_KINDS)
         check_positive("velocity", self.velocity, "m/s")
         check_positive("scale", self.scale, "m")
         check_positive("band", self.band, "rad/s")
-        s = check_finite("sigma", self.sigma)
-        if s < 0:
-            raise FlutterInputError(f"sigma must be >= 0 m/s (valid range [0, inf)), got {s:g}")
+        check_nonnegative("sigma", self.sigma, "m/s")
 
     def psd(self, omega: np.ndarray) -> np.ndarray:
         """One-sided Φ(ω), (m/s)² per rad/s."""

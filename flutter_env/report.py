@@ -90,6 +90,28 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
                          f"{e[:, n + 1].max():.1%} |")
     lines += ["", "(error: max over the k range of |fit - table| / max over all k of |table|, per element; "
               "the fit's rows are weighted toward the k range of the modes where the wing says so)", ""]
+    if wing.n_lags == 1 and wing.modal_outputs():
+        from flutter_env import paper
+        from flutter_env.lqr import activity_scale
+
+        lines += ["## Control activity against the paper's (the environment's scaled limits)", "",
+                  "The paper's allowable rms values (6.57 deg, 656.60 deg/s per m/s) and actuator limits (12 deg, "
+                  "1200 deg/s at the 1.83 m/s sizing gust) hold for the paper's wing. Scaled by the ratio of this "
+                  "wing's partial-state LQR rms per unit von Kármán gust at 1.5 × q̄_F to the paper's (4.95 deg, "
+                  "275.9 deg/s), the paper's design margins carry over; the environment's default limits and the "
+                  "benchmark's allowable values are these scaled values.", "",
+                  "| Mach | rms δ (deg/(m/s)) | rms δ̇ (deg/s/(m/s)) | scale δ | scale δ̇ | position limit (deg) | "
+                  "rate limit (deg/s) | allowable rms δ, δ̇ |", "|---|---|---|---|---|---|---|---|"]
+        card["activity_scale"] = []
+        for mach, m in models.items():
+            sc = activity_scale(m)
+            card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
+                                           "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
+            lines.append(f"| {mach:g} | {sc.rms_delta_deg:.4g} | {sc.rms_rate_deg_s:.4g} | {sc.delta:.4g} | "
+                         f"{sc.rate:.4g} | {paper.POSITION_LIMIT_DEG * sc.delta:.4g} | "
+                         f"{paper.RATE_LIMIT_DEG_S * sc.rate:.4g} | {sc.allowable_delta_deg:.4g} deg, "
+                         f"{sc.allowable_rate_deg_s:.4g} deg/s |")
+        lines.append("")
     if out is not None:
         from flutter_env.plots import plot_fit, plot_planform, plot_root_locus
 

@@ -1,0 +1,197 @@
+"""``FlutterSuppression-v0``: the gymnasium environment."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from flutter_env.envs.core import OBS_BOUND, FlutterCore
+
+
+class FlutterSuppressionEnv(gym.Env):
+    """
+    ## Description
+
+    A cantilever high-aspect-ratio wing flown above its open-loop flutter dynamic pressure
+    (default 1.5 × q̄_F, the design point of Newsom, Pototzky & Abel's optimal-control
+    study) in stochastic vertical turbulence.  One trailing-edge control surface must keep
+    the flutter mode from diverging with as little deflection δ and rate δ̇ as possible.
+
+    The wing is the project's representative wing ``newsom``: we do not have the paper's
+    structural data, so the wing is built and calibrated by the project to the paper's
+    published facts (five modes 5.92–59.30 Hz, 119 doublet-lattice boxes, flutter points at
+    Mach 0.9 and 0.7).  Its dynamics are the paper's 15-state model X = [q, q̇, q̈] (five
+    modes, doublet-lattice aerodynamics, Roger fit with one lag), sampled exactly with
+    the actuator and the gust forming filter (:mod:`flutter_env.envs.core`).
+
+    ## Action space
+
+    ``Box(-1, 1, (1,), float32)``: the commanded deflection as a fraction of the position
+    limit.  Out-of-range actions are clipped (and counted in ``info``); NaN or infinite
+    actions raise ``ValueError``.
+
+    ## Observation space
+
+    ``Box(-1e9, 1e9, (n,), float32)`` (bounds no wing short of divergence approaches), SI
+    units, modal coordinates of unit generalised mass:
+
+    | mode | entries | n |
+    |---|---|---|
+    | ``full`` | q (5), q̇ (5, 1/s), q̈ (5, 1/s²), δ (rad), δ̇ (rad/s) | 17 |
+    | ``partial`` (default) | q̇ (5), q̈ (5), δ, δ̇ — what the partial-state LQR law reads | 12 |
+    | ``sensors`` | vertical accelerations (m/s²) at ``sensors`` points, δ, δ̇ | 4 + 2 |
+
+    The true state, δ, δ̇, the gust velocity w_g, the tip deflection and the flight
+    condition are always in ``info``.
+
+    ## Rewards
+
+    ``reward="default"``: r = 1 - min(1, (z_tip/z_div)² + ½(δ/δ_max)² + ½(δ̇/δ̇_max)²) per
+    step (in [0, 1]), and -``divergence_penalty`` (default 100) on the diverging step.
+    ``reward="lqr"``: the negative LQR stage cost -(Xᵀ Q X + R δ²)/(R δ_max²) with
+    ``lqr_Q`` (default 0, the paper's first design) and ``lqr_R``, so learned and LQR laws
+    are scored on the same objective.
+
+    ## Starting state
+
+    Stationary gust filter (its first sample already has intensity σ_w), the wing at rest
+    but for a random modal displacement whose modes' tip contributions have root-sum-square
+    ``initial_tip`` (default 5 mm), δ = δ̇ = 0.
+
+    ## Episode end
+
+    Terminated when |tip deflection| exceeds ``divergence_tip`` (default 0.25 m, 11 % of
+    the 2.27 m semispan and about seven times the rms tip deflection the partial-state LQR
+    law leaves per m/s of gust) or the state stops being finite; truncated by the time
+    limit (``max_episode_steps`` = 5000, 10 s at the default step).
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |---|---|---|
+    | ``wing`` | ``"newsom"`` | a wing name or object |
+    | ``mach`` | 0.9 | value, (low, high) or list, sampled per episode |
+    | ``qbar_ratio`` | 1.5 | q̄ / open-loop flutter q̄; value, range or list |
+    | ``qbar`` | None | absolute q̄ (Pa) instead of the ratio |
+    | ``gust`` | ``"von_karman"`` | ``von_karman`` (L = ``gust_scale``), ``dryden``, ``white``, ``none`` |
+    | ``gust_intensity`` | 1.0 | σ_w, m/s |
+    | ``gust_scale`` | 762.0 | L, m |
+    | ``dt`` | 0.002 | control step, s (error if it samples the fastest root < 4 times a period) |
+    | ``actuator`` | ``"limited"`` | ``ideal`` or ``limited`` (below) |
+    | ``limits`` | ``"scaled"`` | ``scaled``, ``paper`` or (deg, deg/s) (below); ``paper`` for ``ideal`` |
+    | ``actuator_lag`` | 0.0 | first-order lag time constant, s (0: none) |
+    | ``observation`` | ``"partial"`` | ``full``, ``partial``, ``sensors`` |
+    | ``sensors`` | 4 points | (chord fraction, span fraction) of each accelerometer |
+    | ``reward`` | ``"default"`` | ``default`` or ``lqr`` |
+    | ``divergence_tip`` | 0.25 | m |
+    | ``divergence_penalty`` | 100.0 | |
+    | ``initial_tip`` | 0.005 | m |
+    | ``lqr_Q``, ``lqr_R`` | 0, 1 | weights of the ``lqr`` reward |
+    | ``render_mode`` | None | ``rgb_array`` or ``human`` |
+
+    **Actuator.**  ``ideal``: δ equals the command, held over the step (the paper's linear
+    model; no rate limit).  ``limited``: δ moves toward the command at no more than the rate
+    limit (after the optional first-order lag) and ramps linearly over the step, which the
+    plant sees exactly.  The action's range is the position limit in both; the ideal
+    actuator defaults to the paper's full 12 deg travel, which a linear law at the design
+    point never reaches.
+
+    **Why the limits are scaled.**  The paper's allowable rms values (6.57 deg and 656.60
+    deg/s per m/s, from 2 deg and 200 deg/s per ft/s) and its 1.83 m/s sizing gust put the
+    limits at 12 deg and 1200 deg/s.  Those margins mean something only where the wing's
+    control activity is the paper's; on ``newsom`` the partial-state LQR law needs 0.0973
+    deg and 7.05 deg/s rms per m/s at Mach 0.9 (the paper's 4.95 and 275.9), so the default
+    limits are the paper's × 0.0197 (position) and × 0.0256 (rate): 0.236 deg and 30.7 deg/s.
+    ``env.unwrapped.activity_scale`` gives the factors.
+
+    ``reset(options={"qbar_ratio": r, "mach": m})`` fixes the condition of one episode
+    (the fixed evaluation value under domain randomisation).
+
+    ## Version history
+
+    * v0: first release.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        kwargs.setdefault("max_steps", 2**62)  # the time limit is gymnasium's TimeLimit (max_episode_steps)
+        self.core = FlutterCore(1, **kwargs)
+        d = self.core.obs_dim
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (d,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.clipped_actions = 0
+        self._history: list[tuple[float, float]] = []
+        self._fig = None
+
+    @property
+    def activity_scale(self):
+        return self.core.activity_scale()
+
+    @property
+    def position_limit(self) -> float:
+        return self.core.position_limit
+
+    @property
+    def rate_limit(self) -> float:
+        return self.core.rate_limit
+
+    def observation_layout(self) -> list[int | None]:
+        return self.core.observation_layout()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.core.reset_one(0, self.np_random, options)
+        self.clipped_actions = 0
+        self._history = []
+        return self.core.observe1(), self.core.info(0)
+
+    def step(self, action):
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.size != 1:
+            raise ValueError(f"action must hold one value, got shape {np.shape(action)}")
+        core = self.core
+        reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(a[0])
+        self.clipped_actions += clipped
+        c = core.cond[0]
+        z = core._v[0]
+        info = {"delta": float(core.delta[0]), "delta_rate": float(core.delta_rate[0]),
+                "w_g": float(core.w_white[0]) if core.gust == "white" else float(core._Cw[0] @ z[:core.nz]),
+                "state": z[:core.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
+                "qbar_ratio": c.qbar_ratio, "action_clipped": clipped, "position_saturated": pos_sat,
+                "rate_saturated": rate_sat, "clipped_actions": self.clipped_actions}
+        if terminated:
+            info["divergence"] = ("state not finite" if not np.isfinite(tip) else
+                                  f"|tip deflection| {abs(tip):.4g} m > {core.divergence_tip:g} m")
+        if self.render_mode is not None:
+            self._history.append((tip, info["delta"]))
+            if self.render_mode == "human":
+                self.render()
+        return core.observe1(), reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from flutter_env.envs.render import draw_frame
+
+        frame = draw_frame(self.core, 0, self._history)
+        if self.render_mode == "rgb_array":
+            return frame
+        from flutter_env.envs.render import show
+
+        self._fig = show(frame, self._fig)
+        return None
+
+    def close(self):
+        if self._fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._fig)
+            self._fig = None

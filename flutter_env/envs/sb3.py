@@ -1,0 +1,76 @@
+"""The batched twin as a stable-baselines3 ``VecEnv`` (see :mod:`flutter_env.envs.vector`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from flutter_env.envs.vector import _Batch
+
+
+class FlutterVecEnv(_Batch, VecEnv):
+    """stable-baselines3 ``VecEnv`` of the environment (auto-reset, ``terminal_observation``,
+    ``TimeLimit.truncated``); wrap in ``VecMonitor`` for episode statistics."""
+
+    def __init__(self, num_envs: int = 8, seed: int | None = None, **kwargs: Any):
+        self.render_mode = None
+        self._init_batch(num_envs, kwargs)
+        VecEnv.__init__(self, num_envs, self.single_observation_space, self.single_action_space)
+        self._seed_next = seed
+        self._actions = np.zeros(num_envs)
+
+    def reset(self):
+        seed = self._seed_next if self._seed_next is not None else None
+        if seed is None and any(s is not None for s in self._seeds):
+            seed = self._seeds  # VecEnv.seed() stored per-copy seeds
+        self._seed_next = None
+        self._seeds = [None] * self.num_envs
+        obs = self._reset_all(seed)
+        self.reset_infos = [self.core.info(i) for i in range(self.num_envs)]
+        return obs
+
+    def seed(self, seed: int | None = None):
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0])
+        self._seeds = [seed + i for i in range(self.num_envs)]
+        return self._seeds
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=float).reshape(self.num_envs)
+
+    def step_wait(self):
+        obs, out, infos, final = self._step_batch(self._actions)
+        for i, o in final.items():
+            infos[i]["TimeLimit.truncated"] = bool(out["truncated"][i] and not out["terminated"][i])
+            infos[i]["terminal_observation"] = o
+        done = out["terminated"] | out["truncated"]
+        return obs, out["reward"].astype(np.float32), done, infos
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices=None):
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        return [getattr(self, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._get_indices(indices)]
+
+    def observation_layout(self):
+        return self.core.observation_layout()
+
+    @property
+    def position_limit(self) -> float:
+        return self.core.position_limit
+
+
+def make_vec_env(num_envs: int = 8, seed: int | None = None, **kwargs: Any) -> FlutterVecEnv:
+    """The stable-baselines3 ``VecEnv`` twin."""
+    return FlutterVecEnv(num_envs, seed=seed, **kwargs)
