@@ -1,5 +1,10 @@
-"""Controllers for the flutter wing: the LQR laws and learned (PPO) policies.
+"""Controllers for the flutter wing.
 
-The package is installed with the project; its laws arrive with the LQR and PPO issues.
-Physics (``flutter_env``) never imports it.
+- :mod:`agents.lqr`: the LQR baseline laws (full, partial, weighted, user Q/R; sampled
+  counterparts) as small frozen objects with stable-baselines3's ``predict``.
+- :mod:`agents.ppo`: PPO training on the batched twin, exact resume, learned policies.
+- :mod:`agents.certificate`: local stability certificate of any policy (linearisation).
+- :mod:`agents.policies`: controllers by name, the shipped PPO policies.
+
+Physics (``flutter_env``) never imports this package.
 """

@@ -14,3 +14,17 @@ def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
         fn()
         best = min(best, time.perf_counter() - t)
     return best
+
+
+def print_results(res: dict, as_json: bool, unit: str = "") -> None:
+    """Print a speed script's results as JSON or aligned lines (floats × 1e3 for ``unit='ms'``)."""
+    import json
+
+    if as_json:
+        print(json.dumps(res, indent=2))
+        return
+    for k, v in res.items():
+        if isinstance(v, float):
+            print(f"{k:<36} {v * 1e3:.2f} ms" if unit == "ms" else f"{k:<36} {v:,.1f}")
+        else:
+            print(f"{k:<36} {v}")

@@ -123,7 +123,7 @@ def run_episodes(policy_for, env_kwargs: dict, episodes: int = 10, duration: flo
             lim |= np.abs(r) >= core.rate_limit * (1 - 1e-9)
         at_limit += np.where(live, lim, 0.0)
         counted += live
-        if record and k < record:
+        if record and k < record and alive[0]:  # the first episode only, up to its end
             tip0 = float(core.z[0, :core.n_plant // 3] @ core.tip_row)
             hist.append((float(d[0]), tip0, float(core.gust_velocity()[0])))
         alive &= ~term
@@ -143,4 +143,71 @@ def run_episodes(policy_for, env_kwargs: dict, episodes: int = 10, duration: flo
     if record:
         out["history"] = {"dt": dt, "delta_rad": [h[0] for h in hist], "tip_m": [h[1] for h in hist],
                           "w_g_m_s": [h[2] for h in hist]}
+    return out
+
+
+def evaluate_controller(name: str, wing, mach: float, qbar_ratio: float, env_kwargs: dict | None = None,
+                        episodes: int = 10, duration: float = 10.0, seed: int = 0, boundary: bool = False,
+                        policy=None) -> dict:
+    """Every metric of ``flutter-bench evaluate`` for a named controller at one condition.
+
+    Linear laws are designed at 1.5 × q̄_F and keep their gains; their frequency-domain keys
+    come from Eq. 17 (continuous law, ideal actuator).  For every controller the sampled
+    loop in the environment (its actuator and step) is linearised at trim
+    (:mod:`agents.certificate`): ``closed_loop_max_abs_eig``, its continuous equivalent, the
+    flutter-mode damping, effective gains, and the linearised stationary rms.  With
+    ``episodes`` the time-domain metrics are added (:func:`run_episodes`)."""
+    from gymnasium.utils import seeding
+
+    from agents.certificate import certify, empirical_boundary, linearized_boundary, linearized_rms
+    from agents.lqr import design_law
+    from agents.policies import LINEAR, load_policy
+    from flutter_env.envs.core import FlutterCore
+
+    model = wing.model(mach)
+    qf = model.flutter().qbar
+    scale = activity_scale(model)
+    learned = name not in LINEAR
+    if learned:
+        pol = load_policy(name) if policy is None else policy
+        obs_mode = pol.observation
+        out = {"controller": name, "wing": model.wing, "mach": model.mach, "design_qbar_pa": qbar_ratio * qf,
+               "qbar_ratio": qbar_ratio, "open_loop_flutter_qbar_pa": qf,
+               "allowable_delta_deg_per_mps": scale.allowable_delta_deg,
+               "allowable_delta_rate_deg_s_per_mps": scale.allowable_rate_deg_s,
+               "paper_allowable_delta_deg_per_mps": paper.ALLOWABLE_RMS_DELTA_DEG,
+               "paper_allowable_delta_rate_deg_s_per_mps": paper.ALLOWABLE_RMS_RATE_DEG_S}
+    else:
+        law = design_law(name, model, 1.5)
+        obs_mode = OBSERVATION_OF[name]
+        out = {"controller": name, **linear_metrics(model, law.gains, qbar_ratio * qf, scale),
+               "law_design_qbar_pa": law.qbar, "lqr_gains": law.gains[0].tolist()}
+    env_kw = {"wing": wing, "mach": model.mach, "qbar_ratio": qbar_ratio, "observation": obs_mode,
+              **(env_kwargs or {})}
+    core = FlutterCore(1, **env_kw)
+    core.reset_one(0, seeding.np_random(0)[0], None)
+
+    def policy_for(venv):
+        return pol if learned else law.bind(venv.observation_layout(), venv.position_limit)
+
+    bound = policy_for(core)
+    cert = certify(bound, core)
+    cd = cert.as_dict()
+    if learned:
+        out.update(cd)
+        # the effective gains beside the LQR laws' (rad per unit of q, q̇, q̈)
+        for nm in ("lqr-full", "lqr-partial"):
+            out[f"{nm}_gains"] = design_law(nm, model, 1.5).gains[0].tolist()
+    else:
+        out["closed_loop_max_abs_eig"] = cd["closed_loop_max_abs_eig"]
+        out["sampled_closed_loop_max_real"] = cd["closed_loop_max_real"]
+        out["sampled_flutter_mode_damping"] = cd["flutter_mode_damping"]
+        out["effective_gains_plant"] = cd["effective_gains_plant"]
+    out.update(linearized_rms(core, core.cond[0], cert))
+    if episodes:
+        out.update(run_episodes(policy_for, env_kw, episodes, duration, seed))
+    if boundary:
+        base_kw = {k: v for k, v in env_kw.items() if k != "qbar_ratio"}
+        out["empirical_flutter_qbar_ratio"] = empirical_boundary(policy_for, base_kw)
+        out["linearized_flutter_qbar_ratio"] = linearized_boundary(bound, core, model.mach)
     return out

@@ -10,13 +10,12 @@ Lyapunov solve, a frequency response over 2000 frequencies, and the von Kármán
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 import scipy.linalg
 
-from benchmarks._timing import best_of
+from benchmarks._timing import best_of, print_results
 
 
 def _best(fn, repeat: int = 20) -> float:
@@ -50,12 +49,7 @@ def main() -> None:
     }
     res["goal_rms_s"] = 0.020
     res["meets_goal"] = res["rms_eq17_s"] <= 0.020 and res["rms_lyapunov_band_s"] <= 0.020
-    if args.json:
-        print(json.dumps(res, indent=2))
-    else:
-        for k, v in res.items():
-            print(f"{k:<28} {v * 1e3:.2f} ms" if isinstance(v, float) else f"{k:<28} {v}")
-
+    print_results(res, args.json, "ms")
 
 if __name__ == "__main__":
     main()

@@ -198,22 +198,60 @@ def _env_kwargs(items: Sequence[str] | None) -> dict:
 
 
 def cmd_evaluate(args) -> int:
-    from benchmarks.metrics import OBSERVATION_OF, linear_metrics, run_episodes
+    from agents.policies import check_controller, is_learned
+    from benchmarks.metrics import evaluate_controller
 
+    name = check_controller(args.controller)
     wing = _wing(args)
-    model = wing.model(args.mach)
     ratio = check_positive("qbar-ratio", args.qbar_ratio)
-    law = linear_controller(args.controller, model, 1.5)  # gains fixed at the design point
-    out = {"controller": args.controller, **linear_metrics(model, law.gains, ratio * model.flutter().qbar)}
-    out["law_design_qbar_pa"] = law.qbar
-    if args.episodes > 0:
-        kw = {"wing": wing, "mach": model.mach, "qbar_ratio": ratio, "actuator": args.actuator,
-              "gust_intensity": args.gust_intensity, "observation": OBSERVATION_OF[args.controller],
-              **_env_kwargs(args.env_kwarg)}
-        td = run_episodes(lambda venv: law.bind(venv.observation_layout(), venv.position_limit), kw,
-                          args.episodes, args.duration, args.seed)
-        out.update(td)
+    env_kw = {"actuator": args.actuator, "gust_intensity": args.gust_intensity, **_env_kwargs(args.env_kwarg)}
+    if args.episodes < (1 if is_learned(name) else 0):
+        raise FlutterInputError(f"--episodes must be >= 1 for a learned policy, got {args.episodes}")
+    out = evaluate_controller(name, wing, args.mach, ratio, env_kw, args.episodes, args.duration, args.seed,
+                              boundary=args.boundary)
     _print(out, args.json)
+    return 0
+
+
+def cmd_train(args) -> int:
+    from agents.ppo import train
+
+    env_kw = _env_kwargs(args.env_kwarg)
+    if args.wing != "newsom" or args.set:
+        raise FlutterInputError("train uses the environment's wing argument: pass --env-kwarg wing=NAME")
+    summary = train(obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
+                    out=args.out or f"runs/ppo-{args.obs}-seed{args.seed}", resume=args.resume, env_kwargs=env_kw,
+                    eval_every=args.eval_every, eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
+                    checkpoint_every=args.checkpoint_every, progress=not args.no_progress)
+    _print(summary, args.json)
+    return 0
+
+
+def _floats(text: str | None, name: str) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise FlutterInputError(f"--{name} needs comma-separated numbers, got {text!r}") from None
+
+
+def cmd_run(args) -> int:
+    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, default_jobs, run_suite
+
+    ctrls = tuple(args.controllers.split(",")) if args.controllers else DEFAULT_CONTROLLERS
+    ctrls = ctrls + tuple(args.add or ())
+    over = {k: v for k, v in {"controllers": ctrls, "machs": _floats(args.machs, "machs"),
+                              "ratios": _floats(args.ratios, "ratios"), "gusts": _floats(args.gusts, "gusts"),
+                              "actuator": args.actuator, "episodes": args.episodes, "duration": args.duration,
+                              "seed": args.seed}.items() if v is not None}
+    grid = Grid.quick(**over) if args.quick else Grid(**over)
+    res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress)
+    if args.json:
+        _print({k: res[k] for k in ("rows", "boundaries")}, True)
+    else:
+        print(res["headline"])
+        print(f"\nwrote {args.out}/results.json, results.csv, report.md")
     return 0
 
 
@@ -263,7 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("evaluate", help="metrics of a control law at a condition")
     wing_args(sp)
-    sp.add_argument("--controller", default="lqr-partial", help="open-loop | lqr-full | lqr-partial | lqr-weighted")
+    sp.add_argument("--controller", default="lqr-partial",
+                    help="open-loop | lqr-full | lqr-partial | lqr-weighted | ppo-partial | ppo-full | ppo:PATH")
     sp.add_argument("--mach", type=float, default=0.9)
     sp.add_argument("--qbar-ratio", type=float, default=1.5, help="dynamic pressure / open-loop flutter q̄")
     sp.add_argument("--episodes", type=int, default=10, help="time-domain episodes (0: frequency domain only)")
@@ -272,7 +311,43 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--actuator", default="limited", help="limited (default) | ideal")
     sp.add_argument("--gust-intensity", type=float, default=1.0, help="rms gust velocity (m/s)")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="any environment argument")
+    sp.add_argument("--boundary", action="store_true",
+                    help="also find the empirical closed-loop flutter boundary (bisection in q̄ ratio)")
     sp.set_defaults(func=cmd_evaluate)
+
+    sp = sub.add_parser("train", help="train a PPO agent on the batched twin")
+    wing_args(sp)
+    sp.add_argument("--obs", default="partial", choices=["full", "partial", "sensors"])
+    sp.add_argument("--timesteps", type=int, default=None, help="default: the config's n_timesteps")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--n-envs", type=int, default=None, help="default: the config's n_envs")
+    sp.add_argument("--config", default=None, help="rl-zoo YAML (default agents/hyperparams/ppo.yml)")
+    sp.add_argument("--out", default=None, help="run folder (default runs/ppo-OBS-seedS)")
+    sp.add_argument("--resume", default=None, help="run folder to continue from its checkpoint")
+    sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="environment argument, e.g. mach=0.7")
+    sp.add_argument("--eval-every", type=int, default=200_000, help="steps between evaluations")
+    sp.add_argument("--eval-episodes", type=int, default=16, help="episodes of each evaluation (fixed seeds)")
+    sp.add_argument("--eval-duration", type=float, default=20.0, help="length of an evaluation episode (s)")
+    sp.add_argument("--checkpoint-every", type=int, default=200_000, help="steps between checkpoints")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=cmd_train)
+
+    sp = sub.add_parser("run", help="the benchmark suite: every controller across the envelope, one report")
+    sp.add_argument("--out", default="out/bench", help="folder for results.json, results.csv, report.md")
+    sp.add_argument("--quick", action="store_true", help="reduced grid that still covers every controller")
+    sp.add_argument("--jobs", type=int, default=None, help="local processes (default: up to 2)")
+    sp.add_argument("--controllers", default=None, help="comma-separated (default: the six baselines)")
+    sp.add_argument("--add", action="append", metavar="ppo:PATH", help="add a learned controller")
+    sp.add_argument("--machs", default=None, help="e.g. 0.7,0.9")
+    sp.add_argument("--ratios", default=None, help="q̄ ratios, e.g. 0.8,1,1.25,1.5,1.75,2")
+    sp.add_argument("--gusts", default=None, help="rms gust intensities (m/s), e.g. 1,1.83")
+    sp.add_argument("--actuator", default=None, choices=["limited", "ideal"])
+    sp.add_argument("--episodes", type=int, default=None)
+    sp.add_argument("--duration", type=float, default=None, help="episode length (s)")
+    sp.add_argument("--seed", type=int, default=None)
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=cmd_run)
     return p
 
 

@@ -21,7 +21,7 @@ environment, and N copies reproduce N single environments seeded alike.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -63,6 +63,9 @@ class Condition:
     stationary: np.ndarray  # factor of the filter's stationary covariance, embedded in z
     C_w: np.ndarray  # w_g = C_w z (filtered gusts)
     open_loop_eigenvalues: np.ndarray
+    key: tuple[float, float] = (0.0, 0.0)  # (mach, q) as passed to FlutterCore.condition
+    release: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # q̈₀ = release @ q₀
+    static_gust: np.ndarray = field(default_factory=lambda: np.zeros(0))  # X* = static_gust w_g (A X* + H w_g = 0)
 
 
 def _parse_choice(name: str, value: Any, check) -> tuple[str, Any]:
@@ -90,7 +93,7 @@ class FlutterCore:
                  limits: str | tuple[float, float] | None = None, actuator_lag: float = 0.0,
                  observation: str = "partial", sensors: Sequence[tuple[float, float]] | None = None,
                  reward: str = "default", divergence_tip: float = 0.25, divergence_penalty: float = 100.0,
-                 initial_tip: float = 0.005, lqr_Q: np.ndarray | None = None, lqr_R: float = 1.0,
+                 initial_tip: float | None = None, lqr_Q: np.ndarray | None = None, lqr_R: float = 1.0,
                  max_steps: int = 5000):
         from flutter_env.wings import get_wing
 
@@ -115,7 +118,9 @@ class FlutterCore:
         self.reward_kind = check_choice("reward", reward, REWARDS)
         self.divergence_tip = check_positive("divergence_tip", divergence_tip, "m")
         self.divergence_penalty = check_finite("divergence_penalty", divergence_penalty)
-        self.initial_tip = check_finite("initial_tip", initial_tip)
+        if initial_tip is None:  # the gust excites the wing from the first step; without one, a release
+            initial_tip = 0.005 if (self.gust == "none" or self.sigma == 0) else 0.0
+        self.initial_tip = check_nonnegative("initial_tip", initial_tip, "m")
         self.max_steps = int(max_steps)
         self._models: dict[float, Any] = {}
         self._conditions: dict[tuple[float, float], Condition] = {}
@@ -277,7 +282,9 @@ class FlutterCore:
         c = Condition(mach=float(mach), qbar=qbar, qbar_ratio=qbar / qf, velocity=ss.velocity, density=ss.density,
                       Phi=Phi, Gamma=Gam[:, 0], Gamma_r=Gr[:, 0],
                       Gamma_w=Gw[:, 0] if self.gust == "white" else np.zeros_like(Gw[:, 0]), L=L, stationary=S, C_w=Cw,
-                      open_loop_eigenvalues=np.linalg.eigvals(ss.A))
+                      open_loop_eigenvalues=np.linalg.eigvals(ss.A), key=key,
+                      release=-np.linalg.solve(ss.A[2 * ss.n:, 2 * ss.n:], ss.A[2 * ss.n:, :ss.n]),
+                      static_gust=-np.linalg.solve(ss.A, ss.H[:, 0]))
         self._conditions[key] = c
         return c
 
@@ -304,24 +311,37 @@ class FlutterCore:
     def reset_one(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         c = self._draw_condition(rng, options)
         self.rngs[i] = rng
-        self.cond[i] = c
         N = self.n_plant
         n_modes = N // 3
         z = c.stationary @ rng.standard_normal(self.nz)
         # initial modal displacement: random, scaled so that the modes' tip contributions
         # have root-sum-square initial_tip (no mode contributes more than initial_tip)
+        # released at rest: q̇ = 0 and q̈ = -A_22⁻¹ A_20 q, so that q⃛ = 0 (no jerk from an
+        # aerodynamic lag state out of step with the deflection)
         q0 = rng.standard_normal(n_modes)
         rss = float(np.sqrt(np.sum((self.tip_row * q0) ** 2)))
-        z[:n_modes] = q0 * (self.initial_tip / rss) if rss > 1e-12 and self.initial_tip else 0.0
+        q0 = q0 * (self.initial_tip / rss) if rss > 1e-12 and self.initial_tip else np.zeros(n_modes)
+        # the wing in static equilibrium under the first gust sample (A X* + H w_g = 0): the
+        # gust field is stationary and mostly slow, so the wing starts in its quasi-static
+        # response instead of meeting a sharp-edged gust of the first sample's size
+        if c.C_w.any():
+            z[:N] = c.static_gust * float(c.C_w @ z)
+        z[:n_modes] += q0
+        z[2 * n_modes:3 * n_modes] += c.release @ q0
         self._v[i, :self.nz] = z
         self.delta[i] = 0.0
         self.delta_rate[i] = 0.0
         self.w_white[i] = 0.0
         self.steps[i] = 0
         self._refill(i)
+        self.set_condition(i, c)
+
+    def set_condition(self, i: int, c: Condition) -> None:
+        """Install the sampled matrices of condition ``c`` for copy ``i``."""
         if factor_rank(c.L) > self.nr:
             raise FlutterInputError(f"the noise of Mach {c.mach:g}, q̄ ratio {c.qbar_ratio:.4g} needs "
                                     f"{factor_rank(c.L)} directions, more than the {self.nr} sized at construction")
+        self.cond[i] = c
         W = np.hstack([c.Phi, c.Gamma[:, None], c.Gamma_r[:, None], c.Gamma_w[:, None], c.L[:, :self.nr]])
         self._WT[i, :, :self.nz] = W.T
         self._WT[i, :, self.nz] = self.tip_row @ W[:self.n_plant // 3]

@@ -57,9 +57,15 @@ class FlutterSuppressionEnv(gym.Env):
 
     ## Starting state
 
-    Stationary gust filter (its first sample already has intensity σ_w), the wing at rest
-    but for a random modal displacement whose modes' tip contributions have root-sum-square
-    ``initial_tip`` (default 5 mm), δ = δ̇ = 0.
+    Stationary gust filter (its first sample already has intensity σ_w) and the wing in
+    static equilibrium under the first gust sample (A X* + H w_g = 0: q deflected, q̇ = q̈ =
+    0; the gust is mostly slow, so this is its quasi-static response, and the wing does not
+    meet a sharp-edged gust of the first sample's size), δ = δ̇ = 0.  With ``initial_tip`` > 0
+    (the default 5 mm when there is no gust) the wing is released from a random modal
+    displacement whose modes' tip contributions have root-sum-square ``initial_tip``, with
+    q̇ = 0 and the accelerations of a released wing (q̈ = -A₂₂⁻¹ A₂₀ q, the aerodynamic lag
+    in step with the deflection).  Aeroelastic coupling makes the tip swing further than
+    ``initial_tip``: released twist bends the wing.
 
     ## Episode end
 
@@ -88,7 +94,7 @@ class FlutterSuppressionEnv(gym.Env):
     | ``reward`` | ``"default"`` | ``default`` or ``lqr`` |
     | ``divergence_tip`` | 0.25 | m |
     | ``divergence_penalty`` | 100.0 | |
-    | ``initial_tip`` | 0.005 | m |
+    | ``initial_tip`` | None | m; None: 0 with a gust, 0.005 without |
     | ``lqr_Q``, ``lqr_R`` | 0, 1 | weights of the ``lqr`` reward |
     | ``render_mode`` | None | ``rgb_array`` or ``human`` |
 

@@ -1,0 +1,45 @@
+# PPO hyperparameters for FlutterSuppression-v0 with observation="full" (the shipped
+# ppo-full), in rl-baselines3-zoo's format.  Identical to ppo.yml but for gamma = 0.995:
+# with the full state the agent also feeds back the modal displacements, whose gust-driven
+# excursions saturate the surface in strong gusts; the longer horizon (about 200 steps,
+# 0.4 s) lets it weigh that against divergence.  Of three full-state runs (gamma 0.99 at
+# 1 m/s, gamma 0.99 at 1.4 m/s, gamma 0.995 at 1 m/s) this one survived 100 % on separate
+# selection seeds (README): as well as the 1.4 m/s run, with lower rms δ and δ̇.
+#
+# The partial-state agent's file, ppo.yml, explains the other choices:
+#
+#   python -m rl_zoo3.train --algo ppo --env FlutterSuppression-v0 --gym-packages flutter_env \
+#       --conf-file agents/hyperparams/ppo.yml
+#
+# trains with them (rl-zoo steps a DummyVecEnv of single environments; `flutter-bench train`
+# reads the same entry and steps the batched twin: 12.6 k against 10.1 k steps/s measured by
+# `python -m benchmarks.speed_train`, PPO's own updates being most of the time).  Add
+# `--env-kwargs observation:"'full'"` for the full-state agent.
+#
+# Why these values:
+# - log_std_init -1.5 (initial action noise std 0.22 of the position limit): a working law uses
+#   about 0.4 of the scaled position limit rms at 1 m/s of gust (the partial-state LQR law:
+#   0.097 deg of 0.236 deg), so the noise explores around what a stabilising law commands
+#   instead of banging the surface from stop to stop, which is what PPO's default std of 1
+#   (log_std 0) does; a too-wide initial noise was found to halve the performance of learned
+#   flutter laws (REFERENCE.md section 7).
+# - normalize: the observations span 1e-4 (q̇) to 1e3 (q̈, 1/s²); VecNormalize puts them on
+#   one scale (statistics saved with the model and frozen at evaluation).
+# - linear learning-rate decay: late updates refine the nearly linear law instead of
+#   shaking it; n_steps x n_envs = 4096 samples an update.
+FlutterSuppression-v0:
+  n_envs: 16
+  n_timesteps: !!float 6e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"

@@ -1,0 +1,164 @@
+"""The benchmark report: headline table, report.md and its figures (from results.json only)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from flutter_env.report import write_text
+
+
+def _fmt(x, spec: str = ".4g") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    return f"{x:{spec}}"
+
+
+def design_rows(results: dict) -> tuple[list[dict], dict]:
+    """Rows at the design condition (Mach 0.9, 1.5 q̄_F, the first gust intensity), or the
+    nearest the grid has."""
+    g = results["grid"]
+    mach = 0.9 if 0.9 in g["machs"] else g["machs"][0]
+    ratio = min(g["ratios"], key=lambda r: abs(r - 1.5))
+    gust = g["gusts"][0]
+    rows = [r for r in results["rows"] if r["mach"] == mach and r["qbar_ratio"] == ratio and r["gust_m_s"] == gust]
+    return rows, {"mach": mach, "qbar_ratio": ratio, "gust": gust}
+
+
+def headline(results: dict) -> str:
+    rows, cond = design_rows(results)
+    lines = [f"Design condition: Mach {cond['mach']}, q̄ = {cond['qbar_ratio']} × q̄_F, von Kármán σ_w = "
+             f"{cond['gust']} m/s, {results['grid']['actuator']} actuator, {results['grid']['episodes']} episodes × "
+             f"{results['grid']['duration']:g} s (common gust records)", "",
+             "| controller | survival | rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | freq.-domain rms δ | "
+             "within allowable | at a limit | closed-loop flutter q̄/q̄_F | max abs μ |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ci = f"[{_fmt(r['td_rms_delta_ci_low'])}, {_fmt(r['td_rms_delta_ci_high'])}]"
+        fl = _fmt(r["cl_flutter_qbar_ratio"], ".3g") if r["cl_flutter_found"] else (
+            f"> {_fmt(r['cl_flutter_ceiling_ratio'], '.3g')} (ceiling)" if r["cl_flutter_found"] is False else "–")
+        lines.append(f"| {r['controller']} | {r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} {ci} | "
+                     f"{_fmt(r['td_rms_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
+                     f"{_fmt(r['within_allowable'])} | {_fmt(r['limit_fraction'], '.2%')} | {fl} | "
+                     f"{_fmt(r['closed_loop_max_abs_eig'], '.5f')} |")
+    if rows:
+        a = rows[0]
+        lines += ["", f"Paper-equivalent allowable rms: δ {a['allowable_delta_deg_per_mps']:.4g} deg/(m/s), "
+                      f"δ̇ {a['allowable_rate_deg_s_per_mps']:.4g} deg/s/(m/s) (the paper's 6.57 deg and 656.60 deg/s "
+                      "scaled by the wing's control activity)."]
+    return "\n".join(lines)
+
+
+def _plots(results: dict, out: Path) -> list[str]:
+    from flutter_env.plots import _plt, save_figure
+
+    plt = _plt()
+    g = results["grid"]
+    names = []
+    ctrls = g["controllers"]
+    gust = g["gusts"][0]
+    for mach in g["machs"]:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.6, 7.0), sharex=True)
+        for i, c in enumerate(ctrls):
+            rs = sorted((r for r in results["rows"] if r["controller"] == c and r["mach"] == mach and
+                         r["gust_m_s"] == gust), key=lambda r: r["qbar_ratio"])
+            x = [r["qbar_ratio"] for r in rs]
+            a1.plot(x, [r["td_rms_delta_deg_per_mps"] if r["td_rms_delta_deg_per_mps"] is not None else np.nan
+                        for r in rs], "o-", color=f"C{i}", label=c)
+            a2.plot(x, [r["survival_rate"] for r in rs], "o-", color=f"C{i}", label=c)
+        if results["rows"]:
+            a1.axhline(results["rows"][0]["allowable_delta_deg_per_mps"], color="r", ls="--", lw=0.8,
+                       label="allowable (paper-equivalent)")
+        a1.set_ylabel("rms δ (deg per m/s)")
+        a1.set_title(f"Mach {mach}, σ_w = {gust} m/s, {g['actuator']} actuator", fontsize=10)
+        a1.legend(fontsize=7)
+        a1.grid(alpha=0.3)
+        a2.set_ylabel("survival rate")
+        a2.set_xlabel("q̄ / open-loop flutter q̄")
+        a2.set_ylim(-0.05, 1.05)
+        a2.grid(alpha=0.3)
+        names.append(save_figure(fig, out / f"rms_survival_M{mach:g}.png").name)
+    hist = results["histories"]
+    if hist:
+        from scipy.signal import welch
+
+        fig, axes = plt.subplots(len(hist), 1, figsize=(7.0, 1.6 * len(hist) + 0.8), sharex=True, squeeze=False)
+        fig2, (p1, p2) = plt.subplots(2, 1, figsize=(6.6, 6.6), sharex=True)
+        for i, (c, h) in enumerate(hist.items()):
+            H = h["history"]
+            t = np.arange(len(H["delta_rad"])) * H["dt"]
+            d = np.degrees(np.asarray(H["delta_rad"]))
+            ax = axes[i, 0]
+            ax.plot(t, d, color=f"C{i}", lw=0.7)
+            ax.set_ylabel("δ (deg)", fontsize=7)
+            ax2 = ax.twinx()
+            ax2.plot(t, 1e3 * np.asarray(H["tip_m"]), color="0.5", lw=0.5)
+            ax2.set_ylabel("tip (mm)", fontsize=7, color="0.4")
+            ax.set_title(f"{c}{'' if h['survived'] else ' (diverged)'}", fontsize=8, loc="left")
+            if len(d) > 512 and np.std(d) > 0:  # the open loop commands nothing
+                fs = 1.0 / H["dt"]
+                f, P = welch(d, fs=fs, nperseg=1024)
+                fr, Pr = welch(np.diff(d) * fs, fs=fs, nperseg=1024)
+                om = 2 * math.pi * f
+                p1.semilogy(om, P / (2 * math.pi), color=f"C{i}", label=c)
+                p2.semilogy(2 * math.pi * fr, Pr / (2 * math.pi), color=f"C{i}", label=c)
+        axes[-1, 0].set_xlabel("time (s)")
+        fig.suptitle("Every law on the same gust record (design condition)", fontsize=10)
+        names.append(save_figure(fig, out / "time_histories.png").name)
+        p1.set_ylabel("δ PSD (deg² per rad/s)")
+        p2.set_ylabel("δ̇ PSD ((deg/s)² per rad/s)")
+        p2.set_xlabel("ω (rad/s)")
+        p1.set_xlim(0, 600)
+        p1.legend(fontsize=7)
+        p1.set_title("δ and δ̇ PSDs (Welch, 10 s record, design condition)", fontsize=10)
+        for a in (p1, p2):
+            a.grid(alpha=0.3, which="both")
+        names.append(save_figure(fig2, out / "psd.png").name)
+        fig3, ax = plt.subplots(figsize=(6.4, 5.0))
+        for i, (c, h) in enumerate(hist.items()):
+            e = np.array(h["continuous_equivalent_eigenvalues"])
+            if e.size:
+                sel = (e[:, 1] >= 0) & (e[:, 0] > -150)
+                ax.scatter(e[sel, 0], e[sel, 1], s=14, color=f"C{i}", label=c, marker="ox+sdv"[i % 6])
+        ax.axvline(0, color="r", lw=0.8)
+        ax.set_xlabel("real part (1/s)")
+        ax.set_ylabel("imaginary part (rad/s)")
+        ax.set_title("Closed-loop eigenvalues, linearised sampled loops (s = ln μ / dt)", fontsize=10)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        names.append(save_figure(fig3, out / "eigenvalues.png").name)
+    return names
+
+
+def write_report(results: dict, out: str | Path) -> str:
+    """Write report.md (and figures); return the headline table (also printed by the CLI)."""
+    out = Path(out)
+    head = headline(results)
+    figs = _plots(results, out)
+    g = results["grid"]
+    lines = ["# flutter_env benchmark", "",
+             "The wing is `newsom`, a representative wing built and calibrated by the project to the paper's "
+             "published facts (the paper's structural data are not available).", "",
+             "## Headline", "", head, "",
+             "## Boundaries (closed-loop flutter q̄ / q̄_F)", "",
+             "| controller | Mach | ratio | found | ceiling | linearised | method |", "|---|---|---|---|---|---|---|"]
+    for b in results["boundaries"]:
+        lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('cl_flutter_qbar_ratio'), '.3g')} | "
+                     f"{_fmt(b.get('cl_flutter_found'))} | {_fmt(b.get('cl_flutter_ceiling_ratio'), '.3g')} | "
+                     f"{_fmt(b.get('cl_flutter_linearized_ratio'), '.3g')} | {b.get('method', '')} |")
+    lines += ["", "## Every cell", "", "| controller | Mach | q̄/q̄_F | σ_w | survival | rms δ | rms δ̇ | fd rms δ | "
+              "within allowable |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in results["rows"]:
+        lines.append(f"| {r['controller']} | {r['mach']} | {r['qbar_ratio']} | {r['gust_m_s']} | "
+                     f"{r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} | "
+                     f"{_fmt(r['td_rms_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
+                     f"{_fmt(r['within_allowable'])} |")
+    lines += ["", f"Grid: controllers {', '.join(g['controllers'])}; Mach {g['machs']}; q̄ ratios {g['ratios']}; "
+              f"gusts {g['gusts']} m/s; seed {g['seed']}. Schema of results.csv: `results.json` → `columns`.", "",
+              "## Figures", ""] + [f"![{n}]({n})" for n in figs]
+    write_text(out / "report.md", "\n".join(lines) + "\n")
+    return head

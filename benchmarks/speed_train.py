@@ -1,0 +1,61 @@
+"""PPO training throughput on 2 cores: the batched twin against a DummyVecEnv of single
+environments, same hyperparameters (agents/hyperparams/ppo.yml), same number of copies.
+
+    python -m benchmarks.speed_train [--json] [--steps N]
+
+The wall time of the shipped runs is in each policy's config.json (``wall_s``) and in the
+README.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from benchmarks._timing import print_results
+
+
+def _rate(make_env, steps: int, hp: dict) -> float:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.ppo import _ZOO_ONLY, _schedule
+
+    torch.set_num_threads(1)
+    vn = VecNormalize(VecMonitor(make_env()), gamma=hp.get("gamma", 0.99), **hp["normalize"])
+    kw = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
+    kw["learning_rate"] = _schedule(kw.get("learning_rate", 3e-4))
+    model = PPO(hp.get("policy", "MlpPolicy"), vn, seed=0, device="cpu", policy_kwargs=hp["policy_kwargs"], **kw)
+    model.learn(hp["n_steps"] * vn.num_envs)  # warm
+    t = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - t)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--steps", type=int, default=65536)
+    args = ap.parse_args()
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import flutter_env  # noqa: F401
+    from agents.ppo import load_hyperparams
+    from flutter_env.envs.sb3 import make_vec_env
+
+    hp = load_hyperparams()
+    n = int(hp["n_envs"])
+    res = {"n_envs": n,
+           "batched_twin_steps_per_s": _rate(lambda: make_vec_env(n, seed=0), args.steps, hp),
+           "dummy_vec_env_steps_per_s": _rate(
+               lambda: DummyVecEnv([lambda: gym.make("FlutterSuppression-v0") for _ in range(n)]), args.steps, hp)}
+    res["speedup"] = res["batched_twin_steps_per_s"] / res["dummy_vec_env_steps_per_s"]
+    print_results(res, args.json, "")
+
+if __name__ == "__main__":
+    np.seterr(all="warn")
+    main()

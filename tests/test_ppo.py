@@ -1,0 +1,137 @@
+"""PPO training, exact resume, learned-policy certificate (the PPO issue)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agents.certificate import certify, finite_difference_jacobian, observation_jacobian
+from agents.policies import SHIPPED, load_policy
+from agents.ppo import load_learned, train
+
+# constant learning rate: with rl-zoo's linear decay the last update has rate 0 and could not
+# show a resume that went wrong
+TINY = """
+FlutterSuppression-v0:
+  n_envs: 4
+  n_timesteps: 3072
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 2
+  gamma: 0.99
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(net_arch=[16, 16], log_std_init=-1.5)"
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ppo")
+    cfg = root / "tiny.yml"
+    cfg.write_text(TINY)
+    kw = dict(obs="partial", seed=3, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4,
+              checkpoint_every=1024, progress=False)
+    full = train(out=root / "full", **kw)
+    part = train(out=root / "part", _stop_at=2048, **kw)
+    resumed = train(resume=root / "part", progress=False)
+    return root, full, part, resumed
+
+
+def test_short_run_checkpoints_and_writes_every_file(tiny_runs):
+    root, full, part, _ = tiny_runs
+    assert full["timesteps"] == 3072 and not full["interrupted"]
+    assert part["interrupted"] and part["timesteps"] >= 2048
+    for sub in ("checkpoint/model.zip", "checkpoint/state.pkl", "checkpoint/normalization.json", "best/model.zip",
+                "final/model.zip", "final/normalization.json", "config.json", "evaluations.jsonl"):
+        assert (root / "full" / sub).is_file(), sub
+    rows = [json.loads(line) for line in (root / "full" / "evaluations.jsonl").read_text().splitlines()]
+    assert rows and {"survival_rate", "td_rms_delta_deg_per_mps"} <= set(rows[0])
+
+
+def test_resume_matches_uninterrupted_run(tiny_runs):
+    # Reference: the uninterrupted run with the same seed; the checkpoint holds the whole
+    # training state at a rollout boundary, so the parameters agree bit for bit
+    root, _, _, resumed = tiny_runs
+    assert resumed["timesteps"] == 3072
+    a = load_learned(root / "full" / "final")
+    b = load_learned(root / "part" / "final")
+    for (ka, va), (kb, vb) in zip(a.model.policy.state_dict().items(), b.model.policy.state_dict().items()):
+        assert ka == kb
+        np.testing.assert_array_equal(va.numpy(), vb.numpy())
+    np.testing.assert_array_equal(a.obs_mean, b.obs_mean)
+
+
+def test_reload_predicts_identically(tiny_runs):
+    root, *_ = tiny_runs
+    p1 = load_learned(root / "full" / "final")
+    p2 = load_learned(root / "full")  # a run folder resolves to best/
+    p3 = load_learned(root / "full" / "final")
+    obs = np.random.default_rng(0).normal(size=(5, 12)).astype(np.float32) * 0.01
+    np.testing.assert_array_equal(p1.predict(obs)[0], p3.predict(obs)[0])
+    assert p2.predict(obs)[0].shape == (5, 1)
+
+
+def test_jacobian_autograd_equals_finite_difference(tiny_runs):
+    root, *_ = tiny_runs
+    pol = load_learned(root / "full" / "final")
+    o = np.zeros(12)
+    J = observation_jacobian(pol, o)
+    import torch
+
+    def f(ob):
+        with torch.no_grad():
+            return float(pol.mean_action(torch.as_tensor(ob[None, :], dtype=torch.float64).float())[0, 0])
+
+    step = np.sqrt(pol.obs_var + pol.epsilon) * 1e-2
+    np.testing.assert_allclose(J, finite_difference_jacobian(f, o, step), rtol=2e-2, atol=1e-6 * np.abs(J).max())
+
+
+def test_jacobian_of_exactly_linear_policy_is_its_gain():
+    # Reference: for a = W o the effective gain is W, and the certificate's loop is Φ + Γ K
+    import torch
+
+    from agents.lqr import design_law
+    from flutter_env.envs.sb3 import make_vec_env
+
+    venv = make_vec_env(1, seed=0, actuator="ideal", observation="partial")
+    venv.reset()
+    law = design_law("lqr-partial", venv.core.model(0.9))
+    bound = law.bind(venv.observation_layout(), venv.position_limit)
+    W = np.zeros(12)
+    W[:10] = law.gains[0, 5:] / venv.position_limit
+
+    class Linear:
+        def mean_action(self, x):
+            return x @ torch.as_tensor(W, dtype=torch.float32)[:, None]
+
+    np.testing.assert_allclose(observation_jacobian(Linear(), np.zeros(12)), W, rtol=1e-6)
+    c_lin, c_law = certify(Linear(), venv.core), certify(bound, venv.core)
+    np.testing.assert_allclose(c_lin.gains_plant, law.gains[0], rtol=1e-5, atol=1e-12)
+    assert c_lin.max_abs_eig == pytest.approx(c_law.max_abs_eig, rel=1e-6)
+    z = design_law("lqr-partial", venv.core.model(0.9), dt=venv.core.dt)
+    assert c_law.max_abs_eig == pytest.approx(np.abs(z.eigenvalues).max(), rel=1e-8)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_policy_loads_and_survives_short_episode(name):
+    from benchmarks.metrics import run_episodes
+
+    pol = load_policy(name)
+    res = run_episodes(lambda venv: pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
+    assert res["survival_rate"] == 1.0
+
+
+def test_evaluate_learned_policy_keys(capsys):
+    from flutter_env.cli import main
+
+    assert main(["evaluate", "--controller", "ppo-partial", "--episodes", "2", "--duration", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("closed_loop_max_abs_eig", "closed_loop_max_real", "flutter_mode_damping", "effective_gains_plant",
+                "lqr-partial_gains", "lin_rms_delta_deg_per_mps", "survival_rate", "td_rms_delta_deg_per_mps"):
+        assert key in out
+    assert out["closed_loop_max_abs_eig"] < 1 and out["closed_loop_max_real"] < 0
+    assert len(out["effective_gains_plant"]) == 15
+    assert main(["evaluate", "--controller", "ppo:/no/such/run", "--json"]) == 2
+    assert "policy file not found" in capsys.readouterr().err
