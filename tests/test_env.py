@@ -168,7 +168,7 @@ def test_domain_randomisation_and_fixed_evaluation_value():
     seen = set()
     for s in range(6):
         _, info = env.reset(seed=s)
-        assert 1.2 <= info["qbar_ratio"] <= 1.8
+        assert info["qbar_ratio"] >= 1.2 and info["qbar_ratio"] <= 1.8
         seen.add(info["mach"])
     assert seen == {0.7, 0.9}
     _, info = env.reset(seed=0, options={"qbar_ratio": 1.5, "mach": 0.9})

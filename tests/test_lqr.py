@@ -72,7 +72,8 @@ def test_zoh_at_env_step_stable_and_close_to_continuous(newsom_models, laws, mac
             assert abs(errs[0]) < 0.02
         else:
             assert abs(errs[0]) < 0.10
-            assert 1.6 < errs[0] / errs[1] < 2.4 and 1.6 < errs[1] / errs[2] < 2.4
+            ratios = (errs[0] / errs[1], errs[1] / errs[2])
+            assert all(r > 1.6 and r < 2.4 for r in ratios), ratios
 
 
 def test_dlqr_law_stable_and_reflects(newsom_models):
