@@ -171,16 +171,6 @@ def cmd_paper(args) -> int:
     return 0
 
 
-def linear_controller(name: str, model, qbar_ratio: float):
-    """A named linear law designed at ``qbar_ratio`` × q̄_F (its gains K)."""
-    from agents.lqr import LAW_NAMES, design_law
-
-    if name not in LAW_NAMES or name == "lqr":
-        valid = [n for n in LAW_NAMES if n != "lqr"]
-        raise FlutterInputError(f"unknown controller {name!r}; valid: {', '.join(valid)}")
-    return design_law(name, model, qbar_ratio)
-
-
 def _env_kwargs(items: Sequence[str] | None) -> dict:
     """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as tuples, anything else as text."""
     out = {}

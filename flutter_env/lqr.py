@@ -167,10 +167,6 @@ def closed_loop_locus(model, K: np.ndarray | None, qbars: np.ndarray) -> np.ndar
     return np.array(out)
 
 
-def rad2deg(x: float) -> float:
-    return x * 180.0 / math.pi
-
-
 @dataclass(frozen=True)
 class ActivityScale:
     """Ratio of the wing's partial-state (Q = 0) LQR rms per unit gust at the design point to
@@ -206,6 +202,6 @@ def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -
     band = default_band(model.structure.natural_frequencies)
     gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE if scale is None else scale, band)
     r = rms_eq17(ss, K, ["delta", "delta_dot"], gust, band)
-    d, v = rad2deg(r["delta"]), rad2deg(r["delta_dot"])
+    d, v = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
     return ActivityScale(delta=d / paper.PARTIAL_STATE["rms_delta_deg"], rate=v / paper.PARTIAL_STATE["rms_rate_deg_s"],
                          rms_delta_deg=d, rms_rate_deg_s=v)
