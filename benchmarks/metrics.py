@@ -125,7 +125,7 @@ def run_episodes(policy_for, env_kwargs: dict, episodes: int = 10, duration: flo
         counted += live
         if record and k < record and alive[0]:  # the first episode only, up to its end
             tip0 = float(core.z[0, :core.n_plant // 3] @ core.tip_row)
-            hist.append((float(d[0]), tip0, float(core.gust_velocity()[0])))
+            hist.append((float(d[0]), tip0, core.gust_at(0)))
         alive &= ~term
     surv = alive
     per = np.sqrt(sq[:, surv] / np.maximum(counted[surv], 1)) * (180 / math.pi) / sigma

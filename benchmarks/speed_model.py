@@ -22,10 +22,6 @@ import numpy as np
 from benchmarks._timing import best_of
 
 
-def _best(fn, repeat: int = 5) -> float:
-    return best_of(fn, repeat)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
@@ -42,12 +38,12 @@ def main() -> None:
         t = time.perf_counter()
         models = build()
         cold = time.perf_counter() - t
-        warm = _best(build, 3)
+        warm = best_of(build, 3)
         m = models[-1]
         fp = m.flutter("rfa")
-        t_flutter = _best(lambda: flutter_rfa(m.structure, m.fit, velocity=m.velocity))
+        t_flutter = best_of(lambda: flutter_rfa(m.structure, m.fit, velocity=m.velocity))
         qs = np.linspace(0.02, 2.0, 200) * fp.qbar
-        t_locus = _best(lambda: root_locus(m.structure, m.fit, qs, velocity=m.velocity))
+        t_locus = best_of(lambda: root_locus(m.structure, m.fit, qs, velocity=m.velocity))
     res = {"cold_build_s": cold, "warm_build_s": warm, "flutter_point_s": t_flutter, "root_locus_200_s": t_locus,
            "cores": os.cpu_count()}
     if args.json:

@@ -18,10 +18,6 @@ import scipy.linalg
 from benchmarks._timing import best_of, print_results
 
 
-def _best(fn, repeat: int = 20) -> float:
-    return best_of(fn, repeat)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
@@ -42,9 +38,9 @@ def main() -> None:
     fit_s = time.perf_counter() - t
     om = np.linspace(0.1, band, 2000)
     res = {
-        "rms_eq17_s": _best(lambda: rms_eq17(ss, K, ["delta"], gust, band)),
-        "rms_lyapunov_band_s": _best(lambda: rms_lyapunov(ss, K, ["delta"], gust, band)),
-        "frequency_response_2000_s": _best(lambda: frequency_response(ss, K, ["delta", "delta_dot"], om)),
+        "rms_eq17_s": best_of(lambda: rms_eq17(ss, K, ["delta"], gust, band), 20),
+        "rms_lyapunov_band_s": best_of(lambda: rms_lyapunov(ss, K, ["delta"], gust, band), 20),
+        "frequency_response_2000_s": best_of(lambda: frequency_response(ss, K, ["delta", "delta_dot"], om), 20),
         "von_karman_fit_first_call_s": fit_s,
     }
     res["goal_rms_s"] = 0.020

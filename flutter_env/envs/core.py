@@ -532,22 +532,27 @@ class FlutterCore:
             np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
         return obs
 
-    def gust_velocity(self) -> np.ndarray:
-        if self.gust == "white":
-            return self.w_white.copy()
-        return np.einsum("ni,ni->n", self._Cw, self.z)
+    def gust_at(self, i: int) -> float:
+        """w_g (m/s) of copy ``i``."""
+        return float(self.w_white[i]) if self.gust == "white" else float(self._Cw[i] @ self._v[i, :self.nz])
 
-    def info(self, i: int, out: dict | None = None) -> dict:
+    def info(self, i: int, flags: tuple | None = None) -> dict:
+        """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate
+        saturated, terminated) of the step just taken."""
         c = self.cond[i]
-        d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]),
-             "w_g": float(self.gust_velocity()[i]), "state": self.z[i, :self.n_plant].copy(),
-             "tip_deflection": float(self.z[i, :self.n_plant // 3] @ self.tip_row),
+        tip = float(self._v[i, :self.n_plant // 3] @ self.tip_row)
+        d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]), "w_g": self.gust_at(i),
+             "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip,
              "mach": c.mach, "qbar": c.qbar, "qbar_ratio": c.qbar_ratio}
-        if out is not None:
-            d.update({"action_clipped": bool(out["clipped"][i]),
-                      "position_saturated": bool(out["position_saturated"][i]),
-                      "rate_saturated": bool(out["rate_saturated"][i])})
-            if out["terminated"][i]:
-                d["divergence"] = ("state not finite" if out["not_finite"][i] else
-                                   f"|tip deflection| {abs(out['tip'][i]):.4g} m > {self.divergence_tip:g} m")
+        if flags is not None:
+            clipped, pos_sat, rate_sat, terminated = flags
+            d.update({"action_clipped": bool(clipped), "position_saturated": bool(pos_sat),
+                      "rate_saturated": bool(rate_sat)})
+            if terminated:
+                d["divergence"] = ("state not finite" if not np.isfinite(tip) else
+                                   f"|tip deflection| {abs(tip):.4g} m > {self.divergence_tip:g} m")
         return d
+
+    def step_flags(self, out: dict, i: int) -> tuple:
+        """:meth:`info`'s ``flags`` of copy ``i`` from a :meth:`step` result."""
+        return (out["clipped"][i], out["position_saturated"][i], out["rate_saturated"][i], out["terminated"][i])

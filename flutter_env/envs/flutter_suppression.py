@@ -165,16 +165,8 @@ class FlutterSuppressionEnv(gym.Env):
         core = self.core
         reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(a[0])
         self.clipped_actions += clipped
-        c = core.cond[0]
-        z = core._v[0]
-        info = {"delta": float(core.delta[0]), "delta_rate": float(core.delta_rate[0]),
-                "w_g": float(core.w_white[0]) if core.gust == "white" else float(core._Cw[0] @ z[:core.nz]),
-                "state": z[:core.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
-                "qbar_ratio": c.qbar_ratio, "action_clipped": clipped, "position_saturated": pos_sat,
-                "rate_saturated": rate_sat, "clipped_actions": self.clipped_actions}
-        if terminated:
-            info["divergence"] = ("state not finite" if not np.isfinite(tip) else
-                                  f"|tip deflection| {abs(tip):.4g} m > {core.divergence_tip:g} m")
+        info = core.info(0, (clipped, pos_sat, rate_sat, terminated))
+        info["clipped_actions"] = self.clipped_actions
         if self.render_mode is not None:
             self._history.append((tip, info["delta"]))
             if self.render_mode == "human":

@@ -64,13 +64,13 @@ class _Batch:
         if self.full_info:
             infos = []
             for i in range(self.core.n):
-                info = self.core.info(i, out)
+                info = self.core.info(i, self.core.step_flags(out, i))
                 info["clipped_actions"] = int(self.clipped_actions[i])
                 infos.append(info)
         else:  # per-copy arrays stay on self.core (delta, delta_rate, z); dicts only where episodes end
             infos = [{} for _ in range(self.core.n)]
             for i in np.flatnonzero(out["terminated"] | out["truncated"]):
-                infos[i] = self.core.info(int(i), out)
+                infos[i] = self.core.info(int(i), self.core.step_flags(out, int(i)))
         done = out["terminated"] | out["truncated"]
         final = {}
         for i in np.flatnonzero(done):
