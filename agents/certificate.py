@@ -1,19 +1,22 @@
-"""Local stability certificate of a (learned or linear) policy on the sampled wing.
+"""Local stability certificate of any policy on the sampled wing.
 
-Linearise the policy at the trim point (zero observation): a ≈ a(0) + J o with
-J = ∂a/∂o by autograd through the frozen normalisation (finite differences for policies
-without a torch path).  With the position limit δ_max, the command is u = δ_max a.  The
-observation is o = [C_o X, δ_k, (δ_k - δ_{k-1})/dt], so that
+The policy's own linearisation at the trim point (o = 0,
+:meth:`agents.controllers.base.Controller.linearize`) is
+x_c' = A_c x_c + B_c o, a = C_c x_c + D_c o, with D_c = J = ∂a/∂o (autograd through the
+frozen normalisation for learned policies; exact for linear laws).  With the position limit
+δ_max the command is u = δ_max a, and the observation is o = [C_o X, δ_k, (δ_k - δ_{k-1})/dt],
+so that the static part reads
 
-    u_k = g_x X_k + g_d δ_k + g_p δ_{k-1},
+    u_k = g_x X_k + g_d δ_k + g_p δ_{k-1} (+ δ_max C_c x_c),
     g_x = δ_max J_x C_o,  g_d = δ_max (J_δ + J_δ̇/dt),  g_p = -δ_max J_δ̇/dt.
 
-The small-signal loop (no limit active) on s = [X, δ, δ_prev] is, for the ideal actuator
-(δ_{k+1} = u_k held over the step) X_{k+1} = Φ X_k + Γ u_k, and for the limited actuator
-(δ_{k+1} = δ_k + α (u_k - δ_k), α = 1 - e^{-dt/τ} or 1 without lag; δ ramps over the step)
-X_{k+1} = Φ X_k + Γ δ_k + Γ_r (δ_{k+1} - δ_k).  Its eigenvalues μ give
-``closed_loop_max_abs_eig`` (discrete) and ``closed_loop_max_real`` = ln max|μ| / dt
-(the equivalent continuous one); the flutter mode is found among s = ln μ / dt.
+The small-signal loop (no limit active) on [X, δ, δ_prev, x_c] is closed with the
+environment's own actuator (:func:`flutter_env.envs.dynamics.loop_matrix`): for the ideal
+actuator X_{k+1} = Φ X_k + Γ u_k, for the limited one (δ_{k+1} = δ_k + α (u_k - δ_k),
+α = 1 - e^{-dt/τ} or 1 without lag; δ ramps over the step) X_{k+1} = Φ X_k + Γ δ_k +
+Γ_r (δ_{k+1} - δ_k).  Its eigenvalues μ give ``closed_loop_max_abs_eig`` (discrete) and
+``closed_loop_max_real`` = ln max|μ| / dt (the equivalent continuous one); the flutter mode
+is found among s = ln μ / dt.
 """
 
 from __future__ import annotations
@@ -23,7 +26,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_env.lqr import damping_ratio, flutter_mode
+from agents.controllers.base import LinearizedController, finite_difference_jacobian
+from flutter_env.envs.dynamics import loop_matrix, observation_on_loop
+from flutter_env.evaluation import bisect_boundary
+from flutter_env.regulator import damping_ratio, flutter_mode
+
+__all__ = ["Certificate", "certify", "finite_difference_jacobian", "linearize", "linearized_boundary",
+           "linearized_rms", "observation_jacobian"]
 
 
 def observation_jacobian(policy, obs0: np.ndarray, fd_step: np.ndarray | None = None) -> np.ndarray:
@@ -40,28 +49,12 @@ def observation_jacobian(policy, obs0: np.ndarray, fd_step: np.ndarray | None = 
     return finite_difference_jacobian(lambda ob: float(np.asarray(policy.predict(ob)[0]).ravel()[0]), o, fd_step)
 
 
-def finite_difference_jacobian(f, o: np.ndarray, step: np.ndarray | None = None) -> np.ndarray:
-    """Central differences of a scalar function of the observation."""
-    h = np.maximum(np.abs(o), 1.0) * 1e-4 if step is None else np.asarray(step, dtype=np.float64)
-    J = np.zeros(o.size)
-    for i in range(o.size):
-        e = np.zeros(o.size)
-        e[i] = h[i]
-        J[i] = (f((o + e).astype(np.float32)) - f((o - e).astype(np.float32))) / (2 * h[i])
-    return J
-
-
-def observation_matrix(core) -> np.ndarray:
-    """C_o with o[:k] = C_o X (the observation's plant part)."""
-    n = core.n_plant // 3
-    N = core.n_plant
-    if core.observation == "full":
-        return np.eye(N)
-    if core.observation == "partial":
-        return np.eye(N)[n:]
-    C = np.zeros((core.sensor_rows.shape[0], N))
-    C[:, 2 * n:] = core.sensor_rows
-    return C
+def linearize(policy, obs_dim: int) -> LinearizedController:
+    """The policy's own :meth:`~agents.controllers.base.Controller.linearize`, or, for a bare
+    object with ``mean_action`` or ``predict``, its static Jacobian at o = 0."""
+    if hasattr(policy, "linearize"):
+        return policy.linearize(obs_dim)
+    return LinearizedController.static(observation_jacobian(policy, np.zeros(obs_dim)))
 
 
 @dataclass(frozen=True)
@@ -76,6 +69,7 @@ class Certificate:
     max_real: float  # ln max|μ| / dt
     flutter_mode_damping: float
     flutter_mode_eigenvalue: complex
+    controller: LinearizedController | None = None
 
     @property
     def stable(self) -> bool:
@@ -95,42 +89,35 @@ def gains_from_jacobian(core, J: np.ndarray) -> tuple[np.ndarray, float, float]:
     k = J.size - 2
     dm = core.position_limit
     Jx, Jd, Jr = J[:k], J[k], J[k + 1]
-    gx = dm * (Jx @ observation_matrix(core))
+    gx = dm * (Jx @ core.obs_map.C)
     return gx, dm * (Jd + Jr / core.dt), -dm * Jr / core.dt
 
 
-def loop_matrix(core, cond, gx: np.ndarray, gd: float, gp: float, with_gust: bool = False) -> np.ndarray:
-    """The small-signal sampled loop on [X, δ, δ_prev] (module docstring); ``with_gust``: on
-    [X, x_f, δ, δ_prev], the gust filter's states included."""
+def _dynamic_part(core, lin: LinearizedController, N: int):
+    """(A_c, B_c O, δ_max C_c) of a controller with states, or None for a static one."""
+    if lin.n_states == 0:
+        return None
+    O = observation_on_loop(core.obs_map, core.dt, N)
+    return lin.A, lin.B @ O, core.position_limit * lin.C
+
+
+def closed_loop(core, cond, lin: LinearizedController, with_gust: bool = False) -> np.ndarray:
+    """The small-signal sampled loop of the environment's actuator and a linearised controller,
+    on [X, δ, δ_prev, x_c] (``with_gust``: X followed by the gust filter's states)."""
     N = core.nz if with_gust else core.n_plant
-    gx = np.concatenate([gx, np.zeros(N - gx.size)])
-    Phi = cond.Phi[:N, :N]
-    G = cond.Gamma[:N, None]
-    Gr = cond.Gamma_r[:N, None]
-    M = np.zeros((N + 2, N + 2))
-    g = np.concatenate([gx, [gd, gp]])[None, :]
-    if core.actuator == "ideal":
-        M[:N, :N] = Phi
-        M[:N] += G @ g
-        M[N] = g[0]
-    else:
-        alpha = 1.0 if core.lag <= 0 else 1.0 - math.exp(-core.dt / core.lag)
-        M[:N, :N] = Phi + alpha * Gr @ gx[None, :]
-        M[:N, N] = (G + alpha * Gr * (gd - 1.0))[:, 0]
-        M[:N, N + 1] = (alpha * Gr * gp)[:, 0]
-        M[N] = alpha * g[0]
-        M[N, N] += 1.0 - alpha
-    M[N + 1, N] = 1.0
-    return M
+    gx, gd, gp = gains_from_jacobian(core, lin.D[0])
+    return loop_matrix(cond, core.actuator, gx, gd, gp, N, _dynamic_part(core, lin, N))
 
 
-def certify(policy, core, cond=None, J: np.ndarray | None = None) -> Certificate:
-    """Linearise ``policy`` on ``core`` at its condition ``cond`` (default copy 0's)."""
+def certify(policy, core, cond=None, J: np.ndarray | None = None,
+            lin: LinearizedController | None = None) -> Certificate:
+    """Linearise ``policy`` on ``core`` at its condition ``cond`` (default copy 0's); ``J`` or
+    ``lin`` reuse a linearisation already taken."""
     cond = core.cond[0] if cond is None else cond
-    if J is None:
-        J = observation_jacobian(policy, np.zeros(core.obs_dim))
-    gx, gd, gp = gains_from_jacobian(core, J)
-    mu = np.linalg.eigvals(loop_matrix(core, cond, gx, gd, gp))
+    if lin is None:
+        lin = LinearizedController.static(J) if J is not None else linearize(policy, core.obs_dim)
+    gx, gd, gp = gains_from_jacobian(core, lin.D[0])
+    mu = np.linalg.eigvals(closed_loop(core, cond, lin))
     mx = float(np.abs(mu).max())
     nonzero = mu[np.abs(mu) > 1e-300]  # the δ_prev state can add μ = 0 (s = -inf)
     s = np.log(nonzero.astype(complex)) / core.dt
@@ -141,7 +128,7 @@ def certify(policy, core, cond=None, J: np.ndarray | None = None) -> Certificate
         fm = complex(s[np.argmax(s.real)])
     return Certificate(gains_plant=gx, gain_delta=float(gd), gain_delta_prev=float(gp), eigenvalues=mu,
                        max_abs_eig=mx, max_real=math.log(mx) / core.dt if mx > 0 else -math.inf,
-                       flutter_mode_damping=damping_ratio(fm), flutter_mode_eigenvalue=fm)
+                       flutter_mode_damping=damping_ratio(fm), flutter_mode_eigenvalue=fm, controller=lin)
 
 
 def linearized_rms(core, cond, cert: Certificate) -> dict:
@@ -152,7 +139,7 @@ def linearized_rms(core, cond, cert: Certificate) -> dict:
 
     if not cert.stable:
         return {"lin_rms_delta_deg_per_mps": None, "lin_rms_delta_rate_deg_s_per_mps": None}
-    M = loop_matrix(core, cond, cert.gains_plant, cert.gain_delta, cert.gain_delta_prev, with_gust=True)
+    M = closed_loop(core, cond, cert.controller, with_gust=True)
     nz = core.nz
     Q = np.zeros_like(M)
     Q[:nz, :nz] = cond.L @ cond.L.T
@@ -166,34 +153,8 @@ def linearized_rms(core, cond, cert: Certificate) -> dict:
             "lin_rms_delta_rate_deg_s_per_mps": math.degrees(math.sqrt(max(vr, 0.0))) / sig}
 
 
-def bisect_boundary(ok, lo: float, hi: float, tol: float, what: str) -> dict:
-    """Largest q̄ ratio in [lo, hi] at which ``ok(ratio)`` holds (it holds below, fails above),
-    by bisection to ``tol``; ``found`` False where it fails at ``lo`` or holds at ``hi``."""
-    if not ok(lo):
-        return {"qbar_ratio": None, "found": False, "note": f"{what} fails at the lower end {lo:g}"}
-    if ok(hi):
-        return {"qbar_ratio": hi, "found": False, "note": f"{what} holds up to the search ceiling {hi:g}"}
-    a, b = lo, hi
-    while b - a > tol:
-        m = 0.5 * (a + b)
-        a, b = (m, b) if ok(m) else (a, m)
-    return {"qbar_ratio": 0.5 * (a + b), "found": True}
-
-
 def linearized_boundary(policy, core, mach: float, lo: float = 1.0, hi: float = 5.0, tol: float = 0.01) -> dict:
     """Largest q̄ ratio (bisection) at which the linearised loop is stable, gains fixed."""
-    J = observation_jacobian(policy, np.zeros(core.obs_dim))
-    return bisect_boundary(lambda r: certify(policy, core, core.condition(mach, r), J).stable, lo, hi, tol,
+    lin = linearize(policy, core.obs_dim)
+    return bisect_boundary(lambda r: certify(policy, core, core.condition(mach, r), lin=lin).stable, lo, hi, tol,
                            "linearised stability")
-
-
-def empirical_boundary(policy_for, env_kwargs: dict, episodes: int = 8, duration: float = 10.0, seed: int = 20_000,
-                       lo: float = 1.0, hi: float = 3.0, tol: float = 0.02) -> dict:
-    """Largest q̄ ratio with 100 % survival over the evaluation seeds, by bisection."""
-    from benchmarks.metrics import run_episodes
-
-    def survives(r: float) -> bool:
-        res = run_episodes(policy_for, {**env_kwargs, "qbar_ratio": r}, episodes, duration, seed)
-        return res["survival_rate"] == 1.0
-
-    return {**bisect_boundary(survives, lo, hi, tol, "100 % survival"), "episodes": episodes, "duration_s": duration}

@@ -22,12 +22,11 @@ def _rate(make_env, steps: int, hp: dict) -> float:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.ppo import _ZOO_ONLY, _schedule
+    from agents.learners.config import algorithm_kwargs
 
     torch.set_num_threads(1)
     vn = VecNormalize(VecMonitor(make_env()), gamma=hp.get("gamma", 0.99), **hp["normalize"])
-    kw = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
-    kw["learning_rate"] = _schedule(kw.get("learning_rate", 3e-4))
+    kw = algorithm_kwargs(hp)
     model = PPO(hp.get("policy", "MlpPolicy"), vn, seed=0, device="cpu", policy_kwargs=hp["policy_kwargs"], **kw)
     model.learn(hp["n_steps"] * vn.num_envs)  # warm
     t = time.perf_counter()
@@ -44,7 +43,7 @@ def main() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import flutter_env  # noqa: F401
-    from agents.ppo import load_hyperparams
+    from agents.learners.config import load_hyperparams
     from flutter_env.envs.sb3 import make_vec_env
 
     hp = load_hyperparams()

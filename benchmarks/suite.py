@@ -21,26 +21,28 @@ condition): see :data:`COLUMNS`.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_mach, check_positive
+from flutter_env.evaluation import PROTOCOL
+from flutter_env.files import write_text
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "ppo-full", "ppo-partial")
 DEFAULT_MACHS = (0.7, 0.9)
 DEFAULT_RATIOS = (0.8, 1.0, 1.25, 1.5, 1.75, 2.0)
 DEFAULT_GUSTS = (1.0, 1.83)
-DESIGN = {"mach": 0.9, "qbar_ratio": 1.5, "gust": 1.0}
+DESIGN = {"mach": 0.9, "qbar_ratio": published.DESIGN_MARGIN, "gust": 1.0}
 SCHEMA_VERSION = 1
-LEARNED_CEILING = 3.0  # q̄ ratio: the empirical boundary search of learned laws stops here
 
 COLUMNS = {
     "controller": "controller name",
@@ -61,10 +63,13 @@ COLUMNS = {
     "fd_rms_delta_deg_per_mps": "frequency-domain rms δ: Eq. 17 for linear laws (continuous law, ideal "
                                 "actuator), the linearised sampled loop for learned ones",
     "fd_rms_rate_deg_s_per_mps": "frequency-domain rms δ̇, as above",
-    "allowable_delta_deg_per_mps": "paper-equivalent allowable rms δ (the paper's 6.57 × activity scale)",
-    "allowable_rate_deg_s_per_mps": "paper-equivalent allowable rms δ̇ (656.60 × activity scale)",
+    "allowable_delta_deg_per_mps": ("paper-equivalent allowable rms δ (the paper's "
+                                    f"{published.ALLOWABLE_RMS_DELTA_DEG:.2f} × activity scale)"),
+    "allowable_rate_deg_s_per_mps": f"paper-equivalent allowable rms δ̇ ({published.ALLOWABLE_RMS_RATE_DEG_S:.2f} × "
+                                    "activity scale)",
     "within_allowable": "td rms δ and δ̇ both within the paper-equivalent allowables (and survival 100 %)",
-    "within_paper_allowable": "td rms δ and δ̇ within the paper's own 6.57 deg and 656.60 deg/s",
+    "within_paper_allowable": (f"td rms δ and δ̇ within the paper's own {published.ALLOWABLE_RMS_DELTA_DEG:.2f} deg and "
+                               f"{published.ALLOWABLE_RMS_RATE_DEG_S:.2f} deg/s"),
     "peak_delta_deg": "largest |δ| (deg)",
     "peak_rate_deg_s": "largest |δ̇| (deg/s)",
     "limit_fraction": "fraction of steps at the position or rate limit",
@@ -105,7 +110,7 @@ class Grid:
 def validate_grid(g: Grid) -> Grid:
     """Fail at once, before any cell runs: unknown controller, missing policy file, Mach ≥ 1,
     non-positive ratios or intensities."""
-    from agents.policies import check_controller
+    from agents.controllers.registry import check_controller
     from flutter_env.wings import get_wing
 
     for c in g.controllers:
@@ -156,40 +161,18 @@ def tasks(g: Grid) -> list[dict]:
 
 # -- workers ------------------------------------------------------------------------------
 
-_CACHE: dict = {}
-
-
+@functools.lru_cache(maxsize=64)
 def _controller(name: str, mach: float, wing: str):
-    """(policy_for(venv), observation mode, linear law or None, learned policy or None), cached
-    per process."""
-    key = (name, mach, wing)
-    if key in _CACHE:
-        return _CACHE[key]
-    from agents.lqr import design_law
-    from agents.policies import LINEAR, load_policy
-    from benchmarks.metrics import OBSERVATION_OF
+    """The controller of a task, made once per worker process (an lqr-weighted design or a
+    policy load is worth keeping between the cells of one controller)."""
+    from agents.controllers.registry import make_controller
     from flutter_env.wings import get_wing
 
-    if name in LINEAR:
-        law = design_law(name, get_wing(wing).model(mach), 1.5)
-
-        def policy_for(venv, law=law):
-            return law.bind(venv.observation_layout(), venv.position_limit)
-
-        res = (policy_for, OBSERVATION_OF[name], law, None)
-    else:
-        pol = load_policy(name)
-
-        def policy_for(venv, pol=pol):
-            return pol
-
-        res = (policy_for, pol.observation, None, pol)
-    _CACHE[key] = res
-    return res
+    return make_controller(name, get_wing(wing), mach, PROTOCOL)
 
 
-def _env_kwargs(t: dict, obs: str, ratio: float | None = None, gust: float | None = None) -> dict:
-    kw = {"wing": t["wing"], "mach": t["mach"], "observation": obs, "actuator": t["actuator"]}
+def _env_kwargs(t: dict, ratio: float | None = None, gust: float | None = None) -> dict:
+    kw = {"actuator": t["actuator"]}
     if ratio is not None:
         kw["qbar_ratio"] = ratio
     if gust is not None:
@@ -203,111 +186,107 @@ def _finite(x):
     return x
 
 
-def run_task(t: dict) -> dict:
-    """Run one task (a cell, a boundary or a history) and return its JSON-able result."""
-    import torch
-
-    torch.set_num_threads(1)
-    from gymnasium.utils import seeding
-
-    from agents.certificate import certify, empirical_boundary, linearized_boundary, linearized_rms
-    from benchmarks.metrics import run_episodes
-    from flutter_env.envs.core import FlutterCore
-    from flutter_env.gust import GustSpec
-    from flutter_env.lqr import activity_scale, stability_interval
-    from flutter_env.spectral import default_band, rms_eq17
+def run_boundary(t: dict) -> dict:
+    """The closed-loop flutter q̄ of one controller at one Mach number."""
+    from benchmarks.evaluate import closed_loop_boundary
     from flutter_env.wings import get_wing
 
-    policy_for, obs, law, learned = _controller(t["controller"], t["mach"], t["wing"])
-    model = get_wing(t["wing"]).model(t["mach"])
-    qf = model.flutter().qbar
-    res: dict = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"]}
-    if t["kind"] == "boundary":
-        if law is not None:
-            if t["controller"] == "open-loop":
-                res.update({"cl_flutter_qbar_ratio": 1.0, "cl_flutter_found": True, "cl_flutter_ceiling_ratio": None,
-                            "method": "open-loop flutter"})
-            else:
-                si = stability_interval(model, law.gains, law.qbar)
-                res.update({"cl_flutter_qbar_ratio": si.upper / qf if si.upper_found else None,
-                            "cl_flutter_found": si.upper_found, "cl_flutter_ceiling_ratio": si.ceiling / qf,
-                            "method": "analytic (continuous law, gains fixed)"})
-            res["cl_flutter_linearized_ratio"] = res["cl_flutter_qbar_ratio"]
-        else:
-            kw = _env_kwargs(t, obs, gust=1.0)
-            emp = empirical_boundary(policy_for, kw, t["boundary_episodes"], t["boundary_duration"],
-                                     seed=t["seed"] + 50_000, hi=LEARNED_CEILING)
-            core = FlutterCore(1, **kw, qbar_ratio=1.5)
-            lin = linearized_boundary(learned, core, t["mach"])
-            res.update({"cl_flutter_qbar_ratio": emp["qbar_ratio"] if emp["found"] else None,
-                        "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": LEARNED_CEILING,
-                        "empirical": emp, "linearized": lin,
-                        "cl_flutter_linearized_ratio": lin["qbar_ratio"], "method": "empirical (bisection)"})
-        return res
-    kw = _env_kwargs(t, obs, t["qbar_ratio"], t["gust"])
-    if t["kind"] == "history":
-        r = run_episodes(policy_for, kw, 1, 10.0, t["seed"], record=5000)
-        res.update({"qbar_ratio": t["qbar_ratio"], "gust": t["gust"], "history": r["history"],
-                    "survived": r["survival_rate"] == 1.0})
-        core = FlutterCore(1, **kw)
-        core.reset_one(0, seeding.np_random(0)[0])
-        bound = policy_for(core)
-        cert = certify(bound, core)
-        s = np.log(cert.eigenvalues[np.abs(cert.eigenvalues) > 1e-300].astype(complex)) / core.dt
-        res["continuous_equivalent_eigenvalues"] = [[float(v.real), float(v.imag)] for v in s]
-        return res
-    # a cell
-    scale = activity_scale(model)
-    td = run_episodes(policy_for, kw, t["episodes"], t["duration"], t["seed"])
-    core = FlutterCore(1, **kw)
-    core.reset_one(0, seeding.np_random(0)[0])
-    bound = policy_for(core)
-    cert = certify(bound, core)
-    lin = linearized_rms(core, core.cond[0], cert)
-    fd_d, fd_r = lin["lin_rms_delta_deg_per_mps"], lin["lin_rms_delta_rate_deg_s_per_mps"]
-    if law is not None:
-        ss = model.state_space(t["qbar_ratio"] * qf)
-        stable = np.linalg.eigvals(ss.A + ss.B @ law.gains).real.max() < 0
-        if stable:
-            band = default_band(model.structure.natural_frequencies)
-            r = rms_eq17(ss, law.gains, ["delta", "delta_dot"], GustSpec("von_karman", ss.velocity, 1.0, band=band),
-                         band)
-            fd_d, fd_r = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
-        else:
-            fd_d = fd_r = None
-    d, rr = td["td_rms_delta_deg_per_mps"], td["td_rms_delta_rate_deg_s_per_mps"]
-    ok = d is not None and td["survival_rate"] == 1.0
-    res.update({
-        "qbar_ratio": t["qbar_ratio"], "qbar_pa": t["qbar_ratio"] * qf, "gust_m_s": t["gust"],
-        "actuator": t["actuator"],
-        "episodes": t["episodes"], "duration_s": t["duration"], "survival_rate": td["survival_rate"],
-        "td_rms_delta_deg_per_mps": d, "td_rms_delta_ci_low": _finite(td["td_rms_delta_deg_per_mps_ci95"][0]),
-        "td_rms_delta_ci_high": _finite(td["td_rms_delta_deg_per_mps_ci95"][1]),
-        "td_rms_rate_deg_s_per_mps": rr, "td_rms_rate_ci_low": _finite(td["td_rms_delta_rate_deg_s_per_mps_ci95"][0]),
-        "td_rms_rate_ci_high": _finite(td["td_rms_delta_rate_deg_s_per_mps_ci95"][1]),
-        "fd_rms_delta_deg_per_mps": fd_d, "fd_rms_rate_deg_s_per_mps": fd_r,
-        "allowable_delta_deg_per_mps": scale.allowable_delta_deg,
-        "allowable_rate_deg_s_per_mps": scale.allowable_rate_deg_s,
-        "within_allowable": bool(ok and d <= scale.allowable_delta_deg and rr <= scale.allowable_rate_deg_s),
-        "within_paper_allowable": bool(ok and d <= 6.57 and rr <= 656.60),
-        "peak_delta_deg": td["peak_delta_deg"], "peak_rate_deg_s": td["peak_delta_rate_deg_s"],
-        "limit_fraction": td["limit_fraction"], "mean_return": td["mean_return"],
-        "closed_loop_max_abs_eig": cert.max_abs_eig, "closed_loop_max_real": _finite(cert.max_real),
-        "flutter_mode_damping": cert.flutter_mode_damping})
+    ctrl = _controller(t["controller"], t["mach"], t["wing"])
+    res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"]}
+    res.update(closed_loop_boundary(ctrl, t["controller"], get_wing(t["wing"]), t["mach"],
+                                    _env_kwargs(t, gust=1.0), t["boundary_episodes"], t["boundary_duration"],
+                                    t["seed"], PROTOCOL))
     return res
+
+
+def run_history(t: dict) -> dict:
+    """A time history of one controller on the common gust record at the design condition,
+    and its linearised loop's continuous-equivalent eigenvalues (for the figures)."""
+    from agents.certificate import certify
+    from benchmarks.evaluate import trim_core
+    from flutter_env.evaluation import run_episodes
+
+    ctrl = _controller(t["controller"], t["mach"], t["wing"])
+    kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation,
+          **_env_kwargs(t, t["qbar_ratio"], t["gust"])}
+    dur = PROTOCOL.history_duration_s
+    r = run_episodes(ctrl, kw, 1, dur, t["seed"], record=int(round(dur / 0.002)))
+    res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"],
+           "qbar_ratio": t["qbar_ratio"], "gust": t["gust"], "history": r["history"],
+           "survived": r["survival_rate"] == 1.0}
+    core = trim_core(kw)
+    cert = certify(ctrl.for_env(core), core)
+    s = np.log(cert.eigenvalues[np.abs(cert.eigenvalues) > 1e-300].astype(complex)) / core.dt
+    res["continuous_equivalent_eigenvalues"] = [[float(v.real), float(v.imag)] for v in s]
+    return res
+
+
+def run_cell(t: dict) -> dict:
+    """One controller at one condition: :func:`benchmarks.evaluate.evaluate_cell`, as a row."""
+    from agents.controllers.linear import LinearLaw
+    from benchmarks.evaluate import evaluate_cell
+    from flutter_env.wings import get_wing
+
+    ctrl = _controller(t["controller"], t["mach"], t["wing"])
+    wing = get_wing(t["wing"])
+    ev = evaluate_cell(ctrl, t["controller"], wing, t["mach"], t["qbar_ratio"],
+                       {"wing": t["wing"], **_env_kwargs(t, gust=t["gust"])}, t["episodes"], t["duration"], t["seed"],
+                       protocol=PROTOCOL, analytic_boundary=False)
+    linear = isinstance(ctrl, LinearLaw)
+    if linear:
+        fd_d, fd_r = ev["rms_delta_deg_per_mps"], ev["rms_delta_rate_deg_s_per_mps"]
+        cl_real, damping = ev["sampled_closed_loop_max_real"], ev["sampled_flutter_mode_damping"]
+    else:
+        fd_d, fd_r = ev["lin_rms_delta_deg_per_mps"], ev["lin_rms_delta_rate_deg_s_per_mps"]
+        cl_real, damping = ev["closed_loop_max_real"], ev["flutter_mode_damping"]
+    d, rr = ev["td_rms_delta_deg_per_mps"], ev["td_rms_delta_rate_deg_s_per_mps"]
+    ok = d is not None and ev["survival_rate"] == 1.0
+    ad, ar = ev["allowable_delta_deg_per_mps"], ev["allowable_delta_rate_deg_s_per_mps"]
+    pd, pr = ev["paper_allowable_delta_deg_per_mps"], ev["paper_allowable_delta_rate_deg_s_per_mps"]
+    return {
+        "id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"],
+        "qbar_ratio": t["qbar_ratio"], "qbar_pa": ev["design_qbar_pa"], "gust_m_s": t["gust"],
+        "actuator": t["actuator"],
+        "episodes": t["episodes"], "duration_s": t["duration"], "survival_rate": ev["survival_rate"],
+        "td_rms_delta_deg_per_mps": d, "td_rms_delta_ci_low": _finite(ev["td_rms_delta_deg_per_mps_ci95"][0]),
+        "td_rms_delta_ci_high": _finite(ev["td_rms_delta_deg_per_mps_ci95"][1]),
+        "td_rms_rate_deg_s_per_mps": rr, "td_rms_rate_ci_low": _finite(ev["td_rms_delta_rate_deg_s_per_mps_ci95"][0]),
+        "td_rms_rate_ci_high": _finite(ev["td_rms_delta_rate_deg_s_per_mps_ci95"][1]),
+        "fd_rms_delta_deg_per_mps": fd_d, "fd_rms_rate_deg_s_per_mps": fd_r,
+        "allowable_delta_deg_per_mps": ad, "allowable_rate_deg_s_per_mps": ar,
+        "within_allowable": bool(ok and d <= ad and rr <= ar),
+        "within_paper_allowable": bool(ok and d <= pd and rr <= pr),
+        "peak_delta_deg": ev["peak_delta_deg"], "peak_rate_deg_s": ev["peak_delta_rate_deg_s"],
+        "limit_fraction": ev["limit_fraction"], "mean_return": ev["mean_return"],
+        "closed_loop_max_abs_eig": ev["closed_loop_max_abs_eig"], "closed_loop_max_real": _finite(cl_real),
+        "flutter_mode_damping": damping}
+
+
+TASK_KINDS = {"boundary": run_boundary, "history": run_history, "cell": run_cell}
+
+
+def run_task(t: dict) -> dict:
+    """Run one task (a cell, a boundary or a history) and return its JSON-able result."""
+    if t["kind"] not in TASK_KINDS:
+        raise FlutterInputError(f"unknown task kind {t['kind']!r}; valid: {', '.join(TASK_KINDS)}")
+    return TASK_KINDS[t["kind"]](t)
 
 
 # -- the run ------------------------------------------------------------------------------
 
 def _write_json(path: Path, obj) -> None:
-    from flutter_env.report import write_text
-
     write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=float))
 
 
-def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True) -> dict:
-    """Run (or resume) a grid; write cells, results.json, results.csv, report.md and figures."""
+def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True,
+              executor=None) -> dict:
+    """Run (or resume) a grid; write cells, results.json, results.csv, report.md and figures.
+    ``executor``: where the tasks run (:mod:`benchmarks.executors`; default: ``jobs`` local
+    processes)."""
     from tqdm.auto import tqdm
+
+    from benchmarks.executors import local_executor
+    from benchmarks.suite_report import write_report
 
     validate_grid(g)
     out = Path(out)
@@ -324,31 +303,15 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
                 p.unlink()
     pending = [t for t in todo if t["id"] not in done]
     bar = tqdm(total=len(todo), initial=len(done), desc="benchmark cells", disable=not progress)
-    if jobs <= 1:
-        for t in pending:
-            r = run_task(t)
-            _write_json(cells_dir / f"{t['id']}.json", r)
-            done[t["id"]] = r
-            bar.update()
-    else:
-        import multiprocessing as mp
-
-        with ProcessPoolExecutor(max_workers=int(jobs), mp_context=mp.get_context("spawn")) as ex:
-            futs = {ex.submit(run_task, t): t for t in pending}
-            for f in as_completed(futs):
-                t = futs[f]
-                r = f.result()
-                _write_json(cells_dir / f"{t['id']}.json", r)
-                done[t["id"]] = r
-                bar.update()
+    ex = executor if executor is not None else local_executor(int(jobs))
+    for t, r in ex.map(run_task, pending):
+        _write_json(cells_dir / f"{t['id']}.json", r)
+        done[t["id"]] = r
+        bar.update()
     bar.close()
     results = assemble(g, [done[t["id"]] for t in todo])
     _write_json(out / "results.json", results)
-    from flutter_env.report import write_text
-
     write_text(out / "results.csv", to_csv(results["rows"]))
-    from benchmarks.report import write_report
-
     results["headline"] = write_report(results, out)
     return results
 
@@ -369,8 +332,8 @@ def assemble(g: Grid, parts: list[dict]) -> dict:
     histories = {p["controller"]: {k: p[k] for k in ("history", "survived", "continuous_equivalent_eigenvalues",
                                                       "mach", "qbar_ratio", "gust")}
                  for p in parts if p["kind"] == "history"}
-    return {"schema_version": SCHEMA_VERSION, "grid": asdict(g), "columns": COLUMNS, "rows": rows,
-            "boundaries": [bounds[k] for k in sorted(bounds)], "histories": histories}
+    return {"schema_version": SCHEMA_VERSION, "grid": asdict(g), "protocol": PROTOCOL.to_json(), "columns": COLUMNS,
+            "rows": rows, "boundaries": [bounds[k] for k in sorted(bounds)], "histories": histories}
 
 
 def to_csv(rows: list[dict]) -> str:

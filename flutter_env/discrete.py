@@ -57,6 +57,27 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     return E[:n, :n], E[:n, n:]
 
 
+def ramp_hold(A: np.ndarray, B: np.ndarray, H: np.ndarray, dt: float
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(Φ, Γ, Γ_H, Γ_r) of ẋ = A x + B u + H w over one step, with w held and u moving
+    linearly from u_k to u_{k+1}:
+
+        x_{k+1} = Φ x_k + Γ u_k + Γ_r (u_{k+1} - u_k) + Γ_H w_k,
+        Γ = ∫₀^dt e^{A s} ds B,  Γ_r = ∫₀^dt e^{A (dt - s)} B s/dt ds,
+
+    all from one matrix exponential of [[A, B, H, 0], [0, 0, 0, 1/dt], [0, 0, 0, 0], [0, 0, 0, 0]] dt
+    (u_{k+1} = u_k is the zero-order hold; one column each for B and H)."""
+    dt = check_positive("dt", dt, "s")
+    n = A.shape[0]
+    blk = np.zeros((n + 3, n + 3))
+    blk[:n, :n] = A
+    blk[:n, n:n + 1] = B
+    blk[:n, n + 1:n + 2] = H
+    blk[n, n + 2] = 1.0 / dt
+    E = scipy.linalg.expm(blk * dt)
+    return E[:n, :n], E[:n, n:n + 1], E[:n, n + 1:n + 2], E[:n, n + 2:n + 3]
+
+
 def van_loan(A: np.ndarray, G: np.ndarray, dt: float, intensity: float = WHITE_NOISE_INTENSITY
              ) -> tuple[np.ndarray, np.ndarray]:
     """(Φ, Q_d): the exact discrete noise covariance of ẋ = A x + G w over one step dt.

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from benchmarks.cli import main
 from flutter_env.cache import cached_array, key_of
-from flutter_env.cli import main
 
 
 def _run(capsys, *argv):

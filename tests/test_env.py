@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import flutter_env  # noqa: F401  (registers FlutterSuppression-v0)
-from agents.lqr import design_law
+from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs import FlutterSuppressionEnv
 from flutter_env.envs.sb3 import make_vec_env
@@ -193,7 +193,7 @@ def test_limits_scaled_by_activity_and_render():
 def test_evaluate_time_domain_keys(capsys):
     import json
 
-    from flutter_env.cli import main
+    from benchmarks.cli import main
 
     assert main(["evaluate", "--controller", "lqr-full", "--episodes", "4", "--duration", "2", "--actuator", "ideal",
                  "--json"]) == 0

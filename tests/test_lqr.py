@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from agents.lqr import LinearLaw, design_law, weight_sweeps
+from agents.controllers.linear import LinearLaw, design_law, weight_sweeps
 from flutter_env.gust import GustSpec
-from flutter_env.lqr import lqr_gain, partial_state, stability_interval
+from flutter_env.regulator import lqr_gain, partial_state, stability_interval
 from flutter_env.spectral import default_band, rms_eq17, rms_sampled
 
 
@@ -115,7 +115,7 @@ def test_predict_interface(laws):
 
 
 def test_evaluate_command_json(capsys):
-    from flutter_env.cli import main
+    from benchmarks.cli import main
 
     assert main(["evaluate", "--controller", "lqr-partial", "--mach", "0.9", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -133,7 +133,7 @@ def test_evaluate_command_json(capsys):
 
 
 def test_paper_report_writes_every_figure(tmp_path):
-    from benchmarks.paper import build_report
+    from benchmarks.paper_report import build_report
     from flutter_env.wings import NEWSOM
 
     data = build_report(NEWSOM, tmp_path, progress=False)

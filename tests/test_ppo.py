@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from agents.certificate import certify, finite_difference_jacobian, observation_jacobian
-from agents.policies import SHIPPED, load_policy
-from agents.ppo import load_learned, train
+from agents.controllers.learned import load_learned
+from agents.controllers.registry import is_learned, names, policy_path
+from agents.learners.train import train
+
+SHIPPED = tuple(n for n in names() if is_learned(n))
+
+
+def load_policy(name):
+    return load_learned(policy_path(name), name)
 
 # constant learning rate: with rl-zoo's linear decay the last update has rate 0 and could not
 # show a resume that went wrong
@@ -92,7 +99,7 @@ def test_jacobian_of_exactly_linear_policy_is_its_gain():
     # Reference: for a = W o the effective gain is W, and the certificate's loop is Φ + Γ K
     import torch
 
-    from agents.lqr import design_law
+    from agents.controllers.linear import design_law
     from flutter_env.envs.sb3 import make_vec_env
 
     venv = make_vec_env(1, seed=0, actuator="ideal", observation="partial")
@@ -116,15 +123,15 @@ def test_jacobian_of_exactly_linear_policy_is_its_gain():
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_policy_loads_and_survives_short_episode(name):
-    from benchmarks.metrics import run_episodes
+    from flutter_env.evaluation import run_episodes
 
     pol = load_policy(name)
-    res = run_episodes(lambda venv: pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
+    res = run_episodes(pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
     assert res["survival_rate"] == 1.0
 
 
 def test_evaluate_learned_policy_keys(capsys):
-    from flutter_env.cli import main
+    from benchmarks.cli import main
 
     assert main(["evaluate", "--controller", "ppo-partial", "--episodes", "2", "--duration", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -16,9 +16,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from flutter_env.config import MAX_EPISODE_STEPS
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
-
-MAX_EPISODE_STEPS = 5000
 
 
 class _Batch:
@@ -36,6 +35,16 @@ class _Batch:
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.clipped_actions = np.zeros(num_envs, dtype=np.int64)
         self.episode_returns = np.zeros(num_envs)
+
+    def get_state(self) -> dict:
+        """The twin's state for checkpoints: the core's and the per-copy counters."""
+        return {"core": self.core.get_state(), "clipped_actions": self.clipped_actions.copy(),
+                "episode_returns": self.episode_returns.copy()}
+
+    def set_state(self, state: dict) -> None:
+        self.core.set_state(state["core"])
+        self.clipped_actions[:] = state["clipped_actions"]
+        self.episode_returns[:] = state["episode_returns"]
 
     def _reset_copy(self, i: int, seed: int | None) -> None:
         rng = seeding.np_random(seed)[0] if seed is not None or self.core.rngs[i] is None else self.core.rngs[i]

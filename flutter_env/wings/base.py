@@ -65,6 +65,11 @@ class Wing(ABC):
         (SI units); their rates and accelerations follow from q̇, q̈."""
         return {}
 
+    def flutter_indices(self, point) -> dict:
+        """Non-dimensional figures of a flutter point that this kind of wing is judged by
+        (none by default; the typical section's speed index and frequency ratio)."""
+        return {}
+
     def fit_weights(self, k: np.ndarray) -> np.ndarray | None:
         """Least-squares weights of the tabulated k in the Roger fit (None: uniform)."""
         return None

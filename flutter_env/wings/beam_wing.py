@@ -21,6 +21,7 @@ from flutter_env._validate import FlutterInputError, check_positive, check_range
 from flutter_env.aero.dlm import generalized_forces, panel_aic
 from flutter_env.aero.strip import strip_tables
 from flutter_env.aero.tables import AeroTables
+from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
 from flutter_env.cache import cached_array, key_of
 from flutter_env.geometry import ControlSurface, Mesh, MeshSpec, Planform, build_mesh
 from flutter_env.statespace import StructuralModel
@@ -53,12 +54,12 @@ class BeamWing(Wing):
     n_chord_surface: int = 1
     n_elements: int = 30
     n_modes: int = 5
-    speed_of_sound: float = 340.0
+    speed_of_sound: float = SEA_LEVEL_SPEED_OF_SOUND
     mach_numbers: tuple[float, ...] = (0.9,)
     k_values: tuple[float, ...] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
     b_ref: float = 0.0  # 0: half the mean geometric chord
     sweep_mode: str = "density"  # 'density': match point U = M a; 'velocity': airspeed at fixed density
-    fixed_density: float = 1.225
+    fixed_density: float = SEA_LEVEL_DENSITY
     aero: str = "dlm"
     n_strips: int = 40
     fit_k_scale: float = 0.0  # > 0: Roger fit rows weighted by exp(-k / fit_k_scale)

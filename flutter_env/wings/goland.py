@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
 from flutter_env.wings.beam_wing import BeamWing
 
 GOLAND = BeamWing(
@@ -17,7 +18,7 @@ GOLAND = BeamWing(
     gyration=math.sqrt(8.64 / 35.71) / 1.8288,
     hinge_fraction=0.8, cs_span_start=0.8, cs_span_end=1.0,
     n_span=20, n_chord=8, n_chord_surface=2, n_elements=40, n_modes=6,
-    mach_numbers=(0.0,), speed_of_sound=340.0,
+    mach_numbers=(0.0,), speed_of_sound=SEA_LEVEL_SPEED_OF_SOUND,
     k_values=(0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2.0, 2.5, 3.0),
-    b_ref=0.9144, sweep_mode="velocity", fixed_density=1.225, aero="strip",
+    b_ref=0.9144, sweep_mode="velocity", fixed_density=SEA_LEVEL_DENSITY, aero="strip",
 )

@@ -90,3 +90,8 @@ class TypicalSection(Wing):
 
     def sweep_at(self, mach: float) -> dict:
         return {"density": self.density}
+
+    def flutter_indices(self, point) -> dict:
+        """Speed index U/(b ω_α) and frequency ratio ω/ω_α (Hodges & Pierce's figures)."""
+        return {"speed_index": point.velocity / (self.semichord * self.omega_alpha),
+                "frequency_ratio": point.omega / self.omega_alpha}

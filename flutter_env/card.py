@@ -5,22 +5,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-
-def write_text(path: str | Path, text: str) -> Path:
-    """Write text atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-    return path
+from flutter_env.files import write_text
 
 
 def describe_wing(wing, out: str | Path | None = None) -> dict:
@@ -91,8 +80,8 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
     lines += ["", "(error: max over the k range of |fit - table| / max over all k of |table|, per element; "
               "the fit's rows are weighted toward the k range of the modes where the wing says so)", ""]
     if wing.n_lags == 1 and wing.modal_outputs():
-        from flutter_env import paper
-        from flutter_env.lqr import activity_scale
+        from flutter_env import published
+        from flutter_env.regulator import activity_scale
 
         lines += ["## Control activity against the paper's (the environment's scaled limits)", "",
                   "The paper's allowable rms values (6.57 deg, 656.60 deg/s per m/s) and actuator limits (12 deg, "
@@ -108,8 +97,8 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
                                            "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
             lines.append(f"| {mach:g} | {sc.rms_delta_deg:.4g} | {sc.rms_rate_deg_s:.4g} | {sc.delta:.4g} | "
-                         f"{sc.rate:.4g} | {paper.POSITION_LIMIT_DEG * sc.delta:.4g} | "
-                         f"{paper.RATE_LIMIT_DEG_S * sc.rate:.4g} | {sc.allowable_delta_deg:.4g} deg, "
+                         f"{sc.rate:.4g} | {published.POSITION_LIMIT_DEG * sc.delta:.4g} | "
+                         f"{published.RATE_LIMIT_DEG_S * sc.rate:.4g} | {sc.allowable_delta_deg:.4g} deg, "
                          f"{sc.allowable_rate_deg_s:.4g} deg/s |")
         lines.append("")
     if out is not None:

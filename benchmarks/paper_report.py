@@ -19,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.lqr import design_law, torsion_mode, weight_sweeps
-from benchmarks.metrics import linear_metrics
-from flutter_env import paper
+from agents.controllers.linear import design_law, torsion_mode, weight_sweeps
+from benchmarks.evaluate import linear_metrics
+from flutter_env import published
+from flutter_env.files import write_text
 from flutter_env.flutter import root_locus
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.lqr import activity_scale, closed_loop_locus
-from flutter_env.report import write_text
+from flutter_env.regulator import activity_scale, closed_loop_locus
 from flutter_env.spectral import default_band, output_psd
 
 
@@ -83,12 +83,12 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
         figs[f"fig{fig_ol}"] = plot_root_locus(e, qs, out / f"fig{fig_ol}_open_loop_M{mach:g}.png",
                                                f"Open-loop q̄ root locus, Mach {mach:g}", fp.qbar, 450).name
         bar.update()
-        if mach in paper.FLUTTER_QBAR_RFA:
+        if mach in published.FLUTTER_QBAR_RFA:
             rows.append(compare(f"open-loop flutter q̄, root locus, Mach {mach:g}", fp.qbar / 1e3,
-                                paper.FLUTTER_QBAR_RFA[mach] / 1e3, "kPa"))
-            rows.append(compare(f"open-loop flutter ω, Mach {mach:g}", fp.omega, paper.FLUTTER_OMEGA[mach], "rad/s"))
+                                published.FLUTTER_QBAR_RFA[mach] / 1e3, "kPa"))
+            rows.append(compare(f"open-loop flutter ω, Mach {mach:g}", fp.omega, published.FLUTTER_OMEGA[mach], "rad/s"))
             rows.append(compare(f"open-loop flutter q̄, frequency domain (p-k), Mach {mach:g}", fpk.qbar / 1e3,
-                                paper.FLUTTER_QBAR_CONVENTIONAL[mach] / 1e3, "kPa"))
+                                published.FLUTTER_QBAR_CONVENTIONAL[mach] / 1e3, "kPa"))
         scale = activity_scale(m)
         laws = {name: design_law(name, m) for name in ("lqr-full", "lqr-partial")}
         qd = laws["lqr-full"].qbar
@@ -97,7 +97,7 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
         d["design_qbar_pa"] = qd
         d["activity_scale"] = {"delta": scale.delta, "rate": scale.rate}
         d["laws"] = {name: {**mets[name], "gains": law.gains[0].tolist()} for name, law in laws.items()}
-        qcl = np.linspace(0.02, 1.0, 160) * max(paper.CLOSED_LOOP_SEARCH_QBAR, 1.2 * qd)
+        qcl = np.linspace(0.02, 1.0, 160) * max(published.CLOSED_LOOP_SEARCH_QBAR, 1.2 * qd)
         for name, fig in (("lqr-full", fig_full), ("lqr-partial", fig_part)):
             ecl = closed_loop_locus(m, laws[name].gains, qcl)
             mt = mets[name]
@@ -123,20 +123,20 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
             figs["fig11"], figs["fig12"] = plot_sweeps(sw, out / "fig11_rms_vs_R.png", out / "fig12_rms_vs_Q.png")
             ful, par = mets["lqr-full"], mets["lqr-partial"]
             rows += [compare("rms δ, full state Q = 0", ful["rms_delta_deg_per_mps"],
-                             paper.FULL_STATE_Q0["rms_delta_deg"], "deg/(m/s)"),
+                             published.FULL_STATE_Q0["rms_delta_deg"], "deg/(m/s)"),
                      compare("rms δ̇, full state Q = 0", ful["rms_delta_rate_deg_s_per_mps"],
-                             paper.FULL_STATE_Q0["rms_rate_deg_s"], "deg/s/(m/s)"),
+                             published.FULL_STATE_Q0["rms_rate_deg_s"], "deg/s/(m/s)"),
                      compare("rms δ, partial state", par["rms_delta_deg_per_mps"],
-                             paper.PARTIAL_STATE["rms_delta_deg"], "deg/(m/s)"),
+                             published.PARTIAL_STATE["rms_delta_deg"], "deg/(m/s)"),
                      compare("rms δ̇, partial state", par["rms_delta_rate_deg_s_per_mps"],
-                             paper.PARTIAL_STATE["rms_rate_deg_s"], "deg/s/(m/s)"),
+                             published.PARTIAL_STATE["rms_rate_deg_s"], "deg/s/(m/s)"),
                      compare("flutter-mode damping, full state", ful["flutter_mode_damping"],
-                             paper.FULL_STATE_Q0["flutter_damping"], ""),
+                             published.FULL_STATE_Q0["flutter_damping"], ""),
                      compare("flutter-mode damping, partial state", par["flutter_mode_damping"],
-                             paper.PARTIAL_STATE["flutter_damping"], "")]
+                             published.PARTIAL_STATE["flutter_damping"], "")]
             if sw["rms_delta_min"] is not None:
                 rows.append(compare("minimum rms δ, torsion-weighted LQR (Fig. 12)", math.degrees(sw["rms_delta_min"]),
-                                    paper.WEIGHTED_Q_SWEEP["rms_delta_deg"], "deg/(m/s)"))
+                                    published.WEIGHTED_Q_SWEEP["rms_delta_deg"], "deg/(m/s)"))
             d["torsion_mode"] = torsion_mode(m)
         bar.update()
         data["mach"][str(mach)] = d
@@ -181,14 +181,14 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
            "modal normalisation (unit generalised mass); the gains depend on Q/R alone."]
     md.append(f"R sweep at Q = {sw['Q_fixed']:g}: the von Kármán curve "
               + (f"has its minimum at R = {sw['R_min']:.4g}" if sw["R_min"] is not None else "has no interior minimum")
-              + f" (the paper: R = {paper.WEIGHTED_R_SWEEP['R_min']:g} at Q = {paper.WEIGHTED_R_SWEEP['Q']:g}); "
+              + f" (the paper: R = {published.WEIGHTED_R_SWEEP['R_min']:g} at Q = {published.WEIGHTED_R_SWEEP['Q']:g}); "
               + "the white-noise curve "
               + ("falls monotonically with R, as in the paper." if sw["white_R_monotone_decreasing"]
                  else "does not fall monotonically with R, unlike the paper."))
     md.append(f"Q sweep at R = {sw['R_fixed']:.4g}: "
               + (f"minimum rms δ {math.degrees(sw['rms_delta_min']):.4g} deg/(m/s) at Q = {sw['Q_min']:.4g}"
                  if sw["Q_min"] is not None else "no interior minimum")
-              + f" (the paper: {paper.WEIGHTED_Q_SWEEP['rms_delta_deg']} deg/(m/s) at Q = {paper.WEIGHTED_Q_SWEEP['Q_min']:g}).")
+              + f" (the paper: {published.WEIGHTED_Q_SWEEP['rms_delta_deg']} deg/(m/s) at Q = {published.WEIGHTED_Q_SWEEP['Q_min']:g}).")
     md += ["", "## Figures", ""] + [f"**Fig. {k[3:]}**\n\n![{v}]({v})\n" for k, v in sorted(
         figs.items(), key=lambda kv: int(kv[0][3:]))]
     data["figures"] = figs

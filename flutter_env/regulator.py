@@ -180,20 +180,20 @@ class ActivityScale:
 
     @property
     def allowable_delta_deg(self) -> float:
-        from flutter_env import paper
+        from flutter_env import published
 
-        return paper.ALLOWABLE_RMS_DELTA_DEG * self.delta
+        return published.ALLOWABLE_RMS_DELTA_DEG * self.delta
 
     @property
     def allowable_rate_deg_s(self) -> float:
-        from flutter_env import paper
+        from flutter_env import published
 
-        return paper.ALLOWABLE_RMS_RATE_DEG_S * self.rate
+        return published.ALLOWABLE_RMS_RATE_DEG_S * self.rate
 
 
 def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -> ActivityScale:
     """:class:`ActivityScale` of a model (von Kármán, rms band 1.5 × highest mode)."""
-    from flutter_env import paper
+    from flutter_env import published
     from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
     from flutter_env.spectral import default_band, rms_eq17
 
@@ -203,5 +203,6 @@ def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -
     gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE if scale is None else scale, band)
     r = rms_eq17(ss, K, ["delta", "delta_dot"], gust, band)
     d, v = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
-    return ActivityScale(delta=d / paper.PARTIAL_STATE["rms_delta_deg"], rate=v / paper.PARTIAL_STATE["rms_rate_deg_s"],
-                         rms_delta_deg=d, rms_rate_deg_s=v)
+    ref = published.PARTIAL_STATE
+    return ActivityScale(delta=d / ref["rms_delta_deg"], rate=v / ref["rms_rate_deg_s"], rms_delta_deg=d,
+                         rms_rate_deg_s=v)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flutter_env.report import write_text
+from flutter_env.files import write_text
 
 
 def _fmt(x, spec: str = ".4g") -> str:

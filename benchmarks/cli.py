@@ -1,8 +1,10 @@
-"""``flutter-bench``: the project's one command line.
+"""flutter-bench: the project's one command line (parse, call, print).
 
     flutter-bench modes --wing newsom --json
     flutter-bench flutter --wing newsom --mach 0.9 --method rfa --json
     flutter-bench describe --wing newsom --out DIR
+    flutter-bench evaluate --controller lqr-partial --json
+    flutter-bench run --quick
 """
 
 from __future__ import annotations
@@ -69,43 +71,9 @@ def cmd_modes(args) -> int:
     return 0
 
 
-def flutter_summary(wing, mach: float | None, aero: str | None, method: str, sweep: str | None,
-                    density: float | None, velocity: float | None) -> dict:
-    """The flutter point of a wing as a plain dict (the ``flutter`` command's JSON)."""
-    from flutter_env.flutter import flutter_pk, flutter_rfa
-
-    mach = wing.machs[-1] if mach is None else check_mach(mach)
-    aero = wing.check_aero(aero)
-    st = wing.structure()
-    tb = wing.tables(mach, aero)
-    sw = wing.sweep_at(mach)
-    if sweep == "density" or velocity is not None:
-        sw = {"velocity": check_positive("velocity", velocity if velocity is not None else
-                                         sw.get("velocity") or mach * getattr(wing, "speed_of_sound", 340.0),
-                                         "m/s")}
-    elif sweep == "velocity" or density is not None:
-        sw = {"density": check_positive("density", density if density is not None else
-                                        sw.get("density") or 1.225, "kg/m^3")}
-    if method == "pk":
-        fp = flutter_pk(st, tb, **sw)
-        fit = None
-    elif method == "rfa":
-        fit = wing.fit(st, tb, sw)  # the wing's own fit (lags, weights), as its card uses
-        fp = flutter_rfa(st, fit, **sw)
-    else:
-        raise FlutterInputError(f"--method must be 'rfa' or 'pk', got {method!r}")
-    out = {"wing": wing.name, "mach": mach, "aero": aero, "method": method, "sweep": fp.sweep,
-           "qbar_pa": fp.qbar, "omega_rad_s": fp.omega, "frequency_hz": fp.omega / (2 * math.pi),
-           "k_reduced": fp.k_reduced, "velocity_m_s": fp.velocity, "density_kg_m3": fp.density}
-    if fit is not None:
-        out["lag_roots"] = [float(b) for b in fit.betas]
-    if wing.name == "typical-section":
-        out["speed_index"] = fp.velocity / (wing.semichord * wing.omega_alpha)
-        out["frequency_ratio"] = fp.omega / wing.omega_alpha
-    return out
-
-
 def cmd_flutter(args) -> int:
+    from flutter_env.summaries import flutter_summary
+
     wing = _wing(args)
     out = flutter_summary(wing, args.mach, args.aero, args.method, args.sweep, args.density, args.velocity)
     _print(out, args.json)
@@ -113,7 +81,7 @@ def cmd_flutter(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from flutter_env.report import describe_wing
+    from flutter_env.card import describe_wing
 
     wing = _wing(args)
     card = describe_wing(wing, args.out)
@@ -124,35 +92,9 @@ def cmd_describe(args) -> int:
     return 0
 
 
-def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | None = None,
-                 band_factor: float = 1.5, out: str | None = None) -> dict:
-    """The von Kármán forming filter at the wing's airspeed (the ``gust`` command's JSON)."""
-    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec, filter_variance, max_band_error
-    from flutter_env.spectral import default_band
-
-    model = wing.model(mach)
-    velocity = model.velocity if model.sweep == "density" else model.flutter().velocity
-    band = default_band(model.structure.natural_frequencies, band_factor)
-    spec = GustSpec("von_karman", velocity, sigma=check_positive("sigma", sigma, "m/s"),
-                    scale=VON_KARMAN_SCALE if scale is None else scale, band=band)
-    f = spec.filter()
-    unit = GustSpec("von_karman", velocity, 1.0, spec.scale, band).filter()
-    num, den = unit.tf()
-    result = {"wing": wing.name, "mach": model.mach, "velocity_m_s": velocity, "sigma_m_s": spec.sigma,
-              "scale_m": spec.scale, "order": f.order, "band_rad_s": [0.0, band],
-              "max_band_error": max_band_error(f, spec),
-              "variance_fraction": filter_variance(f) / spec.sigma**2,
-              "zeros_rad_s": [float(z) for z in unit.zeros], "poles_rad_s": [float(p) for p in unit.poles],
-              "num": [float(c) for c in num], "den": [float(c) for c in den]}
-    if out:
-        from flutter_env.plots import plot_gust_filter
-
-        path = plot_gust_filter(spec, f, f"{out}/gust_psd_mach{model.mach:g}.png")
-        result["plot"] = str(path)
-    return result
-
-
 def cmd_gust(args) -> int:
+    from flutter_env.summaries import gust_summary
+
     wing = _wing(args)
     out = gust_summary(wing, args.mach, args.sigma, args.scale, args.band_factor, args.out)
     _print(out, args.json)
@@ -160,7 +102,7 @@ def cmd_gust(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from benchmarks.paper import build_report
+    from benchmarks.paper_report import build_report
 
     wing = _wing(args)
     data = build_report(wing, args.out, progress=not args.no_progress)
@@ -188,30 +130,32 @@ def _env_kwargs(items: Sequence[str] | None) -> dict:
 
 
 def cmd_evaluate(args) -> int:
-    from agents.policies import check_controller, is_learned
-    from benchmarks.metrics import evaluate_controller
+    from agents.controllers.registry import check_controller, is_learned, make_controller
+    from benchmarks.evaluate import evaluate_cell
 
     name = check_controller(args.controller)
     wing = _wing(args)
+    mach = check_mach(args.mach)
     ratio = check_positive("qbar-ratio", args.qbar_ratio)
     env_kw = {"actuator": args.actuator, "gust_intensity": args.gust_intensity, **_env_kwargs(args.env_kwarg)}
     if args.episodes < (1 if is_learned(name) else 0):
         raise FlutterInputError(f"--episodes must be >= 1 for a learned policy, got {args.episodes}")
-    out = evaluate_controller(name, wing, args.mach, ratio, env_kw, args.episodes, args.duration, args.seed,
-                              boundary=args.boundary)
+    ctrl = make_controller(name, wing, mach)
+    out = evaluate_cell(ctrl, name, wing, mach, ratio, env_kw, args.episodes, args.duration, args.seed,
+                        boundary=args.boundary)
     _print(out, args.json)
     return 0
 
 
 def cmd_train(args) -> int:
-    from agents.ppo import train
+    from agents.learners.train import train
 
     env_kw = _env_kwargs(args.env_kwarg)
     if args.wing != "newsom" or args.set:
         raise FlutterInputError("train uses the environment's wing argument: pass --env-kwarg wing=NAME")
-    summary = train(obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
-                    out=args.out or f"runs/ppo-{args.obs}-seed{args.seed}", resume=args.resume, env_kwargs=env_kw,
-                    eval_every=args.eval_every, eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
+    summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
+                    config=args.config, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}",
+                    resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every, eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
                     checkpoint_every=args.checkpoint_every, progress=not args.no_progress)
     _print(summary, args.json)
     return 0
@@ -246,6 +190,10 @@ def cmd_run(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from agents.controllers.registry import names as controller_names
+    from agents.learners.algorithms import ALGORITHMS
+    from flutter_env.evaluation import PROTOCOL
+
     p = argparse.ArgumentParser(prog="flutter-bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -291,12 +239,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("evaluate", help="metrics of a control law at a condition")
     wing_args(sp)
-    sp.add_argument("--controller", default="lqr-partial",
-                    help="open-loop | lqr-full | lqr-partial | lqr-weighted | ppo-partial | ppo-full | ppo:PATH")
+    sp.add_argument("--controller", default="lqr-partial", help=f"{' | '.join(controller_names())} | ppo:PATH")
     sp.add_argument("--mach", type=float, default=0.9)
-    sp.add_argument("--qbar-ratio", type=float, default=1.5, help="dynamic pressure / open-loop flutter q̄")
-    sp.add_argument("--episodes", type=int, default=10, help="time-domain episodes (0: frequency domain only)")
-    sp.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
+    sp.add_argument("--qbar-ratio", type=float, default=PROTOCOL.design_margin,
+                    help="dynamic pressure / open-loop flutter q̄")
+    sp.add_argument("--episodes", type=int, default=PROTOCOL.episodes,
+                    help="time-domain episodes (0: frequency domain only)")
+    sp.add_argument("--duration", type=float, default=PROTOCOL.duration_s, help="episode length (s)")
     sp.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
     sp.add_argument("--actuator", default="limited", help="limited (default) | ideal")
     sp.add_argument("--gust-intensity", type=float, default=1.0, help="rms gust velocity (m/s)")
@@ -305,8 +254,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also find the empirical closed-loop flutter boundary (bisection in q̄ ratio)")
     sp.set_defaults(func=cmd_evaluate)
 
-    sp = sub.add_parser("train", help="train a PPO agent on the batched twin")
+    sp = sub.add_parser("train", help="train an agent on the batched twin")
     wing_args(sp)
+    sp.add_argument("--algo", default="ppo", choices=sorted(ALGORITHMS), help="learning algorithm")
     sp.add_argument("--obs", default="partial", choices=["full", "partial", "sensors"])
     sp.add_argument("--timesteps", type=int, default=None, help="default: the config's n_timesteps")
     sp.add_argument("--seed", type=int, default=0)
@@ -316,8 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--resume", default=None, help="run folder to continue from its checkpoint")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="environment argument, e.g. mach=0.7")
     sp.add_argument("--eval-every", type=int, default=200_000, help="steps between evaluations")
-    sp.add_argument("--eval-episodes", type=int, default=16, help="episodes of each evaluation (fixed seeds)")
-    sp.add_argument("--eval-duration", type=float, default=20.0, help="length of an evaluation episode (s)")
+    sp.add_argument("--eval-episodes", type=int, default=PROTOCOL.training_eval_episodes,
+                    help="episodes of each evaluation (fixed seeds)")
+    sp.add_argument("--eval-duration", type=float, default=PROTOCOL.training_eval_duration_s,
+                    help="length of an evaluation episode (s)")
     sp.add_argument("--checkpoint-every", type=int, default=200_000, help="steps between checkpoints")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_train)

@@ -28,17 +28,19 @@ from typing import Sequence
 
 import numpy as np
 
+from agents.controllers.base import Controller
+from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.discrete import zoh
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.lqr import dlqr_gain, lqr_gain, mode_weight, partial_state
+from flutter_env.regulator import dlqr_gain, lqr_gain, mode_weight, partial_state
 from flutter_env.spectral import default_band, rms_eq17
 
 LAW_NAMES = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqr")
 
 
 @dataclass(frozen=True, eq=False)
-class LinearLaw:
+class LinearLaw(Controller):
     """δ = K X.  ``discrete``: 'continuous', 'zoh' (continuous gains held over ``dt``) or
     'dlqr' (designed on the sampled plant); ``eigenvalues`` are the closed loop's at the
     design condition (continuous, or discrete z-plane for a sampled law)."""
@@ -63,6 +65,16 @@ class LinearLaw:
     @property
     def n_states(self) -> int:
         return int(self.gains.shape[1])
+
+    @property
+    def observation(self) -> str:
+        """The observation mode that holds every state the law reads: ``full`` where it reads
+        a displacement q, else ``partial`` (q̇, q̈)."""
+        return "full" if any(i < self.n_states // 3 for i in self.reads) else "partial"
+
+    def for_env(self, env) -> "LinearLaw":
+        """Bound to an environment's observation layout and position limit (:meth:`bind`)."""
+        return self.bind(env.observation_layout(), env.position_limit)
 
     def command(self, x: np.ndarray) -> np.ndarray:
         """δ (rad) for plant state(s) x of shape (N,) or (B, N)."""
@@ -169,7 +181,7 @@ def _refine(f, grid: np.ndarray, i: int) -> float | None:
     return float(10 ** res.x)
 
 
-def design_law(name: str, model, qbar_ratio: float = 1.5, *, qbar: float | None = None,
+def design_law(name: str, model, qbar_ratio: float = published.DESIGN_MARGIN, *, qbar: float | None = None,
                Q: np.ndarray | float | None = None, R: float = 1.0, dt: float | None = None,
                discrete: str = "zoh") -> LinearLaw:
     """A named law designed on ``model`` at q̄ = ``qbar`` or ``qbar_ratio`` × open-loop flutter

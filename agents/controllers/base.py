@@ -1,0 +1,73 @@
+"""The controller interface every law implements.
+
+A controller maps the environment's observation o (:class:`flutter_env.envs.dynamics.ObservationMap`)
+to the action a ∈ [-1, 1] (the commanded deflection over the position limit), with
+stable-baselines3's ``predict(observation, state, episode_start, deterministic) -> (action,
+state)``; the state slot carries an observer's or a recurrent policy's memory and is reset
+where ``episode_start`` is set.
+
+``linearize(obs_dim)`` returns the controller's own small-signal state space at the trim
+point (o = 0), on the action:
+
+    x_c,{k+1} = A_c x_c,k + B_c o_k,     a_k = C_c x_c,k + D_c o_k,
+
+from which :func:`agents.certificate.certify` closes the loop around the sampled wing.  A
+memoryless law has no x_c (A_c is 0 × 0) and D_c = ∂a/∂o.  The default here takes D_c by
+central differences of ``predict``; laws with an exact form override it.
+
+``observation`` names the observation mode the law reads; ``for_env(env)`` returns the law
+ready to act in one environment (a linear law reads that environment's layout and limit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LinearizedController:
+    """(A_c, B_c, C_c, D_c) of the module docstring."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    @classmethod
+    def static(cls, D: np.ndarray) -> "LinearizedController":
+        D = np.asarray(D, dtype=np.float64).reshape(1, -1)
+        return cls(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((1, 0)), D)
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+
+def finite_difference_jacobian(f, o: np.ndarray, step: np.ndarray | None = None) -> np.ndarray:
+    """Central differences of a scalar function of the observation (steps 1e-4 × max(|o|, 1)
+    unless given)."""
+    h = np.maximum(np.abs(o), 1.0) * 1e-4 if step is None else np.asarray(step, dtype=np.float64)
+    J = np.zeros(o.size)
+    for i in range(o.size):
+        e = np.zeros(o.size)
+        e[i] = h[i]
+        J[i] = (f((o + e).astype(np.float32)) - f((o - e).astype(np.float32))) / (2 * h[i])
+    return J
+
+
+class Controller:
+    """Base of every law (module docstring).  Subclasses provide ``name`` and ``observation``
+    (attributes or properties) and ``predict``."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        raise NotImplementedError
+
+    def for_env(self, env) -> "Controller":
+        return self
+
+    def linearize(self, obs_dim: int) -> LinearizedController:
+        o = np.zeros(obs_dim)
+        J = finite_difference_jacobian(lambda ob: float(np.asarray(self.predict(ob)[0]).ravel()[0]), o)
+        return LinearizedController.static(J)

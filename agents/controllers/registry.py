@@ -1,0 +1,115 @@
+"""Controllers by name.
+
+Each entry maps a name (or a ``prefix:`` followed by a path) to a constructor
+``make(wing, mach, protocol, arg) -> Controller``.  Linear laws are designed on the wing at
+``protocol.design_margin`` × the open-loop flutter q̄ of that Mach number and keep their gains;
+learned laws load from their policy folder (the shipped ones live in
+``agents/policies/<name>/``; ``ppo:PATH`` loads any run or policy folder).
+
+Adding a law is one new module under ``agents/controllers/`` and one :func:`register` line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from agents.controllers.base import Controller
+from flutter_env._validate import FlutterInputError
+from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
+
+POLICY_DIR = Path(__file__).resolve().parent.parent / "policies"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A registered controller: ``kind`` 'linear' (analytic boundary, Eq. 17) or 'learned'
+    (empirical boundary); ``path`` the policy folder of a learned law (None: from the name's
+    suffix)."""
+
+    name: str
+    kind: str
+    make: Callable[..., Controller]
+    path: Path | None = None
+    help: str = ""
+
+
+_ENTRIES: dict[str, Entry] = {}
+_PREFIXES: dict[str, Entry] = {}
+
+
+def register(entry: Entry, prefix: bool = False) -> None:
+    (_PREFIXES if prefix else _ENTRIES)[entry.name] = entry
+
+
+def _linear(name: str):
+    def make(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None) -> Controller:
+        from agents.controllers.linear import design_law
+
+        return design_law(name, wing.model(mach), protocol.design_margin)
+
+    return make
+
+
+def _learned(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None,
+             path: Path | None = None, name: str | None = None) -> Controller:
+    from agents.controllers.learned import load_learned
+
+    return load_learned(path if path is not None else Path(arg).expanduser(), name)
+
+
+register(Entry("open-loop", "linear", _linear("open-loop"), help="no control (δ = 0)"))
+register(Entry("lqr-full", "linear", _linear("lqr-full"), help="full-state LQR, Q = 0 (the paper's Table 2)"))
+register(Entry("lqr-partial", "linear", _linear("lqr-partial"),
+               help="lqr-full with the displacement gains zeroed (Table 3)"))
+register(Entry("lqr-weighted", "linear", _linear("lqr-weighted"),
+               help="full-state LQR with the torsion weight of Figs. 11-12's minimum"))
+register(Entry("ppo-partial", "learned", _learned, POLICY_DIR / "ppo-partial", "shipped PPO policy, partial state"))
+register(Entry("ppo-full", "learned", _learned, POLICY_DIR / "ppo-full", "shipped PPO policy, full state"))
+register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)
+
+
+def names() -> tuple[str, ...]:
+    """Registered fixed names, in registration order."""
+    return tuple(_ENTRIES)
+
+
+def entry(name: str) -> Entry:
+    """The entry of a name; a ``prefix:PATH`` name resolves to its prefix's entry."""
+    if name in _ENTRIES:
+        return _ENTRIES[name]
+    head, sep, _ = name.partition(":")
+    if sep and head in _PREFIXES:
+        return _PREFIXES[head]
+    valid = ", ".join(list(_ENTRIES) + [f"{p}:PATH" for p in _PREFIXES])
+    raise FlutterInputError(f"unknown controller {name!r}; valid: {valid}")
+
+
+def is_learned(name: str) -> bool:
+    return entry(name).kind == "learned"
+
+
+def policy_path(name: str) -> Path | None:
+    """Folder of a learned controller name (None for linear laws); raises at once if missing."""
+    e = entry(name)
+    if e.kind != "learned":
+        return None
+    p = e.path if e.path is not None else Path(name.partition(":")[2]).expanduser()
+    if not p.exists():
+        raise FlutterInputError(f"policy file not found for {name!r}: {p}")
+    return p
+
+
+def check_controller(name: str) -> str:
+    """Validate a controller name before any work (missing policy files included)."""
+    policy_path(name)
+    return name
+
+
+def make_controller(name: str, wing, mach: float, protocol: EvaluationProtocol = PROTOCOL) -> Controller:
+    """The controller ``name`` for ``wing`` at Mach ``mach`` (module docstring)."""
+    e = entry(name)
+    if e.kind == "learned":
+        return _learned(wing, mach, protocol, path=policy_path(name), name=name)
+    return e.make(wing, mach, protocol, None)

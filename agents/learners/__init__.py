@@ -1,0 +1,2 @@
+"""Learners: the algorithm table, hyperparameter resolution, training callbacks,
+checkpoints and the training loop (``flutter-bench train``)."""

@@ -1,0 +1,144 @@
+"""Training callbacks, composed with stable-baselines3's ``CallbackList`` in this order:
+
+1. :class:`SnapshotCallback` — at each rollout start takes the training snapshot
+   (:func:`agents.learners.checkpoint.snapshot`) and writes the checkpoint every
+   ``every`` steps (``stop_at``: stop after the first checkpoint at or past that step, as an
+   interruption would; tests of resuming);
+2. :class:`PeriodicEvaluation` — every ``every`` steps evaluates the current policy on fixed
+   seeds (:func:`flutter_env.evaluation.run_episodes`), appends a line to
+   ``evaluations.jsonl`` and keeps the best policy in ``best/`` (highest survival, then
+   lowest rms δ);
+3. :class:`ProgressBar` — a tqdm bar over the run's total steps.
+
+The snapshot is taken before the evaluation, which draws no random numbers of the training
+process, so an evaluated run and its resumed twin stay bit for bit alike.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents.controllers.learned import LearnedPolicy
+from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
+from flutter_env.evaluation import run_episodes
+
+
+class StopTraining(Exception):
+    """Raised by :class:`SnapshotCallback` to stop a run at a checkpoint (``stop_at``)."""
+
+
+def _next(done: int, every: int) -> int:
+    return (done // every + 1) * every if done else every
+
+
+class SnapshotCallback(BaseCallback):
+    def __init__(self, folder: Path, vn, mon, base, config: dict, every: int, stop_at: int | None = None):
+        super().__init__()
+        self.folder, self.vn, self.mon, self.base, self.config = folder, vn, mon, base, config
+        self.every = int(every)
+        self.stop_at = stop_at
+        self.snap: dict | None = None
+        self.next_ckpt: int | None = None
+
+    def _on_training_start(self) -> None:
+        self.next_ckpt = _next(self.model.num_timesteps, self.every)
+
+    def _on_rollout_start(self) -> None:
+        n = self.model.num_timesteps
+        self.snap = snapshot(self.model, self.vn, self.mon, self.base)
+        stop = self.stop_at is not None and n >= self.stop_at
+        if n >= self.next_ckpt or stop:
+            self.save()
+            self.next_ckpt = (n // self.every + 1) * self.every
+            if stop:
+                raise StopTraining()
+
+    def save(self) -> None:
+        """Write the last snapshot as the checkpoint."""
+        if self.snap is not None:
+            save_checkpoint(self.folder, self.model, self.vn, self.config, self.snap)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def score(ev: dict) -> tuple:
+    """Best model: highest survival, then lowest rms δ."""
+    rms = ev["td_rms_delta_deg_per_mps"]
+    return (ev["survival_rate"], -(rms if rms is not None else math.inf))
+
+
+class PeriodicEvaluation(BaseCallback):
+    def __init__(self, out: Path, vn, config: dict, env_kwargs: dict, every: int, episodes: int, duration: float,
+                 seed: int, started: float, progress: "ProgressBar | None" = None):
+        super().__init__()
+        self.out, self.vn, self.config, self.env_kwargs = out, vn, config, env_kwargs
+        self.every, self.episodes, self.duration, self.seed = int(every), int(episodes), float(duration), int(seed)
+        self.started = started
+        self.progress = progress
+        self.best_path = out / "best_score.json"
+        self.best = tuple(json.loads(self.best_path.read_text())["score"]) if self.best_path.is_file() else None
+        self.next_eval: int | None = None
+
+    def _on_training_start(self) -> None:
+        self.next_eval = _next(self.model.num_timesteps, self.every)
+
+    def _on_rollout_start(self) -> None:
+        n = self.model.num_timesteps
+        if n < self.next_eval:
+            return
+        self.next_eval = (n // self.every + 1) * self.every
+        vn = self.vn
+        pol = LearnedPolicy(self.model, vn.obs_rms.mean.copy(), vn.obs_rms.var.copy(), vn.epsilon, vn.clip_obs,
+                            self.config)
+        ev = run_episodes(pol, self.env_kwargs, self.episodes, self.duration, self.seed)
+        row = {"timesteps": n, "wall_s": time.time() - self.started, "survival_rate": ev["survival_rate"],
+               "td_rms_delta_deg_per_mps": ev["td_rms_delta_deg_per_mps"],
+               "td_rms_delta_rate_deg_s_per_mps": ev["td_rms_delta_rate_deg_s_per_mps"],
+               "mean_return": ev["mean_return"]}
+        with open(self.out / "evaluations.jsonl", "a") as fh:
+            fh.write(json.dumps(row) + "\n")
+        for k in ("survival_rate", "td_rms_delta_deg_per_mps", "td_rms_delta_rate_deg_s_per_mps"):
+            if row[k] is not None:
+                self.logger.record(f"eval/{k}", row[k])
+        if self.progress is not None and self.progress.bar is not None:
+            self.progress.bar.set_postfix(surv=f"{ev['survival_rate']:.2f}",
+                                          rms=f"{(ev['td_rms_delta_deg_per_mps'] or math.nan):.4f}")
+        sc = score(ev)
+        if self.best is None or sc > self.best:
+            self.best = sc
+            save_policy(self.out / "best", self.model, vn, self.config, {"evaluation": row})
+            self.best_path.write_text(json.dumps({"score": list(sc), "evaluation": row}))
+
+    def _on_step(self) -> bool:
+        return True
+
+
+class ProgressBar(BaseCallback):
+    def __init__(self, total: int, desc: str, enabled: bool = True):
+        super().__init__()
+        self.total, self.desc, self.enabled = int(total), desc, enabled
+        self.bar = None
+
+    def _on_training_start(self) -> None:
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, desc=self.desc, unit="step",
+                        disable=not self.enabled, smoothing=0.05)
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.n = min(self.model.num_timesteps, self.total)
+            if self.model.num_timesteps % 4096 < self.training_env.num_envs:
+                self.bar.refresh()
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.n = min(self.model.num_timesteps, self.total)
+            self.bar.close()

@@ -1,0 +1,171 @@
+"""The one evaluation path: every metric of a control law at one condition.
+
+:func:`evaluate_cell` is what ``flutter-bench evaluate`` prints and what each suite cell is
+built from.  For every controller the sampled loop in the environment (its actuator and step)
+is linearised at trim (:mod:`agents.certificate`): ``closed_loop_max_abs_eig``, its
+continuous equivalent, the flutter-mode damping, the effective gains and the linearised
+stationary rms.  Linear laws add the frequency-domain keys of the continuous law
+(:func:`linear_metrics`: closed-loop eigenvalues, the flutter-mode damping, the stability
+interval in q̄ with the gains fixed, and rms δ, δ̇ per unit gust by Eq. 17 — von Kármán,
+L = 762 m, band 1.5 × the highest mode — and white noise).  With ``episodes`` the
+time-domain metrics are added (:func:`flutter_env.evaluation.run_episodes`).
+
+:func:`closed_loop_boundary` gives the closed-loop flutter q̄ of a law with its gains fixed:
+analytic for linear laws (root locus of the continuous loop), empirical (bisection on total
+survival) and linearised for learned ones.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from agents.certificate import certify, linearized_boundary, linearized_rms
+from agents.controllers.base import Controller
+from agents.controllers.linear import LinearLaw, design_law
+from flutter_env.envs.core import FlutterCore
+from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, empirical_boundary, run_episodes
+from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval
+from flutter_env.spectral import default_band, rms_eq17
+
+
+def _pairs(eigs: np.ndarray) -> list[list[float]]:
+    e = np.asarray(eigs)
+    e = e[np.lexsort((e.imag, e.real))]
+    return [[float(v.real), float(v.imag)] for v in e]
+
+
+def eq17_rms(model, K: np.ndarray, qbar: float, spectrum: str = "von_karman") -> tuple[float, float, float]:
+    """(rms δ deg, rms δ̇ deg/s, in-band PSD fraction) per m/s of gust by Eq. 17 for δ = K X."""
+    ss = model.state_space(qbar)
+    band = default_band(model.structure.natural_frequencies)
+    g = GustSpec(spectrum, ss.velocity, 1.0, VON_KARMAN_SCALE, band)
+    r = rms_eq17(ss, K, ["delta", "delta_dot"], g, band)
+    return math.degrees(r["delta"]), math.degrees(r["delta_dot"]), r.psd_fraction
+
+
+def linear_metrics(model, K: np.ndarray, qbar: float, scale=None, ceiling: float | None = None,
+                   protocol: EvaluationProtocol = PROTOCOL, analytic_boundary: bool = True) -> dict:
+    """The frequency-domain keys of ``flutter-bench evaluate`` for δ = K X at ``qbar``
+    (``analytic_boundary`` False: without the stability interval)."""
+    ss = model.state_space(qbar)
+    qf = model.flutter().qbar
+    ol = np.linalg.eigvals(ss.A)
+    cl = np.linalg.eigvals(ss.A + ss.B @ K)
+    scale = activity_scale(model) if scale is None else scale
+    out = {"wing": model.wing, "mach": model.mach, "design_qbar_pa": qbar, "qbar_ratio": qbar / qf,
+           "open_loop_flutter_qbar_pa": qf, "velocity_m_s": ss.velocity, "density_kg_m3": ss.density,
+           "closed_loop_max_real": float(cl.real.max()),
+           "open_loop_eigenvalues": _pairs(ol), "closed_loop_eigenvalues": _pairs(cl),
+           **allowables(scale, protocol),
+           "activity_scale_delta": scale.delta, "activity_scale_rate": scale.rate}
+    lam, lam_cl = flutter_mode(ol, cl)
+    out["flutter_mode_damping"] = damping_ratio(lam_cl)
+    out["flutter_mode_eigenvalue"] = [lam_cl.real, lam_cl.imag]
+    stable = out["closed_loop_max_real"] < 0
+    if stable:
+        if analytic_boundary:
+            si = stability_interval(model, K, qbar, ceiling)
+            out["closed_loop_flutter_qbar_pa"] = si.upper if si.upper_found else None
+            out["closed_loop_flutter_found"] = si.upper_found
+            out["closed_loop_search_ceiling_pa"] = si.ceiling
+            out["closed_loop_stable_from_qbar_pa"] = si.lower
+        d, r, frac = eq17_rms(model, K, qbar)
+        out["rms_delta_deg_per_mps"], out["rms_delta_rate_deg_s_per_mps"], out["psd_fraction"] = d, r, frac
+        wd, wr, _ = eq17_rms(model, K, qbar, "white")
+        out["white_noise_rms_delta_deg_per_mps"], out["white_noise_rms_delta_rate_deg_s_per_mps"] = wd, wr
+        out["within_allowable"] = bool(out["rms_delta_deg_per_mps"] <= scale.allowable_delta_deg
+                                       and out["rms_delta_rate_deg_s_per_mps"] <= scale.allowable_rate_deg_s)
+    else:
+        out.update({"closed_loop_flutter_qbar_pa": None, "closed_loop_flutter_found": None,
+                    "rms_delta_deg_per_mps": None, "rms_delta_rate_deg_s_per_mps": None, "within_allowable": False})
+    return out
+
+
+def allowables(scale, protocol: EvaluationProtocol = PROTOCOL) -> dict:
+    """The paper-equivalent allowables (the paper's × the activity scale) and the paper's own."""
+    return {"allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps * scale.delta,
+            "allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps * scale.rate,
+            "paper_allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps,
+            "paper_allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps}
+
+
+def trim_core(env_kwargs: dict) -> FlutterCore:
+    """One copy of the environment at its condition, reset on seed 0: what linearisations use."""
+    core = FlutterCore(1, **env_kwargs)
+    core.reset_one(0, seeding.np_random(0)[0], None)
+    return core
+
+
+def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_ratio: float,
+                  env_kwargs: dict | None = None, episodes: int = PROTOCOL.episodes,
+                  duration: float = PROTOCOL.duration_s, seed: int = 0, boundary: bool = False,
+                  protocol: EvaluationProtocol = PROTOCOL, analytic_boundary: bool = True) -> dict:
+    """Every metric of a controller at one condition (module docstring)."""
+    model = wing.model(mach)
+    qf = model.flutter().qbar
+    scale = activity_scale(model)
+    linear = isinstance(controller, LinearLaw)
+    if linear:
+        out = {"controller": name, **linear_metrics(model, controller.gains, qbar_ratio * qf, scale,
+                                                    protocol=protocol, analytic_boundary=analytic_boundary),
+               "law_design_qbar_pa": controller.qbar, "lqr_gains": controller.gains[0].tolist()}
+    else:
+        out = {"controller": name, "wing": model.wing, "mach": model.mach, "design_qbar_pa": qbar_ratio * qf,
+               "qbar_ratio": qbar_ratio, "open_loop_flutter_qbar_pa": qf, **allowables(scale, protocol)}
+    env_kw = {"wing": wing, "mach": model.mach, "qbar_ratio": qbar_ratio, "observation": controller.observation,
+              **(env_kwargs or {})}
+    core = trim_core(env_kw)
+    bound = controller.for_env(core)
+    cert = certify(bound, core)
+    cd = cert.as_dict()
+    if linear:
+        out["closed_loop_max_abs_eig"] = cd["closed_loop_max_abs_eig"]
+        out["sampled_closed_loop_max_real"] = cd["closed_loop_max_real"]
+        out["sampled_flutter_mode_damping"] = cd["flutter_mode_damping"]
+        out["effective_gains_plant"] = cd["effective_gains_plant"]
+    else:
+        out.update(cd)
+        # the effective gains beside the LQR laws' (rad per unit of q, q̇, q̈)
+        for nm in ("lqr-full", "lqr-partial"):
+            out[f"{nm}_gains"] = design_law(nm, model, protocol.design_margin).gains[0].tolist()
+    out.update(linearized_rms(core, core.cond[0], cert))
+    if episodes:
+        out.update(run_episodes(controller, env_kw, episodes, duration, seed))
+    if boundary:
+        base_kw = {k: v for k, v in env_kw.items() if k != "qbar_ratio"}
+        out["empirical_flutter_qbar_ratio"] = empirical_boundary(
+            controller, base_kw, protocol.boundary_episodes, protocol.boundary_duration_s,
+            seed + protocol.boundary_seed_offset, hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance)
+        out["linearized_flutter_qbar_ratio"] = linearized_boundary(bound, core, model.mach)
+    return out
+
+
+def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, env_kwargs: dict,
+                         episodes: int, duration: float, seed: int, protocol: EvaluationProtocol = PROTOCOL) -> dict:
+    """Closed-loop flutter q̄ ratio of a law with its gains fixed (module docstring)."""
+    model = wing.model(mach)
+    qf = model.flutter().qbar
+    if isinstance(controller, LinearLaw):
+        if name == "open-loop":
+            res = {"cl_flutter_qbar_ratio": 1.0, "cl_flutter_found": True, "cl_flutter_ceiling_ratio": None,
+                   "method": "open-loop flutter"}
+        else:
+            si = stability_interval(model, controller.gains, controller.qbar, protocol.linear_ceiling * qf)
+            res = {"cl_flutter_qbar_ratio": si.upper / qf if si.upper_found else None,
+                   "cl_flutter_found": si.upper_found, "cl_flutter_ceiling_ratio": si.ceiling / qf,
+                   "method": "analytic (continuous law, gains fixed)"}
+        res["cl_flutter_linearized_ratio"] = res["cl_flutter_qbar_ratio"]
+        return res
+    kw = {"wing": wing.name, "mach": mach, "observation": controller.observation, **env_kwargs}
+    emp = empirical_boundary(controller, kw, episodes, duration, seed=seed + protocol.boundary_seed_offset,
+                             hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance)
+    core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
+    lin = linearized_boundary(controller, core, mach)
+    return {"cl_flutter_qbar_ratio": emp["qbar_ratio"] if emp["found"] else None,
+            "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": protocol.learned_ceiling,
+            "empirical": emp, "linearized": lin, "cl_flutter_linearized_ratio": lin["qbar_ratio"],
+            "method": "empirical (bisection)"}

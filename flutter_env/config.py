@@ -1,0 +1,319 @@
+"""The environment's arguments as one frozen, validated object.
+
+:class:`EnvConfig` is built once from the keyword arguments of ``gym.make`` (or of the
+batched twins), validates every argument before any model is built, and is what the
+simulation core, the evaluation runner and the training runs pass around and record.
+
+Randomised conditions are explicit: ``Uniform(low, high)`` draws uniformly per episode,
+``Choice(a, b, ...)`` picks one value per episode.  For literal-only front ends (rl-zoo's
+``--env-kwargs``) a tuple ``(low, high)`` is read as ``Uniform`` and a list as ``Choice``;
+JSON records always carry the explicit form (``{"uniform": [low, high]}``,
+``{"choice": [...]}``), so a record read back is the distribution that was written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Callable
+
+import numpy as np
+
+from flutter_env._validate import (
+    FlutterInputError,
+    check_choice,
+    check_finite,
+    check_mach,
+    check_nonnegative,
+    check_positive,
+)
+from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
+
+OBSERVATIONS = ("full", "partial", "sensors")
+ACTUATORS = ("ideal", "limited")
+REWARDS = ("default", "lqr")
+LIMITS = ("scaled", "paper")
+DEFAULT_SENSORS = ((0.25, 1.0), (0.75, 1.0), (0.25, 0.6), (0.75, 0.6))  # (chord fraction, span fraction)
+MAX_EPISODE_STEPS = 5000  # the registered time limit: 10 s at the default 2 ms step
+DEFAULT_DT = 0.002  # s
+RELEASE_TIP = 0.005  # m: initial tip deflection of a release when there is no gust
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """A value drawn uniformly from [low, high] at each reset (``rng.uniform(low, high)``)."""
+
+    low: float
+    high: float
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return float(rng.uniform(self.low, self.high))
+
+    @property
+    def corners(self) -> tuple[float, ...]:
+        return (self.low, self.high)
+
+    @property
+    def nominal(self) -> float:
+        """The harsher end (the highest Mach or q̄ ratio): the one limits are sized at."""
+        return self.high
+
+    def to_json(self) -> dict:
+        return {"uniform": [self.low, self.high]}
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``values``, picked uniformly at each reset (``rng.choice(values)``)."""
+
+    values: tuple[float, ...]
+
+    def __init__(self, *values: float):
+        if len(values) == 1 and isinstance(values[0], (list, tuple)):
+            values = tuple(values[0])
+        object.__setattr__(self, "values", tuple(values))
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return float(rng.choice(list(self.values)))
+
+    @property
+    def corners(self) -> tuple[float, ...]:
+        return self.values
+
+    @property
+    def nominal(self) -> float:
+        return self.values[0]
+
+    def to_json(self) -> dict:
+        return {"choice": list(self.values)}
+
+
+Distribution = float | Uniform | Choice
+
+
+def distribution(name: str, value: Any, check: Callable[[Any], float]) -> Distribution:
+    """A fixed value, :class:`Uniform` or :class:`Choice`, every value validated by ``check``.
+
+    Accepted spellings: a number; ``Uniform``/``Choice``; ``{"uniform": [lo, hi]}`` /
+    ``{"choice": [...]}`` (JSON records); a tuple (lo, hi) (uniform) or a list (choice)."""
+    if isinstance(value, dict):
+        if set(value) == {"uniform"}:
+            value = tuple(value["uniform"])
+        elif set(value) == {"choice"}:
+            value = list(value["choice"])
+        else:
+            raise FlutterInputError(f"{name} as a mapping must be {{'uniform': [low, high]}} or "
+                                    f"{{'choice': [...]}}, got {value!r}")
+    if isinstance(value, Uniform):
+        value = (value.low, value.high)
+    elif isinstance(value, Choice):
+        value = list(value.values)
+    if isinstance(value, tuple):
+        if len(value) != 2:
+            raise FlutterInputError(f"{name} range must be (low, high), got {value!r}")
+        lo, hi = check(value[0]), check(value[1])
+        if not lo <= hi:
+            raise FlutterInputError(f"{name} range needs low <= high, got {value!r}")
+        return Uniform(lo, hi)
+    if isinstance(value, list):
+        if not value:
+            raise FlutterInputError(f"{name} list must not be empty")
+        return Choice(*[check(v) for v in value])
+    return check(value)
+
+
+def _corners(d: Distribution) -> tuple[float, ...]:
+    return (d,) if isinstance(d, float) else d.corners
+
+
+def _nominal(d: Distribution) -> float:
+    return d if isinstance(d, float) else d.nominal
+
+
+def _sample(d: Distribution, rng: np.random.Generator) -> float:
+    return d if isinstance(d, float) else d.sample(rng)
+
+
+def _json(d: Any) -> Any:
+    return d.to_json() if isinstance(d, (Uniform, Choice)) else d
+
+
+@dataclass(frozen=True, eq=False)
+class EnvConfig:
+    """Every argument of ``FlutterSuppression-v0`` (the environment's docstring has the
+    table), validated.  ``wing`` holds the wing object; ``limits`` is ``"scaled"``,
+    ``"paper"`` or (deg, deg/s); ``initial_tip`` is resolved (0 with a gust, 5 mm without)."""
+
+    wing: Any = "newsom"
+    mach: Distribution = 0.9
+    qbar_ratio: Distribution = 1.5
+    qbar: float | None = None
+    gust: str = "von_karman"
+    gust_intensity: float = 1.0
+    gust_scale: float = VON_KARMAN_SCALE
+    dt: float = DEFAULT_DT
+    actuator: str = "limited"
+    limits: str | tuple[float, float] | None = None
+    actuator_lag: float = 0.0
+    observation: str = "partial"
+    sensors: tuple[tuple[float, float], ...] | None = None
+    reward: str = "default"
+    divergence_tip: float = 0.25
+    divergence_penalty: float = 100.0
+    initial_tip: float | None = None
+    lqr_Q: np.ndarray | None = None
+    lqr_R: float = 1.0
+    max_steps: int = MAX_EPISODE_STEPS
+
+    def __post_init__(self) -> None:
+        from flutter_env.wings import get_wing
+
+        s = object.__setattr__
+        s(self, "wing", get_wing(self.wing) if isinstance(self.wing, str) else self.wing)
+        s(self, "mach", distribution("mach", self.mach, check_mach))
+        if self.qbar is not None:
+            s(self, "qbar", check_positive("qbar", self.qbar, "Pa"))
+        else:
+            s(self, "qbar_ratio", distribution("qbar_ratio", self.qbar_ratio,
+                                               lambda v: check_positive("qbar_ratio", v)))
+        s(self, "gust", check_choice("gust", self.gust, GUST_KINDS))
+        s(self, "gust_intensity", check_nonnegative("gust_intensity", self.gust_intensity, "m/s"))
+        s(self, "gust_scale", check_positive("gust_scale", self.gust_scale, "m"))
+        s(self, "dt", check_positive("dt", self.dt, "s"))
+        s(self, "actuator", check_choice("actuator", self.actuator, ACTUATORS))
+        s(self, "actuator_lag", check_nonnegative("actuator_lag", self.actuator_lag, "s"))
+        s(self, "observation", check_choice("observation", self.observation, OBSERVATIONS))
+        s(self, "reward", check_choice("reward", self.reward, REWARDS))
+        s(self, "divergence_tip", check_positive("divergence_tip", self.divergence_tip, "m"))
+        s(self, "divergence_penalty", check_finite("divergence_penalty", self.divergence_penalty))
+        if self.initial_tip is not None:
+            s(self, "initial_tip", check_nonnegative("initial_tip", self.initial_tip, "m"))
+        s(self, "max_steps", int(self.max_steps))
+        limits = self.limits
+        if limits is None:
+            pass
+        elif isinstance(limits, (tuple, list)):
+            if len(limits) != 2:
+                raise FlutterInputError(f"limits must be 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
+            limits = (check_positive("position limit", limits[0], "deg"),
+                      check_positive("rate limit", limits[1], "deg/s"))
+        elif limits not in LIMITS:
+            raise FlutterInputError(f"limits must be 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
+        s(self, "limits", limits)
+        if self.sensors is not None:
+            s(self, "sensors", tuple((float(cf), float(sf)) for cf, sf in self.sensors))
+        if self.lqr_Q is not None:
+            s(self, "lqr_Q", np.asarray(self.lqr_Q, dtype=float))
+        s(self, "lqr_R", check_positive("lqr_R", self.lqr_R))
+
+    # -- resolved defaults -----------------------------------------------------------------
+    @property
+    def release_tip(self) -> float:
+        """``initial_tip``, or its default: 0 with a gust (the gust excites the wing from the
+        first step), a 5 mm release without one."""
+        if self.initial_tip is not None:
+            return self.initial_tip
+        return RELEASE_TIP if (self.gust == "none" or self.gust_intensity == 0) else 0.0
+
+    @property
+    def limits_kind(self) -> str | tuple[float, float]:
+        """``limits``, or its default: the ideal actuator is the paper's linear model with its
+        full travel ('paper'); the limited one 'scaled'."""
+        if self.limits is not None:
+            return self.limits
+        return "paper" if self.actuator == "ideal" else "scaled"
+
+    @property
+    def sensor_points(self) -> tuple[tuple[float, float], ...]:
+        return DEFAULT_SENSORS if self.sensors is None else self.sensors
+
+    # -- construction --------------------------------------------------------------------
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":
+        """From the environment's keyword arguments; an unknown name is an error naming the
+        valid ones."""
+        names = cls.argument_names()
+        bad = sorted(set(kwargs) - set(names))
+        if bad:
+            raise FlutterInputError(f"unknown environment argument(s) {', '.join(bad)}; valid: {', '.join(names)}")
+        return cls(**kwargs)
+
+    @classmethod
+    def argument_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls) if not f.name.startswith("_"))
+
+    def replace(self, **changes: Any) -> "EnvConfig":
+        """A copy with some arguments changed (validated again)."""
+        kw = {n: getattr(self, n) for n in self.argument_names()}
+        if "qbar_ratio" in changes and "qbar" not in changes:
+            kw["qbar"] = None
+        kw.update(changes)
+        return EnvConfig.from_kwargs(**kw)
+
+    # -- conditions ----------------------------------------------------------------------
+    @property
+    def nominal_mach(self) -> float:
+        return _nominal(self.mach)
+
+    @property
+    def q_absolute(self) -> bool:
+        return self.qbar is not None
+
+    def corner_conditions(self) -> list[tuple[float, float]]:
+        """(Mach, q) at every corner of the randomisation (q: Pa or ratio, as configured)."""
+        qs = (self.qbar,) if self.q_absolute else _corners(self.qbar_ratio)
+        return [(m, q) for m in _corners(self.mach) for q in qs]
+
+    def draw(self, rng: np.random.Generator, options: dict | None = None) -> tuple[float, float]:
+        """(Mach, q) of one episode; draws in this order: Mach, then q̄ (only where randomised).
+        ``options`` may fix ``mach`` and ``qbar_ratio`` for the episode."""
+        opts = options or {}
+        mach = check_mach(opts["mach"]) if "mach" in opts else _sample(self.mach, rng)
+        if "qbar_ratio" in opts:
+            if self.q_absolute:
+                raise FlutterInputError("options['qbar_ratio'] needs the environment built with qbar_ratio, not qbar")
+            q = check_positive("qbar_ratio", opts["qbar_ratio"])
+        else:
+            q = self.qbar if self.q_absolute else _sample(self.qbar_ratio, rng)
+        return mach, q
+
+    # -- records -------------------------------------------------------------------------
+    def to_json(self) -> dict:
+        """JSON-able arguments (the wing by name; distributions in their explicit form)."""
+        out = {}
+        for n in self.argument_names():
+            v = getattr(self, n)
+            if n == "wing":
+                v = v.name
+            elif n == "lqr_Q" and v is not None:
+                v = np.asarray(v).tolist()
+            elif n == "sensors" and v is not None:
+                v = [list(p) for p in v]
+            elif n == "limits" and isinstance(v, tuple):
+                v = list(v)
+            out[n] = _json(v)
+        return out
+
+
+def env_config(config: EnvConfig | None = None, **kwargs: Any) -> EnvConfig:
+    """``config`` itself, or one built from keyword arguments (not both)."""
+    if config is not None:
+        if kwargs:
+            raise FlutterInputError(f"pass either config or keyword arguments, not both (got {sorted(kwargs)})")
+        return config
+    return EnvConfig.from_kwargs(**kwargs)
+
+
+def json_env_kwargs(kwargs: dict) -> dict:
+    """Environment keyword arguments as JSON-able data, distributions in their explicit form
+    (a tuple becomes ``{"uniform": ...}``, a list ``{"choice": ...}``): what a run records."""
+    out = {}
+    for k, v in kwargs.items():
+        if k in ("mach", "qbar_ratio"):
+            v = _json(distribution(k, v, float)) if not isinstance(v, (int, float)) else v
+        elif isinstance(v, tuple):
+            v = list(v)
+        elif hasattr(v, "name") and k == "wing":
+            v = v.name
+        out[k] = v
+    return out
+
