@@ -1,7 +1,7 @@
 """Local stability certificate of any policy on the sampled wing.
 
 The policy's own linearisation at the trim point (o = 0,
-:meth:`agents.controllers.base.Controller.linearize`) is
+:meth:`agents.controllers.interface.Controller.linearize`) is
 x_c' = A_c x_c + B_c o, a = C_c x_c + D_c o, with D_c = J = ∂a/∂o (autograd through the
 frozen normalisation for learned policies; exact for linear laws).  With the position limit
 δ_max the command is u = δ_max a, and the observation is o = [C_o X, δ_k, (δ_k - δ_{k-1})/dt],
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.controllers.base import LinearizedController, finite_difference_jacobian
+from agents.controllers.interface import LinearizedController, finite_difference_jacobian
 from flutter_env.envs.dynamics import loop_matrix, observation_on_loop
 from flutter_env.evaluation import bisect_boundary
 from flutter_env.regulator import damping_ratio, flutter_mode
@@ -50,7 +50,7 @@ def observation_jacobian(policy, obs0: np.ndarray, fd_step: np.ndarray | None = 
 
 
 def linearize(policy, obs_dim: int) -> LinearizedController:
-    """The policy's own :meth:`~agents.controllers.base.Controller.linearize`, or, for a bare
+    """The policy's own :meth:`~agents.controllers.interface.Controller.linearize`, or, for a bare
     object with ``mean_action`` or ``predict``, its static Jacobian at o = 0."""
     if hasattr(policy, "linearize"):
         return policy.linearize(obs_dim)

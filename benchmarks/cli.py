@@ -155,7 +155,8 @@ def cmd_train(args) -> int:
         raise FlutterInputError("train uses the environment's wing argument: pass --env-kwarg wing=NAME")
     summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                     config=args.config, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}",
-                    resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every, eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
+                    resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every,
+                    eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
                     checkpoint_every=args.checkpoint_every, progress=not args.no_progress)
     _print(summary, args.json)
     return 0

@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from agents.certificate import certify, linearized_boundary, linearized_rms
-from agents.controllers.base import Controller
+from agents.controllers.interface import Controller
 from agents.controllers.linear import LinearLaw, design_law
 from flutter_env.envs.core import FlutterCore
 from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, empirical_boundary, run_episodes

@@ -22,7 +22,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    from flutter_env.gust import GustSpec, _fit_von_karman
+    from flutter_env.gust import GustSpec, fit_von_karman_normalised
     from flutter_env.spectral import default_band, frequency_response, rms_eq17, rms_lyapunov
     from flutter_env.wings import NEWSOM
 
@@ -31,7 +31,7 @@ def main() -> None:
     X = scipy.linalg.solve_continuous_are(ss.A, ss.B, np.zeros_like(ss.A), np.eye(1))
     K = -(ss.B.T @ X)
     band = default_band(m.structure.natural_frequencies)
-    _fit_von_karman.cache_clear()
+    fit_von_karman_normalised.cache_clear()
     t = time.perf_counter()
     gust = GustSpec("von_karman", ss.velocity, band=band)
     gust.filter()

@@ -22,7 +22,7 @@ def _rate(make_env, steps: int, hp: dict) -> float:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.learners.config import algorithm_kwargs
+    from agents.learners.run_config import algorithm_kwargs
 
     torch.set_num_threads(1)
     vn = VecNormalize(VecMonitor(make_env()), gamma=hp.get("gamma", 0.99), **hp["normalize"])
@@ -43,7 +43,7 @@ def main() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import flutter_env  # noqa: F401
-    from agents.learners.config import load_hyperparams
+    from agents.learners.run_config import load_hyperparams
     from flutter_env.envs.sb3 import make_vec_env
 
     hp = load_hyperparams()

@@ -34,6 +34,7 @@ import numpy as np
 
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_mach, check_positive
+from flutter_env.config import DEFAULT_DT
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 
@@ -210,7 +211,7 @@ def run_history(t: dict) -> dict:
     kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation,
           **_env_kwargs(t, t["qbar_ratio"], t["gust"])}
     dur = PROTOCOL.history_duration_s
-    r = run_episodes(ctrl, kw, 1, dur, t["seed"], record=int(round(dur / 0.002)))
+    r = run_episodes(ctrl, kw, 1, dur, t["seed"], record=int(round(dur / DEFAULT_DT)))
     res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"],
            "qbar_ratio": t["qbar_ratio"], "gust": t["gust"], "history": r["history"],
            "survived": r["survival_rate"] == 1.0}

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.suite import DESIGN
 from flutter_env.files import write_text
 
 
@@ -22,8 +23,8 @@ def design_rows(results: dict) -> tuple[list[dict], dict]:
     """Rows at the design condition (Mach 0.9, 1.5 q̄_F, the first gust intensity), or the
     nearest the grid has."""
     g = results["grid"]
-    mach = 0.9 if 0.9 in g["machs"] else g["machs"][0]
-    ratio = min(g["ratios"], key=lambda r: abs(r - 1.5))
+    mach = DESIGN["mach"] if DESIGN["mach"] in g["machs"] else g["machs"][0]
+    ratio = min(g["ratios"], key=lambda r: abs(r - DESIGN["qbar_ratio"]))
     gust = g["gusts"][0]
     rows = [r for r in results["rows"] if r["mach"] == mach and r["qbar_ratio"] == ratio and r["gust_m_s"] == gust]
     return rows, {"mach": mach, "qbar_ratio": ratio, "gust": gust}
@@ -54,9 +55,9 @@ def headline(results: dict) -> str:
 
 
 def _plots(results: dict, out: Path) -> list[str]:
-    from flutter_env.plots import _plt, save_figure
+    from flutter_env.plots import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     g = results["grid"]
     names = []
     ctrls = g["controllers"]

@@ -24,6 +24,7 @@ import numpy as np
 
 from flutter_env import published
 from flutter_env._validate import FlutterInputError
+from flutter_env.config import DEFAULT_DT
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,7 @@ def run_episodes(policy: Any, env_kwargs: dict, episodes: int = 10, duration: fl
     if n < 1:
         raise FlutterInputError(f"episodes must be >= 1, got {episodes}")
     kw = dict(env_kwargs)
-    dt = float(kw.get("dt", 0.002))
+    dt = float(kw.get("dt", DEFAULT_DT))
     steps = int(round(float(duration) / dt))
     if steps < 1:
         raise FlutterInputError(f"duration must be at least one step ({dt} s), got {duration}")

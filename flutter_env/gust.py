@@ -115,11 +115,11 @@ def fit_von_karman_filter(omega_max_nd: float = 4000.0, per_decade: float = 2.0)
     one fit, which is memoised (the fit takes about half a second)."""
     top = check_positive("omega_max_nd", omega_max_nd)
     top = float(10 ** (math.ceil(4 * math.log10(top) - 1e-9) / 4))
-    return _fit_von_karman(top, float(per_decade))
+    return fit_von_karman_normalised(top, float(per_decade))
 
 
 @functools.lru_cache(maxsize=32)
-def _fit_von_karman(top: float, per_decade: float) -> RationalFilter:
+def fit_von_karman_normalised(top: float, per_decade: float) -> RationalFilter:
     decades = math.log10(top) + 1.0
     npair = max(2, int(math.ceil(decades * per_decade)))
     period = decades / npair

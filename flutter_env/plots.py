@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _plt():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,14 +29,14 @@ def save_figure(fig, path: str | Path) -> Path:
     os.close(fd)
     fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
     os.replace(tmp, path)
-    _plt().close(fig)
+    pyplot().close(fig)
     return path
 
 
 def plot_planform(wing, path: str | Path) -> Path:
     """The paper's Fig. 1: planform, doublet-lattice boxes, control surface, elastic axis,
     and the first mode shapes as contours of z."""
-    plt = _plt()
+    plt = pyplot()
     mesh = wing.mesh
     nm = min(wing.modes.n, 5)
     fig, axes = plt.subplots(1, 1 + nm, figsize=(3.2 * (1 + nm), 4.6), sharey=True)
@@ -72,7 +72,7 @@ def plot_root_locus(eigs: np.ndarray, qbars: np.ndarray, path: str | Path, title
                     flutter_qbar: float | None = None, imag_max: float | None = None) -> Path:
     """Dynamic-pressure root locus (the paper's Figs. 3–6, 8–9): eigenvalues in the upper
     half plane coloured by q̄ (kPa)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     e = np.asarray(eigs)
     qq = np.repeat(np.asarray(qbars)[:, None], e.shape[1], axis=1)
@@ -94,7 +94,7 @@ def plot_root_locus(eigs: np.ndarray, qbars: np.ndarray, path: str | Path, title
 
 def plot_fit(tables, fit, path: str | Path, row: int = 0, col: int = 1) -> Path:
     """The paper's Fig. 2: tabulated Q(ik) of one element against the Roger fit."""
-    plt = _plt()
+    plt = pyplot()
     k = np.asarray(tables.k_reduced)
     data = tables.full()[:, row, col]
     kk = np.linspace(0, k[-1], 200)
@@ -117,7 +117,7 @@ def plot_gust_filter(spec, f, path: str | Path) -> Path:
     ratio over the rms band."""
     from flutter_env.gust import dryden_psd
 
-    plt = _plt()
+    plt = pyplot()
     om = np.logspace(-3, math.log10(spec.band * 3), 800)
     exact = spec.psd(om)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.2), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
@@ -142,7 +142,7 @@ def plot_gust_filter(spec, f, path: str | Path) -> Path:
 
 def plot_output_psd(omega: np.ndarray, curves: dict, path: str | Path, title: str, ylabel: str) -> Path:
     """PSDs of a response (the paper's Figs. 7 and 10): ``curves`` maps a label to Φ_R(ω)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     for label, y in curves.items():
         ax.semilogy(omega, np.maximum(y, 1e-300), label=label)
@@ -157,7 +157,7 @@ def plot_output_psd(omega: np.ndarray, curves: dict, path: str | Path, title: st
 def plot_sweeps(sw: dict, path_r: str | Path, path_q: str | Path) -> tuple[str, str]:
     """The paper's Figs. 11 (rms δ against R, Q fixed) and 12 (against Q, R fixed), von
     Kármán and white noise, deg per m/s."""
-    plt = _plt()
+    plt = pyplot()
     names = []
     for path, grid, key, fixed, label in ((path_r, "R_grid", "R_sweep", f"Q = {sw['Q_fixed']:g}", "R"),
                                           (path_q, "Q_grid", "Q_sweep", f"R = {sw['R_fixed']:.3g}", "Q")):

@@ -65,3 +65,21 @@ def test_bad_options_fail_before_any_cell(tmp_path, kw, needle):
     with pytest.raises(FlutterInputError, match=needle):
         run_suite(_tiny(**kw), tmp_path / "x", jobs=1, progress=False)
     assert not (tmp_path / "x" / "cells").exists() or not any((tmp_path / "x" / "cells").iterdir())
+
+
+def test_results_record_the_protocol_and_any_executor_gives_the_same_run(tiny_run, tmp_path):
+    # Reference: the serial run of the fixture; the executor seam (map over tasks, results in
+    # any order) must not change a byte of results.json
+    from flutter_env.evaluation import PROTOCOL
+
+    out, _ = tiny_run
+    data = json.loads((out / "results.json").read_text())
+    assert data["protocol"] == PROTOCOL.to_json()
+
+    class Reversed:
+        def map(self, fn, items):
+            for it in reversed(list(items)):
+                yield it, fn(it)
+
+    run_suite(_tiny(), tmp_path / "rev", progress=False, executor=Reversed())
+    assert (tmp_path / "rev" / "results.json").read_text() == (out / "results.json").read_text()

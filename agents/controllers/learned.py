@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.controllers.base import Controller, LinearizedController
+from agents.controllers.interface import Controller, LinearizedController
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
 

@@ -28,7 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
-from agents.controllers.base import Controller
+from agents.controllers.interface import Controller, LinearizedController
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.discrete import zoh
@@ -71,6 +71,16 @@ class LinearLaw(Controller):
         """The observation mode that holds every state the law reads: ``full`` where it reads
         a displacement q, else ``partial`` (q̇, q̈)."""
         return "full" if any(i < self.n_states // 3 for i in self.reads) else "partial"
+
+    def linearize(self, obs_dim: int) -> LinearizedController:
+        """Exact: D_c[layout[i]] = K_i / action_scale for every state read (unbound: D_c = K on
+        the plant state).  The action's clip is inactive at trim."""
+        if self.layout is None:
+            return LinearizedController.static(self.gains[0])
+        D = np.zeros(obs_dim)
+        for i in self.reads:
+            D[self.layout[i]] += self.gains[0, i] / self.action_scale
+        return LinearizedController.static(D)
 
     def for_env(self, env) -> "LinearLaw":
         """Bound to an environment's observation layout and position limit (:meth:`bind`)."""

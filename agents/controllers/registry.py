@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from agents.controllers.base import Controller
+from agents.controllers.interface import Controller
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
 

@@ -4,7 +4,7 @@ The algorithm (:mod:`agents.learners.algorithms`) runs on
 :class:`flutter_env.envs.sb3.FlutterVecEnv` wrapped in ``VecMonitor`` and ``VecNormalize``,
 with the hyperparameters of its rl-zoo YAML.  A run folder holds
 
-    config.json            the resolved configuration (:mod:`agents.learners.config`)
+    config.json            the resolved configuration (:mod:`agents.learners.run_config`)
     checkpoint/            model.zip, normalization.json, state.pkl: the whole training state
                            at the start of a rollout (written atomically)
     best/, final/          policy folders (best by the periodic evaluation)
@@ -29,7 +29,7 @@ from pathlib import Path
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import PeriodicEvaluation, ProgressBar, SnapshotCallback, StopTraining
 from agents.learners.checkpoint import apply_snapshot, load_state, save_policy
-from agents.learners.config import algorithm_kwargs, evaluation_kwargs, load_hyperparams, new_run_config
+from agents.learners.run_config import algorithm_kwargs, evaluation_kwargs, load_hyperparams, new_run_config
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
 
