@@ -1,10 +1,12 @@
-"""Controllers for the flutter wing.
+"""Controllers and learners for the flutter wing.
 
-- :mod:`agents.controllers.linear`: the LQR baseline laws (full, partial, weighted, user Q/R; sampled
-  counterparts) as small frozen objects with stable-baselines3's ``predict``.
-- :mod:`agents.ppo`: PPO training on the batched twin, exact resume, learned policies.
-- :mod:`agents.certificate`: local stability certificate of any policy (linearisation).
-- :mod:`agents.policies`: controllers by name, the shipped PPO policies.
+- :mod:`agents.controllers`: the controller interface (``predict``, ``linearize``), the LQR
+  laws (:mod:`~agents.controllers.linear`), learned policies
+  (:mod:`~agents.controllers.learned`) and the name registry
+  (:mod:`~agents.controllers.registry`).
+- :mod:`agents.learners`: the algorithm table, run configuration, callbacks, checkpoints
+  and the training loop.
+- :mod:`agents.certificate`: the local stability certificate of any controller.
 
-Physics (``flutter_env``) never imports this package.
+This package imports ``flutter_env`` and never ``benchmarks``.
 """

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from flutter_env.config import EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 
 
@@ -79,8 +80,8 @@ class FlutterSuppressionEnv(gym.Env):
     | argument | default | meaning |
     |---|---|---|
     | ``wing`` | ``"newsom"`` | a wing name or object |
-    | ``mach`` | 0.9 | value, (low, high) or list, sampled per episode |
-    | ``qbar_ratio`` | 1.5 | q̄ / open-loop flutter q̄; value, range or list |
+    | ``mach`` | 0.9 | value, ``Uniform(lo, hi)`` or ``Choice(...)``, drawn per episode |
+    | ``qbar_ratio`` | 1.5 | q̄ / open-loop flutter q̄; value, ``Uniform`` or ``Choice`` |
     | ``qbar`` | None | absolute q̄ (Pa) instead of the ratio |
     | ``gust`` | ``"von_karman"`` | ``von_karman`` (L = ``gust_scale``), ``dryden``, ``white``, ``none`` |
     | ``gust_intensity`` | 1.0 | σ_w, m/s |
@@ -97,6 +98,7 @@ class FlutterSuppressionEnv(gym.Env):
     | ``initial_tip`` | None | m; None: 0 with a gust, 0.005 without |
     | ``lqr_Q``, ``lqr_R`` | 0, 1 | weights of the ``lqr`` reward |
     | ``render_mode`` | None | ``rgb_array`` or ``human`` |
+    | ``config`` | None | an :class:`flutter_env.config.EnvConfig` instead of the arguments above |
 
     **Actuator.**  ``ideal``: δ equals the command, held over the step (the paper's linear
     model; no rate limit).  ``limited``: δ moves toward the command at no more than the rate
@@ -127,8 +129,13 @@ class FlutterSuppressionEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
-        kwargs.setdefault("max_steps", 2**62)  # the time limit is gymnasium's TimeLimit (max_episode_steps)
-        self.core = FlutterCore(1, **kwargs)
+        # the time limit is gymnasium's TimeLimit (max_episode_steps), not the core's
+        config = kwargs.pop("config", None)
+        if config is not None:
+            config = env_config(config, **kwargs).replace(max_steps=2**62)
+        else:
+            config = EnvConfig.from_kwargs(**{"max_steps": 2**62, **kwargs})
+        self.core = FlutterCore(1, config)
         d = self.core.obs_dim
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (d,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)

@@ -16,7 +16,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from flutter_env.config import MAX_EPISODE_STEPS
+from flutter_env.config import MAX_EPISODE_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 
 
@@ -27,8 +27,14 @@ class _Batch:
     def _init_batch(self, num_envs: int, kwargs: dict) -> None:
         kwargs = dict(kwargs)
         self.full_info = bool(kwargs.pop("full_info", False))
-        kwargs.setdefault("max_steps", kwargs.pop("max_episode_steps", MAX_EPISODE_STEPS))
-        self.core = FlutterCore(num_envs, **kwargs)
+        limit = kwargs.pop("max_episode_steps", None)
+        config = kwargs.pop("config", None)
+        if config is not None:
+            config = env_config(config, **kwargs)
+            config = config.replace(max_steps=limit) if limit is not None else config
+        else:
+            config = EnvConfig.from_kwargs(**{"max_steps": MAX_EPISODE_STEPS if limit is None else limit, **kwargs})
+        self.core = FlutterCore(num_envs, config)
         self._seeds: list[int | None] = [None] * num_envs
         self._options: dict | None = None
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,), np.float32)

@@ -1,0 +1,1 @@
+"""Controllers: one interface, the laws, and their registry by name."""
