@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from flutter_env._validate import FlutterInputError, check_mach, check_positive
+from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive
 
 
 def _parse_sets(items: Sequence[str] | None) -> dict:
@@ -114,19 +114,26 @@ def cmd_paper(args) -> int:
 
 
 def _env_kwargs(items: Sequence[str] | None) -> dict:
-    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as tuples, anything else as text."""
+    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as (low, high), anything else as
+    text; validated as a whole by :class:`flutter_env.config.EnvConfig` before any work."""
     out = {}
     for item in items or []:
-        if "=" not in item:
+        if "=" not in item or not item.split("=", 1)[0].strip():
             raise FlutterInputError(f"--env-kwarg needs NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
         parts = v.split(",")
         try:
             vals = [float(p) for p in parts]
-            out[k] = vals[0] if len(vals) == 1 else tuple(vals)
+            out[k.strip()] = vals[0] if len(vals) == 1 else tuple(vals)
         except ValueError:
-            out[k] = v
+            out[k.strip()] = v
     return out
+
+
+def _check_env(**kw) -> None:
+    from flutter_env.config import EnvConfig
+
+    EnvConfig.from_kwargs(**kw)
 
 
 def cmd_evaluate(args) -> int:
@@ -135,14 +142,14 @@ def cmd_evaluate(args) -> int:
 
     name = check_controller(args.controller)
     wing = _wing(args)
-    mach = check_mach(args.mach)
-    ratio = check_positive("qbar-ratio", args.qbar_ratio)
     env_kw = {"actuator": args.actuator, "gust_intensity": args.gust_intensity, **_env_kwargs(args.env_kwarg)}
     if args.episodes < (1 if is_learned(name) else 0):
         raise FlutterInputError(f"--episodes must be >= 1 for a learned policy, got {args.episodes}")
-    ctrl = make_controller(name, wing, mach)
-    out = evaluate_cell(ctrl, name, wing, mach, ratio, env_kw, args.episodes, args.duration, args.seed,
-                        boundary=args.boundary)
+    ctrl = make_controller(name, wing, args.mach)
+    _check_env(**{"wing": wing, "mach": args.mach, "qbar_ratio": args.qbar_ratio, "observation": ctrl.observation,
+                  **env_kw})
+    out = evaluate_cell(ctrl, name, wing, args.mach, args.qbar_ratio, env_kw, args.episodes, args.duration,
+                        args.seed, boundary=args.boundary)
     _print(out, args.json)
     return 0
 
@@ -151,14 +158,15 @@ def cmd_train(args) -> int:
     from agents.learners.train import train
 
     env_kw = _env_kwargs(args.env_kwarg)
-    if args.wing != "newsom" or args.set:
-        raise FlutterInputError("train uses the environment's wing argument: pass --env-kwarg wing=NAME")
     summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                     config=args.config, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}",
                     resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every,
                     eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
-                    checkpoint_every=args.checkpoint_every, progress=not args.no_progress)
+                    checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds,
+                    force=args.force, progress=not args.no_progress)
     _print(summary, args.json)
+    if summary.get("signal"):
+        return 143 if summary["signal"] == "SIGTERM" else 130
     return 0
 
 
@@ -172,16 +180,20 @@ def _floats(text: str | None, name: str) -> tuple[float, ...] | None:
 
 
 def cmd_run(args) -> int:
-    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, default_jobs, run_suite
+    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite
 
-    ctrls = tuple(args.controllers.split(",")) if args.controllers else DEFAULT_CONTROLLERS
+    ctrls = tuple(c.strip() for c in args.controllers.split(",")) if args.controllers else DEFAULT_CONTROLLERS
     ctrls = ctrls + tuple(args.add or ())
     over = {k: v for k, v in {"controllers": ctrls, "machs": _floats(args.machs, "machs"),
                               "ratios": _floats(args.ratios, "ratios"), "gusts": _floats(args.gusts, "gusts"),
                               "actuator": args.actuator, "episodes": args.episodes, "duration": args.duration,
                               "seed": args.seed}.items() if v is not None}
     grid = Grid.quick(**over) if args.quick else Grid(**over)
-    res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress)
+    try:
+        res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress)
+    except SuiteError as exc:
+        print(f"flutter-bench: {exc}", file=sys.stderr)
+        return 1
     if args.json:
         _print({k: res[k] for k in ("rows", "boundaries")}, True)
     else:
@@ -190,13 +202,57 @@ def cmd_run(args) -> int:
     return 0
 
 
+# -- argument types: each names the option, the value and the valid range -------------------------
+
+def _typed(kind: str, check):
+    def parse(text: str):
+        try:
+            return check(text)
+        except FlutterInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    parse.__name__ = kind
+    return parse
+
+
+def _int_at_least(name: str, low: int):
+    def check(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise FlutterInputError(f"{name} must be an integer >= {low}, got {text!r}") from None
+        if v < low:
+            raise FlutterInputError(f"{name} must be an integer >= {low}, got {v}")
+        return v
+    return _typed(f"integer >= {low}", check)
+
+
+def _positive(name: str, unit: str = ""):
+    return _typed("positive number", lambda t: check_positive(name, t, unit))
+
+
+def _nonnegative(name: str, unit: str = ""):
+    return _typed("non-negative number", lambda t: check_nonnegative(name, t, unit))
+
+
+def _mach(low_open: bool):
+    from flutter_env._validate import check_range
+
+    return _typed("Mach number", lambda t: check_range("mach", t, 0.0, 1.0, low_open=low_open, high_open=True))
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit code 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from agents.controllers.registry import names as controller_names
     from agents.learners.algorithms import ALGORITHMS
     from flutter_env.evaluation import PROTOCOL
 
-    p = argparse.ArgumentParser(prog="flutter-bench", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = _Parser(prog="flutter-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
     def wing_args(sp):
@@ -210,12 +266,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("flutter", help="open-loop flutter point")
     wing_args(sp)
-    sp.add_argument("--mach", type=float, default=None)
+    sp.add_argument("--mach", type=_mach(False), default=None, help="Mach number in [0, 1) (default: the wing's last)")
     sp.add_argument("--aero", default=None, help="dlm | strip (| theodorsen for the typical section)")
-    sp.add_argument("--method", default="rfa", help="rfa (root locus of the rational fit) | pk")
+    sp.add_argument("--method", default="rfa", choices=["rfa", "pk"],
+                    help="rfa (root locus of the rational fit) | pk (p-k on the tables)")
     sp.add_argument("--sweep", default=None, choices=["density", "velocity"])
-    sp.add_argument("--density", type=float, default=None, help="fixed density for a velocity sweep (kg/m^3)")
-    sp.add_argument("--velocity", type=float, default=None, help="fixed airspeed for a density sweep (m/s)")
+    sp.add_argument("--density", type=_positive("density", "kg/m^3"), default=None,
+                    help="fixed density for a velocity sweep (kg/m^3, > 0)")
+    sp.add_argument("--velocity", type=_positive("velocity", "m/s"), default=None,
+                    help="fixed airspeed for a density sweep (m/s, > 0)")
     sp.set_defaults(func=cmd_flutter)
 
     sp = sub.add_parser("describe", help="the wing's card and pictures (planform, modes, root locus)")
@@ -225,10 +284,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("gust", help="von Kármán forming filter at the wing's airspeed, against the exact PSD")
     wing_args(sp)
-    sp.add_argument("--mach", type=float, default=None)
-    sp.add_argument("--sigma", type=float, default=1.0, help="rms gust velocity (m/s)")
-    sp.add_argument("--scale", type=float, default=None, help="scale length L (m), default 762")
-    sp.add_argument("--band-factor", type=float, default=1.5, help="band top as a multiple of the highest mode")
+    sp.add_argument("--mach", type=_mach(False), default=None, help="Mach number in [0, 1)")
+    sp.add_argument("--sigma", type=_positive("sigma", "m/s"), default=1.0, help="rms gust velocity (m/s, > 0)")
+    sp.add_argument("--scale", type=_positive("scale", "m"), default=None, help="scale length L (m, > 0), default 762")
+    sp.add_argument("--band-factor", type=_positive("band_factor"), default=1.5,
+                    help="band top as a multiple of the highest mode (> 0)")
     sp.add_argument("--out", default=None, help="folder for the PSD comparison plot")
     sp.set_defaults(func=cmd_gust)
 
@@ -241,67 +301,86 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("evaluate", help="metrics of a control law at a condition")
     wing_args(sp)
     sp.add_argument("--controller", default="lqr-partial", help=f"{' | '.join(controller_names())} | ppo:PATH")
-    sp.add_argument("--mach", type=float, default=0.9)
-    sp.add_argument("--qbar-ratio", type=float, default=PROTOCOL.design_margin,
-                    help="dynamic pressure / open-loop flutter q̄")
-    sp.add_argument("--episodes", type=int, default=PROTOCOL.episodes,
-                    help="time-domain episodes (0: frequency domain only)")
-    sp.add_argument("--duration", type=float, default=PROTOCOL.duration_s, help="episode length (s)")
-    sp.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
-    sp.add_argument("--actuator", default="limited", help="limited (default) | ideal")
-    sp.add_argument("--gust-intensity", type=float, default=1.0, help="rms gust velocity (m/s)")
+    sp.add_argument("--mach", type=_mach(True), default=0.9, help="Mach number in (0, 1)")
+    sp.add_argument("--qbar-ratio", type=_positive("qbar_ratio"), default=PROTOCOL.design_margin,
+                    help="dynamic pressure / open-loop flutter q̄ (> 0)")
+    sp.add_argument("--episodes", type=_int_at_least("episodes", 0), default=PROTOCOL.episodes,
+                    help="time-domain episodes (integer >= 0; 0: frequency domain only)")
+    sp.add_argument("--duration", type=_positive("duration", "s"), default=PROTOCOL.duration_s,
+                    help="episode length (s, > 0)")
+    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=0, help="episode i uses seed + i (integer >= 0)")
+    sp.add_argument("--actuator", default="limited", choices=["limited", "ideal"], help="limited (default) | ideal")
+    sp.add_argument("--gust-intensity", type=_nonnegative("gust_intensity", "m/s"), default=1.0,
+                    help="rms gust velocity (m/s, >= 0)")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="any environment argument")
     sp.add_argument("--boundary", action="store_true",
                     help="also find the empirical closed-loop flutter boundary (bisection in q̄ ratio)")
     sp.set_defaults(func=cmd_evaluate)
 
     sp = sub.add_parser("train", help="train an agent on the batched twin")
-    wing_args(sp)
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--algo", default="ppo", choices=sorted(ALGORITHMS), help="learning algorithm")
-    sp.add_argument("--obs", default="partial", choices=["full", "partial", "sensors"])
-    sp.add_argument("--timesteps", type=int, default=None, help="default: the config's n_timesteps")
-    sp.add_argument("--seed", type=int, default=0)
-    sp.add_argument("--n-envs", type=int, default=None, help="default: the config's n_envs")
-    sp.add_argument("--config", default=None, help="rl-zoo YAML (default agents/hyperparams/ppo.yml)")
-    sp.add_argument("--out", default=None, help="run folder (default runs/ppo-OBS-seedS)")
-    sp.add_argument("--resume", default=None, help="run folder to continue from its checkpoint")
-    sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="environment argument, e.g. mach=0.7")
-    sp.add_argument("--eval-every", type=int, default=200_000, help="steps between evaluations")
-    sp.add_argument("--eval-episodes", type=int, default=PROTOCOL.training_eval_episodes,
-                    help="episodes of each evaluation (fixed seeds)")
-    sp.add_argument("--eval-duration", type=float, default=PROTOCOL.training_eval_duration_s,
-                    help="length of an evaluation episode (s)")
-    sp.add_argument("--checkpoint-every", type=int, default=200_000, help="steps between checkpoints")
-    sp.add_argument("--no-progress", action="store_true")
+    sp.add_argument("--obs", default="partial", choices=["full", "partial", "sensors"], help="observation mode")
+    sp.add_argument("--timesteps", type=_int_at_least("timesteps", 1), default=None,
+                    help="environment steps in all (integer >= 1; default: the config's n_timesteps)")
+    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=0, help="integer >= 0")
+    sp.add_argument("--n-envs", type=_int_at_least("n_envs", 1), default=None,
+                    help="copies of the environment (integer >= 1; default: the config's n_envs)")
+    sp.add_argument("--config", default=None, help="rl-zoo YAML (default agents/hyperparams/ALGO.yml)")
+    sp.add_argument("--out", default=None, help="run folder (default runs/ALGO-OBS-seedS); must be new or empty")
+    sp.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
+    sp.add_argument("--resume", default=None,
+                    help="run folder to continue from its checkpoint, with its recorded options")
+    sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE",
+                    help="environment argument, e.g. mach=0.7 or wing=goland")
+    sp.add_argument("--eval-every", type=_int_at_least("eval_every", 1), default=200_000,
+                    help="steps between evaluations (>= 1)")
+    sp.add_argument("--eval-episodes", type=_int_at_least("eval_episodes", 1), default=PROTOCOL.training_eval_episodes,
+                    help="episodes of each evaluation (fixed seeds, >= 1)")
+    sp.add_argument("--eval-duration", type=_positive("eval_duration", "s"), default=PROTOCOL.training_eval_duration_s,
+                    help="length of an evaluation episode (s, > 0)")
+    sp.add_argument("--checkpoint-every", type=_int_at_least("checkpoint_every", 1), default=200_000,
+                    help="steps between checkpoints (>= 1)")
+    sp.add_argument("--checkpoint-seconds", type=_positive("checkpoint_seconds", "s"), default=60.0,
+                    help="wall time between checkpoints (s, > 0; taken at the next rollout boundary)")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_train)
 
     sp = sub.add_parser("run", help="the benchmark suite: every controller across the envelope, one report")
     sp.add_argument("--out", default="out/bench", help="folder for results.json, results.csv, report.md")
     sp.add_argument("--quick", action="store_true", help="reduced grid that still covers every controller")
-    sp.add_argument("--jobs", type=int, default=None, help="local processes (default: up to 2)")
+    sp.add_argument("--jobs", type=_int_at_least("jobs", 1), default=None,
+                    help="local processes (integer >= 1; default: up to 2)")
     sp.add_argument("--controllers", default=None, help="comma-separated (default: the six baselines)")
     sp.add_argument("--add", action="append", metavar="ppo:PATH", help="add a learned controller")
-    sp.add_argument("--machs", default=None, help="e.g. 0.7,0.9")
-    sp.add_argument("--ratios", default=None, help="q̄ ratios, e.g. 0.8,1,1.25,1.5,1.75,2")
-    sp.add_argument("--gusts", default=None, help="rms gust intensities (m/s), e.g. 1,1.83")
+    sp.add_argument("--machs", default=None, help="Mach numbers in (0, 1), e.g. 0.7,0.9")
+    sp.add_argument("--ratios", default=None, help="q̄ ratios (> 0), e.g. 0.8,1,1.25,1.5,1.75,2")
+    sp.add_argument("--gusts", default=None, help="rms gust intensities (m/s, > 0), e.g. 1,1.83")
     sp.add_argument("--actuator", default=None, choices=["limited", "ideal"])
-    sp.add_argument("--episodes", type=int, default=None)
-    sp.add_argument("--duration", type=float, default=None, help="episode length (s)")
-    sp.add_argument("--seed", type=int, default=None)
-    sp.add_argument("--json", action="store_true")
-    sp.add_argument("--no-progress", action="store_true")
+    sp.add_argument("--episodes", type=_int_at_least("episodes", 2), default=None,
+                    help="episodes a cell (integer >= 2)")
+    sp.add_argument("--duration", type=_positive("duration", "s"), default=None, help="episode length (s, > 0)")
+    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=None, help="first episode seed (integer >= 0)")
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_run)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # bad options (one line already printed, code 2) or --help (0)
+        return int(exc.code or 0)
     try:
         return int(args.func(args) or 0)
     except FlutterInputError as exc:
         print(f"flutter-bench: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        print(f"\nflutter-bench: {exc or 'interrupted'}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

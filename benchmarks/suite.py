@@ -27,13 +27,15 @@ import io
 import json
 import math
 import os
+import shutil
+import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from flutter_env import published
-from flutter_env._validate import FlutterInputError, check_mach, check_positive
+from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.config import DEFAULT_DT
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
@@ -108,27 +110,64 @@ class Grid:
         return cls(**base)
 
 
+def _int(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
 def validate_grid(g: Grid) -> Grid:
-    """Fail at once, before any cell runs: unknown controller, missing policy file, Mach ≥ 1,
-    non-positive ratios or intensities."""
-    from agents.controllers.registry import check_controller
+    """Fail at once, before any cell runs: unknown controller, a policy file that is missing
+    or does not load, Mach outside (0, 1), non-positive ratios, intensities or durations."""
+    from agents.controllers.registry import check_controller, is_learned, make_controller
+    from flutter_env.config import check_flight_mach
     from flutter_env.wings import get_wing
 
+    if not g.controllers or not g.machs or not g.ratios or not g.gusts:
+        raise FlutterInputError("the grid needs at least one controller, Mach number, q̄ ratio and gust intensity")
     for c in g.controllers:
         check_controller(c)
     for m in g.machs:
-        check_mach(m)
+        check_flight_mach(m)
     for r in g.ratios:
         check_positive("qbar ratio", r)
     for s in g.gusts:
         check_positive("gust intensity", s, "m/s")
     if g.actuator not in ("limited", "ideal"):
         raise FlutterInputError(f"actuator must be 'limited' or 'ideal', got {g.actuator!r}")
-    if g.episodes < 2:
-        raise FlutterInputError(f"episodes must be >= 2 (confidence intervals), got {g.episodes}")
-    check_positive("duration", g.duration, "s")
-    get_wing(g.wing)
+    _int("episodes (>= 2 for confidence intervals)", g.episodes, 2)
+    _int("boundary_episodes", g.boundary_episodes, 1)
+    _int("seed", g.seed, 0)
+    for name, v in (("duration", g.duration), ("boundary_duration", g.boundary_duration)):
+        if check_positive(name, v, "s") < DEFAULT_DT:
+            raise FlutterInputError(f"{name} must be at least one step ({DEFAULT_DT} s), got {v}")
+    wing = get_wing(g.wing)
+    for c in dict.fromkeys(g.controllers):
+        if is_learned(c):  # load once: a damaged policy fails here, not in the middle of the run
+            make_controller(c, wing, g.machs[0], PROTOCOL)
     return g
+
+
+METRIC_VERSION = 2  # bump when a metric's code changes: every cell is then recomputed
+
+
+def content_digest(g: Grid, controller: str) -> str:
+    """What a task's result depends on besides its grid values: the controller's policy files
+    (learned laws), the wing's parameters and the metrics' code version."""
+    from agents.controllers.registry import policy_path
+    from flutter_env.cache import key_of
+    from flutter_env.wings import get_wing
+
+    h = hashlib.sha256(f"metric {METRIC_VERSION}; wing {key_of(get_wing(g.wing).parameters())}".encode())
+    p = policy_path(controller)
+    if p is not None:
+        folder = p if p.is_file() or (p / "policy.json").is_file() else next(
+            (p / s for s in ("best", "final") if (p / s / "policy.json").is_file()), p)
+        for f in sorted(folder.glob("*")) if folder.is_dir() else [folder]:
+            if f.is_file():
+                h.update(f.name.encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _task_id(kind: str, **kw) -> str:
@@ -154,8 +193,10 @@ def tasks(g: Grid) -> list[dict]:
                     out.append({"kind": "cell", "controller": c, "mach": m, "qbar_ratio": r, "gust": s})
     common = {"actuator": g.actuator, "episodes": g.episodes, "duration": g.duration, "seed": g.seed,
               "boundary_episodes": g.boundary_episodes, "boundary_duration": g.boundary_duration, "wing": g.wing}
+    digests = {c: content_digest(g, c) for c in dict.fromkeys(g.controllers)}
     for t in out:
         t.update(common)
+        t["content"] = digests[t["controller"]]
         t["id"] = _task_id(**{k: v for k, v in t.items()})
     return out
 
@@ -275,21 +316,73 @@ def run_task(t: dict) -> dict:
 
 # -- the run ------------------------------------------------------------------------------
 
+def finite_or_null(obj):
+    """A copy of a JSON-able structure with non-finite floats as None (JSON has no NaN)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_null(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        return finite_or_null(obj.item())
+    return obj
+
+
 def _write_json(path: Path, obj) -> None:
-    write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=float))
+    write_text(path, json.dumps(finite_or_null(obj), indent=2, sort_keys=True, allow_nan=False))
+
+
+def _checksum(result: dict) -> str:
+    return hashlib.sha256(json.dumps(result, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
+def write_cell(path: Path, result: dict) -> None:
+    """A task's result with the checksum of its canonical JSON."""
+    r = finite_or_null(result)
+    _write_json(path, {"checksum": _checksum(r), "result": r})
+
+
+def read_cell(path: Path, task_id: str) -> dict | None:
+    """A stored result, or None where the file is unreadable, altered or another task's; a bad
+    file is moved aside to ``cells/.damaged/`` (the task is then run again)."""
+    try:
+        data = json.loads(path.read_text())
+        r = data["result"]
+        if data["checksum"] != _checksum(r) or r.get("id") != task_id:
+            raise ValueError("checksum or task id differs")
+        return r
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
+        bad = path.parent / ".damaged"
+        bad.mkdir(exist_ok=True)
+        target = bad / f"{path.name}.{os.getpid()}.{len(list(bad.iterdir()))}"
+        try:
+            os.replace(path, target)
+        except OSError:
+            shutil.rmtree(path, ignore_errors=True)
+        print(f"warning: cell {path.name} unreadable ({type(exc).__name__}); moved to {target}, recomputing",
+              file=sys.stderr)
+        return None
+
+
+class SuiteError(RuntimeError):
+    """Some tasks failed; the others' cells are on disk."""
 
 
 def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True,
               executor=None) -> dict:
     """Run (or resume) a grid; write cells, results.json, results.csv, report.md and figures.
     ``executor``: where the tasks run (:mod:`benchmarks.executors`; default: ``jobs`` local
-    processes)."""
+    processes).  A task that fails does not stop the others: their cells are written, the
+    failures are reported by task and :class:`SuiteError` is raised at the end; Ctrl-C stops at
+    once and keeps every finished cell (rerun the same command to resume)."""
     from tqdm.auto import tqdm
 
     from benchmarks.executors import local_executor
     from benchmarks.suite_report import write_report
 
     validate_grid(g)
+    jobs = _int("jobs", jobs, 1)
     out = Path(out)
     cells_dir = out / "cells"
     cells_dir.mkdir(parents=True, exist_ok=True)
@@ -297,19 +390,31 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
     done = {}
     for t in todo:
         p = cells_dir / f"{t['id']}.json"
-        if p.is_file():
-            try:
-                done[t["id"]] = json.loads(p.read_text())
-            except json.JSONDecodeError:
-                p.unlink()
+        if p.exists():
+            r = read_cell(p, t["id"])
+            if r is not None:
+                done[t["id"]] = r
     pending = [t for t in todo if t["id"] not in done]
     bar = tqdm(total=len(todo), initial=len(done), desc="benchmark cells", disable=not progress)
-    ex = executor if executor is not None else local_executor(int(jobs))
-    for t, r in ex.map(run_task, pending):
-        _write_json(cells_dir / f"{t['id']}.json", r)
-        done[t["id"]] = r
-        bar.update()
+    ex = executor if executor is not None else local_executor(jobs)
+    failed = []
+    try:
+        for t, r, err in ex.map(run_task, pending):
+            if err is not None:
+                failed.append((t["id"], err))
+            else:
+                write_cell(cells_dir / f"{t['id']}.json", r)
+                done[t["id"]] = r
+            bar.update()
+    except KeyboardInterrupt:
+        bar.close()
+        raise KeyboardInterrupt(f"interrupted: {len(done)} of {len(todo)} tasks are kept in {cells_dir}; "
+                                "rerun the same command to resume") from None
     bar.close()
+    if failed:
+        lines = [f"  {tid}: {err.splitlines()[0]}" for tid, err in failed]
+        raise SuiteError(f"{len(failed)} of {len(todo)} tasks failed ({len(done)} finished cells kept in "
+                         f"{cells_dir}; fix the cause and rerun to finish):\n" + "\n".join(lines))
     results = assemble(g, [done[t["id"]] for t in todo])
     _write_json(out / "results.json", results)
     write_text(out / "results.csv", to_csv(results["rows"]))

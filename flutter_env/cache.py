@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
@@ -73,16 +74,29 @@ def cached_array(name: str, key: str, compute: Callable[[], np.ndarray]) -> np.n
         except Exception:  # noqa: BLE001 - any unreadable entry is rebuilt
             pass
         try:
-            path.unlink()
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
         except OSError:
             pass
     data = compute()
+    tmp = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
         with os.fdopen(fd, "wb") as fh:
             np.savez(fh, data=data, checksum=np.array(_checksum(data)), key=np.array(key))
         os.replace(tmp, path)
-    except OSError:
-        pass  # a read-only cache folder costs speed, not correctness
+        tmp = None
+    except OSError as exc:  # a read-only or full cache folder costs speed, not correctness
+        import warnings
+
+        # shown once per process for a given folder and reason (the warnings registry)
+        warnings.warn(f"flutter_env: the cache {folder} cannot be written ({exc.strerror or exc}); "
+                      "results are computed anew each run", RuntimeWarning, stacklevel=2)
+    finally:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
     return data
+

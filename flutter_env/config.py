@@ -22,9 +22,9 @@ from flutter_env._validate import (
     FlutterInputError,
     check_choice,
     check_finite,
-    check_mach,
     check_nonnegative,
     check_positive,
+    check_range,
 )
 from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
 
@@ -36,6 +36,9 @@ DEFAULT_SENSORS = ((0.25, 1.0), (0.75, 1.0), (0.25, 0.6), (0.75, 0.6))  # (chord
 MAX_EPISODE_STEPS = 5000  # the registered time limit: 10 s at the default 2 ms step
 DEFAULT_DT = 0.002  # s
 RELEASE_TIP = 0.005  # m: initial tip deflection of a release when there is no gust
+DIVERGENCE_TIP_RANGE = (1e-6, 100.0)  # m
+POSITION_LIMIT_MAX_DEG = 90.0
+RATE_LIMIT_MAX_DEG_S = 1e5
 
 
 @dataclass(frozen=True)
@@ -121,6 +124,36 @@ def distribution(name: str, value: Any, check: Callable[[Any], float]) -> Distri
     return check(value)
 
 
+def _describe(d: Distribution) -> str:
+    if isinstance(d, float):
+        return f"{d:g}"
+    if isinstance(d, Choice):
+        return "choice " + ", ".join(f"{v:g}" for v in d.values)
+    return f"range [{d.low:g}, {d.high:g}]"
+
+
+def check_flight_mach(mach: Any) -> float:
+    """The environment flies the wing at Mach × its speed of sound: 0 < M < 1."""
+    return check_range("mach", mach, 0.0, 1.0, low_open=True, high_open=True)
+
+
+def check_sensors(points: Any) -> tuple[tuple[float, float], ...]:
+    """Accelerometer points (chord fraction, span fraction), each in [0, 1]: at least one."""
+    try:
+        pts = [tuple(p) for p in points]
+    except TypeError:
+        raise FlutterInputError(f"sensors must be a list of (chord fraction, span fraction), got {points!r}") from None
+    if not pts:
+        raise FlutterInputError("sensors must hold at least one (chord fraction, span fraction) point, got none")
+    out = []
+    for i, p in enumerate(pts):
+        if len(p) != 2:
+            raise FlutterInputError(f"sensors[{i}] must be (chord fraction, span fraction), got {p!r}")
+        out.append((check_range(f"sensors[{i}] chord fraction", p[0], 0.0, 1.0),
+                    check_range(f"sensors[{i}] span fraction", p[1], 0.0, 1.0)))
+    return tuple(out)
+
+
 def _corners(d: Distribution) -> tuple[float, ...]:
     return (d,) if isinstance(d, float) else d.corners
 
@@ -169,7 +202,7 @@ class EnvConfig:
 
         s = object.__setattr__
         s(self, "wing", get_wing(self.wing) if isinstance(self.wing, str) else self.wing)
-        s(self, "mach", distribution("mach", self.mach, check_mach))
+        s(self, "mach", distribution("mach", self.mach, check_flight_mach))
         if self.qbar is not None:
             s(self, "qbar", check_positive("qbar", self.qbar, "Pa"))
         else:
@@ -183,10 +216,12 @@ class EnvConfig:
         s(self, "actuator_lag", check_nonnegative("actuator_lag", self.actuator_lag, "s"))
         s(self, "observation", check_choice("observation", self.observation, OBSERVATIONS))
         s(self, "reward", check_choice("reward", self.reward, REWARDS))
-        s(self, "divergence_tip", check_positive("divergence_tip", self.divergence_tip, "m"))
+        s(self, "divergence_tip", check_range("divergence_tip", self.divergence_tip, *DIVERGENCE_TIP_RANGE, unit="m"))
         s(self, "divergence_penalty", check_finite("divergence_penalty", self.divergence_penalty))
         if self.initial_tip is not None:
             s(self, "initial_tip", check_nonnegative("initial_tip", self.initial_tip, "m"))
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
+            raise FlutterInputError(f"max_episode_steps must be an integer >= 1, got {self.max_steps!r}")
         s(self, "max_steps", int(self.max_steps))
         limits = self.limits
         if limits is None:
@@ -194,15 +229,22 @@ class EnvConfig:
         elif isinstance(limits, (tuple, list)):
             if len(limits) != 2:
                 raise FlutterInputError(f"limits must be 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
-            limits = (check_positive("position limit", limits[0], "deg"),
-                      check_positive("rate limit", limits[1], "deg/s"))
+            limits = (check_range("position limit", limits[0], 0.0, POSITION_LIMIT_MAX_DEG, low_open=True, unit="deg"),
+                      check_range("rate limit", limits[1], 0.0, RATE_LIMIT_MAX_DEG_S, low_open=True, unit="deg/s"))
         elif limits not in LIMITS:
             raise FlutterInputError(f"limits must be 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
         s(self, "limits", limits)
         if self.sensors is not None:
-            s(self, "sensors", tuple((float(cf), float(sf)) for cf, sf in self.sensors))
+            s(self, "sensors", check_sensors(self.sensors))
         if self.lqr_Q is not None:
-            s(self, "lqr_Q", np.asarray(self.lqr_Q, dtype=float))
+            try:
+                Q = np.asarray(self.lqr_Q, dtype=float)
+            except (TypeError, ValueError):
+                raise FlutterInputError(f"lqr_Q must be a square array of real numbers, got {self.lqr_Q!r}") from None
+            if Q.ndim != 2 or Q.shape[0] != Q.shape[1] or not np.all(np.isfinite(Q)):
+                raise FlutterInputError(f"lqr_Q must be a finite square matrix, got shape {Q.shape} "
+                                        f"with {int(np.size(Q) - np.isfinite(Q).sum())} non-finite entries")
+            s(self, "lqr_Q", Q)
         s(self, "lqr_R", check_positive("lqr_R", self.lqr_R))
 
     # -- resolved defaults -----------------------------------------------------------------
@@ -267,7 +309,10 @@ class EnvConfig:
         """(Mach, q) of one episode; draws in this order: Mach, then q̄ (only where randomised).
         ``options`` may fix ``mach`` and ``qbar_ratio`` for the episode."""
         opts = options or {}
-        mach = check_mach(opts["mach"]) if "mach" in opts else _sample(self.mach, rng)
+        bad = sorted(set(opts) - {"mach", "qbar_ratio"})
+        if bad:
+            raise FlutterInputError(f"unknown reset option(s) {', '.join(bad)}; valid: mach, qbar_ratio")
+        mach = self._option_mach(opts["mach"]) if "mach" in opts else _sample(self.mach, rng)
         if "qbar_ratio" in opts:
             if self.q_absolute:
                 raise FlutterInputError("options['qbar_ratio'] needs the environment built with qbar_ratio, not qbar")
@@ -275,6 +320,17 @@ class EnvConfig:
         else:
             q = self.qbar if self.q_absolute else _sample(self.qbar_ratio, rng)
         return mach, q
+
+    def _option_mach(self, value: Any) -> float:
+        """A Mach number fixed for one episode must be one this environment was sized for (the
+        gust filter's order, and so the state size, depends on the airspeed)."""
+        m = check_flight_mach(value)
+        d = self.mach
+        ok = (m == d) if isinstance(d, float) else (m in d.values if isinstance(d, Choice) else d.low <= m <= d.high)
+        if not ok:
+            raise FlutterInputError(f"options['mach'] = {m:g} lies outside this environment's Mach {_describe(d)}; "
+                                    f"build it with mach=Choice(...) or Uniform(...) covering {m:g}")
+        return m
 
     # -- records -------------------------------------------------------------------------
     def to_json(self) -> dict:

@@ -100,7 +100,8 @@ def _find_crossing(g, q_start: float, n_grid: int = 120, max_doublings: int = 40
             break
         q_hi *= 2.0
     else:
-        raise FlutterInputError(f"no flutter found up to q̄ = {q_hi:.4g} Pa")
+        raise FlutterInputError(f"no flutter exists in the searched range: the wing is stable from q̄ = "
+                                f"{q_start:.4g} Pa up to {q_hi:.4g} Pa (the search's ceiling)")
     grid = np.linspace(q_hi / n_grid, q_hi, n_grid)
     vals = [g(q) for q in grid]
     if vals[0] >= 0.0:

@@ -201,7 +201,7 @@ class _FilteredLaw(Controller):
 def test_loop_matrix_with_controller_states_matches_simulation(actuator, lag):
     # Reference: the environment stepped with the controller (no gust, no limit active); the
     # certificate's loop matrix on [X, δ, δ_prev, x_c] must propagate the same states
-    kw = dict(actuator=actuator, actuator_lag=lag, gust="none", observation="partial", limits=(12.0, 1e6),
+    kw = dict(actuator=actuator, actuator_lag=lag, gust="none", observation="partial", limits=(12.0, 1e5),
               initial_tip=0.002)
     core = FlutterCore(1, **kw)
     core.reset_one(0, seeding.np_random(5)[0])

@@ -50,8 +50,10 @@ def test_short_run_checkpoints_and_writes_every_file(tiny_runs):
     root, full, part, _ = tiny_runs
     assert full["timesteps"] == 3072 and not full["interrupted"]
     assert part["interrupted"] and part["timesteps"] >= 2048
-    for sub in ("checkpoint/model.zip", "checkpoint/state.pkl", "checkpoint/normalization.json", "best/model.zip",
-                "final/model.zip", "final/normalization.json", "config.json", "evaluations.jsonl"):
+    # (file names of the data formats that replaced model.zip and state.pkl: no pickle on disk)
+    for sub in ("checkpoint/policy.safetensors", "checkpoint/state.npz", "checkpoint/state.json",
+                "checkpoint/optimizer.pt", "checkpoint/manifest.json", "best/policy.safetensors",
+                "final/policy.safetensors", "final/policy.json", "config.json", "evaluations.jsonl"):
         assert (root / "full" / sub).is_file(), sub
     rows = [json.loads(line) for line in (root / "full" / "evaluations.jsonl").read_text().splitlines()]
     assert rows and {"survival_rate", "td_rms_delta_deg_per_mps"} <= set(rows[0])
@@ -64,7 +66,7 @@ def test_resume_matches_uninterrupted_run(tiny_runs):
     assert resumed["timesteps"] == 3072
     a = load_learned(root / "full" / "final")
     b = load_learned(root / "part" / "final")
-    for (ka, va), (kb, vb) in zip(a.model.policy.state_dict().items(), b.model.policy.state_dict().items()):
+    for (ka, va), (kb, vb) in zip(a.policy.state_dict().items(), b.policy.state_dict().items()):
         assert ka == kb
         np.testing.assert_array_equal(va.numpy(), vb.numpy())
     np.testing.assert_array_equal(a.obs_mean, b.obs_mean)

@@ -79,7 +79,7 @@ def test_results_record_the_protocol_and_any_executor_gives_the_same_run(tiny_ru
     class Reversed:
         def map(self, fn, items):
             for it in reversed(list(items)):
-                yield it, fn(it)
+                yield it, fn(it), None
 
     run_suite(_tiny(), tmp_path / "rev", progress=False, executor=Reversed())
     assert (tmp_path / "rev" / "results.json").read_text() == (out / "results.json").read_text()

@@ -1,14 +1,28 @@
-"""Learned laws: a trained stable-baselines3 policy with its frozen observation normalisation.
+"""Learned laws: a trained stable-baselines3 policy network with its frozen observation
+normalisation, stored as data.
 
-A policy folder holds ``model.zip`` (the algorithm's saved model), ``normalization.json``
-(VecNormalize's observation mean and variance, ε and the clip) and ``config.json`` (the
-run's resolved configuration: algorithm, environment arguments, seed, command); a run
-folder resolves to its ``best/``, else ``final/``.
+A policy folder holds
+
+    policy.safetensors   the policy network's weights (safetensors: tensors only, no code)
+    policy.json          format, algorithm, policy class, observation size, policy_kwargs
+                         (activation functions by name) and the observation normalisation
+                         (VecNormalize's mean, variance, ε, clip)
+    config.json          the run's resolved configuration (algorithm, environment arguments,
+                         seed, command)
+
+Loading reads JSON and safetensors only and rebuilds the network from its class and
+arguments: nothing in a policy folder is unpickled, so a folder handed to a user cannot run
+code.  A run folder resolves to its ``best/``, else ``final/``.  A folder in the old format
+(stable-baselines3's ``model.zip``, whose entries are pickles) is refused with the command
+that converts it (:func:`convert_sb3_zip`, which reads only the zip's JSON and its
+``policy.pth`` state dict with ``torch.load(weights_only=True)``).
 """
 
 from __future__ import annotations
 
 import json
+import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -17,15 +31,61 @@ from agents.controllers.interface import Controller, LinearizedController
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
 
+POLICY_FORMAT = "flutter_env-policy/1"
+WEIGHTS = "policy.safetensors"
+SPEC = "policy.json"
+ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus", "Identity")
+
+
+def activation_class(name: str):
+    """torch.nn's activation class by name (the only callables a policy spec may name)."""
+    import torch.nn as nn
+
+    if name not in ACTIVATIONS:
+        raise FlutterInputError(f"activation_fn must be one of {', '.join(ACTIVATIONS)}, got {name!r}")
+    return getattr(nn, name)
+
+
+def policy_kwargs_to_data(pk: dict) -> dict:
+    """policy_kwargs as JSON data (activation classes by name); anything else non-literal is
+    an error."""
+    out = {}
+    for k, v in (pk or {}).items():
+        if k == "activation_fn":
+            v = v if isinstance(v, str) else v.__name__
+            activation_class(v)
+        elif not _is_literal(v):
+            raise FlutterInputError(f"policy_kwargs[{k!r}] must be a number, string, list or mapping, got {v!r}")
+        out[k] = v
+    return out
+
+
+def policy_kwargs_from_data(data: dict) -> dict:
+    """The inverse of :func:`policy_kwargs_to_data`."""
+    out = dict(data or {})
+    if "activation_fn" in out:
+        out["activation_fn"] = activation_class(out["activation_fn"])
+    return out
+
+
+def _is_literal(v) -> bool:
+    if isinstance(v, (bool, int, float, str)) or v is None:
+        return not isinstance(v, float) or math.isfinite(v)
+    if isinstance(v, (list, tuple)):
+        return all(_is_literal(x) for x in v)
+    if isinstance(v, dict):
+        return all(isinstance(k, str) and _is_literal(x) for k, x in v.items())
+    return False
+
 
 class LearnedPolicy(Controller):
-    """A trained policy.  ``predict(obs)`` normalises (o - μ)/√(σ² + ε), clipped to ±clip,
-    and returns the deterministic action (the Gaussian's mean, clipped to [-1, 1]);
+    """A trained policy network.  ``predict(obs)`` normalises (o - μ)/√(σ² + ε), clipped to
+    ±clip, and returns the deterministic action (the Gaussian's mean, clipped to [-1, 1]);
     ``mean_action(obs)`` is the same map in torch, for Jacobians."""
 
-    def __init__(self, model, mean: np.ndarray, var: np.ndarray, epsilon: float, clip_obs: float,
+    def __init__(self, policy, mean: np.ndarray, var: np.ndarray, epsilon: float, clip_obs: float,
                  config: dict, path: Path | None = None, name: str | None = None):
-        self.model = model
+        self.policy = policy
         self.obs_mean = np.asarray(mean, dtype=np.float64)
         self.obs_var = np.asarray(var, dtype=np.float64)
         self.epsilon = float(epsilon)
@@ -47,7 +107,7 @@ class LearnedPolicy(Controller):
         return np.clip(o, -self.clip_obs, self.clip_obs).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        return self.model.predict(self.normalize(observation), state, episode_start, deterministic=True)
+        return self.policy.predict(self.normalize(observation), state, episode_start, deterministic=True)
 
     def mean_action(self, obs_t):
         """Torch: the unclipped mean action for raw observations ``obs_t`` (batch × n)."""
@@ -56,7 +116,7 @@ class LearnedPolicy(Controller):
         mu = torch.as_tensor(self.obs_mean, dtype=torch.float32)
         sd = torch.as_tensor(np.sqrt(self.obs_var + self.epsilon), dtype=torch.float32)
         o = torch.clamp((obs_t - mu) / sd, -self.clip_obs, self.clip_obs)
-        pol = self.model.policy
+        pol = self.policy
         features = pol.extract_features(o, pol.pi_features_extractor)
         latent_pi = pol.mlp_extractor.forward_actor(features)
         return pol.action_net(latent_pi)
@@ -74,24 +134,110 @@ def normalization_dict(vn) -> dict:
             "clip_obs": vn.clip_obs}
 
 
+def write_policy_folder(folder: Path, policy, algo: str, policy_name: str, policy_kwargs: dict,
+                        normalization: dict, config: dict) -> None:
+    """Write a policy folder's three files (module docstring) into ``folder``."""
+    from safetensors.torch import save_file
+
+    folder.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}
+    save_file(state, str(folder / WEIGHTS))
+    spec = {"format": POLICY_FORMAT, "algo": algo, "policy": policy_name,
+            "obs_dim": int(policy.observation_space.shape[0]), "action_dim": int(policy.action_space.shape[0]),
+            "policy_kwargs": policy_kwargs_to_data(policy_kwargs), "normalization": normalization}
+    (folder / SPEC).write_text(json.dumps(spec, indent=2))
+    (folder / "config.json").write_text(json.dumps(config, indent=2, default=str))
+
+
 def policy_folder(path: str | Path) -> Path:
-    """The folder holding model.zip: ``path`` itself, or a run folder's best/, else final/."""
+    """The folder holding a policy: ``path`` itself, or a run folder's best/, else final/."""
     p = Path(path)
-    if p.is_dir() and not (p / "model.zip").is_file():
+    if p.is_dir() and not (p / SPEC).is_file() and not (p / "model.zip").is_file():
         for sub in ("best", "final"):
-            if (p / sub / "model.zip").is_file():
+            if (p / sub / SPEC).is_file() or (p / sub / "model.zip").is_file():
                 return p / sub
     return p
 
 
+def build_policy(spec: dict):
+    """The policy network of a spec, freshly initialised (weights to be loaded)."""
+    from gymnasium import spaces
+
+    from flutter_env.envs.dynamics import OBS_BOUND
+
+    algo = get_algorithm(spec.get("algo", "ppo"))
+    cls = algo.load_class()
+    aliases = getattr(cls, "policy_aliases", {})
+    name = spec.get("policy", "MlpPolicy")
+    if name not in aliases:
+        raise FlutterInputError(f"policy {name!r} is not one of {algo.name}'s: {', '.join(aliases)}")
+    obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (int(spec["obs_dim"]),), np.float32)
+    act_space = spaces.Box(-1.0, 1.0, (int(spec.get("action_dim", 1)),), np.float32)
+    return aliases[name](obs_space, act_space, lambda _: 0.0, **policy_kwargs_from_data(spec.get("policy_kwargs")))
+
+
 def load_learned(path: str | Path, name: str | None = None) -> LearnedPolicy:
-    """A policy from a policy folder or a run folder (module docstring)."""
+    """A policy from a policy folder or a run folder (module docstring); any damaged or
+    foreign file is an error naming it."""
+    from safetensors.torch import load_file
+
     p = policy_folder(path)
-    if not (p / "model.zip").is_file():
-        raise FlutterInputError(f"no policy at {path}: expected model.zip and normalization.json")
-    norm = json.loads((p / "normalization.json").read_text())
+    if not (p / SPEC).is_file():
+        if (p / "model.zip").is_file():
+            raise FlutterInputError(
+                f"{p} holds a stable-baselines3 model.zip, whose entries are pickles and are not loaded; convert "
+                f"a folder you trust with: python -m agents.controllers.learned --convert {p}")
+        raise FlutterInputError(f"no policy at {path}: expected {SPEC} and {WEIGHTS}")
+    try:
+        spec = json.loads((p / SPEC).read_text())
+        if not isinstance(spec, dict) or spec.get("format") != POLICY_FORMAT:
+            raise ValueError(f"format is not {POLICY_FORMAT!r}")
+        norm = spec["normalization"]
+        policy = build_policy(spec)
+        policy.load_state_dict(load_file(str(p / WEIGHTS)))
+    except FlutterInputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any damage is reported by file
+        raise FlutterInputError(f"policy folder {p} is damaged or not a policy: {type(exc).__name__}: {exc}") from None
+    policy.set_training_mode(False)
     cfg_path = p / "config.json" if (p / "config.json").is_file() else p.parent / "config.json"
-    config = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
-    algo = get_algorithm(config.get("algo", "ppo"))
-    model = algo.load_class().load(p / "model.zip", device="cpu")
-    return LearnedPolicy(model, norm["mean"], norm["var"], norm["epsilon"], norm["clip_obs"], config, p, name)
+    try:
+        config = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise FlutterInputError(f"{cfg_path} is not valid JSON: {exc}") from None
+    return LearnedPolicy(policy, norm["mean"], norm["var"], norm["epsilon"], norm["clip_obs"], config, p, name)
+
+
+def convert_sb3_zip(folder: str | Path) -> Path:
+    """Convert an old policy folder (model.zip + normalization.json) to the data format in
+    place, reading only the zip's JSON ``data`` (observation size, readable policy_kwargs)
+    and its ``policy.pth`` state dict through ``torch.load(weights_only=True)``; the zip is
+    then removed."""
+    import io
+
+    import torch
+
+    p = Path(folder)
+    with zipfile.ZipFile(p / "model.zip") as z:
+        data = json.loads(z.read("data"))
+        state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
+    pk = {k: v for k, v in data.get("policy_kwargs", {}).items() if not k.startswith(":")}
+    obs_dim = int(data["observation_space"]["_shape"][0])
+    norm = json.loads((p / "normalization.json").read_text())
+    cfg = json.loads((p / "config.json").read_text()) if (p / "config.json").is_file() else {}
+    spec = {"format": POLICY_FORMAT, "algo": cfg.get("algo", "ppo"), "policy": "MlpPolicy", "obs_dim": obs_dim,
+            "action_dim": 1, "policy_kwargs": policy_kwargs_to_data(pk), "normalization": norm}
+    policy = build_policy(spec)
+    policy.load_state_dict(state)
+    write_policy_folder(p, policy, spec["algo"], "MlpPolicy", pk, norm, cfg)
+    (p / "model.zip").unlink()
+    (p / "normalization.json").unlink()
+    return p
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description="convert an old stable-baselines3 policy folder to the data format")
+    ap.add_argument("--convert", required=True, metavar="DIR")
+    print(convert_sb3_zip(ap.parse_args().convert))

@@ -25,7 +25,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.controllers.learned import LearnedPolicy
 from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
+from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import run_episodes
+from flutter_env.files import write_text
 
 
 class StopTraining(Exception):
@@ -37,34 +39,58 @@ def _next(done: int, every: int) -> int:
 
 
 class SnapshotCallback(BaseCallback):
-    def __init__(self, folder: Path, vn, mon, base, config: dict, every: int, stop_at: int | None = None):
+    """Snapshot at every rollout start; checkpoint every ``every`` steps and every ``seconds``
+    of wall time (at the next rollout boundary), so that an interruption loses at most that
+    much work."""
+
+    def __init__(self, folder: Path, vn, mon, base, config: dict, every: int, stop_at: int | None = None,
+                 seconds: float | None = None):
         super().__init__()
         self.folder, self.vn, self.mon, self.base, self.config = folder, vn, mon, base, config
         self.every = int(every)
+        self.seconds = seconds
         self.stop_at = stop_at
         self.snap: dict | None = None
+        self.saved_step: int | None = None
         self.next_ckpt: int | None = None
+        self.last_save = time.monotonic()
 
     def _on_training_start(self) -> None:
         self.next_ckpt = _next(self.model.num_timesteps, self.every)
+        self.last_save = time.monotonic()
 
     def _on_rollout_start(self) -> None:
         n = self.model.num_timesteps
         self.snap = snapshot(self.model, self.vn, self.mon, self.base)
         stop = self.stop_at is not None and n >= self.stop_at
-        if n >= self.next_ckpt or stop:
+        due = self.seconds is not None and time.monotonic() - self.last_save >= self.seconds and n > 0
+        if n >= self.next_ckpt or stop or due:
             self.save()
-            self.next_ckpt = (n // self.every + 1) * self.every
+            if n >= self.next_ckpt:
+                self.next_ckpt = (n // self.every + 1) * self.every
             if stop:
                 raise StopTraining()
 
     def save(self) -> None:
-        """Write the last snapshot as the checkpoint."""
-        if self.snap is not None:
-            save_checkpoint(self.folder, self.model, self.vn, self.config, self.snap)
+        """Write the last snapshot as the checkpoint (unless it is already on disk)."""
+        if self.snap is not None and self.snap["num_timesteps"] != self.saved_step:
+            save_checkpoint(self.folder, self.config, self.snap)
+            self.saved_step = self.snap["num_timesteps"]
+            self.last_save = time.monotonic()
 
     def _on_step(self) -> bool:
         return True
+
+
+def _read_best(path: Path) -> tuple | None:
+    """The best score so far (null entries, from runs that never survived, are -inf)."""
+    if not path.is_file():
+        return None
+    try:
+        sc = json.loads(path.read_text())["score"]
+        return tuple(-math.inf if s is None else float(s) for s in sc)
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        raise FlutterInputError(f"{path} is damaged; delete it to restart the best-policy selection") from None
 
 
 def score(ev: dict) -> tuple:
@@ -82,7 +108,7 @@ class PeriodicEvaluation(BaseCallback):
         self.started = started
         self.progress = progress
         self.best_path = out / "best_score.json"
-        self.best = tuple(json.loads(self.best_path.read_text())["score"]) if self.best_path.is_file() else None
+        self.best = _read_best(self.best_path)
         self.next_eval: int | None = None
 
     def _on_training_start(self) -> None:
@@ -94,7 +120,7 @@ class PeriodicEvaluation(BaseCallback):
             return
         self.next_eval = (n // self.every + 1) * self.every
         vn = self.vn
-        pol = LearnedPolicy(self.model, vn.obs_rms.mean.copy(), vn.obs_rms.var.copy(), vn.epsilon, vn.clip_obs,
+        pol = LearnedPolicy(self.model.policy, vn.obs_rms.mean.copy(), vn.obs_rms.var.copy(), vn.epsilon, vn.clip_obs,
                             self.config)
         ev = run_episodes(pol, self.env_kwargs, self.episodes, self.duration, self.seed)
         row = {"timesteps": n, "wall_s": time.time() - self.started, "survival_rate": ev["survival_rate"],
@@ -113,7 +139,8 @@ class PeriodicEvaluation(BaseCallback):
         if self.best is None or sc > self.best:
             self.best = sc
             save_policy(self.out / "best", self.model, vn, self.config, {"evaluation": row})
-            self.best_path.write_text(json.dumps({"score": list(sc), "evaluation": row}))
+            write_text(self.best_path, json.dumps({"score": [s if math.isfinite(s) else None for s in sc],
+                                                   "evaluation": row}, allow_nan=False))
 
     def _on_step(self) -> bool:
         return True

@@ -1,26 +1,45 @@
-"""Training snapshots that resume bit for bit, and atomic run-folder writes.
+"""Training snapshots that resume bit for bit, stored as data, in two generations.
 
 A snapshot, taken at a rollout boundary, holds everything the next rollout depends on:
 policy and optimiser state, the environment copies' states and random generators (through
 the batched twin's public :meth:`get_state`), the last observations, VecNormalize's running
 statistics and discounted returns, VecMonitor's counters, torch's random state and numpy's
 and Python's global ones (PPO shuffles its minibatches with numpy's).
+
+On disk a checkpoint folder holds no pickle:
+
+    policy.safetensors   policy weights                    (safetensors)
+    optimizer.pt         optimiser state dict              (read with torch.load(weights_only=True))
+    state.npz            every array                       (read with allow_pickle=False)
+    state.json           every scalar, list and generator state
+    config.json          the run's configuration
+    manifest.json        SHA-256 of each file above, written last
+
+A new checkpoint is written to a temporary folder and renamed into place; the one it
+replaces is kept as ``checkpoint.prev`` until the next.  Loading checks the manifest and
+falls back to the previous generation, naming the damaged file, when the newest one is
+incomplete or altered.
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
 import json
 import os
-import pickle
 import random
 import shutil
+import sys
 import tempfile
+from collections import deque
 from pathlib import Path
 
 import numpy as np
 
-from agents.controllers.learned import normalization_dict
+from agents.controllers.learned import normalization_dict, write_policy_folder
+from flutter_env._validate import FlutterInputError
+
+FILES = ("policy.safetensors", "optimizer.pt", "state.npz", "state.json", "config.json")
 
 
 def snapshot(model, vn, mon, base) -> dict:
@@ -33,7 +52,7 @@ def snapshot(model, vn, mon, base) -> dict:
             "last_obs": np.copy(model._last_obs),
             "last_original_obs": None if model._last_original_obs is None else np.copy(model._last_original_obs),
             "last_episode_starts": np.copy(model._last_episode_starts),
-            "ep_info_buffer": list(model.ep_info_buffer), "torch_rng": torch.get_rng_state(),
+            "ep_info_buffer": [dict(e) for e in model.ep_info_buffer], "torch_rng": torch.get_rng_state(),
             "numpy_rng": np.random.get_state(), "python_rng": random.getstate(),
             "vecnormalize": {"obs_rms": copy.deepcopy(vn.obs_rms), "ret_rms": copy.deepcopy(vn.ret_rms),
                              "returns": vn.returns.copy(), "old_obs": np.copy(vn.old_obs),
@@ -43,15 +62,14 @@ def snapshot(model, vn, mon, base) -> dict:
             "batch": base.get_state()}
 
 
-def apply_snapshot(model, vn, mon, base, snap: dict, with_model: bool = True) -> None:
-    """Restore a :func:`snapshot` (``with_model`` False: the model was loaded from its zip)."""
+def apply_snapshot(model, vn, mon, base, snap: dict) -> None:
+    """Restore a :func:`snapshot` onto a freshly built model and its environment."""
     import torch
 
-    if with_model:
-        model.policy.load_state_dict(snap["policy"])
-        model.policy.optimizer.load_state_dict(snap["optimizer"])
-        model.num_timesteps = snap["num_timesteps"]
-        model._n_updates = snap["n_updates"]
+    model.policy.load_state_dict(snap["policy"])
+    model.policy.optimizer.load_state_dict(snap["optimizer"])
+    model.num_timesteps = snap["num_timesteps"]
+    model._n_updates = snap["n_updates"]
     base.set_state(snap["batch"])
     v = snap["vecnormalize"]
     vn.obs_rms, vn.ret_rms = copy.deepcopy(v["obs_rms"]), copy.deepcopy(v["ret_rms"])
@@ -62,63 +80,198 @@ def apply_snapshot(model, vn, mon, base, snap: dict, with_model: bool = True) ->
     model._last_obs = np.copy(snap["last_obs"])
     model._last_original_obs = None if snap["last_original_obs"] is None else np.copy(snap["last_original_obs"])
     model._last_episode_starts = np.copy(snap["last_episode_starts"])
-    model.ep_info_buffer.clear()
-    model.ep_info_buffer.extend(snap["ep_info_buffer"])
+    window = model._stats_window_size
+    model.ep_info_buffer = deque(snap["ep_info_buffer"], maxlen=window)
+    model.ep_success_buffer = deque(maxlen=window)
     torch.set_rng_state(snap["torch_rng"])
     np.random.set_state(snap["numpy_rng"])
     random.setstate(snap["python_rng"])
 
 
-def atomic_dir(target: Path, write) -> None:
-    """Write a folder's files into a temporary sibling, then rename it into place."""
+# -- snapshot <-> (JSON, arrays) ------------------------------------------------------------------
+
+def _rms_out(r, key: str, arrays: dict) -> dict:
+    arrays[f"{key}.mean"], arrays[f"{key}.var"] = np.asarray(r.mean), np.asarray(r.var)
+    return {"count": float(r.count)}
+
+
+def _rms_in(key: str, meta: dict, arrays) -> object:
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    mean = np.array(arrays[f"{key}.mean"])
+    r = RunningMeanStd(shape=mean.shape)
+    r.mean, r.var, r.count = mean, np.array(arrays[f"{key}.var"]), float(meta["count"])
+    return r
+
+
+def encode(snap: dict) -> tuple[dict, dict]:
+    """(JSON-able scalars, arrays) of a snapshot's non-network part."""
+    arrays: dict = {}
+    for k in ("last_obs", "last_episode_starts"):
+        arrays[k] = np.asarray(snap[k])
+    if snap["last_original_obs"] is not None:
+        arrays["last_original_obs"] = np.asarray(snap["last_original_obs"])
+    arrays["torch_rng"] = snap["torch_rng"].numpy()
+    name, keys, pos, has_gauss, cached = snap["numpy_rng"]
+    arrays["numpy_rng.keys"] = np.asarray(keys)
+    v = snap["vecnormalize"]
+    for k in ("returns", "old_obs", "old_reward"):
+        arrays[f"vecnormalize.{k}"] = np.asarray(v[k])
+    m = snap["monitor"]
+    arrays["monitor.episode_returns"], arrays["monitor.episode_lengths"] = m["episode_returns"], m["episode_lengths"]
+    b = snap["batch"]
+    core = b["core"]
+    for k in ("v", "delta", "delta_rate", "w_white", "steps", "ptr", "blocks"):
+        arrays[f"core.{k}"] = core[k]
+    arrays["batch.clipped_actions"], arrays["batch.episode_returns"] = b["clipped_actions"], b["episode_returns"]
+    meta = {"num_timesteps": int(snap["num_timesteps"]), "n_updates": int(snap["n_updates"]),
+            "ep_info_buffer": [{k: float(x) if isinstance(x, (float, np.floating)) else int(x) for k, x in e.items()}
+                               for e in snap["ep_info_buffer"]],
+            "numpy_rng": {"name": name, "pos": int(pos), "has_gauss": int(has_gauss), "cached": float(cached)},
+            "python_rng": [snap["python_rng"][0], list(snap["python_rng"][1]), snap["python_rng"][2]],
+            "obs_rms": _rms_out(v["obs_rms"], "obs_rms", arrays), "ret_rms": _rms_out(v["ret_rms"], "ret_rms", arrays),
+            "episode_count": int(m["episode_count"]),
+            "core": {"rngs": core["rngs"], "conditions": core["conditions"]},
+            "has_last_original_obs": snap["last_original_obs"] is not None}
+    return meta, arrays
+
+
+def decode(meta: dict, arrays, policy: dict, optimizer: dict) -> dict:
+    """The inverse of :func:`encode` (with the network's state dicts)."""
+    import torch
+
+    a = {k: np.array(arrays[k]) for k in arrays.files}
+    nr = meta["numpy_rng"]
+    py = meta["python_rng"]
+    return {"policy": policy, "optimizer": optimizer, "num_timesteps": meta["num_timesteps"],
+            "n_updates": meta["n_updates"], "last_obs": a["last_obs"],
+            "last_original_obs": a["last_original_obs"] if meta["has_last_original_obs"] else None,
+            "last_episode_starts": a["last_episode_starts"], "ep_info_buffer": meta["ep_info_buffer"],
+            "torch_rng": torch.from_numpy(a["torch_rng"]),
+            "numpy_rng": (nr["name"], a["numpy_rng.keys"], nr["pos"], nr["has_gauss"], nr["cached"]),
+            "python_rng": (py[0], tuple(py[1]), py[2]),
+            "vecnormalize": {"obs_rms": _rms_in("obs_rms", meta["obs_rms"], arrays),
+                             "ret_rms": _rms_in("ret_rms", meta["ret_rms"], arrays),
+                             "returns": a["vecnormalize.returns"], "old_obs": a["vecnormalize.old_obs"],
+                             "old_reward": a["vecnormalize.old_reward"]},
+            "monitor": {"episode_returns": a["monitor.episode_returns"],
+                        "episode_lengths": a["monitor.episode_lengths"], "episode_count": meta["episode_count"]},
+            "batch": {"core": {**{k: a[f"core.{k}"] for k in ("v", "delta", "delta_rate", "w_white", "steps", "ptr",
+                                                                 "blocks")},
+                               "rngs": meta["core"]["rngs"], "conditions": meta["core"]["conditions"]},
+                      "clipped_actions": a["batch.clipped_actions"], "episode_returns": a["batch.episode_returns"]}}
+
+
+# -- folders ----------------------------------------------------------------------------------------
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def atomic_dir(target: Path, write, keep_previous: bool = False) -> None:
+    """Write a folder's files into a temporary sibling, then rename it into place; with
+    ``keep_previous`` the folder it replaces becomes ``<target>.prev`` (the generation
+    before is removed)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}."))
     os.chmod(tmp, 0o755)
     try:
         write(tmp)
-        old = target.with_name(f".{target.name}.old")
-        if target.exists():
-            os.replace(target, old)
-        os.replace(tmp, target)
-        shutil.rmtree(old, ignore_errors=True)
+        if keep_previous:
+            prev = target.with_name(f"{target.name}.prev")
+            shutil.rmtree(prev, ignore_errors=True)
+            if target.exists():
+                os.replace(target, prev)
+            os.replace(tmp, target)
+        else:
+            old = target.with_name(f".{target.name}.old")
+            if target.exists():
+                os.replace(target, old)
+            os.replace(tmp, target)
+            shutil.rmtree(old, ignore_errors=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
 def save_policy(folder: Path, model, vn, config: dict, extra: dict | None = None) -> None:
-    """A policy folder (model.zip, normalization.json, config.json), atomically."""
+    """A policy folder (:mod:`agents.controllers.learned`), atomically."""
+    from agents.learners.run_config import policy_kwargs_data
+
     def write(tmp: Path) -> None:
-        model.save(tmp / "model.zip")
-        (tmp / "normalization.json").write_text(json.dumps(normalization_dict(vn)))
-        (tmp / "config.json").write_text(json.dumps({**config, **(extra or {})}, indent=2, default=str))
+        write_policy_folder(tmp, model.policy, config.get("algo", "ppo"), config.get("hyperparams", {}).get(
+            "policy", "MlpPolicy"), policy_kwargs_data(config.get("policy_kwargs")), normalization_dict(vn),
+            {**config, **(extra or {})})
 
     atomic_dir(folder, write)
 
 
-def save_checkpoint(folder: Path, model, vn, config: dict, snap: dict) -> None:
-    """The checkpoint folder of a snapshot: the model as it was at the snapshot (model.zip),
-    the rest of the state (state.pkl), its normalisation and the run's config."""
+def save_checkpoint(folder: Path, config: dict, snap: dict) -> None:
+    """The checkpoint of a snapshot (module docstring), replacing the newest generation and
+    keeping it as the previous one."""
+    import torch
+    from safetensors.torch import save_file
+
     def write(tmp: Path) -> None:
-        live = copy.deepcopy(model.policy.state_dict()), copy.deepcopy(model.policy.optimizer.state_dict())
-        model.policy.load_state_dict(snap["policy"])
-        model.policy.optimizer.load_state_dict(snap["optimizer"])
-        n, u = model.num_timesteps, model._n_updates
-        model.num_timesteps, model._n_updates = snap["num_timesteps"], snap["n_updates"]
-        model.save(tmp / "model.zip")
-        model.policy.load_state_dict(live[0])
-        model.policy.optimizer.load_state_dict(live[1])
-        model.num_timesteps, model._n_updates = n, u
-        with open(tmp / "state.pkl", "wb") as fh:
-            pickle.dump({k: v for k, v in snap.items() if k not in ("policy", "optimizer")}, fh)
-        (tmp / "normalization.json").write_text(json.dumps({
-            "mean": snap["vecnormalize"]["obs_rms"].mean.tolist(), "var": snap["vecnormalize"]["obs_rms"].var.tolist(),
-            "epsilon": vn.epsilon, "clip_obs": vn.clip_obs}))
-        (tmp / "config.json").write_text(json.dumps(config, indent=2, default=str))
+        save_file({k: v.detach().cpu().contiguous() for k, v in snap["policy"].items()}, str(tmp / FILES[0]))
+        torch.save(snap["optimizer"], tmp / FILES[1])
+        meta, arrays = encode(snap)
+        np.savez(tmp / FILES[2], **arrays)
+        (tmp / FILES[3]).write_text(json.dumps(meta))
+        (tmp / FILES[4]).write_text(json.dumps(config, indent=2, default=str))
+        (tmp / "manifest.json").write_text(json.dumps({f: _sha256(tmp / f) for f in FILES}, indent=1))
 
-    atomic_dir(folder, write)
+    atomic_dir(folder, write, keep_previous=True)
 
 
-def load_state(folder: Path) -> dict:
-    """The pickled part of a checkpoint (everything but the model)."""
-    with open(folder / "state.pkl", "rb") as fh:
-        return pickle.load(fh)
+def _read_generation(folder: Path) -> tuple[dict, dict]:
+    """(snapshot, config) of one checkpoint folder; a missing, damaged or altered file raises
+    FlutterInputError naming it."""
+    import torch
+    from safetensors.torch import load_file
+
+    def damaged(name: str, why: str) -> FlutterInputError:
+        return FlutterInputError(f"checkpoint file {folder / name} is damaged ({why})")
+
+    try:
+        manifest = json.loads((folder / "manifest.json").read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise damaged("manifest.json", f"{type(exc).__name__}: {exc}") from None
+    for f in FILES:
+        p = folder / f
+        if not p.is_file():
+            raise damaged(f, "missing")
+        if manifest.get(f) != _sha256(p):
+            raise damaged(f, "its SHA-256 differs from the manifest")
+    try:
+        policy = load_file(str(folder / FILES[0]))
+        optimizer = torch.load(folder / FILES[1], map_location="cpu", weights_only=True)
+        with np.load(folder / FILES[2], allow_pickle=False) as arrays:
+            snap = decode(json.loads((folder / FILES[3]).read_text()), arrays, policy, optimizer)
+        config = json.loads((folder / FILES[4]).read_text())
+    except Exception as exc:  # noqa: BLE001 - any parse failure is damage, reported by folder
+        raise FlutterInputError(f"checkpoint {folder} is damaged ({type(exc).__name__}: {exc})") from None
+    return snap, config
+
+
+def has_checkpoint(run: Path) -> bool:
+    return any((run / d / "manifest.json").is_file() for d in ("checkpoint", "checkpoint.prev"))
+
+
+def load_checkpoint(run: Path) -> tuple[dict, dict]:
+    """(snapshot, config) of a run's newest intact checkpoint generation (module docstring)."""
+    errors = []
+    for d in ("checkpoint", "checkpoint.prev"):
+        folder = run / d
+        if not folder.exists():
+            continue
+        try:
+            out = _read_generation(folder)
+        except FlutterInputError as exc:
+            errors.append(str(exc))
+            continue
+        if errors:
+            print(f"warning: {errors[0]}; resuming from the previous generation {folder}", file=sys.stderr)
+        return out
+    if errors:
+        raise FlutterInputError("; ".join(errors) + "; no intact checkpoint to resume from")
+    raise FlutterInputError(f"--resume {run}: no checkpoint in that folder (checkpoint/ or checkpoint.prev/)")

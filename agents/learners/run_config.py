@@ -4,13 +4,17 @@ recorded in the run folder's ``config.json`` (what ``--resume`` follows)."""
 
 from __future__ import annotations
 
+import ast
 import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from agents.controllers.learned import policy_kwargs_from_data, policy_kwargs_to_data
 from agents.learners.algorithms import get_algorithm
 from flutter_env import ENV_ID
-from flutter_env._validate import FlutterInputError
+from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.config import EnvConfig, json_env_kwargs
 
 # rl-zoo keys that configure the run, not the algorithm's constructor
@@ -41,31 +45,80 @@ def schedule(value: Any):
     return float(value)
 
 
+def _literal(node: ast.AST, text: str):
+    """A literal, ``dict(k=v, ...)`` or ``nn.<Activation>`` (by name) from an expression tree;
+    anything else (calls, names, subscripts, attribute chains) is refused."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)) and isinstance(
+            node.operand, ast.Constant) and isinstance(node.operand.value, (int, float)):
+        return -node.operand.value if isinstance(node.op, ast.USub) else node.operand.value
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return [_literal(e, text) for e in node.elts]
+    if isinstance(node, ast.Dict) and all(isinstance(k, ast.Constant) and isinstance(k.value, str) for k in node.keys):
+        return {k.value: _literal(v, text) for k, v in zip(node.keys, node.values)}
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args
+            and all(kw.arg is not None for kw in node.keywords)):
+        return {kw.arg: _literal(kw.value, text) for kw in node.keywords}
+    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in ("nn", "th"):
+        return node.attr
+    raise FlutterInputError(f"policy_kwargs may hold only literals, dict(...) and nn.<Activation>; "
+                            f"got {ast.get_source_segment(text, node) or ast.dump(node)!r}")
+
+
+def policy_kwargs_data(value) -> dict:
+    """policy_kwargs as data: a YAML mapping, or rl-zoo's string form ``"dict(net_arch=[64, 64],
+    activation_fn=nn.Tanh)"`` read as a syntax tree (never evaluated); activation functions by
+    name (:func:`agents.controllers.learned.policy_kwargs_to_data` checks them)."""
+    if value is None:
+        return {}
+    if isinstance(value, str):
+        try:
+            tree = ast.parse(value.strip(), mode="eval")
+        except SyntaxError as exc:
+            raise FlutterInputError(f"policy_kwargs is not an expression: {value!r} ({exc.msg})") from None
+        value = _literal(tree.body, value)
+    if not isinstance(value, dict):
+        raise FlutterInputError(f"policy_kwargs must be a mapping, got {value!r}")
+    return policy_kwargs_to_data(value)
+
+
 def load_hyperparams(path: str | Path | None = None, env_id: str = ENV_ID, algo: str = "ppo") -> dict:
     """The hyperparameter entry of ``env_id`` in an rl-zoo YAML file (default: the algorithm's
-    own), parsed: ``policy_kwargs`` evaluated (``dict`` and ``nn`` only), ``normalize`` a dict."""
+    own), parsed as data: ``policy_kwargs`` (:func:`policy_kwargs_data`, activation classes
+    resolved by name), ``normalize`` a dict."""
     import yaml
 
     p = Path(path) if path is not None else get_algorithm(algo).hyperparams
     if not p.is_file():
         raise FlutterInputError(f"config file not found: {p}")
-    data = yaml.safe_load(p.read_text())
-    if env_id not in (data or {}):
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise FlutterInputError(f"config {p} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict) or env_id not in data:
         raise FlutterInputError(f"config {p} has no entry for {env_id!r}")
-    hp = dict(data[env_id])
-    import torch.nn as nn
+    return resolve_hyperparams(dict(data[env_id]))
 
-    pk = hp.get("policy_kwargs", {})
-    if isinstance(pk, str):
-        pk = eval(pk, {"__builtins__": {}}, {"dict": dict, "nn": nn})  # noqa: S307 (rl-zoo convention, no builtins)
-    hp["policy_kwargs"] = pk
+
+def resolve_hyperparams(hp: dict) -> dict:
+    """A hyperparameter entry with ``policy_kwargs`` as constructor arguments and
+    ``normalize`` as VecNormalize's arguments."""
+    hp = dict(hp)
+    hp["policy_kwargs"] = policy_kwargs_from_data(policy_kwargs_data(hp.get("policy_kwargs")))
     norm = hp.get("normalize", False)
     if isinstance(norm, str):
-        import ast
-
-        norm = ast.literal_eval(norm)
+        try:
+            norm = ast.literal_eval(norm)
+        except (ValueError, SyntaxError):
+            raise FlutterInputError(f"normalize must be a mapping or true/false, got {norm!r}") from None
     hp["normalize"] = {"norm_obs": True, "norm_reward": True} if norm is True else (norm or {})
     return hp
+
+
+def recorded_hyperparams(cfg: dict) -> dict:
+    """The resolved hyperparameters a run recorded in its config.json (what a resume uses)."""
+    return resolve_hyperparams({**cfg["hyperparams"], "policy_kwargs": cfg.get("policy_kwargs")})
 
 
 def algorithm_kwargs(hp: dict) -> dict:
@@ -78,21 +131,38 @@ def algorithm_kwargs(hp: dict) -> dict:
     return kw
 
 
+def count_arg(name: str, value, low: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
 def new_run_config(algo: str, obs: str, timesteps: int | None, seed: int, n_envs: int | None,
                    config: str | Path | None, env_kwargs: dict | None, eval_every: int, eval_episodes: int,
-                   eval_duration: float, checkpoint_every: int) -> dict:
-    """The ``config.json`` of a new run (environment arguments validated here, before any
-    training)."""
+                   eval_duration: float, checkpoint_every: int, checkpoint_seconds: float = 60.0) -> dict:
+    """The ``config.json`` of a new run: every option, validated here, before any training
+    (a resume follows this record, never the YAML file again)."""
+    get_algorithm(algo)
+    count_arg("seed", seed, 0)
+    if n_envs is not None:
+        count_arg("n_envs", n_envs)
+    if timesteps is not None:
+        count_arg("timesteps", timesteps)
+    count_arg("eval_every", eval_every)
+    count_arg("eval_episodes", eval_episodes)
+    check_positive("eval_duration", eval_duration, "s")
+    count_arg("checkpoint_every", checkpoint_every)
+    check_positive("checkpoint_seconds", checkpoint_seconds, "s")
     hp = load_hyperparams(config, algo=algo)
     kw = json_env_kwargs({"observation": obs, **(env_kwargs or {})})
     EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument
     return {"env_id": ENV_ID, "algo": algo, "obs": obs, "seed": int(seed), "n_envs": int(n_envs or hp["n_envs"]),
             "timesteps": int(timesteps if timesteps is not None else hp["n_timesteps"]),
             "hyperparams": {k: v for k, v in hp.items() if k not in ("policy_kwargs",)},
-            "policy_kwargs": repr(hp["policy_kwargs"]), "env_kwargs": kw,
+            "policy_kwargs": policy_kwargs_to_data(hp["policy_kwargs"]), "env_kwargs": kw,
             "config_file": None if config is None else str(config), "command": command_line(),
             "eval": {"every": eval_every, "episodes": eval_episodes, "duration_s": eval_duration},
-            "checkpoint_every": checkpoint_every}
+            "checkpoint_every": checkpoint_every, "checkpoint_seconds": float(checkpoint_seconds)}
 
 
 def evaluation_kwargs(env_kwargs: dict) -> dict:

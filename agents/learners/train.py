@@ -4,34 +4,46 @@ The algorithm (:mod:`agents.learners.algorithms`) runs on
 :class:`flutter_env.envs.sb3.FlutterVecEnv` wrapped in ``VecMonitor`` and ``VecNormalize``,
 with the hyperparameters of its rl-zoo YAML.  A run folder holds
 
-    config.json            the resolved configuration (:mod:`agents.learners.run_config`)
-    checkpoint/            model.zip, normalization.json, state.pkl: the whole training state
-                           at the start of a rollout (written atomically)
-    best/, final/          policy folders (best by the periodic evaluation)
+    config.json            every option, resolved (:mod:`agents.learners.run_config`); a
+                           resume follows it
+    checkpoint/            the whole training state at the start of a rollout, as data
+    checkpoint.prev/       the generation before (:mod:`agents.learners.checkpoint`)
+    best/, final/          policy folders (best by the periodic evaluation;
+                           :mod:`agents.controllers.learned`)
     evaluations.jsonl      one line per evaluation (design condition, fixed seeds)
     tensorboard/           when tensorboard is installed
 
 Resuming.  A checkpoint holds everything the next rollout depends on
 (:mod:`agents.learners.checkpoint`), so ``--resume`` continues bit for bit as the
 uninterrupted run would (tested); what stable-baselines3 does not allow is resuming from the
-middle of a rollout, so Ctrl-C writes the last boundary's snapshot and the steps collected
-after it are run again.
+middle of a rollout, so Ctrl-C or SIGTERM writes the last boundary's snapshot and the steps
+collected after it are run again.  Checkpoints come every ``checkpoint_every`` steps and
+every ``checkpoint_seconds`` (60 s) of wall time, whichever is first.  A new run refuses a
+non-empty folder unless ``force``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import shutil
 import sys
 import time
 from pathlib import Path
 
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import PeriodicEvaluation, ProgressBar, SnapshotCallback, StopTraining
-from agents.learners.checkpoint import apply_snapshot, load_state, save_policy
-from agents.learners.run_config import algorithm_kwargs, evaluation_kwargs, load_hyperparams, new_run_config
+from agents.learners.checkpoint import apply_snapshot, load_checkpoint, save_policy
+from agents.learners.run_config import (
+    algorithm_kwargs,
+    count_arg,
+    evaluation_kwargs,
+    new_run_config,
+    recorded_hyperparams,
+)
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
+from flutter_env.files import write_text
 
 
 @contextlib.contextmanager
@@ -50,25 +62,40 @@ def torch_threads(n: int | None):
         torch.set_num_threads(old)
 
 
-def _resume_config(resume: str | Path, timesteps: int | None) -> dict:
-    rdir = Path(resume)
-    if not (rdir / "checkpoint" / "state.pkl").is_file():
-        raise FlutterInputError(f"--resume {resume}: no checkpoint/state.pkl in that folder")
-    cfg = json.loads((rdir / "config.json").read_text())
-    if timesteps is not None:
-        cfg["timesteps"] = int(timesteps)
-    return cfg
+class Interrupted(Exception):
+    """SIGTERM (a scheduler's stop) during training, turned into an orderly stop."""
 
 
-def _build(cfg: dict, out: Path, resume: bool):
-    """(model, VecNormalize, VecMonitor, batched twin) of a run configuration, restored from
-    the checkpoint when resuming."""
+@contextlib.contextmanager
+def _sigterm_stops():
+    """Within the block SIGTERM raises :class:`Interrupted` (main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Interrupted()
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _build(cfg: dict, out: Path, snap: dict | None):
+    """(model, VecNormalize, VecMonitor, batched twin) of a run configuration, built as a new
+    run is and, when resuming, restored from the checkpoint's snapshot (nothing is unpickled:
+    the model is rebuilt from the recorded hyperparameters, then its state loaded)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from flutter_env.envs.sb3 import FlutterVecEnv
 
     algo = get_algorithm(cfg.get("algo", "ppo"))
-    hp = load_hyperparams(cfg["config_file"], algo=algo.name)
+    hp = recorded_hyperparams(cfg)
     algo_kw = algorithm_kwargs(hp)
     base = FlutterVecEnv(cfg["n_envs"], seed=cfg["seed"], **cfg["env_kwargs"])
     mon = VecMonitor(base)
@@ -80,15 +107,23 @@ def _build(cfg: dict, out: Path, resume: bool):
         tb = str(out / "tensorboard")
     except ImportError:
         pass
-    cls = algo.load_class()
-    if resume:
-        state = load_state(out / "checkpoint")
-        model = cls.load(out / "checkpoint" / "model.zip", env=vn, device="cpu", tensorboard_log=tb)
-        apply_snapshot(model, vn, mon, base, state, with_model=False)
-    else:
-        model = cls(hp.get("policy", "MlpPolicy"), vn, seed=cfg["seed"], device="cpu", verbose=0,
-                    policy_kwargs=hp["policy_kwargs"], tensorboard_log=tb, **algo_kw)
+    model = algo.load_class()(hp.get("policy", "MlpPolicy"), vn, seed=cfg["seed"], device="cpu", verbose=0,
+                              policy_kwargs=hp["policy_kwargs"], tensorboard_log=tb, **algo_kw)
+    if snap is not None:
+        apply_snapshot(model, vn, mon, base, snap)
     return model, vn, mon, base
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    """A new run needs an empty (or absent) folder; ``force`` clears one."""
+    if out.exists() and not out.is_dir():
+        raise FlutterInputError(f"--out {out} is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise FlutterInputError(f"--out {out} is not empty: continue it with --resume {out}, or pass --force "
+                                    "to replace it")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
 
 
 def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
@@ -96,7 +131,8 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
           env_kwargs: dict | None = None, eval_every: int = 200_000,
           eval_episodes: int = PROTOCOL.training_eval_episodes,
           eval_duration: float = PROTOCOL.training_eval_duration_s, checkpoint_every: int = 200_000,
-          progress: bool = True, algo: str = "ppo", threads: int | None = 1, _stop_at: int | None = None) -> dict:
+          progress: bool = True, algo: str = "ppo", threads: int | None = 1, force: bool = False,
+          checkpoint_seconds: float = 60.0, _stop_at: int | None = None) -> dict:
     """Train (module docstring).  Returns a summary dict (also written to summary.json).
 
     ``resume``: a run folder with a checkpoint; the run continues to the total ``timesteps``
@@ -107,44 +143,52 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
     from stable_baselines3.common.callbacks import CallbackList
 
     started = time.time()
+    snap0 = None
     if resume is not None:
         out = Path(resume)
-        cfg = _resume_config(resume, timesteps)
+        if not (out / "config.json").is_file():
+            raise FlutterInputError(f"--resume {resume}: no config.json in that folder (not a run folder)")
+        snap0, cfg = load_checkpoint(out)
+        if timesteps is not None:
+            cfg["timesteps"] = count_arg("timesteps", timesteps)
     else:
         out = Path(out)
         cfg = new_run_config(algo, obs, timesteps, seed, n_envs, config, env_kwargs, eval_every, eval_episodes,
-                             eval_duration, checkpoint_every)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "config.json").write_text(json.dumps(cfg, indent=2, default=str))
+                             eval_duration, checkpoint_every, checkpoint_seconds)
+        _prepare_out(out, force)
+        write_text(out / "config.json", json.dumps(cfg, indent=2, default=str))
     with torch_threads(threads):
-        model, vn, mon, base = _build(cfg, out, resume is not None)
+        model, vn, mon, base = _build(cfg, out, snap0)
         total = int(cfg["timesteps"])
         ev = cfg["eval"]
         bar = ProgressBar(total, f"{cfg.get('algo', 'ppo').upper()} {cfg['obs']}", progress)
         snap = SnapshotCallback(out / "checkpoint", vn, mon, base, cfg, cfg.get("checkpoint_every", checkpoint_every),
-                                _stop_at)
+                                _stop_at, cfg.get("checkpoint_seconds", checkpoint_seconds))
         evaluation = PeriodicEvaluation(out, vn, cfg, evaluation_kwargs(cfg["env_kwargs"]), ev["every"],
                                         ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar)
-        interrupted = False
+        interrupted = signal_name = None
         try:
             remaining = max(total - model.num_timesteps, 0)
             if remaining:
-                model.learn(remaining, callback=CallbackList([snap, evaluation, bar]),
-                            reset_num_timesteps=resume is None and model.num_timesteps == 0,
-                            tb_log_name=cfg.get("algo", "ppo"))
+                with _sigterm_stops():
+                    model.learn(remaining, callback=CallbackList([snap, evaluation, bar]),
+                                reset_num_timesteps=resume is None and model.num_timesteps == 0,
+                                tb_log_name=cfg.get("algo", "ppo"))
         except StopTraining:
             interrupted = True
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Interrupted) as exc:
             interrupted = True
+            signal_name = "SIGTERM" if isinstance(exc, Interrupted) else "SIGINT"
             snap.save()
             step = snap.snap["num_timesteps"] if snap.snap else 0
-            print(f"\ninterrupted: checkpoint of step {step} written to {out / 'checkpoint'}; continue with "
-                  f"--resume {out}", file=sys.stderr)
+            print(f"\ninterrupted ({signal_name}): checkpoint of step {step} in {out / 'checkpoint'}; continue "
+                  f"with --resume {out}", file=sys.stderr)
         summary = {"out": str(out), "timesteps": model.num_timesteps, "target_timesteps": total,
-                   "interrupted": interrupted, "wall_s_this_session": time.time() - started}
+                   "interrupted": bool(interrupted), "signal": signal_name,
+                   "wall_s_this_session": time.time() - started}
         if not interrupted:
             save_policy(out / "final", model, vn, cfg)
             if not (out / "best").exists():
                 save_policy(out / "best", model, vn, cfg)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text(out / "summary.json", json.dumps(summary, indent=2))
     return summary

@@ -38,6 +38,19 @@ from flutter_env.gust import GustSpec
 OBS_BOUND = 1e9
 
 
+def check_actions(actions, n: int) -> np.ndarray:
+    """Actions as n floats; anything but real numbers (None, text, booleans, complex) or the
+    wrong count is an error naming the value and the valid range."""
+    arr = np.asarray(actions)
+    if arr.dtype.kind not in "fiu":
+        text = repr(actions)
+        raise FlutterInputError(f"action must be real numbers in [-1, 1] (one per copy), got "
+                                f"{text[:60] + ('...' if len(text) > 60 else '')} of dtype {arr.dtype}")
+    if arr.size != n:
+        raise FlutterInputError(f"action must hold {n} value{'s' if n > 1 else ''}, got shape {arr.shape}")
+    return arr.astype(float).reshape(n)
+
+
 # -- the actuator ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from flutter_env.config import EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
+from flutter_env.envs.dynamics import check_actions
 
 
 class FlutterSuppressionEnv(gym.Env):
@@ -166,9 +167,7 @@ class FlutterSuppressionEnv(gym.Env):
         return self.core.observe1(), self.core.info(0)
 
     def step(self, action):
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.size != 1:
-            raise ValueError(f"action must hold one value, got shape {np.shape(action)}")
+        a = check_actions(action, 1)
         core = self.core
         reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(a[0])
         self.clipped_actions += clipped

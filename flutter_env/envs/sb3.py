@@ -27,6 +27,9 @@ class FlutterVecEnv(_Batch, VecEnv):
             seed = self._seeds  # VecEnv.seed() stored per-copy seeds
         self._seed_next = None
         self._seeds = [None] * self.num_envs
+        # VecEnv.set_options: one options dict for every copy (the condition of the next episodes)
+        opts = [o for o in (self._options or []) if o]
+        self._reset_options = opts[0] if opts else None
         obs = self._reset_all(seed)
         self.reset_infos = [self.core.info(i) for i in range(self.num_envs)]
         return obs
@@ -38,7 +41,7 @@ class FlutterVecEnv(_Batch, VecEnv):
         return self._seeds
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=float).reshape(self.num_envs)
+        self._actions = actions
 
     def step_wait(self):
         obs, out, infos, final = self._step_batch(self._actions)

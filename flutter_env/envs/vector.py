@@ -18,6 +18,7 @@ from gymnasium.vector.utils import batch_space
 
 from flutter_env.config import MAX_EPISODE_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
+from flutter_env.envs.dynamics import check_actions
 
 
 class _Batch:
@@ -36,7 +37,7 @@ class _Batch:
             config = EnvConfig.from_kwargs(**{"max_steps": MAX_EPISODE_STEPS if limit is None else limit, **kwargs})
         self.core = FlutterCore(num_envs, config)
         self._seeds: list[int | None] = [None] * num_envs
-        self._options: dict | None = None
+        self._reset_options: dict | None = None
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.core.obs_dim,), np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.clipped_actions = np.zeros(num_envs, dtype=np.int64)
@@ -54,7 +55,7 @@ class _Batch:
 
     def _reset_copy(self, i: int, seed: int | None) -> None:
         rng = seeding.np_random(seed)[0] if seed is not None or self.core.rngs[i] is None else self.core.rngs[i]
-        self.core.reset_one(i, rng, self._options)
+        self.core.reset_one(i, rng, self._reset_options)
         self.clipped_actions[i] = 0
         self.episode_returns[i] = 0.0
 
@@ -71,8 +72,7 @@ class _Batch:
         return self.core.observe()
 
     def _step_batch(self, actions: np.ndarray):
-        a = np.asarray(actions, dtype=float).reshape(self.core.n)
-        out = self.core.step(a)
+        out = self.core.step(check_actions(actions, self.core.n))
         self.clipped_actions += out["clipped"]
         self.episode_returns += out["reward"]
         obs = self.core.observe()
@@ -111,7 +111,7 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict | None = None):
-        self._options = options
+        self._reset_options = options
         obs = self._reset_all(seed)
         return obs, self._stack_infos([self.core.info(i) for i in range(self.num_envs)])
 

@@ -12,7 +12,7 @@ from flutter_env.wings.typical_section import TypicalSection
 WINGS: dict[str, Wing] = {"newsom": NEWSOM, "goland": GOLAND, "typical-section": TypicalSection()}
 
 
-def get_wing(name: str, **overrides) -> Wing:
+def get_wing(name: str, /, **overrides) -> Wing:
     """A shipped wing by name, with parameters overridden (``--set NAME=VALUE``)."""
     if isinstance(name, Wing):
         return name.with_overrides(**overrides) if overrides else name

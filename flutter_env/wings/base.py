@@ -43,22 +43,35 @@ class Wing(ABC):
         names = {f.name: f for f in dataclasses.fields(self)}  # type: ignore[arg-type]
         clean = {}
         for key, value in overrides.items():
+            if key == "name":
+                valid = ", ".join(sorted(set(names) - {"name"}))
+                raise FlutterInputError(f"a wing's name cannot be overridden (got name={value!r}); "
+                                        f"valid parameters of {self.name!r}: {valid}")
             if key not in names:
                 raise FlutterInputError(
                     f"unknown parameter {key!r} for wing {self.name!r}; valid: {', '.join(sorted(names))}")
             current = getattr(self, key)
-            if isinstance(current, bool):
-                clean[key] = str(value).lower() in ("1", "true", "yes") if isinstance(value, str) else bool(value)
-            elif isinstance(current, int):
-                clean[key] = int(value)
-            elif isinstance(current, float):
-                clean[key] = float(value)
-            elif isinstance(current, tuple):
-                seq = value.split(",") if isinstance(value, str) else value
-                clean[key] = tuple(float(v) for v in seq)
-            else:
-                clean[key] = value
-        return dataclasses.replace(self, **clean)  # type: ignore[type-var]
+            try:
+                if isinstance(current, bool):
+                    clean[key] = str(value).lower() in ("1", "true", "yes") if isinstance(value, str) else bool(value)
+                elif isinstance(current, int):
+                    clean[key] = int(value)
+                elif isinstance(current, float):
+                    clean[key] = float(value)
+                elif isinstance(current, tuple):
+                    seq = value.split(",") if isinstance(value, str) else value
+                    clean[key] = tuple(float(v) for v in seq)
+                else:
+                    clean[key] = value
+            except (TypeError, ValueError):
+                kind = type(current).__name__ if not isinstance(current, tuple) else "comma-separated numbers"
+                raise FlutterInputError(f"wing parameter {key} must be {kind}, got {value!r}") from None
+        try:
+            return dataclasses.replace(self, **clean)  # type: ignore[type-var]
+        except FlutterInputError:
+            raise
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError) as exc:
+            raise FlutterInputError(f"wing {self.name!r} with {overrides}: {exc}") from None
 
     def modal_outputs(self) -> dict[str, np.ndarray]:
         """Physical outputs linear in the modal coordinates, name → row r with value r·q
