@@ -180,7 +180,7 @@ def _floats(text: str | None, name: str) -> tuple[float, ...] | None:
 
 
 def cmd_run(args) -> int:
-    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite
+    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite, validate_grid
 
     ctrls = tuple(c.strip() for c in args.controllers.split(",")) if args.controllers else DEFAULT_CONTROLLERS
     ctrls = ctrls + tuple(args.add or ())
@@ -188,7 +188,7 @@ def cmd_run(args) -> int:
                               "ratios": _floats(args.ratios, "ratios"), "gusts": _floats(args.gusts, "gusts"),
                               "actuator": args.actuator, "episodes": args.episodes, "duration": args.duration,
                               "seed": args.seed}.items() if v is not None}
-    grid = Grid.quick(**over) if args.quick else Grid(**over)
+    grid = validate_grid(Grid.quick(**over) if args.quick else Grid(**over))
     try:
         res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress)
     except SuiteError as exc:

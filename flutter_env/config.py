@@ -22,7 +22,6 @@ from flutter_env._validate import (
     FlutterInputError,
     check_choice,
     check_finite,
-    check_nonnegative,
     check_positive,
     check_range,
 )
@@ -38,6 +37,11 @@ DEFAULT_DT = 0.002  # s
 RELEASE_TIP = 0.005  # m: initial tip deflection of a release when there is no gust
 DIVERGENCE_TIP_RANGE = (1e-6, 100.0)  # m
 POSITION_LIMIT_MAX_DEG = 90.0
+QBAR_RATIO_MAX = 50.0  # beyond this the fitted aerodynamics are far outside their calibration
+GUST_INTENSITY_MAX = 100.0  # m/s
+GUST_SCALE_RANGE = (1.0, 1e5)  # m (MIL-F-8785C's 762 m in the middle)
+DT_MAX = 0.1  # s (check_step then asks for the fastest root to be sampled 4 times a period)
+LAG_MAX = 10.0  # s
 RATE_LIMIT_MAX_DEG_S = 1e5
 
 
@@ -132,6 +136,15 @@ def _describe(d: Distribution) -> str:
     return f"range [{d.low:g}, {d.high:g}]"
 
 
+def check_qbar_ratio(value: Any) -> float:
+    """q̄ / open-loop flutter q̄: > 0 and at most 50 (beyond, the fitted aerodynamics are far
+    outside their calibration)."""
+    v = check_positive("qbar_ratio", value)
+    if v > QBAR_RATIO_MAX:
+        raise FlutterInputError(f"qbar_ratio must lie in (0, {QBAR_RATIO_MAX:g}], got {v:.6g}")
+    return v
+
+
 def check_flight_mach(mach: Any) -> float:
     """The environment flies the wing at Mach × its speed of sound: 0 < M < 1."""
     return check_range("mach", mach, 0.0, 1.0, low_open=True, high_open=True)
@@ -206,20 +219,22 @@ class EnvConfig:
         if self.qbar is not None:
             s(self, "qbar", check_positive("qbar", self.qbar, "Pa"))
         else:
-            s(self, "qbar_ratio", distribution("qbar_ratio", self.qbar_ratio,
-                                               lambda v: check_positive("qbar_ratio", v)))
+            s(self, "qbar_ratio", distribution("qbar_ratio", self.qbar_ratio, check_qbar_ratio))
         s(self, "gust", check_choice("gust", self.gust, GUST_KINDS))
         s(self, "gust_intensity", check_nonnegative("gust_intensity", self.gust_intensity, "m/s"))
-        s(self, "gust_scale", check_positive("gust_scale", self.gust_scale, "m"))
-        s(self, "dt", check_positive("dt", self.dt, "s"))
+        if self.gust_intensity > GUST_INTENSITY_MAX:
+            raise FlutterInputError(f"gust_intensity must lie in [0, {GUST_INTENSITY_MAX:g}] m/s, "
+                                    f"got {self.gust_intensity:.6g}")
+        s(self, "gust_scale", check_range("gust_scale", self.gust_scale, *GUST_SCALE_RANGE, unit="m"))
+        s(self, "dt", check_range("dt", self.dt, 0.0, DT_MAX, low_open=True, unit="s"))
         s(self, "actuator", check_choice("actuator", self.actuator, ACTUATORS))
-        s(self, "actuator_lag", check_nonnegative("actuator_lag", self.actuator_lag, "s"))
+        s(self, "actuator_lag", check_range("actuator_lag", self.actuator_lag, 0.0, LAG_MAX, unit="s"))
         s(self, "observation", check_choice("observation", self.observation, OBSERVATIONS))
         s(self, "reward", check_choice("reward", self.reward, REWARDS))
         s(self, "divergence_tip", check_range("divergence_tip", self.divergence_tip, *DIVERGENCE_TIP_RANGE, unit="m"))
         s(self, "divergence_penalty", check_finite("divergence_penalty", self.divergence_penalty))
         if self.initial_tip is not None:
-            s(self, "initial_tip", check_nonnegative("initial_tip", self.initial_tip, "m"))
+            s(self, "initial_tip", check_range("initial_tip", self.initial_tip, 0.0, self.divergence_tip, unit="m"))
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
             raise FlutterInputError(f"max_episode_steps must be an integer >= 1, got {self.max_steps!r}")
         s(self, "max_steps", int(self.max_steps))
@@ -316,7 +331,7 @@ class EnvConfig:
         if "qbar_ratio" in opts:
             if self.q_absolute:
                 raise FlutterInputError("options['qbar_ratio'] needs the environment built with qbar_ratio, not qbar")
-            q = check_positive("qbar_ratio", opts["qbar_ratio"])
+            q = check_qbar_ratio(opts["qbar_ratio"])
         else:
             q = self.qbar if self.q_absolute else _sample(self.qbar_ratio, rng)
         return mach, q

@@ -218,9 +218,13 @@ def convert_sb3_zip(folder: str | Path) -> Path:
     import torch
 
     p = Path(folder)
-    with zipfile.ZipFile(p / "model.zip") as z:
-        data = json.loads(z.read("data"))
-        state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
+    try:
+        with zipfile.ZipFile(p / "model.zip") as z:
+            data = json.loads(z.read("data"))
+            state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - anything but a plain zip of JSON and weights is refused
+        raise FlutterInputError(f"{p / 'model.zip'} is not a stable-baselines3 archive of JSON and a weights only "
+                                f"state dict ({type(exc).__name__}: {str(exc)[:200]})") from None
     pk = {k: v for k, v in data.get("policy_kwargs", {}).items() if not k.startswith(":")}
     obs_dim = int(data["observation_space"]["_shape"][0])
     norm = json.loads((p / "normalization.json").read_text())
