@@ -22,6 +22,7 @@ from flutter_env._validate import (
     FlutterInputError,
     check_choice,
     check_finite,
+    check_nonnegative,
     check_positive,
     check_range,
 )
