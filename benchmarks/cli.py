@@ -351,7 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quick", action="store_true", help="reduced grid that still covers every controller")
     sp.add_argument("--jobs", type=_int_at_least("jobs", 1), default=None,
                     help="local processes (integer >= 1; default: up to 2)")
-    sp.add_argument("--controllers", default=None, help="comma-separated (default: the six baselines)")
+    sp.add_argument("--controllers", default=None,
+                    help="comma-separated (default: open-loop, the LQR laws, lqg-sensors and the shipped PPO policies)")
     sp.add_argument("--add", action="append", metavar="ppo:PATH", help="add a learned controller")
     sp.add_argument("--machs", default=None, help="Mach numbers in (0, 1), e.g. 0.7,0.9")
     sp.add_argument("--ratios", default=None, help="q̄ ratios (> 0), e.g. 0.8,1,1.25,1.5,1.75,2")

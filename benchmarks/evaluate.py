@@ -26,7 +26,7 @@ from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
 from agents.controllers.linear import LinearLaw, design_law
 from flutter_env.envs.core import FlutterCore
-from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, empirical_boundary, run_episodes
+from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, empirical_boundary, run_episodes
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
 from flutter_env.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval
 from flutter_env.spectral import default_band, rms_eq17
@@ -86,9 +86,11 @@ def linear_metrics(model, K: np.ndarray, qbar: float, scale=None, ceiling: float
 
 
 def allowables(scale, protocol: EvaluationProtocol = PROTOCOL) -> dict:
-    """The paper-equivalent allowables (the paper's × the activity scale) and the paper's own."""
-    return {"allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps * scale.delta,
-            "allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps * scale.rate,
+    """The paper-equivalent allowables (the paper's × the applied activity scale: 1 on a wing
+    of the paper's scale, :attr:`ActivityScale.applied`) and the paper's own."""
+    fd, fr = scale.applied
+    return {"allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps * fd,
+            "allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps * fr,
             "paper_allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps,
             "paper_allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps}
 
@@ -161,10 +163,17 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
         res["cl_flutter_linearized_ratio"] = res["cl_flutter_qbar_ratio"]
         return res
     kw = {"wing": wing.name, "mach": mach, "observation": controller.observation, **env_kwargs}
+    if getattr(controller, "linear_time_invariant", False):
+        core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
+        lin = linearized_boundary(bind_policy(controller, core), core, mach, hi=protocol.linear_ceiling)
+        return {"cl_flutter_qbar_ratio": lin["qbar_ratio"] if lin["found"] else None,
+                "cl_flutter_found": lin["found"], "cl_flutter_ceiling_ratio": protocol.linear_ceiling,
+                "linearized": lin, "cl_flutter_linearized_ratio": lin["qbar_ratio"],
+                "method": "analytic (sampled loop, filter and gains fixed)"}
     emp = empirical_boundary(controller, kw, episodes, duration, seed=seed + protocol.boundary_seed_offset,
                              hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance)
     core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
-    lin = linearized_boundary(controller, core, mach)
+    lin = linearized_boundary(bind_policy(controller, core), core, mach)
     return {"cl_flutter_qbar_ratio": emp["qbar_ratio"] if emp["found"] else None,
             "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": protocol.learned_ceiling,
             "empirical": emp, "linearized": lin, "cl_flutter_linearized_ratio": lin["qbar_ratio"],

@@ -4,7 +4,7 @@ Writes ``report.md`` (with PNG figures) and ``report.json`` (every number) repro
 Fig. 1 (planform), Fig. 2 (fit), Figs. 3–4 (open-loop root loci), Tables 1–3 (eigenvalues
 at the design condition), Figs. 5–6 and 8–9 (closed-loop root loci, full and partial
 state), Figs. 7 and 10 (δ, δ̇ PSDs), Figs. 11–12 (rms δ against R and Q), each beside the
-paper's published numbers (REFERENCE.md section 1).  Every comparison sentence is
+paper's published numbers (:mod:`flutter_env.published`).  Every comparison sentence is
 generated from the numbers.
 
 The design condition is 1.5 × the open-loop flutter q̄ (root locus of the rational fit)
@@ -22,10 +22,11 @@ import numpy as np
 from agents.controllers.linear import design_law, torsion_mode, weight_sweeps
 from benchmarks.evaluate import linear_metrics
 from flutter_env import published
+from flutter_env.calibration import published_roots, root_table
 from flutter_env.files import write_text
 from flutter_env.flutter import root_locus
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.regulator import activity_scale, closed_loop_locus
+from flutter_env.regulator import ActivityScale, activity_scale, closed_loop_locus
 from flutter_env.spectral import default_band, output_psd
 
 
@@ -59,10 +60,10 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
                   "density varied at the match-point airspeed U = M a", "mach": {}}
     figs: dict = {}
     md = [f"# The paper's study on wing `{wing.name}`", "",
-          "The project does not have the paper's structural data: the wing below is a representative wing "
-          "built and calibrated by the project to the paper's published facts (modes, mesh, flutter points). "
-          "Numbers differ from the paper's where the wing differs; each comparison below is generated from "
-          "the computed numbers.", "",
+          "The project does not have the paper's structural data: the wing below is built and calibrated by "
+          "the project to the paper's published numbers (its card, `flutter-bench describe`, lists every target "
+          "met and missed). Numbers differ from the paper's where the wing differs; each comparison below is "
+          "generated from the computed numbers.", "",
           f"Design condition: {data['design_condition']}.", ""]
     if hasattr(wing, "planform"):
         figs["fig1"] = plot_planform(wing, out / "fig1_planform.png").name
@@ -141,12 +142,18 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
         bar.update()
         data["mach"][str(mach)] = d
     md += ["## Comparison with the published numbers", ""] + rows + [""]
-    md += ["The paper's control activity is reached only up to the wing's own scale: "
+    paper_scale = all(ActivityScale(**{k: data["mach"][str(mach)]["activity_scale"][k] for k in ("delta", "rate")},
+                                    rms_delta_deg=0.0, rms_rate_deg_s=0.0).is_paper_scale for mach in machs[:1])
+    lo, hi = ActivityScale.PAPER_BAND
+    md += ["Control activity against the paper's: "
            + "; ".join(f"at Mach {mach} the partial-state rms δ is {data['mach'][str(mach)]['activity_scale']['delta']:.4g} "
                        f"× the paper's and δ̇ {data['mach'][str(mach)]['activity_scale']['rate']:.4g} ×"
                        for mach in data["mach"])
-           + ". The environment's default actuator limits and the benchmark's allowable values are the paper's "
-           "scaled by these ratios.", ""]
+           + (f". Both Mach {machs[0]:g} ratios lie in [{lo:g}, {hi:g}]: the environment's default actuator limits are "
+              "the paper's own 12 deg and 1200 deg/s and the benchmark's allowables its 6.57 deg and 656.60 deg/s "
+              "per m/s, unscaled." if paper_scale else
+              f". The ratios lie outside [{lo:g}, {hi:g}]: the environment's default actuator limits and the "
+              "benchmark's allowable values are the paper's scaled by them."), ""]
     md += ["## Closed-loop stability with the gains fixed (Figs. 5, 6, 8, 9)", "",
            "| Mach | law | max real part at design (1/s) | flutter-mode ζ | closed-loop flutter q̄ | ratio to open loop |",
            "|---|---|---|---|---|---|"]
@@ -169,12 +176,22 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
         md.append(f"Mach {mach}: " + "; ".join(verdicts) + ".")
     md.append("")
     m9 = data["mach"][str(machs[0])]
-    md += ["## Tables 1–3: eigenvalues at the Mach %s design condition (q̄ = %.4g kPa)" % (machs[0], m9["design_qbar_pa"] / 1e3),
-           ""]
-    md += _eig_table("Table 1: open loop", m9["laws"]["lqr-full"]["open_loop_eigenvalues"])
-    md += _eig_table("Table 2: full-state LQR, Q = 0", m9["laws"]["lqr-full"]["closed_loop_eigenvalues"])
-    md += _eig_table("Table 3: partial-state (displacement gains zeroed)",
-                     m9["laws"]["lqr-partial"]["closed_loop_eigenvalues"])
+    md += ["## Tables 1–3: eigenvalues at the design condition, root by root", "",
+           "Each conjugate pair once; the paper's root and the wing's nearest partner (pairs chosen to minimise "
+           "the total distance); '—' where one side has a lag pair and the other two real roots.", ""]
+    titles = {1: "Table 1: open loop", 2: "Table 2: full-state LQR, Q = 0",
+              3: "Table 3: partial-state (displacement gains zeroed)"}
+    keys = {1: ("lqr-full", "open_loop_eigenvalues"), 2: ("lqr-full", "closed_loop_eigenvalues"),
+            3: ("lqr-partial", "closed_loop_eigenvalues")}
+    for mach, d in data["mach"].items():
+        for t in (1, 2, 3):
+            law, key = keys[t]
+            eig = np.array([complex(a, b) for a, b in d["laws"][law][key]])
+            md += [f"**{titles[t]}, Mach {mach} (q̄ = {d['design_qbar_pa'] / 1e3:.4g} kPa)**", ""]
+            if float(mach) in published.TABLE1_COMPLEX:
+                md += root_table(published_roots(t, float(mach)), eig) + [""]
+            else:
+                md += _eig_table(titles[t], d["laws"][law][key])
     sw = m9["weight_sweeps"]
     md += ["## Weighted designs (Figs. 11, 12)", "",
            f"Weight on the displacement of mode {m9['torsion_mode'] + 1} (first torsion) only, in the project's "

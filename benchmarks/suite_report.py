@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.suite import DESIGN
+from flutter_env import published
 from flutter_env.files import write_text
 
 
@@ -48,9 +49,12 @@ def headline(results: dict) -> str:
                      f"{_fmt(r['closed_loop_max_abs_eig'], '.5f')} |")
     if rows:
         a = rows[0]
-        lines += ["", f"Paper-equivalent allowable rms: δ {a['allowable_delta_deg_per_mps']:.4g} deg/(m/s), "
-                      f"δ̇ {a['allowable_rate_deg_s_per_mps']:.4g} deg/s/(m/s) (the paper's 6.57 deg and 656.60 deg/s "
-                      "scaled by the wing's control activity)."]
+        own = (abs(a["allowable_delta_deg_per_mps"] - published.ALLOWABLE_RMS_DELTA_DEG) < 1e-9
+               and abs(a["allowable_rate_deg_s_per_mps"] - published.ALLOWABLE_RMS_RATE_DEG_S) < 1e-9)
+        how = ("the paper's own: the wing's control activity is the paper's within [0.8, 1.25]" if own else
+               "the paper's 6.57 deg and 656.60 deg/s scaled by the wing's control activity")
+        lines += ["", f"Allowable rms: δ {a['allowable_delta_deg_per_mps']:.4g} deg/(m/s), "
+                      f"δ̇ {a['allowable_rate_deg_s_per_mps']:.4g} deg/s/(m/s) ({how})."]
     return "\n".join(lines)
 
 

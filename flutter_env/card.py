@@ -40,7 +40,7 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
                   f"- leading-edge sweep {math.degrees(pf.le_sweep):.1f} deg, aspect ratio {pf.aspect_ratio:.2f}, "
                   f"elastic-axis sweep {math.degrees(wing.ea_sweep):.1f} deg",
                   f"- reference semichord b = {wing.reference_semichord:.4g} m",
-                  f"- {mesh.n} doublet-lattice boxes ({wing.n_span} strips x {wing.n_chord}), "
+                  f"- {mesh.n} doublet-lattice boxes ({_strip_counts(mesh)}), "
                   f"{mesh.n_surface} on the control surface (hinge at {wing.hinge_fraction:.0%} chord), "
                   f"largest box aspect ratio {mesh.aspect_ratios().max():.2f}", ""]
     lines += ["## Natural modes", "", "| mode | frequency (Hz) | ω (rad/s) | kind |", "|---|---|---|---|"]
@@ -59,7 +59,10 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             card["flutter"].append({"mach": mach, **fp.as_dict()})
             lines.append(f"| {mach:g} | {method} | {fp.qbar / 1e3:.4g} | {fp.omega:.4g} | {fp.k_reduced:.4g} | "
                          f"{fp.velocity:.4g} | {fp.density:.4g} |")
-    lines += ["", "## Rational fit (Roger, one lag per Mach number)", "",
+    lag_mach = float(getattr(wing, "lag_mach", 0.0) or 0.0)
+    lag_text = (f"one lag root for every Mach number, β = k_F at Mach {lag_mach:g}" if lag_mach
+                else "one lag per Mach number")
+    lines += ["", f"## Rational fit (Roger, {lag_text})", "",
               "| Mach | β | k range | worst element error, motion | control | gust |", "|---|---|---|---|---|---|"]
     card["fit"] = []
     for mach, m in models.items():
@@ -81,28 +84,43 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
               "the fit's rows are weighted toward the k range of the modes where the wing says so)", ""]
     if wing.n_lags == 1 and wing.modal_outputs():
         from flutter_env import published
-        from flutter_env.regulator import activity_scale
+        from flutter_env.regulator import ActivityScale, activity_scale
 
-        lines += ["## Control activity against the paper's (the environment's scaled limits)", "",
+        lo, hi = ActivityScale.PAPER_BAND
+        lines += ["## Control activity against the paper's (the environment's default limits)", "",
                   "The paper's allowable rms values (6.57 deg, 656.60 deg/s per m/s) and actuator limits (12 deg, "
-                  "1200 deg/s at the 1.83 m/s sizing gust) hold for the paper's wing. Scaled by the ratio of this "
-                  "wing's partial-state LQR rms per unit von Kármán gust at 1.5 × q̄_F to the paper's (4.95 deg, "
-                  "275.9 deg/s), the paper's design margins carry over; the environment's default limits and the "
-                  "benchmark's allowable values are these scaled values.", "",
-                  "| Mach | rms δ (deg/(m/s)) | rms δ̇ (deg/s/(m/s)) | scale δ | scale δ̇ | position limit (deg) | "
-                  "rate limit (deg/s) | allowable rms δ, δ̇ |", "|---|---|---|---|---|---|---|---|"]
+                  "1200 deg/s at the 1.83 m/s sizing gust) hold for the paper's wing. The ratio of this wing's "
+                  "partial-state LQR rms per unit von Kármán gust at 1.5 × q̄_F to the paper's (4.95 deg, "
+                  f"275.9 deg/s) decides them: where both ratios lie in [{lo:g}, {hi:g}] the environment's default "
+                  "limits (limits='auto') and the benchmark's allowables are the paper's own; elsewhere the paper's "
+                  "scaled by the ratios (limits='scaled' always scales).", "",
+                  "| Mach | rms δ (deg/(m/s)) | rms δ̇ (deg/s/(m/s)) | scale δ | scale δ̇ | default position limit "
+                  "(deg) | default rate limit (deg/s) | allowable rms δ, δ̇ |", "|---|---|---|---|---|---|---|---|"]
         card["activity_scale"] = []
         for mach, m in models.items():
             sc = activity_scale(m)
             card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
                                            "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
             lines.append(f"| {mach:g} | {sc.rms_delta_deg:.4g} | {sc.rms_rate_deg_s:.4g} | {sc.delta:.4g} | "
-                         f"{sc.rate:.4g} | {published.POSITION_LIMIT_DEG * sc.delta:.4g} | "
-                         f"{published.RATE_LIMIT_DEG_S * sc.rate:.4g} | {sc.allowable_delta_deg:.4g} deg, "
+                         f"{sc.rate:.4g} | {published.POSITION_LIMIT_DEG * sc.applied[0]:.4g} | "
+                         f"{published.RATE_LIMIT_DEG_S * sc.applied[1]:.4g} | {sc.allowable_delta_deg:.4g} deg, "
                          f"{sc.allowable_rate_deg_s:.4g} deg/s |")
         lines.append("")
+    points = {}
+    if getattr(wing, "paper_targets", False):
+        from flutter_env.calibration import compare_with_paper, design_point, residual_table
+
+        points = {mach: design_point(wing, mach) for mach in (0.9, 0.7)}
+        rows = compare_with_paper(wing, points=points)
+        met = [r for r in rows if r.met is not None]
+        card["paper_targets"] = [r.as_dict() for r in rows]
+        lines += ["## Against the paper's published numbers", "",
+                  f"{sum(r.met for r in met)} of {len(met)} targets met (calibration targets of "
+                  "`scripts/calibrate_newsom.py`; roots paired by role: flutter root first, then by frequency; "
+                  "real roots sorted). Design point 1.5 × the wing's own root-locus flutter q̄.", ""]
+        lines += residual_table(rows) + [""]
     if out is not None:
-        from flutter_env.plots import plot_fit, plot_planform, plot_root_locus
+        from flutter_env.plots import plot_fit, plot_paper_roots, plot_planform, plot_root_locus
 
         out = Path(out)
         figs = []
@@ -116,6 +134,14 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             e = root_locus(m.structure, m.fit, qs, **m.sweep_kwargs())
             figs.append(plot_root_locus(e, qs, out / f"root_locus_M{mach:g}.png",
                                         f"{wing.name}, open loop, Mach {mach:g}", fp.qbar).name)
+        if points:
+            from flutter_env.calibration import published_roots
+
+            panels = {}
+            for mach, p in points.items():
+                panels[f"Table 1 (open loop), Mach {mach:g}"] = (published_roots(1, mach), p.open_loop)
+                panels[f"Table 3 (partial state), Mach {mach:g}"] = (published_roots(3, mach), p.partial_loop)
+            figs.append(plot_paper_roots(panels, out / "paper_roots.png").name)
         lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figs] + [""]
         card["figures"] = figs
     card["markdown"] = "\n".join(lines)
@@ -124,3 +150,12 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
         write_text(Path(out) / "card.json", json.dumps({k: v for k, v in card.items() if k != "markdown"},
                                                        indent=2, default=float))
     return card
+
+
+def _strip_counts(mesh) -> str:
+    """'14 strips x 7 + 2 strips x 10': boxes per strip, grouped."""
+    per = np.bincount(mesh.strip)
+    groups: dict[int, int] = {}
+    for c in per:
+        groups[int(c)] = groups.get(int(c), 0) + 1
+    return " + ".join(f"{n} strips x {c}" for c, n in sorted(groups.items()))

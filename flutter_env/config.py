@@ -31,7 +31,7 @@ from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
 OBSERVATIONS = ("full", "partial", "sensors")
 ACTUATORS = ("ideal", "limited")
 REWARDS = ("default", "lqr")
-LIMITS = ("scaled", "paper")
+LIMITS = ("auto", "scaled", "paper")
 DEFAULT_SENSORS = ((0.25, 1.0), (0.75, 1.0), (0.25, 0.6), (0.75, 0.6))  # (chord fraction, span fraction)
 MAX_EPISODE_STEPS = 5000  # the registered time limit: 10 s at the default 2 ms step
 DEFAULT_DT = 0.002  # s
@@ -40,10 +40,16 @@ DIVERGENCE_TIP_RANGE = (1e-6, 100.0)  # m
 POSITION_LIMIT_MAX_DEG = 90.0
 QBAR_RATIO_MAX = 50.0  # beyond this the fitted aerodynamics are far outside their calibration
 GUST_INTENSITY_MAX = 100.0  # m/s
+SENSOR_NOISE_MAX = 1e3  # m/s², rms of the accelerometers' noise
+#: a realistic accelerometer noise for the evaluation of observer-based laws: 0.05 m/s² rms
+#: (about 5 milli-g over the 250 Hz sample band, a wind-tunnel-model MEMS or piezo sensor)
+REALISTIC_SENSOR_NOISE = 0.05
 GUST_SCALE_RANGE = (1.0, 1e5)  # m (MIL-F-8785C's 762 m in the middle)
 DT_MAX = 0.1  # s (check_step then asks for the fastest root to be sampled 4 times a period)
 LAG_MAX = 10.0  # s
 RATE_LIMIT_MAX_DEG_S = 1e5
+#: the ideal (linear) actuator's default travel, deg
+IDEAL_TRAVEL_DEG = POSITION_LIMIT_MAX_DEG
 
 
 @dataclass(frozen=True)
@@ -187,8 +193,8 @@ def _json(d: Any) -> Any:
 @dataclass(frozen=True, eq=False)
 class EnvConfig:
     """Every argument of ``FlutterSuppression-v0`` (the environment's docstring has the
-    table), validated.  ``wing`` holds the wing object; ``limits`` is ``"scaled"``,
-    ``"paper"`` or (deg, deg/s); ``initial_tip`` is resolved (0 with a gust, 5 mm without)."""
+    table), validated.  ``wing`` holds the wing object; ``limits`` is ``"auto"``,
+    ``"scaled"``, ``"paper"`` or (deg, deg/s); ``initial_tip`` is resolved (0 with a gust, 5 mm without)."""
 
     wing: Any = "newsom"
     mach: Distribution = 0.9
@@ -203,6 +209,7 @@ class EnvConfig:
     actuator_lag: float = 0.0
     observation: str = "partial"
     sensors: tuple[tuple[float, float], ...] | None = None
+    sensor_noise: float = 0.0
     reward: str = "default"
     divergence_tip: float = 0.25
     divergence_penalty: float = 100.0
@@ -244,14 +251,15 @@ class EnvConfig:
             pass
         elif isinstance(limits, (tuple, list)):
             if len(limits) != 2:
-                raise FlutterInputError(f"limits must be 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
+                raise FlutterInputError(f"limits must be 'auto', 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
             limits = (check_range("position limit", limits[0], 0.0, POSITION_LIMIT_MAX_DEG, low_open=True, unit="deg"),
                       check_range("rate limit", limits[1], 0.0, RATE_LIMIT_MAX_DEG_S, low_open=True, unit="deg/s"))
         elif limits not in LIMITS:
-            raise FlutterInputError(f"limits must be 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
+            raise FlutterInputError(f"limits must be 'auto', 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
         s(self, "limits", limits)
         if self.sensors is not None:
             s(self, "sensors", check_sensors(self.sensors))
+        s(self, "sensor_noise", check_range("sensor_noise", self.sensor_noise, 0.0, SENSOR_NOISE_MAX, unit="m/s²"))
         if self.lqr_Q is not None:
             try:
                 Q = np.asarray(self.lqr_Q, dtype=float)
@@ -274,11 +282,14 @@ class EnvConfig:
 
     @property
     def limits_kind(self) -> str | tuple[float, float]:
-        """``limits``, or its default: the ideal actuator is the paper's linear model with its
-        full travel ('paper'); the limited one 'scaled'."""
+        """``limits``, or its default: the ideal actuator is the paper's linear model, with a
+        travel of ±90 deg that no linear law at the design point reaches (the paper's Q = 0
+        full-state law needs 15.5 deg rms per m/s, beyond its own 12 deg); the limited one
+        'auto' (the paper's limits on a wing of the paper's activity scale, else scaled:
+        :func:`flutter_env.envs.dynamics.actuator_limits`)."""
         if self.limits is not None:
             return self.limits
-        return "paper" if self.actuator == "ideal" else "scaled"
+        return (IDEAL_TRAVEL_DEG, RATE_LIMIT_MAX_DEG_S) if self.actuator == "ideal" else "auto"
 
     @property
     def sensor_points(self) -> tuple[tuple[float, float], ...]:

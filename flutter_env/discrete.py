@@ -11,7 +11,7 @@ noise of two-sided intensity W (E[w(t) w(τ)ᵀ] = W δ(t - τ)), the sampled sy
 Q_d = F22ᵀ F12.  Nothing is approximated: the sampled states have exactly the statistics
 of the continuous system at the sample instants.
 
-The gust forming filters use W = π (REFERENCE.md section 5), so that the output PSD is
+The gust forming filters use W = π (the √(L/(πU)) scaling of the MIL-F-8785C filters), so that the output PSD is
 |H(iω)|² one-sided.
 """
 

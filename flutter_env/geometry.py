@@ -105,8 +105,24 @@ class MeshSpec:
     n_span: int = 17
     n_chord: int = 7
     n_chord_surface: int = 1
+    #: boxes aft of the hinge line on strips off the surface (0: n_chord_surface, a uniform
+    #: mesh); a finer division on the surface alone keeps its boxes' aspect ratio low
+    n_chord_aft: int = 0
+    #: strip edges as fractions of the semispan (n_span + 1 values from 0 to 1, increasing);
+    #: empty: n_span equal strips
+    span_stations: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if not 0 <= int(self.n_chord_aft) <= int(self.n_chord_surface):
+            raise FlutterInputError(f"n_chord_aft must lie in [0, n_chord_surface] = [0, {self.n_chord_surface}], "
+                                    f"got {self.n_chord_aft}")
+        if self.span_stations:
+            st = np.asarray(self.span_stations, dtype=float)
+            if (st.size != int(self.n_span) + 1 or not np.all(np.isfinite(st)) or abs(st[0]) > 1e-12
+                    or abs(st[-1] - 1.0) > 1e-12 or np.any(np.diff(st) <= 0)):
+                raise FlutterInputError(
+                    f"span_stations must be n_span + 1 = {int(self.n_span) + 1} increasing fractions from 0 to 1, "
+                    f"got {tuple(self.span_stations)}")
         if int(self.n_span) < 1:
             raise FlutterInputError(f"n_span must be >= 1, got {self.n_span}")
         if int(self.n_chord) < 2:
@@ -166,15 +182,20 @@ def build_mesh(planform: Planform, spec: MeshSpec = MeshSpec(),
     """
     ns, nc, ncs = int(spec.n_span), int(spec.n_chord), int(spec.n_chord_surface)
     hinge = control.hinge_fraction if control is not None else 0.75
-    fr = np.concatenate([np.linspace(0.0, hinge, nc - ncs + 1)[:-1], np.linspace(hinge, 1.0, ncs + 1)])
-    ys = np.linspace(0.0, planform.semispan, ns + 1)
+    fore = np.linspace(0.0, hinge, nc - ncs + 1)[:-1]
+    fr_surface = np.concatenate([fore, np.linspace(hinge, 1.0, ncs + 1)])
+    n_aft = int(spec.n_chord_aft) or ncs
+    fr_off = np.concatenate([fore, np.linspace(hinge, 1.0, n_aft + 1)])
+    ys = (planform.semispan * np.asarray(spec.span_stations, dtype=float) if spec.span_stations
+          else np.linspace(0.0, planform.semispan, ns + 1))
     corners, j, l, k, p1, p3, area, chord, surf, hx, strip = ([] for _ in range(11))
     for i in range(ns):
         y0, y1 = ys[i], ys[i + 1]
         ym = 0.5 * (y0 + y1)
         eta = ym / planform.semispan
         surf_strip = control is not None and control.span_start <= eta <= control.span_end
-        for m in range(nc):
+        fr = fr_surface if surf_strip else fr_off
+        for m in range(fr.size - 1):
             f0, f1 = fr[m], fr[m + 1]
             xf0, xr0 = planform.x_at(y0, f0), planform.x_at(y0, f1)
             xf1, xr1 = planform.x_at(y1, f0), planform.x_at(y1, f1)
@@ -211,7 +232,7 @@ def full_span_aerogrid(mesh: Mesh) -> dict:
     The mirrored box i is the image of right box i, so that for a symmetric normalwash
     Q_sym = Q[:n, :n] + Q[:n, n:].  Every box is defined left to right (P1 at the smaller
     y) with its normal +z, as panelaero requires (its own ``xz_symmetry`` flips normals
-    and is wrong for k > 0, REFERENCE.md section 6).
+    and is wrong for k > 0: 40-140 % errors in Δcp, measured against the full span).
     """
     def mirror(p: np.ndarray) -> np.ndarray:
         q = p.copy()

@@ -1,6 +1,6 @@
 """Vertical-gust spectra and their time-domain forming filters.
 
-von Kármán (MIL-F-8785C form, one-sided, ∫₀^∞ Φ dω = σ_w², REFERENCE.md section 5):
+von Kármán (MIL-F-8785C form, one-sided, ∫₀^∞ Φ dω = σ_w²):
 
     Φ_vK(ω) = σ_w² (L/(πU)) [1 + (8/3)(a ω)²] / [1 + (a ω)²]^(11/6),   a = 1.339 L / U
 

@@ -177,3 +177,23 @@ def plot_sweeps(sw: dict, path_r: str | Path, path_q: str | Path) -> tuple[str, 
 
 def deg(x: float) -> float:
     return math.degrees(x)
+
+
+def plot_paper_roots(panels: dict, path: str | Path) -> Path:
+    """The paper's Table 1 and 3 roots against a wing's on the complex plane: ``panels`` maps
+    a title to (paper roots, wing roots), upper half plane."""
+    plt = pyplot()
+    n = len(panels)
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.6), squeeze=False)
+    for ax, (title, (paper, wing)) in zip(axes[0], panels.items()):
+        p, w = np.asarray(paper), np.asarray(wing)
+        w = w[w.imag >= -1e-6]
+        ax.plot(p.real, p.imag, "o", mfc="none", mec="k", ms=8, label="paper")
+        ax.plot(w.real, w.imag, "x", color="C3", ms=7, label="wing")
+        ax.axvline(0.0, color="0.6", lw=0.8)
+        ax.set_xlabel("Re λ (1/s)")
+        ax.set_ylabel("Im λ (rad/s)")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(loc="upper left")
+    return save_figure(fig, path)

@@ -178,17 +178,32 @@ class ActivityScale:
     rms_delta_deg: float
     rms_rate_deg_s: float
 
+    #: a wing whose two ratios both lie in this band is taken as the paper's: its limits and
+    #: allowables are the paper's own, unscaled
+    PAPER_BAND = (0.8, 1.25)
+
+    @property
+    def is_paper_scale(self) -> bool:
+        lo, hi = self.PAPER_BAND
+        return bool(lo <= self.delta <= hi and lo <= self.rate <= hi)
+
+    @property
+    def applied(self) -> tuple[float, float]:
+        """The factors (δ, δ̇) that limits='auto' and the allowables use: 1 on a wing of the
+        paper's scale (:attr:`is_paper_scale`), else the ratios."""
+        return (1.0, 1.0) if self.is_paper_scale else (self.delta, self.rate)
+
     @property
     def allowable_delta_deg(self) -> float:
         from flutter_env import published
 
-        return published.ALLOWABLE_RMS_DELTA_DEG * self.delta
+        return published.ALLOWABLE_RMS_DELTA_DEG * self.applied[0]
 
     @property
     def allowable_rate_deg_s(self) -> float:
         from flutter_env import published
 
-        return published.ALLOWABLE_RMS_RATE_DEG_S * self.rate
+        return published.ALLOWABLE_RMS_RATE_DEG_S * self.applied[1]
 
 
 def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -> ActivityScale:

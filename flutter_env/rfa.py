@@ -3,7 +3,7 @@
     Q(p) ≈ A0 + A1 p + A2 p² + Σ_j A_{j+2} p / (p + β_j),      p = ik  (p = s b / U in time)
 
 fitted element by element by linear least squares on the stacked real and imaginary
-parts (REFERENCE.md section 4):
+parts (Roger; Tiffany & Adams, NASA TP-2776):
 
     Re Q(k) = A0 - A2 k² + Σ_j A_{j+2} k² / (k² + β_j²)
     Im Q(k) = A1 k + Σ_j A_{j+2} k β_j / (k² + β_j²)

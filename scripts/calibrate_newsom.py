@@ -1,91 +1,108 @@
-"""Calibrate the ``newsom`` wing's beam to the paper's published facts.
+"""Calibrate the ``newsom`` wing to the paper's published numbers.
 
-Targets (REFERENCE.md section 1): first and fifth natural frequencies 5.92 and 59.30 Hz;
-root-locus flutter 5.003 kPa / 70.0 rad/s (Mach 0.9) and 6.368 kPa / 72.5 rad/s (Mach 0.7);
-frequency-domain (p-k) flutter 4.908 and 6.512 kPa.  The planform, the tunnel gas and the
-mesh are fixed (see flutter_env/wings/newsom.py); the beam's stiffness, mass and inertia
-distributions are fitted by bounded least squares on the relative errors.
+Targets and tolerances: :mod:`flutter_env.calibration` (modes 1 and 5, the root-locus
+flutter points at Mach 0.9 and 0.7, every root of Table 1 at both Mach numbers, the
+partial-state flutter-mode damping of Table 3, and the rms control activity of both Q = 0
+laws at Mach 0.9).  The planform, the tunnel gas (Freon-12), the mesh and the control
+surface's layout are fixed in ``flutter_env/wings/newsom.py``; the beam's stiffness, mass,
+centre-of-mass and inertia distributions (and, with ``--planform``, the sweep and the tip
+chord) are fitted by bounded least squares on the residuals normalised by their tolerances.
 
-    python scripts/calibrate_newsom.py            # prints the fitted parameters
+    python scripts/calibrate_newsom.py                 # from the shipped wing: prints the fit
+    python scripts/calibrate_newsom.py --max-nfev 300 --out fit.json
+
+On a 2-core machine one evaluation takes 1-2 s with the planform fixed (the doublet-lattice
+matrices are cached) and 8-10 s when the planform moves; the default run (``--max-nfev 200``)
+takes about 10 minutes from the shipped wing.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import sys
+import time
+import warnings
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from flutter_env.flutter import flutter_pk
-from flutter_env.model import fit_at_flutter
+from flutter_env.calibration import compare_with_paper, residual_table, residual_vector
+from flutter_env.files import write_text
 from flutter_env.wings.newsom import NEWSOM
 
-NAMES = ["EI_root", "GJ_root", "ea_fraction", "cg_fraction", "gyration", "EI_exp", "GJ_exp", "mass_root"]
-LOG = {"EI_root", "GJ_root", "mass_root"}
-BOUNDS = {"EI_root": (1e3, 1e7), "GJ_root": (1e2, 1e6), "ea_fraction": (0.25, 0.55), "cg_fraction": (0.3, 0.65),
-          "gyration": (0.16, 0.45), "EI_exp": (0.5, 4.0), "GJ_exp": (0.5, 4.0), "mass_root": (1.0, 30.0)}
-WEIGHTS = {"f1": 5.0, "f5": 5.0, "q_pk_0.9": 0.5, "q_pk_0.7": 0.5}
-TARGETS = {"f1": 5.92, "f5": 59.30, "q_rfa_0.9": 5003.0, "w_0.9": 70.0, "q_pk_0.9": 4908.0,
-           "q_rfa_0.7": 6368.0, "w_0.7": 72.5, "q_pk_0.7": 6512.0}
+#: fitted parameters: (lower, upper, log-scaled)
+PARAMETERS = {
+    "EI_root": (1e3, 1e7, True), "GJ_root": (1e2, 1e6, True), "mass_root": (0.5, 100.0, True),
+    "ea_fraction": (0.25, 0.55, False), "cg_fraction": (0.25, 0.65, False), "gyration": (0.12, 0.5, False),
+    "EI_exp": (0.5, 4.5, False), "GJ_exp": (0.5, 4.5, False), "mass_exp": (0.0, 3.0, False),
+}
+PLANFORM = {"le_sweep": (math.radians(10.0), math.radians(40.0), False), "tip_chord": (0.15, 0.6, False)}
 
 
-def evaluate(wing) -> dict:
-    out = {"f1": float(wing.modes.frequencies_hz[0]), "f5": float(wing.modes.frequencies_hz[-1])}
-    st = wing.structure()
-    for mach in (0.9, 0.7):
-        tb = wing.tables(mach)
-        sw = wing.sweep_at(mach)
-        pk = flutter_pk(st, tb, **sw)
-        _, fp = fit_at_flutter(st, tb, sw, k_start=pk.k_reduced, weights=wing.fit_weights(tb.k_reduced))
-        out[f"q_pk_{mach}"] = pk.qbar
-        out[f"q_rfa_{mach}"] = fp.qbar
-        out[f"w_{mach}"] = fp.omega
-    return out
+def _x_of(wing, params: dict) -> np.ndarray:
+    p = wing.parameters()
+    return np.array([math.log(p[n]) if log else p[n] for n, (_, _, log) in params.items()])
 
 
-BASE = NEWSOM
+def _wing_of(base, params: dict, x: np.ndarray):
+    vals = {n: (float(math.exp(v)) if log else float(v)) for (n, (_, _, log)), v in zip(params.items(), x)}
+    return base.with_overrides(**vals)
 
 
-def to_wing(x: np.ndarray):
-    vals = {n: (float(np.exp(v)) if n in LOG else float(v)) for n, v in zip(NAMES, x)}
-    return BASE.with_overrides(**vals)
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--max-nfev", type=int, default=200, help="evaluations of the least-squares solver")
+    ap.add_argument("--planform", action="store_true", help="fit the leading-edge sweep and tip chord too")
+    ap.add_argument("--start", default=None, help="JSON file of parameters to start from (a previous --out)")
+    ap.add_argument("--out", default=None, help="write the fitted parameters and residual table here (JSON)")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore", RuntimeWarning)
+    base = NEWSOM
+    if args.start:
+        with open(args.start) as fh:
+            base = base.with_overrides(**json.load(fh)["parameters"])
+    params = dict(PARAMETERS)
+    if args.planform:
+        params.update(PLANFORM)
+    lb = np.array([math.log(lo) if log else lo for lo, _, log in params.values()])
+    ub = np.array([math.log(hi) if log else hi for _, hi, log in params.values()])
+    x0 = np.clip(_x_of(base, params), lb + 1e-9, ub - 1e-9)
+    n_res = len(residual_vector(compare_with_paper(base)))
+    best = {"cost": math.inf, "x": x0}
+    t0 = time.time()
+    count = [0]
 
+    def residuals(x: np.ndarray) -> np.ndarray:
+        count[0] += 1
+        try:
+            r = residual_vector(compare_with_paper(_wing_of(base, params, x)))
+            if r.size != n_res or not np.all(np.isfinite(r)):
+                raise ValueError("roots could not be paired with the paper's")
+        except Exception as exc:  # noqa: BLE001 - an infeasible point is penalised, not fatal
+            print(f"[{count[0]}] infeasible: {str(exc)[:100]}", file=sys.stderr)
+            return np.full(n_res, 30.0)
+        cost = 0.5 * float(r @ r)
+        if cost < best["cost"]:
+            best.update(cost=cost, x=x.copy())
+        print(f"[{count[0]} {time.time() - t0:6.0f} s] cost {cost:9.2f} best {best['cost']:9.2f} "
+              f"max |r| {np.max(np.abs(r)):6.2f}", file=sys.stderr, flush=True)
+        return r
 
-def residuals(x: np.ndarray) -> np.ndarray:
-    try:
-        res = evaluate(to_wing(x))
-    except Exception as exc:  # noqa: BLE001 - an infeasible point is penalised, not fatal
-        print("infeasible:", exc, file=sys.stderr)
-        return np.full(len(TARGETS), 1.0)
-    r = np.array([WEIGHTS.get(k, 1.0) * (res[k] / TARGETS[k] - 1.0) for k in TARGETS])
-    print(" ".join(f"{v:+.4f}" for v in r), file=sys.stderr)
-    return r
-
-
-def main() -> None:
-    import argparse
-    import math
-
-    global BASE
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--max-nfev", type=int, default=200)
-    ap.add_argument("--le-sweep-deg", type=float, default=None, help="planform sweep to calibrate at")
-    args = ap.parse_args()
-    if args.le_sweep_deg is not None:
-        BASE = NEWSOM.with_overrides(le_sweep=math.radians(args.le_sweep_deg))
-    p0 = BASE.parameters()
-    x0 = np.array([np.log(p0[n]) if n in LOG else p0[n] for n in NAMES])
-    lb = np.array([np.log(BOUNDS[n][0]) if n in LOG else BOUNDS[n][0] for n in NAMES])
-    ub = np.array([np.log(BOUNDS[n][1]) if n in LOG else BOUNDS[n][1] for n in NAMES])
-    sol = least_squares(residuals, np.clip(x0, lb, ub), bounds=(lb, ub), diff_step=1e-3, x_scale="jac",
-                        max_nfev=args.max_nfev)
-    w = to_wing(sol.x)
-    res = evaluate(w)
-    print(json.dumps({"le_sweep_deg": math.degrees(w.le_sweep), "cost": float(sol.cost),
-                      "parameters": {n: getattr(w, n) for n in NAMES},
-                      "achieved": res, "relative_error": {k: res[k] / TARGETS[k] - 1 for k in TARGETS}}, indent=2))
+    least_squares(residuals, x0, bounds=(lb, ub), diff_step=2e-3, x_scale="jac", max_nfev=args.max_nfev)
+    wing = _wing_of(base, params, best["x"])
+    rows = compare_with_paper(wing)
+    fitted = {n: getattr(wing, n) for n in params}
+    report = {"parameters": fitted, "cost": best["cost"], "evaluations": count[0],
+              "seconds": time.time() - t0, "targets": [r.as_dict() for r in rows]}
+    print("\n".join(residual_table(rows)))
+    print(json.dumps({"parameters": fitted, "cost": best["cost"], "evaluations": count[0],
+                      "seconds": round(time.time() - t0, 1)}, indent=2))
+    if args.out:
+        write_text(args.out, json.dumps(report, indent=2, default=float) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -12,7 +12,7 @@ from flutter_env.geometry import ControlSurface, MeshSpec, Planform, build_mesh
 
 
 def test_theodorsen_against_jones_approximation():
-    # Reference: REFERENCE.md section 2, R. T. Jones's approximation differs from C(k) by at
+    # Reference: R. T. Jones's approximation differs from C(k) by at
     # most 0.0145 for k <= 2 (at k ≈ 0.41).
     k = np.linspace(0.01, 2.0, 400)
     jones = 1 - 0.165 * 1j * k / (1j * k + 0.0455) - 0.335 * 1j * k / (1j * k + 0.3)
@@ -47,7 +47,7 @@ def test_dlm_steady_lift_slope_rectangular_wing(ar, tol):
 
 
 def test_dlm_small_k_continuity():
-    # Reference: k -> 0 limit of the doublet lattice is the vortex lattice (REFERENCE.md §6).
+    # Reference: k -> 0 limit of the doublet lattice is the vortex lattice (panelaero's documentation).
     pf = Planform(2.0, 0.6, 0.3, math.radians(30))
     mesh = build_mesh(pf, MeshSpec(8, 4, 1), ControlSurface())
     aic = panel_aic(mesh, 0.8, [0.0, 1e-4, 1e-3], 0.2)

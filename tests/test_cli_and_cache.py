@@ -77,18 +77,25 @@ def test_cache_detects_corrupt_entry(tmp_path, monkeypatch):
 def test_describe_writes_card_and_figures(tmp_path, capsys):
     rc, out, _ = _run(capsys, "describe", "--wing", "newsom", "--out", str(tmp_path))
     assert rc == 0
-    for name in ("card.md", "card.json", "planform.png", "root_locus_M0.9.png", "root_locus_M0.7.png"):
+    for name in ("card.md", "card.json", "planform.png", "root_locus_M0.9.png", "root_locus_M0.7.png",
+                 "paper_roots.png"):
         assert (tmp_path / name).stat().st_size > 0
     card = json.loads((tmp_path / "card.json").read_text())
-    assert card["boxes"] == 119 and card["boxes_on_control_surface"] == 8
-    assert "calibrated by the project" in (tmp_path / "card.md").read_text()
+    assert card["boxes"] == 118 and card["boxes_on_control_surface"] == 8
+    assert card["speed_of_sound_m_s"] == pytest.approx(152.9, abs=0.1)
+    md = (tmp_path / "card.md").read_text()
+    assert "reconstructed by the project" in md
+    # the residual table of every target, the same rows as the calibration's
+    rows = card["paper_targets"]
+    assert len([r for r in rows if r["tolerance"] is not None]) == 44
+    assert f"{sum(bool(r['met']) for r in rows)} of 44 targets met" in md
 
 
 def test_newsom_flutter_json_keys(capsys):
     rc, out, _ = _run(capsys, "flutter", "--wing", "newsom", "--mach", "0.9", "--json")
     d = json.loads(out)
     assert rc == 0 and d["method"] == "rfa" and d["aero"] == "dlm"
-    assert d["velocity_m_s"] == pytest.approx(0.9 * 295.07, rel=1e-3)
+    assert d["velocity_m_s"] == pytest.approx(0.9 * 152.88, rel=1e-3)  # Freon-12, a = 152.9 m/s
     # the command uses the wing's own fit, so it reports the flutter point of the wing's card
     from flutter_env.wings import NEWSOM
 
@@ -96,12 +103,12 @@ def test_newsom_flutter_json_keys(capsys):
 
 
 def test_gust_command_json_and_plot(tmp_path, capsys):
-    # Reference: the exact von Kármán PSD (REFERENCE.md §5); keys as the turbulence issue asks
+    # Reference: the exact von Kármán PSD (MIL-F-8785C); keys as the turbulence issue asks
     assert main(["gust", "--mach", "0.7", "--json", "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("order", "velocity_m_s", "band_rad_s", "max_band_error", "variance_fraction", "num", "den"):
         assert key in out
-    assert out["velocity_m_s"] == pytest.approx(0.7 * 295.07, rel=1e-4)
+    assert out["velocity_m_s"] == pytest.approx(0.7 * 152.882, rel=1e-4)  # Freon-12
     assert out["max_band_error"] < 0.05 and out["order"] >= 5
     assert 0.99 < out["variance_fraction"] < 1.01
     assert len(out["den"]) == out["order"] + 1 and len(out["num"]) == out["order"]

@@ -176,11 +176,17 @@ def test_domain_randomisation_and_fixed_evaluation_value():
 
 
 def test_limits_scaled_by_activity_and_render():
-    env = FlutterSuppressionEnv(render_mode="rgb_array")
+    # Reference: the paper's 12 deg / 1200 deg/s; on a wing whose activity is not the
+    # paper's (newsom-air, about 1/50 of it) 'auto' scales them, on newsom it keeps them
+    env = FlutterSuppressionEnv(render_mode="rgb_array", wing="newsom-air")
     s = env.activity_scale
+    assert not s.is_paper_scale
     assert math.degrees(env.position_limit) == pytest.approx(12.0 * s.delta)
     assert math.degrees(env.rate_limit) == pytest.approx(1200.0 * s.rate)
-    assert math.degrees(FlutterSuppressionEnv(limits="paper").position_limit) == pytest.approx(12.0)
+    assert math.degrees(FlutterSuppressionEnv(limits="paper", wing="newsom-air").position_limit) == pytest.approx(12.0)
+    env = FlutterSuppressionEnv(render_mode="rgb_array")
+    assert env.activity_scale.is_paper_scale
+    assert math.degrees(env.position_limit) == pytest.approx(12.0)
     env.reset(seed=0)
     for _ in range(20):
         _, _, _, _, info = env.step(np.array([0.5], dtype=np.float32))

@@ -10,9 +10,9 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.gust import dryden_filter, dryden_psd, filter_variance, von_karman_filter, von_karman_psd
 
 
-@pytest.mark.parametrize("velocity", [0.7 * 295.07, 0.9 * 295.07])
+@pytest.mark.parametrize("velocity", [0.7 * 152.88, 0.9 * 152.88, 0.9 * 295.07])
 def test_von_karman_filter_matches_exact_psd_in_band(velocity):
-    # Reference: the exact MIL-F-8785C von Kármán PSD (REFERENCE.md §5), ±5 % over
+    # Reference: the exact MIL-F-8785C von Kármán PSD, ±5 % over
     # 0 < ω <= 1.5 x the highest mode frequency of newsom (59.3 Hz)
     band = 1.5 * 2 * math.pi * 59.30
     f = von_karman_filter(velocity, omega_band=band)

@@ -21,7 +21,7 @@ def laws(newsom_models):
 @pytest.mark.parametrize("mach", [0.9, 0.7])
 def test_q0_reflects_unstable_eigenvalues(newsom_models, mach):
     # Reference: with Q = 0 the LQR reflects each unstable root about the imaginary axis and
-    # leaves the stable ones (REFERENCE.md §1; the paper's Table 2 shows exactly this)
+    # leaves the stable ones (the paper's Table 2 shows exactly this)
     m = newsom_models[mach]
     ss = m.state_space(1.5 * m.flutter().qbar)
     ol = np.linalg.eigvals(ss.A)
@@ -35,7 +35,7 @@ def test_q0_reflects_unstable_eigenvalues(newsom_models, mach):
 @pytest.mark.parametrize("mach", [0.9, 0.7])
 @pytest.mark.parametrize("name", ["lqr-full", "lqr-partial", "lqr-weighted"])
 def test_shipped_laws_stable_and_raise_flutter_qbar_50pct(newsom_models, laws, mach, name):
-    # Reference: the paper's design goal, +50 % flutter q̄ (REFERENCE.md §1); stability computed
+    # Reference: the paper's design goal, +50 % flutter q̄; stability computed
     m = newsom_models[mach]
     law = laws[(mach, name)]
     assert law.eigenvalues.real.max() < 0
@@ -125,8 +125,12 @@ def test_evaluate_command_json(capsys):
                 "closed_loop_eigenvalues", "design_qbar_pa", "open_loop_flutter_qbar_pa"):
         assert key in out
     assert len(out["closed_loop_eigenvalues"]) == 15 and out["closed_loop_max_real"] < 0
-    # the partial-state law defines the paper-equivalent scale, so it sits at 4.95/6.57 of the allowable
-    assert out["rms_delta_deg_per_mps"] / out["allowable_delta_deg_per_mps"] == pytest.approx(4.95 / 6.57, rel=1e-6)
+    # the partial-state law defines the activity scale (its rms over the paper's 4.95 deg); on
+    # newsom the scale lies in [0.8, 1.25], so the allowable is the paper's own 6.57 deg
+    assert out["rms_delta_deg_per_mps"] == pytest.approx(out["activity_scale_delta"] * 4.95, rel=1e-6)
+    assert 0.8 <= out["activity_scale_delta"] <= 1.25
+    assert out["allowable_delta_deg_per_mps"] == pytest.approx(6.57)
+    assert out["allowable_delta_rate_deg_s_per_mps"] == pytest.approx(656.6)
     assert out["within_allowable"] is True
     assert main(["evaluate", "--controller", "lqr-bogus"]) == 2
     assert "unknown controller 'lqr-bogus'" in capsys.readouterr().err

@@ -366,7 +366,7 @@ def test_bad_episode_limit_reset_option_and_actions():
     (["flutter", "--set", "name=x"], "name cannot be overridden"),
     (["evaluate", "--env-kwarg", "bogus=1", "--episodes", "1"], "unknown environment argument"),
     (["evaluate", "--mach", "0"], "mach must lie in (0, 1)"),
-    (["flutter", "--mach", "0.3"], "no flutter exists in the searched range"),
+    (["flutter", "--wing", "newsom-air", "--mach", "0.3"], "no flutter exists in the searched range"),
 ])
 def test_cli_bad_options_one_line_exit_2(capsys, argv, needle):
     assert main(argv) == 2

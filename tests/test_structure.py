@@ -23,7 +23,7 @@ def test_uniform_cantilever_bending_and_torsion_analytic():
 
 
 def test_goland_natural_frequencies_within_1_percent():
-    # Reference: REFERENCE.md section 3, coupled frequencies 48.15, 95.70, 243.7, 347.6 rad/s.
+    # Reference: Goland (1945) / Goland & Luke (1948), coupled frequencies 48.15, 95.70, 243.7, 347.6 rad/s.
     om = GOLAND.modes.omega[:4]
     np.testing.assert_allclose(om, [48.15, 95.70, 243.7, 347.6], rtol=0.01)
 

@@ -24,8 +24,10 @@ POLICY_DIR = Path(__file__).resolve().parent.parent / "policies"
 
 @dataclass(frozen=True)
 class Entry:
-    """A registered controller: ``kind`` 'linear' (analytic boundary, Eq. 17) or 'learned'
-    (empirical boundary); ``path`` the policy folder of a learned law (None: from the name's
+    """A registered controller: ``kind`` 'linear' (analytic boundary: Eq. 17 for the LQR
+    laws, the sampled loop with the filter fixed for LQG), 'predictive' (MPC: empirical
+    boundary) or 'learned' (empirical boundary, a policy folder); ``path`` the policy folder
+    of a learned law (None: from the name's
     suffix)."""
 
     name: str
@@ -59,12 +61,31 @@ def _learned(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: st
     return load_learned(path if path is not None else Path(arg).expanduser(), name)
 
 
+def _lqg(wing, mach: float, protocol: EvaluationProtocol) -> Controller:
+    from agents.controllers.observer import design_lqg
+
+    return design_lqg(wing.model(mach), protocol.design_margin)
+
+
+def _mpc(wing, mach: float, protocol: EvaluationProtocol, sensors: bool) -> Controller:
+    from agents.controllers.mpc import design_mpc
+
+    return design_mpc(wing.model(mach), protocol.design_margin, sensors=sensors)
+
+
 register(Entry("open-loop", "linear", _linear("open-loop"), help="no control (δ = 0)"))
 register(Entry("lqr-full", "linear", _linear("lqr-full"), help="full-state LQR, Q = 0 (the paper's Table 2)"))
 register(Entry("lqr-partial", "linear", _linear("lqr-partial"),
                help="lqr-full with the displacement gains zeroed (Table 3)"))
 register(Entry("lqr-weighted", "linear", _linear("lqr-weighted"),
                help="full-state LQR with the torsion weight of Figs. 11-12's minimum"))
+register(Entry("lqg-sensors", "linear", lambda wing, mach, protocol=PROTOCOL, arg=None: _lqg(wing, mach, protocol),
+               help="steady-state Kalman filter on the accelerometers with the lqr-partial gains (LQG)"))
+register(Entry("mpc", "predictive", lambda wing, mach, protocol=PROTOCOL, arg=None: _mpc(wing, mach, protocol, False),
+               help="linear MPC, full state, the actuator's limits as hard constraints (OSQP)"))
+register(Entry("mpc-sensors", "predictive",
+               lambda wing, mach, protocol=PROTOCOL, arg=None: _mpc(wing, mach, protocol, True),
+               help="linear MPC from the Kalman filter's estimate (accelerometers)"))
 register(Entry("ppo-partial", "learned", _learned, POLICY_DIR / "ppo-partial", "shipped PPO policy, partial state"))
 register(Entry("ppo-full", "learned", _learned, POLICY_DIR / "ppo-full", "shipped PPO policy, full state"))
 register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)

@@ -10,15 +10,15 @@
 #
 # Why these values:
 # - log_std_init -1.5 (initial action noise std 0.22 of the position limit): a working law uses
-#   about 0.4 of the scaled position limit rms at 1 m/s of gust (the partial-state LQR law:
-#   0.097 deg of 0.236 deg), so the noise explores around what a stabilising law commands
+#   about 0.47 of the position limit rms at 1 m/s of gust (the partial-state LQR law on
+#   newsom: 5.6 deg of the paper's 12 deg), so the noise explores around what a stabilising law commands
 #   instead of banging the surface from stop to stop, which is what PPO's default std of 1
 #   (log_std 0) does; a too-wide initial noise was found to halve the performance of learned
-#   flutter laws (REFERENCE.md section 7).
+#   flutter laws in earlier learned-vs-LQR flutter studies.
 # - normalize: the observations span 1e-4 (q̇) to 1e3 (q̈, 1/s²); VecNormalize puts them on
 #   one scale (statistics saved with the model and frozen at evaluation).
 # - gamma 0.99: a horizon of about 100 steps (0.2 s), longer than the flutter mode's
-#   e-folding time at 1.5 x q̄_F (1/6.3 s = 80 steps), so divergence is felt early.
+#   e-folding time at 1.5 x q̄_F (1/13.2 s = 38 steps on newsom), so divergence is felt early.
 # - linear learning-rate decay: late updates refine the nearly linear law instead of
 #   shaking it; n_steps x n_envs = 4096 samples an update.
 FlutterSuppression-v0:

@@ -18,11 +18,11 @@
 #
 # Why these values:
 # - log_std_init -1.5 (initial action noise std 0.22 of the position limit): a working law uses
-#   about 0.4 of the scaled position limit rms at 1 m/s of gust (the partial-state LQR law:
-#   0.097 deg of 0.236 deg), so the noise explores around what a stabilising law commands
+#   about 0.47 of the position limit rms at 1 m/s of gust (the partial-state LQR law on
+#   newsom: 5.6 deg of the paper's 12 deg), so the noise explores around what a stabilising law commands
 #   instead of banging the surface from stop to stop, which is what PPO's default std of 1
 #   (log_std 0) does; a too-wide initial noise was found to halve the performance of learned
-#   flutter laws (REFERENCE.md section 7).
+#   flutter laws in earlier learned-vs-LQR flutter studies.
 # - normalize: the observations span 1e-4 (q̇) to 1e3 (q̈, 1/s²); VecNormalize puts them on
 #   one scale (statistics saved with the model and frozen at evaluation).
 # - linear learning-rate decay: late updates refine the nearly linear law instead of

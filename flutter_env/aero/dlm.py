@@ -2,7 +2,7 @@
 
 The full-span mirrored mesh is solved and reduced by hand for the symmetric case,
 Q_sym = Q_RR + Q_RL (never panelaero's ``xz_symmetry=True``, which is wrong for k > 0;
-REFERENCE.md section 6).  The panel matrix Q_jj maps the normalwash w_j/U at the
+panelaero's conventions).  The panel matrix Q_jj maps the normalwash w_j/U at the
 3/4-chord points to pressure-coefficient jumps Δcp, whose force q̄ Δcp A acts upward at
 the 1/4-chord points:
 

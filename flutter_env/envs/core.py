@@ -90,7 +90,17 @@ class FlutterCore:
         self.cond: list[Condition | None] = [None] * self.n
         self.rngs: list[np.random.Generator | None] = [None] * self.n
         self._nw = 1 if self.gust == "white" else 0  # one more normal a step for held white noise
+        # one normal a sensor a step for the accelerometers' noise (sensors observation only)
+        n_sens = self.obs_map.sensor_rows.shape[0]
+        self._ns = n_sens if (cfg.sensor_noise > 0 and self.obs_map.mode == "sensors") else 0
+        self.sensor_noise = cfg.sensor_noise
+        self.meas_noise = np.zeros((self.n, self.obs_map.dim))
         self._blocks = np.zeros((self.n, NOISE_BLOCK, self.nr + self._nw))
+        # the sensors' noise comes from a generator of its own, seeded from the copy's
+        # generator's state at reset without drawing from it: the gust records are the same
+        # with and without sensor noise (common random numbers)
+        self._sblocks = np.zeros((self.n, NOISE_BLOCK, self._ns))
+        self.srngs: list[np.random.Generator | None] = [None] * self.n
         self._ptr = np.zeros(self.n, dtype=np.int64)
         self._Cw = np.zeros((self.n, self.nz))
         self._uniform = False
@@ -144,6 +154,8 @@ class FlutterCore:
     def reset_one(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         """Start copy ``i``'s episode: draws, in this order, the condition (where randomised),
         the stationary gust state, the release displacement, then the first noise block."""
+        if self._ns:
+            self.srngs[i] = _derived_rng(rng)
         c = self._draw_condition(rng, options)
         self.rngs[i] = rng
         N = self.n_plant
@@ -169,6 +181,8 @@ class FlutterCore:
         self.delta_rate[i] = 0.0
         self.w_white[i] = 0.0
         self.steps[i] = 0
+        if self._ns:
+            self.meas_noise[i, :self._ns] = self.sensor_noise * self.srngs[i].standard_normal(self._ns)
         self._refill(i)
         self.set_condition(i, c)
 
@@ -187,6 +201,8 @@ class FlutterCore:
 
     def _refill(self, i: int) -> None:
         self._blocks[i] = self.rngs[i].standard_normal((NOISE_BLOCK, self.nr + self._nw))
+        if self._ns:
+            self._sblocks[i] = self.srngs[i].standard_normal((NOISE_BLOCK, self._ns))
         self._ptr[i] = 0
 
     def step(self, actions: np.ndarray) -> dict:
@@ -210,9 +226,12 @@ class FlutterCore:
         xi = self._blocks[:, p] if self._sync else self._blocks[np.arange(self.n), self._ptr]
         self._ptr += 1
         if self._nw:
-            w_white = self.sigma * xi[:, -1]
+            w_white = self.sigma * xi[:, self.nr]
             v[:, nz + 2] = w_white
             self.w_white = w_white
+        if self._ns:
+            self.meas_noise[:, :self._ns] = self.sensor_noise * (
+                self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
         v[:, nz + 3:] = xi[:, :self.nr]
         if self._uniform:
             ze = v @ self._WT[0]
@@ -262,9 +281,11 @@ class FlutterCore:
         xi = self._blocks[0, p]
         self._ptr[0] = p + 1
         if self._nw:
-            w = self.sigma * float(xi[-1])
+            w = self.sigma * float(xi[self.nr])
             v[nz + 2] = w
             self.w_white[0] = w
+        if self._ns:
+            self.meas_noise[0, :self._ns] = self.sensor_noise * self._sblocks[0, p]
         v[nz + 3:] = xi[:self.nr]
         ze = v @ self._WT[0]
         z = ze[:nz]
@@ -294,10 +315,16 @@ class FlutterCore:
         return self.obs_map.layout()
 
     def observe(self) -> np.ndarray:
+        """Observations of every copy; with ``sensor_noise`` the accelerometers read
+        q̈-derived accelerations plus white noise of that rms, drawn once a step."""
+        if self._ns:
+            return self.obs_map.observe(self.z, self.delta, self.delta_rate, self.meas_noise)
         return self.obs_map.observe(self.z, self.delta, self.delta_rate)
 
     def observe1(self) -> np.ndarray:
         """Observation of copy 0 as float32 (the single environment's path)."""
+        if self._ns:
+            return self.obs_map.observe_one(self._v[0], self.delta[0], self.delta_rate[0], self.meas_noise[0])
         return self.obs_map.observe_one(self._v[0], self.delta[0], self.delta_rate[0])
 
     def gust_at(self, i: int) -> float:
@@ -335,6 +362,8 @@ class FlutterCore:
         generators' states as numpy's dicts; conditions by their (Mach, q) keys)."""
         return {"v": self._v.copy(), "delta": self.delta.copy(), "delta_rate": self.delta_rate.copy(),
                 "w_white": self.w_white.copy(), "steps": self.steps.copy(), "ptr": self._ptr.copy(),
+                "meas_noise": self.meas_noise.copy(), "sblocks": self._sblocks.copy(),
+                "srngs": [None if r is None else _rng_state(r) for r in self.srngs],
                 "blocks": self._blocks.copy(),
                 "rngs": [None if r is None else _rng_state(r) for r in self.rngs],
                 "conditions": [None if c is None else list(c.key) for c in self.cond]}
@@ -349,12 +378,25 @@ class FlutterCore:
         self.w_white[:] = state["w_white"]
         self.steps[:] = state["steps"]
         self._ptr[:] = state["ptr"]
+        if "meas_noise" in state:
+            self.meas_noise[:] = state["meas_noise"]
+            self._sblocks[:] = state["sblocks"]
+            self.srngs = [None if r is None else _rng_from_state(r) for r in state["srngs"]]
         self._blocks[:] = state["blocks"]
         for i, (key, rs) in enumerate(zip(state["conditions"], state["rngs"])):
             self.rngs[i] = None if rs is None else _rng_from_state(rs)
             if key is not None:
                 self.set_condition(i, self.condition(*key))
         self._sync = bool(np.all(self._ptr == self._ptr[0]))
+
+
+def _derived_rng(rng: np.random.Generator) -> np.random.Generator:
+    """A generator seeded from ``rng``'s state (SHA-256 of it), without drawing from ``rng``."""
+    import hashlib
+    import json
+
+    digest = hashlib.sha256(json.dumps(rng.bit_generator.state, sort_keys=True, default=str).encode()).digest()
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int.from_bytes(digest, "little"))))
 
 
 def _rng_state(rng: np.random.Generator) -> dict:

@@ -112,7 +112,8 @@ def actuator_limits(config, model) -> tuple[float, float, object | None]:
     """(position limit rad, rate limit rad/s, activity scale or None) of a configuration:
     the paper's 12 deg and 1200 deg/s ('paper'), those × the wing's activity scale
     ('scaled', :func:`flutter_env.regulator.activity_scale` at the nominal Mach and the
-    design margin), or (deg, deg/s) given."""
+    design margin), 'auto' (the default: the paper's own where both of the wing's ratios
+    lie in [0.8, 1.25], as on ``newsom``, else scaled), or (deg, deg/s) given."""
     from flutter_env import published
     from flutter_env.regulator import activity_scale
 
@@ -122,8 +123,8 @@ def actuator_limits(config, model) -> tuple[float, float, object | None]:
     if kind == "paper":
         return math.radians(published.POSITION_LIMIT_DEG), math.radians(published.RATE_LIMIT_DEG_S), None
     s = activity_scale(model, published.DESIGN_MARGIN, config.gust_scale)
-    return (math.radians(published.POSITION_LIMIT_DEG * s.delta), math.radians(published.RATE_LIMIT_DEG_S * s.rate),
-            s)
+    fd, fr = s.applied if kind == "auto" else (s.delta, s.rate)
+    return math.radians(published.POSITION_LIMIT_DEG * fd), math.radians(published.RATE_LIMIT_DEG_S * fr), s
 
 
 # -- the observation ------------------------------------------------------------------------
@@ -168,8 +169,10 @@ class ObservationMap:
             return [None] * n + list(range(2 * n))
         return [None] * (3 * n)
 
-    def observe(self, z: np.ndarray, delta: np.ndarray, rate: np.ndarray) -> np.ndarray:
-        """Observations (n × dim, float32) of states ``z`` (n × ≥ N), clamped to ±OBS_BOUND."""
+    def observe(self, z: np.ndarray, delta: np.ndarray, rate: np.ndarray,
+                noise: np.ndarray | None = None) -> np.ndarray:
+        """Observations (n × dim, float32) of states ``z`` (n × ≥ N), plus measurement
+        ``noise`` (n × dim) where given, clamped to ±OBS_BOUND."""
         n_modes = self.n_modes
         if self.mode == "sensors":
             core = z[:, 2 * n_modes:3 * n_modes] @ self.sensor_rows.T
@@ -180,13 +183,15 @@ class ObservationMap:
         obs[:, :k] = core
         obs[:, k] = delta
         obs[:, k + 1] = rate
+        if noise is not None:
+            obs += noise
         np.minimum(obs, OBS_BOUND, out=obs)
         np.maximum(obs, -OBS_BOUND, out=obs)
         if np.isnan(obs.sum()):
             np.nan_to_num(obs, copy=False, nan=OBS_BOUND)
         return obs
 
-    def observe_one(self, z: np.ndarray, delta: float, rate: float) -> np.ndarray:
+    def observe_one(self, z: np.ndarray, delta: float, rate: float, noise: np.ndarray | None = None) -> np.ndarray:
         """:meth:`observe` of one state vector (the single environment's path)."""
         n_modes = self.n_modes
         if self.mode == "sensors":
@@ -198,6 +203,8 @@ class ObservationMap:
         obs[:k] = core
         obs[k] = delta
         obs[k + 1] = rate
+        if noise is not None:
+            obs += noise
         if not -OBS_BOUND <= float(np.abs(obs).max()) <= OBS_BOUND:
             np.nan_to_num(obs, copy=False, nan=OBS_BOUND, posinf=OBS_BOUND, neginf=-OBS_BOUND)
             np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)

@@ -89,10 +89,11 @@ class FlutterSuppressionEnv(gym.Env):
     | ``gust_scale`` | 762.0 | L, m |
     | ``dt`` | 0.002 | control step, s (error if it samples the fastest root < 4 times a period) |
     | ``actuator`` | ``"limited"`` | ``ideal`` or ``limited`` (below) |
-    | ``limits`` | ``"scaled"`` | ``scaled``, ``paper`` or (deg, deg/s) (below); ``paper`` for ``ideal`` |
+    | ``limits`` | ``"auto"`` | ``auto``, ``scaled``, ``paper`` or (deg, deg/s) (below); ±90 deg for ``ideal`` |
     | ``actuator_lag`` | 0.0 | first-order lag time constant, s (0: none) |
     | ``observation`` | ``"partial"`` | ``full``, ``partial``, ``sensors`` |
     | ``sensors`` | 4 points | (chord fraction, span fraction) of each accelerometer |
+    | ``sensor_noise`` | 0 | rms (m/s²) of each accelerometer's white noise, once a step (``sensors``; 0.05 realistic) |
     | ``reward`` | ``"default"`` | ``default`` or ``lqr`` |
     | ``divergence_tip`` | 0.25 | m |
     | ``divergence_penalty`` | 100.0 | |
@@ -105,15 +106,18 @@ class FlutterSuppressionEnv(gym.Env):
     model; no rate limit).  ``limited``: δ moves toward the command at no more than the rate
     limit (after the optional first-order lag) and ramps linearly over the step, which the
     plant sees exactly.  The action's range is the position limit in both; the ideal
-    actuator defaults to the paper's full 12 deg travel, which a linear law at the design
-    point never reaches.
+    actuator defaults to ±90 deg of travel, which no linear law at the design point reaches
+    (the paper's own Q = 0 full-state law needs 15.5 deg rms per m/s, beyond its 12 deg).
 
-    **Why the limits are scaled.**  The paper's allowable rms values (6.57 deg and 656.60
-    deg/s per m/s, from 2 deg and 200 deg/s per ft/s) and its 1.83 m/s sizing gust put the
-    limits at 12 deg and 1200 deg/s.  Those margins mean something only where the wing's
-    control activity is the paper's; on ``newsom`` the partial-state LQR law needs 0.0973
-    deg and 7.05 deg/s rms per m/s at Mach 0.9 (the paper's 4.95 and 275.9), so the default
-    limits are the paper's × 0.0197 (position) and × 0.0256 (rate): 0.236 deg and 30.7 deg/s.
+    **The default limits.**  The paper's allowable rms values (6.57 deg and 656.60 deg/s per
+    m/s, from 2 deg and 200 deg/s per ft/s) and its 1.83 m/s sizing gust put the limits at
+    12 deg and 1200 deg/s.  Those margins mean something only where the wing's control
+    activity is the paper's, so ``limits="auto"`` (the default of the limited actuator) takes
+    the paper's own limits where the ratios of the wing's partial-state LQR rms δ and δ̇ per
+    m/s at the design point to the paper's (4.95 deg, 275.9 deg/s) both lie in [0.8, 1.25],
+    and the paper's × those ratios elsewhere.  On ``newsom`` (the paper's wing reconstructed)
+    the ratios are about 1.1 at Mach 0.9: 12 deg and 1200 deg/s.  On ``newsom-air`` they are
+    0.0197 and 0.0256: 0.236 deg and 30.7 deg/s.  ``limits="scaled"`` always scales.
     ``env.unwrapped.activity_scale`` gives the factors.
 
     ``reset(options={"qbar_ratio": r, "mach": m})`` fixes the condition of one episode

@@ -6,10 +6,11 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.wings.base import Wing
 from flutter_env.wings.beam_wing import BeamWing
 from flutter_env.wings.goland import GOLAND
-from flutter_env.wings.newsom import NEWSOM
+from flutter_env.wings.newsom import NEWSOM, NEWSOM_AIR
 from flutter_env.wings.typical_section import TypicalSection
 
-WINGS: dict[str, Wing] = {"newsom": NEWSOM, "goland": GOLAND, "typical-section": TypicalSection()}
+WINGS: dict[str, Wing] = {"newsom": NEWSOM, "newsom-air": NEWSOM_AIR, "goland": GOLAND,
+                          "typical-section": TypicalSection()}
 
 
 def get_wing(name: str, /, **overrides) -> Wing:
@@ -22,4 +23,4 @@ def get_wing(name: str, /, **overrides) -> Wing:
     return w.with_overrides(**overrides) if overrides else w
 
 
-__all__ = ["WINGS", "Wing", "BeamWing", "TypicalSection", "get_wing", "NEWSOM", "GOLAND"]
+__all__ = ["WINGS", "Wing", "BeamWing", "TypicalSection", "get_wing", "NEWSOM", "NEWSOM_AIR", "GOLAND"]

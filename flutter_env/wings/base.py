@@ -87,9 +87,24 @@ class Wing(ABC):
         """Least-squares weights of the tabulated k in the Roger fit (None: uniform)."""
         return None
 
+    #: 0: each Mach number's fit takes its own β = k_F; a Mach number of the wing's table:
+    #: every Mach number's fit takes the β found at that one (one lag root for the study)
+    lag_mach: float = 0.0
+
     def fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
-        """The Roger fit this wing uses (its lags and row weights; β = k_F, cached)."""
-        return _fit_cached(st, tb, sw, self.n_lags, self.fit_weights(tb.k_reduced))
+        """The Roger fit this wing uses (its lags and row weights; β = k_F, cached).
+
+        With ``lag_mach`` set and another Mach number asked for, the lag roots are those of
+        the fit at ``lag_mach`` (β = k_F there) and only the coefficient matrices are refitted."""
+        weights = self.fit_weights(tb.k_reduced)
+        ref = float(self.lag_mach or 0.0)
+        if ref > 0.0 and abs(ref - float(tb.mach)) > 1e-12:
+            from flutter_env.rfa import fit_roger
+
+            tr = self.tables(ref, tb.method)
+            betas = _fit_cached(st, tr, self.sweep_at(ref), self.n_lags, self.fit_weights(tr.k_reduced)).betas
+            return fit_roger(tb, betas, weights=weights)
+        return _fit_cached(st, tb, sw, self.n_lags, weights)
 
     def check_aero(self, aero: str | None) -> str:
         aero = aero or self.default_aero

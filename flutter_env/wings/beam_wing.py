@@ -52,6 +52,8 @@ class BeamWing(Wing):
     n_span: int = 17
     n_chord: int = 7
     n_chord_surface: int = 1
+    n_chord_aft: int = 0  # boxes aft of the hinge off the surface (0: n_chord_surface)
+    span_stations: tuple[float, ...] = ()  # strip edges / semispan; empty: n_span equal strips
     n_elements: int = 30
     n_modes: int = 5
     speed_of_sound: float = SEA_LEVEL_SPEED_OF_SOUND
@@ -63,6 +65,8 @@ class BeamWing(Wing):
     aero: str = "dlm"
     n_strips: int = 40
     fit_k_scale: float = 0.0  # > 0: Roger fit rows weighted by exp(-k / fit_k_scale)
+    paper_targets: bool = False  # the card compares the wing with every published number
+    lag_mach: float = 0.0  # > 0: one lag root for every Mach number, β = k_F at this Mach (Wing.fit)
 
     def __post_init__(self) -> None:
         check_range("ea_fraction", self.ea_fraction, 0.0, 1.0, low_open=True, high_open=True)
@@ -82,6 +86,9 @@ class BeamWing(Wing):
         for m in self.mach_numbers:
             check_range("mach", m, 0.0, 1.0, high_open=True)
         k_table(self.k_values)
+        if self.lag_mach and self.lag_mach not in self.mach_numbers:
+            raise FlutterInputError(f"lag_mach must be 0 or one of mach_numbers {self.mach_numbers}, "
+                                    f"got {self.lag_mach}")
 
     # -- geometry ---------------------------------------------------------------------
     @property
@@ -102,7 +109,8 @@ class BeamWing(Wing):
 
     @cached_property
     def mesh(self) -> Mesh:
-        return build_mesh(self.planform, MeshSpec(self.n_span, self.n_chord, self.n_chord_surface),
+        return build_mesh(self.planform, MeshSpec(self.n_span, self.n_chord, self.n_chord_surface, self.n_chord_aft,
+                                                   tuple(self.span_stations)),
                           self.control_surface)
 
     @property

@@ -1,4 +1,5 @@
-"""The Goland wing (REFERENCE.md section 3): uniform, unswept cantilever, 6.096 m by
+"""The Goland wing (Goland, J. Appl. Mech. 1945; Goland & Luke, J. Aero. Sci. 1948):
+uniform, unswept cantilever, 6.096 m by
 1.8288 m, elastic axis at 33 % chord, centre of mass at 43 %, with a trailing-edge
 control surface on the outboard 20 % of the span (SHARPy's control-surface variant).
 Flutter is sought by an airspeed sweep at sea-level density, incompressible."""

@@ -8,7 +8,8 @@ nose up).  Per unit span, with m the mass, S_α = m x_α b, I_α = m r_α² b²,
     f = [-L, M_α]   (generalised forces conjugate to h and α)
 
 and the density from the mass ratio μ = m / (π ρ b²).  Defaults: Hodges & Pierce problem
-5.5 (REFERENCE.md section 2), b = 1 m, ω_α = 1 rad/s, m = 1 kg/m, so that airspeeds read
+5.5 (Hodges & Pierce, Introduction to Structural Dynamics and Aeroelasticity), b = 1 m,
+ω_α = 1 rad/s, m = 1 kg/m, so that airspeeds read
 directly as the flutter speed index U/(b ω_α).
 """
 
