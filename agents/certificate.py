@@ -86,6 +86,7 @@ class Certificate:
 
 def gains_from_jacobian(core, J: np.ndarray) -> tuple[np.ndarray, float, float]:
     """(g_x, g_d, g_p) from ∂a/∂o (module docstring)."""
+    J = np.asarray(J, dtype=float) / core.obs_map.unit  # ∂a/∂(raw observation)
     k = J.size - 2
     dm = core.position_limit
     Jx, Jd, Jr = J[:k], J[k], J[k + 1]

@@ -270,7 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--aero", default=None, help="dlm | strip (| theodorsen for the typical section)")
     sp.add_argument("--method", default="rfa", choices=["rfa", "pk"],
                     help="rfa (root locus of the rational fit) | pk (p-k on the tables)")
-    sp.add_argument("--sweep", default=None, choices=["density", "velocity"])
+    sp.add_argument("--sweep", default=None, choices=["density", "velocity"],
+                    help="density at the match-point airspeed U = M a, or airspeed at fixed density "
+                         "(default: the wing's own)")
     sp.add_argument("--density", type=_positive("density", "kg/m^3"), default=None,
                     help="fixed density for a velocity sweep (kg/m^3, > 0)")
     sp.add_argument("--velocity", type=_positive("velocity", "m/s"), default=None,
@@ -357,7 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--machs", default=None, help="Mach numbers in (0, 1), e.g. 0.7,0.9")
     sp.add_argument("--ratios", default=None, help="q̄ ratios (> 0), e.g. 0.8,1,1.25,1.5,1.75,2")
     sp.add_argument("--gusts", default=None, help="rms gust intensities (m/s, > 0), e.g. 1,1.83")
-    sp.add_argument("--actuator", default=None, choices=["limited", "ideal"])
+    sp.add_argument("--actuator", default=None, choices=["limited", "ideal"],
+                    help="actuator of every cell: limited (default, the paper's limits) | ideal (linear, ±90 deg)")
     sp.add_argument("--episodes", type=_int_at_least("episodes", 2), default=None,
                     help="episodes a cell (integer >= 2)")
     sp.add_argument("--duration", type=_positive("duration", "s"), default=None, help="episode length (s, > 0)")

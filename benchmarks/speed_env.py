@@ -7,8 +7,10 @@ are of stepping, not of resets) with zero actions; reports steps/s of the single
 environment (``env.step`` through ``gym.make``'s wrappers and on the raw class), of the
 batched twin (stable-baselines3 ``VecEnv``, N = 16 and 256, and the Gymnasium
 ``VectorEnv``), of a plain ``gymnasium.vector.SyncVectorEnv`` of 8 single environments for
-comparison, and the peak resident memory.  Goals (environment issue):
-single ≥ 30,000 steps/s, batched N = 256 ≥ 3,000,000 environment steps/s on 2 cores.
+comparison, the peak resident memory; then the batched twin with the open loop at 1.5 × q̄_F,
+where episodes end every few hundred steps and resets weigh, and one ``rgb_array`` frame.
+Goals: single ≥ 30,000 steps/s, batched N = 256 ≥ 3,000,000 environment steps/s, the
+open loop at 1.5 ≥ 1,500,000, a frame ≤ 10 ms, on 2 cores.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20000)
     args = ap.parse_args()
     from flutter_env.envs import FlutterSuppressionEnv
-    from flutter_env.envs.sb3 import make_vec_env
+    from flutter_env.envs.sb3 import flutter_vec_env
 
     res = {}
     a1 = np.zeros(1, dtype=np.float32)
@@ -47,7 +49,7 @@ def main() -> None:
         env.reset(seed=0)
         res[f"{name}_steps_per_s"] = _rate(lambda env=env: env.step(a1), args.steps, 1)
     for n in (16, 256):
-        venv = make_vec_env(n, seed=0, qbar_ratio=0.8, max_episode_steps=10**9)
+        venv = flutter_vec_env(n, seed=0, qbar_ratio=0.8, max_episode_steps=10**9)
         venv.reset()
         an = np.zeros((n, 1), dtype=np.float32)
         res[f"sb3_vecenv_{n}_env_steps_per_s"] = _rate(lambda venv=venv, an=an: venv.step(an),
@@ -57,6 +59,23 @@ def main() -> None:
     g.reset(seed=0)
     a256 = np.zeros((256, 1), dtype=np.float32)
     res["gym_vectorenv_256_env_steps_per_s"] = _rate(lambda: g.step(a256), max(200, args.steps // 32), 256)
+    # open loop at 1.5 x q̄_F: episodes end every few hundred steps, so resets dominate
+    fail = flutter_vec_env(256, seed=0, qbar_ratio=1.5)
+    fail.reset()
+    res["sb3_vecenv_256_open_loop_1.5_env_steps_per_s"] = _rate(lambda: fail.step(a256), max(200, args.steps // 32),
+                                                                256)
+    ends = 0
+    for _ in range(500):
+        ends += int(fail.step(a256)[2].sum())
+    res["open_loop_1.5_resets_per_step"] = ends / 500
+    env_r = FlutterSuppressionEnv(render_mode="rgb_array", qbar_ratio=0.8)
+    env_r.reset(seed=0)
+    env_r.render()
+    t = time.perf_counter()
+    for _ in range(200):
+        env_r.step(a1)
+        env_r.render()
+    res["render_ms_per_frame"] = (time.perf_counter() - t) / 200 * 1e3
     sync = gym.vector.SyncVectorEnv([lambda: gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)
                                      for _ in range(8)])
     sync.reset(seed=0)
@@ -65,6 +84,8 @@ def main() -> None:
     res["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     res["goal_single"] = 30000
     res["goal_batched_256"] = 3_000_000
+    res["goal_open_loop_1.5"] = 1_500_000
+    res["goal_render_ms"] = 10
     if args.json:
         print(json.dumps(res, indent=2))
     else:

@@ -44,12 +44,12 @@ def main() -> None:
 
     import flutter_env  # noqa: F401
     from agents.learners.run_config import load_hyperparams
-    from flutter_env.envs.sb3 import make_vec_env
+    from flutter_env.envs.sb3 import flutter_vec_env
 
     hp = load_hyperparams()
     n = int(hp["n_envs"])
     res = {"n_envs": n,
-           "batched_twin_steps_per_s": _rate(lambda: make_vec_env(n, seed=0), args.steps, hp),
+           "batched_twin_steps_per_s": _rate(lambda: flutter_vec_env(n, seed=0), args.steps, hp),
            "dummy_vec_env_steps_per_s": _rate(
                lambda: DummyVecEnv([lambda: gym.make("FlutterSuppression-v0") for _ in range(n)]), args.steps, hp)}
     res["speedup"] = res["batched_twin_steps_per_s"] / res["dummy_vec_env_steps_per_s"]

@@ -65,27 +65,32 @@ def _plots(results: dict, out: Path) -> list[str]:
     g = results["grid"]
     names = []
     ctrls = g["controllers"]
-    gust = g["gusts"][0]
+    dur = g.get("duration", None)
     for mach in g["machs"]:
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.6, 7.0), sharex=True)
-        for i, c in enumerate(ctrls):
-            rs = sorted((r for r in results["rows"] if r["controller"] == c and r["mach"] == mach and
-                         r["gust_m_s"] == gust), key=lambda r: r["qbar_ratio"])
-            x = [r["qbar_ratio"] for r in rs]
-            a1.plot(x, [r["td_rms_delta_deg_per_mps"] if r["td_rms_delta_deg_per_mps"] is not None else np.nan
-                        for r in rs], "o-", color=f"C{i}", label=c)
-            a2.plot(x, [r["survival_rate"] for r in rs], "o-", color=f"C{i}", label=c)
-        if results["rows"]:
-            a1.axhline(results["rows"][0]["allowable_delta_deg_per_mps"], color="r", ls="--", lw=0.8,
-                       label="allowable (paper-equivalent)")
-        a1.set_ylabel("rms δ (deg per m/s)")
-        a1.set_title(f"Mach {mach}, σ_w = {gust} m/s, {g['actuator']} actuator", fontsize=10)
-        a1.legend(fontsize=7)
-        a1.grid(alpha=0.3)
-        a2.set_ylabel("survival rate")
-        a2.set_xlabel("q̄ / open-loop flutter q̄")
-        a2.set_ylim(-0.05, 1.05)
-        a2.grid(alpha=0.3)
+        gusts = list(g["gusts"])
+        fig, axes = plt.subplots(2, len(gusts), figsize=(5.2 * len(gusts) + 2.2, 7.0), sharex=True, squeeze=False)
+        for col, gust in enumerate(gusts):
+            a1, a2 = axes[0, col], axes[1, col]
+            rows_here = [r for r in results["rows"] if r["mach"] == mach and r["gust_m_s"] == gust]
+            for i, c in enumerate(ctrls):
+                rs = sorted((r for r in rows_here if r["controller"] == c), key=lambda r: r["qbar_ratio"])
+                x = [r["qbar_ratio"] for r in rs]
+                a1.plot(x, [r["td_rms_delta_deg_per_mps"] if r["td_rms_delta_deg_per_mps"] is not None else np.nan
+                            for r in rs], "o-", color=f"C{i}", label=c, ms=4)
+                a2.plot(x, [r["survival_rate"] for r in rs], "o-", color=f"C{i}", label=c, ms=4)
+            if rows_here:  # this panel's own condition's allowable
+                a1.axhline(rows_here[0]["allowable_delta_deg_per_mps"], color="r", ls="--", lw=0.8,
+                           label="allowable rms δ")
+            a1.set_ylabel("rms δ (deg per m/s), surviving episodes only")
+            ep = f"{rows_here[0]['episodes']} × {rows_here[0]['duration_s']:g} s" if rows_here else (dur or "")
+            a1.set_title(f"Mach {mach}, σ_w = {gust} m/s, {g['actuator']} actuator", fontsize=10)
+            a1.grid(alpha=0.3)
+            a2.set_ylabel(f"survival ({ep} episodes)")
+            a2.set_xlabel("q̄ / open-loop flutter q̄")
+            a2.set_ylim(-0.05, 1.05)
+            a2.grid(alpha=0.3)
+        axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        fig.tight_layout()
         names.append(save_figure(fig, out / f"rms_survival_M{mach:g}.png").name)
     hist = results["histories"]
     if hist:
@@ -93,17 +98,30 @@ def _plots(results: dict, out: Path) -> list[str]:
 
         fig, axes = plt.subplots(len(hist), 1, figsize=(7.0, 1.6 * len(hist) + 0.8), sharex=True, squeeze=False)
         fig2, (p1, p2) = plt.subplots(2, 1, figsize=(6.6, 6.6), sharex=True)
+        lim_deg = _position_limit_deg(g)
+        d_max = max([float(np.max(np.abs(np.degrees(h["history"]["delta_rad"])), initial=0.0))
+                     for h in hist.values()] + [lim_deg]) * 1.1 or 1.0
+        t_max = max(float(np.max(np.abs(h["history"]["tip_m"]), initial=0.0)) for h in hist.values()) * 1.1e3 or 1.0
         for i, (c, h) in enumerate(hist.items()):
             H = h["history"]
             t = np.arange(len(H["delta_rad"])) * H["dt"]
             d = np.degrees(np.asarray(H["delta_rad"]))
             ax = axes[i, 0]
-            ax.plot(t, d, color=f"C{i}", lw=0.7)
+            ax.plot(t, d, color=f"C{i}", lw=0.7, label="δ")
+            if lim_deg:
+                for sgn in (1, -1):
+                    ax.axhline(sgn * lim_deg, color="r", lw=0.6, ls="--")
+            ax.set_ylim(-d_max, d_max)
             ax.set_ylabel("δ (deg)", fontsize=7)
             ax2 = ax.twinx()
-            ax2.plot(t, 1e3 * np.asarray(H["tip_m"]), color="0.5", lw=0.5)
+            ax2.plot(t, 1e3 * np.asarray(H["tip_m"]), color="0.5", lw=0.5, label="tip deflection (mm, right)")
+            ax2.set_ylim(-t_max, t_max)
             ax2.set_ylabel("tip (mm)", fontsize=7, color="0.4")
             ax.set_title(f"{c}{'' if h['survived'] else ' (diverged)'}", fontsize=8, loc="left")
+            if i == 0:
+                hs = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
+                ax.legend(hs, ["δ", "tip deflection (mm, right axis)"] + (["position limit"] if lim_deg else []),
+                          fontsize=6, loc="upper right", ncol=2)
             if len(d) > 512 and np.std(d) > 0:  # the open loop commands nothing
                 fs = 1.0 / H["dt"]
                 f, P = welch(d, fs=fs, nperseg=1024)
@@ -132,11 +150,22 @@ def _plots(results: dict, out: Path) -> list[str]:
         ax.axvline(0, color="r", lw=0.8)
         ax.set_xlabel("real part (1/s)")
         ax.set_ylabel("imaginary part (rad/s)")
-        ax.set_title("Closed-loop eigenvalues, linearised sampled loops (s = ln μ / dt)", fontsize=10)
+        d = DESIGN
+        ax.set_title("Closed-loop eigenvalues, linearised sampled loops (s = ln μ / dt)\n"
+                     f"Mach {d['mach']}, q̄ = {d['qbar_ratio']} × q̄_F (design condition)", fontsize=10)
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
         names.append(save_figure(fig3, out / "eigenvalues.png").name)
     return names
+
+
+def _position_limit_deg(grid: dict) -> float:
+    """The environment's position limit (deg) for the grid's wing and actuator at its nominal Mach."""
+    from flutter_env.config import EnvConfig
+    from flutter_env.envs.dynamics import actuator_limits
+
+    cfg = EnvConfig(wing=grid["wing"], actuator=grid.get("actuator") or "limited", mach=DESIGN["mach"])
+    return math.degrees(actuator_limits(cfg, cfg.wing.model(DESIGN["mach"]))[0])
 
 
 def write_report(results: dict, out: str | Path) -> str:

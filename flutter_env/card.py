@@ -81,7 +81,13 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             lines.append(f"| {mach:g} | {b} | {label} | {e[:, :n].max():.1%} | {e[:, n].max():.1%} | "
                          f"{e[:, n + 1].max():.1%} |")
     lines += ["", "(error: max over the k range of |fit - table| / max over all k of |table|, per element; "
-              "the fit's rows are weighted toward the k range of the modes where the wing says so)", ""]
+              "the fit's rows are weighted toward the k range of the modes where the wing says so)", "",
+              "The control and gust columns' errors do not enter the state space: the paper's form keeps only "
+              "their k = 0 terms (fitted exactly, behind the lag root) and neglects the forces from the "
+              "derivatives of δ and w_g. The rms control activity with the tabulated columns instead (a "
+              "sensitivity, `flutter_env.spectral.rms_tabulated_inputs`):", ""]
+    if wing.n_lags == 1 and wing.modal_outputs():
+        lines += _input_sensitivity(models)
     if wing.n_lags == 1 and wing.modal_outputs():
         from flutter_env import published
         from flutter_env.regulator import ActivityScale, activity_scale
@@ -159,3 +165,29 @@ def _strip_counts(mesh) -> str:
     for c in per:
         groups[int(c)] = groups.get(int(c), 0) + 1
     return " + ".join(f"{n} strips x {c}" for c, n in sorted(groups.items()))
+
+
+def _input_sensitivity(models: dict) -> list[str]:
+    """Rows: rms δ, δ̇ per m/s of both Q = 0 laws at 1.5 × q̄_F, the paper's input form
+    against the tabulated control and gust columns."""
+    from flutter_env import published
+    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
+    from flutter_env.regulator import lqr_gain, partial_state
+    from flutter_env.spectral import default_band, rms_eq17, rms_tabulated_inputs
+
+    lines = ["| Mach | law | rms δ, paper's form | tabulated columns | rms δ̇, paper's form | tabulated columns |",
+             "|---|---|---|---|---|---|"]
+    for mach, m in models.items():
+        q = published.DESIGN_MARGIN * m.flutter().qbar
+        ss = m.state_space(q)
+        band = default_band(m.structure.natural_frequencies)
+        g = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE, band)
+        K = lqr_gain(ss.A, ss.B, None, 1.0)
+        for name, gain in (("full state", K), ("partial state", partial_state(K, ss))):
+            a = rms_eq17(ss, gain, ["delta", "delta_dot"], g, band).rms
+            b = rms_tabulated_inputs(m, gain, q, g, band)
+            d, r = math.degrees(b["rms_delta"]), math.degrees(b["rms_delta_dot"])
+            lines.append(f"| {mach:g} | {name} | {math.degrees(a[0]):.4g} deg | {d:.4g} deg "
+                         f"({100 * (d / math.degrees(a[0]) - 1):+.0f} %) | {math.degrees(a[1]):.4g} deg/s | "
+                         f"{r:.4g} deg/s ({100 * (r / math.degrees(a[1]) - 1):+.0f} %) |")
+    return lines + [""]

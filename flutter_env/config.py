@@ -29,6 +29,7 @@ from flutter_env._validate import (
 from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
 
 OBSERVATIONS = ("full", "partial", "sensors")
+OBS_SCALES = ("si", "unit")
 ACTUATORS = ("ideal", "limited")
 REWARDS = ("default", "lqr")
 LIMITS = ("auto", "scaled", "paper")
@@ -208,6 +209,7 @@ class EnvConfig:
     limits: str | tuple[float, float] | None = None
     actuator_lag: float = 0.0
     observation: str = "partial"
+    obs_scale: str = "si"
     sensors: tuple[tuple[float, float], ...] | None = None
     sensor_noise: float = 0.0
     reward: str = "default"
@@ -238,6 +240,7 @@ class EnvConfig:
         s(self, "actuator", check_choice("actuator", self.actuator, ACTUATORS))
         s(self, "actuator_lag", check_range("actuator_lag", self.actuator_lag, 0.0, LAG_MAX, unit="s"))
         s(self, "observation", check_choice("observation", self.observation, OBSERVATIONS))
+        s(self, "obs_scale", check_choice("obs_scale", self.obs_scale, OBS_SCALES))
         s(self, "reward", check_choice("reward", self.reward, REWARDS))
         s(self, "divergence_tip", check_range("divergence_tip", self.divergence_tip, *DIVERGENCE_TIP_RANGE, unit="m"))
         s(self, "divergence_penalty", check_finite("divergence_penalty", self.divergence_penalty))

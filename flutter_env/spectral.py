@@ -296,3 +296,52 @@ def rms_sampled(ss: StateSpace, K: np.ndarray, gust: GustSpec, dt: float) -> flo
         raise FlutterInputError(f"the sampled loop is unstable at dt = {dt:g} s (spectral radius {rho:.6g})")
     P = scipy.linalg.solve_discrete_lyapunov(Acl, d.Qd)
     return float(np.sqrt(max(float((Ka @ P @ Ka.T)[0, 0]), 0.0)))
+
+
+def rms_tabulated_inputs(model, K: np.ndarray, qbar: float, gust: GustSpec, band: float,
+                         n_points: int = 4000, inputs: str = "tabulated") -> dict:
+    """Sensitivity of Eq. 17 to the paper's input model: rms δ and δ̇ per unit gust with the
+    control and gust forces taken from the tabulated columns Q_hδ(ik), Q_hg(ik) (cubic
+    splines in k, the gust's penetration delay included) instead of the paper's form, which
+    keeps only their k = 0 terms behind the lag (forces from the derivatives of δ and w_g
+    neglected).  With δ = K [q, q̇, q̈] = (K_0 + s K_1 + s² K_2) q and the motion forces from the
+    rational fit,
+
+        [M s² + K_s - q̄ Q_hh(τs) - q̄ Q_hδ(ik) (K_0 + s K_1 + s² K_2)] q = (q̄/U) Q_hg(ik) w_g,
+
+    s = iω, k = ωτ, on ω ∈ (0, band] (trapezoidal rule on a fine grid; ω is capped at the
+    table's last k).  ``inputs="paper"`` uses the paper's own input model instead,
+    q̄ β/(τs + β) [D0 δ + G0 w_g/U] (the fit's k = 0 columns behind the lag): it reproduces
+    Eq. 17, which checks this function."""
+    if inputs not in ("tabulated", "paper"):
+        raise FlutterInputError(f"inputs must be 'tabulated' or 'paper', got {inputs!r}")
+    tb = model.tables
+    fit = model.fit
+    st = model.structure
+    U, rho = model.flow_at(qbar)
+    qb = 0.5 * rho * U**2
+    tau = tb.b_ref / U
+    n = st.n
+    Kr = np.asarray(K, dtype=float).reshape(-1)
+    K0, K1, K2 = Kr[:n], Kr[n:2 * n], Kr[2 * n:3 * n]
+    wmax = min(float(band), float(tb.k_reduced[-1]) / tau)
+    om = np.linspace(wmax * 1e-6, wmax, int(n_points))
+    hd, hr = np.zeros(om.size, dtype=complex), np.zeros(om.size, dtype=complex)
+    for j, w in enumerate(om):
+        s = 1j * w
+        if inputs == "paper":
+            beta = float(fit.betas[0])
+            Q = fit.A[0] * (beta / (tau * s + beta))
+        else:
+            Q = tb.interpolate(w * tau)
+        Qhh = fit.evaluate(s * tau)[0][:, :n]
+        Kpoly = K0 + s * K1 + s**2 * K2
+        F = st.M * s**2 + st.K - qb * Qhh - qb * np.outer(Q[:, n], Kpoly)
+        q = np.linalg.solve(F, (qb / U) * Q[:, n + 1])
+        hd[j] = Kpoly @ q
+        hr[j] = s * hd[j]
+    phi = gust.psd(om)
+    var_d = np.trapezoid(np.abs(hd) ** 2 * phi, om)
+    var_r = np.trapezoid(np.abs(hr) ** 2 * phi, om)
+    return {"rms_delta": float(np.sqrt(var_d)) / gust.sigma, "rms_delta_dot": float(np.sqrt(var_r)) / gust.sigma,
+            "band": wmax}

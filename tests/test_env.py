@@ -11,7 +11,7 @@ import flutter_env  # noqa: F401  (registers FlutterSuppression-v0)
 from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs import FlutterSuppressionEnv
-from flutter_env.envs.sb3 import make_vec_env
+from flutter_env.envs.sb3 import flutter_vec_env
 from flutter_env.gust import GustSpec
 from flutter_env.spectral import default_band, rms_eq17, rms_sampled
 
@@ -55,9 +55,10 @@ def test_batched_twin_reproduces_single_env():
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1.2, 1.2, size=(steps, n))
     singles = [_single_rollout(seed + i, actions[:, i], **kw) for i in range(n)]
-    venv = make_vec_env(n, seed=seed, **kw)
+    venv = flutter_vec_env(n, seed=seed, **kw)
     obs = venv.reset()
-    gvec = gym.make_vec("FlutterSuppression-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    gvec = gym.make_vec("FlutterSuppression-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                        autoreset_mode="same_step", **kw)
     gobs, _ = gvec.reset(seed=seed)
     np.testing.assert_allclose(obs, np.stack([s[0][0] for s in singles]), rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(gobs, obs)
@@ -93,7 +94,7 @@ def test_same_seed_same_trajectory_and_nan_action():
 
 
 def _lqr_td(name, obs_mode, n=32, steps=10000, warm=1000):
-    venv = make_vec_env(n, seed=123, actuator="ideal", observation=obs_mode, max_episode_steps=10**9)
+    venv = flutter_vec_env(n, seed=123, actuator="ideal", observation=obs_mode, max_episode_steps=10**9)
     obs = venv.reset()
     model = venv.core.model(0.9)
     law = design_law(name, model)
@@ -134,7 +135,7 @@ def test_lqr_partial_state_survives_and_matches_sampled_loop():
 @pytest.mark.parametrize("ratio, diverges", [(1.5, True), (0.8, False)])
 def test_open_loop_diverges_above_flutter_only(ratio, diverges):
     # Reference: the open-loop root locus (flutter at q̄_F): unstable at 1.5 q̄_F, stable at 0.8
-    venv = make_vec_env(8, seed=3, qbar_ratio=ratio, max_episode_steps=5000)
+    venv = flutter_vec_env(8, seed=3, qbar_ratio=ratio, max_episode_steps=5000)
     venv.reset()
     ended = np.zeros(8, dtype=bool)
     terminated = np.zeros(8, dtype=bool)

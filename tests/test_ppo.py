@@ -102,9 +102,9 @@ def test_jacobian_of_exactly_linear_policy_is_its_gain():
     import torch
 
     from agents.controllers.linear import design_law
-    from flutter_env.envs.sb3 import make_vec_env
+    from flutter_env.envs.sb3 import flutter_vec_env
 
-    venv = make_vec_env(1, seed=0, actuator="ideal", observation="partial")
+    venv = flutter_vec_env(1, seed=0, actuator="ideal", observation="partial")
     venv.reset()
     law = design_law("lqr-partial", venv.core.model(0.9))
     bound = law.bind(venv.observation_layout(), venv.position_limit)

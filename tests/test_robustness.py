@@ -26,7 +26,7 @@ from benchmarks.cli import main
 from benchmarks.suite import TASK_KINDS, Grid, SuiteError, finite_or_null, run_suite, tasks
 from flutter_env._validate import FlutterInputError
 from flutter_env.cache import cached_array, key_of
-from flutter_env.envs.sb3 import make_vec_env
+from flutter_env.envs.sb3 import flutter_vec_env
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "agents" / "policies" / "ppo-partial"
@@ -342,7 +342,7 @@ def test_bad_environment_arguments(kwargs, needle):
 
 def test_bad_episode_limit_reset_option_and_actions():
     with pytest.raises(FlutterInputError, match="max_episode_steps must be an integer >= 1"):
-        make_vec_env(2, max_episode_steps=0)
+        flutter_vec_env(2, max_episode_steps=0)
     env = gym.make("FlutterSuppression-v0")
     with pytest.raises(FlutterInputError, match="outside this environment's Mach 0.9.*Choice"):
         env.reset(seed=0, options={"mach": 0.7})
@@ -350,7 +350,7 @@ def test_bad_episode_limit_reset_option_and_actions():
     for bad in (None, "0.5", True, 1j, np.array([0.1, 0.2])):
         with pytest.raises(ValueError, match="action must"):
             env.step(bad)
-    venv = make_vec_env(3, seed=0)
+    venv = flutter_vec_env(3, seed=0)
     venv.reset()
     with pytest.raises(ValueError, match="copy 1"):
         venv.step(np.array([[0.0], [np.nan], [0.0]], dtype=np.float32))

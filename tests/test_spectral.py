@@ -177,3 +177,27 @@ def test_step_check_and_gust_spec_validation():
     with pytest.raises(FlutterInputError, match="sigma must be >= 0"):
         GustSpec("dryden", 200.0, sigma=-1.0)
     assert filter_variance(dryden_filter(100.0)) == pytest.approx(1.0, rel=1e-10)
+
+
+def test_tabulated_input_sensitivity_reproduces_eq17_with_the_paper_inputs(newsom_models):
+    # Reference: Eq. 17 (rms_eq17 on the paper's state space).  The direct frequency-response
+    # sum with the paper's own input model gives the same rms; with the tabulated columns it
+    # differs (the sensitivity the card reports)
+    import math
+
+    from flutter_env.gust import GustSpec
+    from flutter_env.regulator import lqr_gain, partial_state
+    from flutter_env.spectral import default_band, rms_eq17, rms_tabulated_inputs
+
+    m = newsom_models[0.9]
+    q = 1.5 * m.flutter().qbar
+    ss = m.state_space(q)
+    Kp = partial_state(lqr_gain(ss.A, ss.B, None, 1.0), ss)
+    band = default_band(m.structure.natural_frequencies)
+    g = GustSpec("von_karman", ss.velocity, 1.0, 762.0, band)
+    ref = rms_eq17(ss, Kp, ["delta", "delta_dot"], g, band).rms
+    same = rms_tabulated_inputs(m, Kp, q, g, band, inputs="paper", n_points=8000)
+    assert same["rms_delta"] == pytest.approx(ref[0], rel=2e-3)
+    assert same["rms_delta_dot"] == pytest.approx(ref[1], rel=2e-3)
+    tab = rms_tabulated_inputs(m, Kp, q, g, band, n_points=2000)
+    assert math.isfinite(tab["rms_delta"]) and abs(tab["rms_delta"] / ref[0] - 1) > 0.01

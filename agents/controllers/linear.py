@@ -61,6 +61,7 @@ class LinearLaw(Controller):
     eigenvalues: np.ndarray = field(default_factory=lambda: np.zeros(0))
     layout: tuple[int, ...] | None = None  # observation index of each plant state read (bound laws)
     action_scale: float = 1.0  # rad per unit action (bound laws)
+    obs_unit: np.ndarray | None = None  # raw value of one unit of each observation entry (bound laws)
 
     @property
     def n_states(self) -> int:
@@ -78,19 +79,26 @@ class LinearLaw(Controller):
         if self.layout is None:
             return LinearizedController.static(self.gains[0])
         D = np.zeros(obs_dim)
+        u = self._unit(obs_dim)
         for i in self.reads:
-            D[self.layout[i]] += self.gains[0, i] / self.action_scale
+            D[self.layout[i]] += self.gains[0, i] / self.action_scale * u[self.layout[i]]
         return LinearizedController.static(D)
+
+    def _unit(self, dim: int) -> np.ndarray:
+        return np.ones(dim) if self.obs_unit is None else self.obs_unit
 
     def for_env(self, env) -> "LinearLaw":
         """Bound to an environment's observation layout and position limit (:meth:`bind`)."""
-        return self.bind(env.observation_layout(), env.position_limit)
+        core = getattr(env, "core", env)
+        unit = core.obs_map.unit if hasattr(core, "obs_map") else None
+        return self.bind(env.observation_layout(), env.position_limit, unit)
 
     def command(self, x: np.ndarray) -> np.ndarray:
         """δ (rad) for plant state(s) x of shape (N,) or (B, N)."""
         return np.asarray(x, dtype=float) @ self.gains[0]
 
-    def bind(self, layout: Sequence[int | None], action_scale: float) -> "LinearLaw":
+    def bind(self, layout: Sequence[int | None], action_scale: float,
+             obs_unit: np.ndarray | None = None) -> "LinearLaw":
         """A copy that reads an environment's observations: ``layout[i]`` is the position of
         plant state i in the observation (None where absent), ``action_scale`` the
         deflection (rad) of action 1."""
@@ -100,7 +108,8 @@ class LinearLaw(Controller):
             raise FlutterInputError(
                 f"law {self.name!r} reads plant states {missing} that the observation does not contain")
         return replace(self, layout=tuple(-1 if v is None else int(v) for v in layout),
-                       action_scale=check_positive("action_scale", action_scale, "rad"))
+                       action_scale=check_positive("action_scale", action_scale, "rad"),
+                       obs_unit=None if obs_unit is None else np.asarray(obs_unit, dtype=float))
 
     def predict(self, observation: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
         """stable-baselines3-style ``(action, state)``."""
@@ -110,8 +119,9 @@ class LinearLaw(Controller):
         single = obs.ndim == 1
         o = np.atleast_2d(obs)
         x = np.zeros((o.shape[0], self.n_states))
+        u = self._unit(o.shape[1])
         for i in self.reads:
-            x[:, i] = o[:, self.layout[i]]
+            x[:, i] = o[:, self.layout[i]] * u[self.layout[i]]
         a = np.clip(self.command(x) / self.action_scale, -1.0, 1.0)[:, None].astype(np.float32)
         return (a[0] if single else a), state
 

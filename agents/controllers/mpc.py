@@ -88,6 +88,7 @@ class MPCLaw(Controller):
     rate_step: float = math.inf
     layout: tuple[int, ...] = ()
     n_plant: int = 0
+    obs_unit: np.ndarray | None = None
     stats: dict = field(default_factory=lambda: {"solves": 0, "fallbacks": 0, "solve_s": []})
 
     @property
@@ -187,6 +188,7 @@ class MPCLaw(Controller):
         return replace(self, A=A, B=B, H=Hm, F=F, K=K, V=-np.linalg.solve(Hm, F), P=P,
                        position_limit=core.position_limit,
                        rate_step=core.rate_limit * dt if limited else math.inf, layout=layout, n_plant=N,
+                       obs_unit=core.obs_map.unit.copy(),
                        estimator=est, stats={"solves": 0, "fallbacks": 0, "solve_s": []})
 
     def _solver(self):
@@ -263,6 +265,7 @@ class MPCLaw(Controller):
         o = np.asarray(observation, dtype=float)
         single = o.ndim == 1
         o = np.atleast_2d(o)
+        raw = o * self.obs_unit if self.obs_unit is not None else o
         n = o.shape[0]
         if state is None:
             state = {"solvers": [self._solver() for _ in range(n)],
@@ -275,10 +278,10 @@ class MPCLaw(Controller):
             _, filt = self.estimator.predict(o, filt, None)
             state["filter"] = filt
             X = filt[:, :N]
-            d = o[:, self.estimator.n_sensors]
+            d = raw[:, self.estimator.n_sensors]
         else:
-            X = o[:, list(self.layout)]
-            d = o[:, -2]
+            X = raw[:, list(self.layout)]
+            d = raw[:, -2]
         acts = np.empty((n, 1), dtype=np.float32)
         for i in range(n):
             if starts[i]:
@@ -300,17 +303,18 @@ class MPCLaw(Controller):
             raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
         k = self.K / self.position_limit
         N = self.n_plant
+        u = np.ones(obs_dim) if self.obs_unit is None else self.obs_unit
         if self.estimator is None:
             D = np.zeros(obs_dim)
             for i, j in enumerate(self.layout):
-                D[j] += k[i]
-            D[obs_dim - 2] += k[N]
+                D[j] += k[i] * u[j]
+            D[obs_dim - 2] += k[N] * u[obs_dim - 2]
             return LinearizedController.static(D)
         est = self.estimator.linearize(obs_dim)
         # a = k_X X̂_k + k_δ δ_k with X̂_k the first N entries of ẑ_k = A_e x + B_e o
         C = k[:N] @ est.A[:N, :]
         D = k[:N] @ est.B[:N, :]
-        D[self.estimator.n_sensors] += k[N]
+        D[self.estimator.n_sensors] += k[N] * u[self.estimator.n_sensors]
         return LinearizedController(A=est.A, B=est.B, C=C[None, :], D=D[None, :])
 
     def summary(self) -> dict:

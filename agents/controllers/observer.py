@@ -58,6 +58,7 @@ class KalmanLaw(Controller):
     action_scale: float = 1.0
     n_sensors: int = 0
     sensor_noise: float = 0.0
+    obs_unit: np.ndarray | None = None  # raw value of one unit of each observation entry
     P: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     observation = "sensors"
@@ -105,7 +106,7 @@ class KalmanLaw(Controller):
         K[:core.n_plant] = self.gains[0]
         return replace(self, Phi=cond.Phi, Gamma=cond.Gamma, Gamma_r=cond.Gamma_r, C=C, M=M, K=K,
                        ramp=core.actuator.kind == "limited", action_scale=core.position_limit, n_sensors=ns,
-                       sensor_noise=float(core.config.sensor_noise), P=P)
+                       sensor_noise=float(core.config.sensor_noise), P=P, obs_unit=core.obs_map.unit.copy())
 
     # -- the filter -------------------------------------------------------------------
     def _require_bound(self) -> None:
@@ -123,6 +124,8 @@ class KalmanLaw(Controller):
         o = np.asarray(observation, dtype=float)
         single = o.ndim == 1
         o = np.atleast_2d(o)
+        if self.obs_unit is not None:
+            o = o * self.obs_unit
         n = o.shape[0]
         st = self.initial_state(n) if state is None else np.array(state, dtype=float, copy=True).reshape(n, -1)
         if episode_start is not None:
@@ -159,6 +162,8 @@ class KalmanLaw(Controller):
         B = np.zeros((nz + 1, obs_dim))
         B[:nz] = IMC @ np.outer(g_o, ed[0]) + self.M @ Ey
         B[nz] = ed[0]
+        if self.obs_unit is not None:
+            B = B * self.obs_unit[None, :]
         k = self.K / self.action_scale
         return LinearizedController(A=A, B=B, C=(k @ A[:nz])[None, :], D=(k @ B[:nz])[None, :])
 

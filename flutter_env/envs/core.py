@@ -70,6 +70,14 @@ class FlutterCore:
         n_modes = nominal.structure.n
         self.n_plant = 3 * n_modes
         self.obs_map = observation_map(cfg, self.wing, n_modes)
+        if cfg.obs_scale == "unit":
+            from dataclasses import replace as _replace
+
+            from flutter_env.envs.dynamics import observation_scale
+            from flutter_env.published import DESIGN_MARGIN
+
+            self.obs_map = _replace(self.obs_map, scale=observation_scale(self.obs_map, self.wing, nominal,
+                                                                          DESIGN_MARGIN))
         self.reward_fn = make_reward(cfg, self.actuator, self.n_plant)
         # validate every condition the copies may meet (dt against the fastest root)
         self.nz = 0
@@ -103,6 +111,10 @@ class FlutterCore:
         self.srngs: list[np.random.Generator | None] = [None] * self.n
         self._ptr = np.zeros(self.n, dtype=np.int64)
         self._Cw = np.zeros((self.n, self.nz))
+        # each copy's condition as arrays (the vector infos)
+        self.cond_mach = np.zeros(self.n)
+        self.cond_qbar = np.zeros(self.n)
+        self.cond_qbar_ratio = np.zeros(self.n)
         self._uniform = False
         self._sync = True
 
@@ -191,6 +203,7 @@ class FlutterCore:
         if factor_rank(c.L) > self.nr:
             raise FlutterInputError(f"the noise of Mach {c.mach:g}, q̄ ratio {c.qbar_ratio:.4g} needs "
                                     f"{factor_rank(c.L)} directions, more than the {self.nr} sized at construction")
+        self.cond_mach[i], self.cond_qbar[i], self.cond_qbar_ratio[i] = c.mach, c.qbar, c.qbar_ratio
         self.cond[i] = c
         W = np.hstack([c.Phi, c.Gamma[:, None], c.Gamma_r[:, None], c.Gamma_w[:, None], c.L[:, :self.nr]])
         self._WT[i, :, :self.nz] = W.T
@@ -331,6 +344,16 @@ class FlutterCore:
         """w_g (m/s) of copy ``i``."""
         return float(self.w_white[i]) if self.gust == "white" else float(self._Cw[i] @ self._v[i, :self.nz])
 
+    def gusts(self) -> np.ndarray:
+        """w_g (m/s) of every copy."""
+        if self.gust == "white":
+            return self.w_white.copy()
+        return np.einsum("ij,ij->i", self._Cw, self._v[:, :self.nz])
+
+    def tip_deflections(self) -> np.ndarray:
+        """Tip deflection (m) of every copy."""
+        return self._v[:, :self.n_plant // 3] @ self.tip_row
+
     def tip_deflection(self, i: int) -> float:
         """Tip deflection (m) of copy ``i``."""
         return float(self._v[i, :self.n_plant // 3] @ self.tip_row)
@@ -355,6 +378,16 @@ class FlutterCore:
     def step_flags(self, out: dict, i: int) -> tuple:
         """:meth:`info`'s ``flags`` of copy ``i`` from a :meth:`step` result."""
         return (out["clipped"][i], out["position_saturated"][i], out["rate_saturated"][i], out["terminated"][i])
+
+    def rng_states(self, i: int) -> tuple:
+        """Copy ``i``'s generators' states (to undo a step's draws: next-step autoreset)."""
+        r, sr = self.rngs[i], self.srngs[i]
+        return (None if r is None else r.bit_generator.state, None if sr is None else sr.bit_generator.state)
+
+    def restore_rng_states(self, i: int, states: tuple) -> None:
+        for r, st in zip((self.rngs[i], self.srngs[i]), states):
+            if r is not None and st is not None:
+                r.bit_generator.state = st
 
     # -- state, for checkpoints ---------------------------------------------------------
     def get_state(self) -> dict:

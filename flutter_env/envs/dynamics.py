@@ -138,10 +138,17 @@ class ObservationMap:
     mode: str
     n_modes: int
     sensor_rows: np.ndarray
+    #: reference scale of each entry (``obs_scale="unit"``: o = raw / scale); None: SI units
+    scale: np.ndarray | None = None
 
     @property
     def n_plant(self) -> int:
         return 3 * self.n_modes
+
+    @property
+    def unit(self) -> np.ndarray:
+        """The scale of each entry (ones in SI units): raw value = o × unit."""
+        return np.ones(self.dim) if self.scale is None else self.scale
 
     @property
     def dim(self) -> int:
@@ -185,6 +192,8 @@ class ObservationMap:
         obs[:, k + 1] = rate
         if noise is not None:
             obs += noise
+        if self.scale is not None:
+            obs /= self.scale
         np.minimum(obs, OBS_BOUND, out=obs)
         np.maximum(obs, -OBS_BOUND, out=obs)
         if np.isnan(obs.sum()):
@@ -205,6 +214,8 @@ class ObservationMap:
         obs[k + 1] = rate
         if noise is not None:
             obs += noise
+        if self.scale is not None:
+            obs /= self.scale
         if not -OBS_BOUND <= float(np.abs(obs).max()) <= OBS_BOUND:
             np.nan_to_num(obs, copy=False, nan=OBS_BOUND, posinf=OBS_BOUND, neginf=-OBS_BOUND)
             np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
@@ -348,7 +359,8 @@ def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> C
 # -- a linear controller closed around the sampled wing -------------------------------------------
 
 def observation_on_loop(obs_map: ObservationMap, dt: float, N: int) -> np.ndarray:
-    """O with o_k = O [X_k, δ_k, δ_{k-1}] (X padded to N states with zeros on the extra ones)."""
+    """O with o_k = O [X_k, δ_k, δ_{k-1}] (X padded to N states with zeros on the extra ones;
+    rows divided by the observation's scale)."""
     C = obs_map.C
     k = C.shape[0]
     O = np.zeros((k + 2, N + 2))
@@ -356,7 +368,36 @@ def observation_on_loop(obs_map: ObservationMap, dt: float, N: int) -> np.ndarra
     O[k, N] = 1.0
     O[k + 1, N] = 1.0 / dt
     O[k + 1, N + 1] = -1.0 / dt
-    return O
+    return O / obs_map.unit[:, None]
+
+
+def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -> np.ndarray:
+    """Reference scale of each observation entry: its stationary rms per m/s of von Kármán gust
+    (L = 762 m) with the ``lqr-partial`` law (Q = 0 LQR, displacement gains zeroed) at
+    ``qbar_ratio`` × q̄_F, by the Lyapunov solve of the filter-augmented loop over the rms band
+    (:func:`flutter_env.spectral.rms_lyapunov`); for q_i, q̇_i, q̈_i, each sensor's
+    acceleration, δ and δ̇ as the observation holds them."""
+    from flutter_env.gust import VON_KARMAN_SCALE
+    from flutter_env.regulator import lqr_gain, partial_state
+    from flutter_env.spectral import default_band, rms_lyapunov
+
+    ss = model.state_space(qbar_ratio * model.flutter().qbar)
+    K = partial_state(lqr_gain(ss.A, ss.B, None, 1.0), ss)
+    band = default_band(model.structure.natural_frequencies)
+    gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE, band)
+    n = obs_map.n_modes
+    modal = None
+    if obs_map.mode == "sensors":
+        modal = {f"sensor{j + 1}": obs_map.sensor_rows[j] for j in range(obs_map.sensor_rows.shape[0])}
+        names = [f"{m}_ddot" for m in modal]
+    else:
+        qs = [f"q{i + 1}" for i in range(n)]
+        names = ([] if obs_map.mode == "partial" else qs) + [f"{q}_dot" for q in qs] + [f"{q}_ddot" for q in qs]
+    r = rms_lyapunov(ss, K, names + ["delta", "delta_dot"], gust, band, modal)
+    scale = np.asarray(r.rms, dtype=float)
+    if np.any(~np.isfinite(scale)) or np.any(scale <= 0):
+        raise FlutterInputError(f"obs_scale='unit': a reference rms is not positive ({scale.tolist()})")
+    return scale
 
 
 def loop_matrix(cond: Condition, actuator: Actuator, gx: np.ndarray, gd: float, gp: float, N: int,

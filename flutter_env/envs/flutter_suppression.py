@@ -92,6 +92,7 @@ class FlutterSuppressionEnv(gym.Env):
     | ``limits`` | ``"auto"`` | ``auto``, ``scaled``, ``paper`` or (deg, deg/s) (below); ±90 deg for ``ideal`` |
     | ``actuator_lag`` | 0.0 | first-order lag time constant, s (0: none) |
     | ``observation`` | ``"partial"`` | ``full``, ``partial``, ``sensors`` |
+    | ``obs_scale`` | ``"si"`` | ``si`` (SI units) or ``unit``: each entry over its reference scale (below) |
     | ``sensors`` | 4 points | (chord fraction, span fraction) of each accelerometer |
     | ``sensor_noise`` | 0 | rms (m/s²) of each accelerometer's white noise, once a step (``sensors``; 0.05 realistic) |
     | ``reward`` | ``"default"`` | ``default`` or ``lqr`` |
@@ -108,6 +109,15 @@ class FlutterSuppressionEnv(gym.Env):
     plant sees exactly.  The action's range is the position limit in both; the ideal
     actuator defaults to ±90 deg of travel, which no linear law at the design point reaches
     (the paper's own Q = 0 full-state law needs 15.5 deg rms per m/s, beyond its 12 deg).
+
+    **Observation scale.**  In SI units the entries differ in spread by about 10⁶ (q in m-ish
+    modal units, q̈ in 1/s², δ̇ in rad/s).  ``obs_scale="unit"`` divides each entry by its
+    stationary rms per m/s of von Kármán gust with the ``lqr-partial`` law at the design point
+    (1.5 × q̄_F, nominal Mach; :func:`flutter_env.envs.dynamics.observation_scale`), so that
+    a stabilised wing in 1 m/s of gust reads about ±1 in every entry; the values are
+    ``env.unwrapped.core.obs_map.scale``.  A new user without a normaliser should take
+    ``unit``; the shipped PPO policies were trained in SI units behind VecNormalize, and the
+    classical laws read either.
 
     **The default limits.**  The paper's allowable rms values (6.57 deg and 656.60 deg/s per
     m/s, from 2 deg and 200 deg/s per ft/s) and its 1.83 m/s sizing gust put the limits at
@@ -146,6 +156,10 @@ class FlutterSuppressionEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.clipped_actions = 0
         self._history: list[tuple[float, float]] = []
+        self._renderer = None
+        self._renderer_key = None
+        # a recorded video plays in real time: one frame a simulation step
+        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.core.dt))}
         self._fig = None
 
     @property
@@ -184,12 +198,18 @@ class FlutterSuppressionEnv(gym.Env):
         return core.observe1(), reward, terminated, truncated, info
 
     def render(self):
+        """The planform coloured by deflection, a δ gauge and the last second of tip
+        deflection and δ (:class:`flutter_env.envs.render.FrameRenderer`, about 1 ms a frame)."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        from flutter_env.envs.render import draw_frame
+        from flutter_env.envs.render import FrameRenderer
 
-        frame = draw_frame(self.core, 0, self._history)
+        key = self.core.cond[0].key if self.core.cond[0] is not None else None
+        if self._renderer is None or self._renderer_key != key:  # the title names the condition
+            self._renderer = FrameRenderer(self.core)
+            self._renderer_key = key
+        frame = self._renderer.frame(0, self._history)
         if self.render_mode == "rgb_array":
             return frame
         from flutter_env.envs.render import show

@@ -74,6 +74,9 @@ class FlutterVecEnv(_Batch, VecEnv):
         return self.core.position_limit
 
 
-def make_vec_env(num_envs: int = 8, seed: int | None = None, **kwargs: Any) -> FlutterVecEnv:
-    """The stable-baselines3 ``VecEnv`` twin."""
-    return FlutterVecEnv(num_envs, seed=seed, **kwargs)
+def flutter_vec_env(n_envs: int = 8, seed: int | None = None, **kwargs: Any) -> FlutterVecEnv:
+    """The stable-baselines3 ``VecEnv`` twin of ``n_envs`` copies (copy i seeded ``seed + i``),
+    with the environment's keyword arguments.  (Named apart from stable-baselines3's
+    ``make_vec_env(env_id, n_envs, ...)``, which builds a ``DummyVecEnv`` of single
+    environments instead.)"""
+    return FlutterVecEnv(n_envs, seed=seed, **kwargs)

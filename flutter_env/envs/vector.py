@@ -1,5 +1,5 @@
 """The batched twin of ``FlutterSuppression-v0``: one :class:`FlutterCore` stepping N copies,
-as a Gymnasium ``VectorEnv`` (same-step autoreset) here and as a stable-baselines3
+as a Gymnasium ``VectorEnv`` (next-step or same-step autoreset) here and as a stable-baselines3
 ``VecEnv`` in :mod:`flutter_env.envs.sb3`.
 
 Copy i is seeded with ``seed + i``, as Gymnasium's vector environments do, so from the same
@@ -71,12 +71,14 @@ class _Batch:
             self._reset_copy(i, s)
         return self.core.observe()
 
-    def _step_batch(self, actions: np.ndarray):
+    def _step_batch(self, actions: np.ndarray, dict_infos: bool = True):
         out = self.core.step(check_actions(actions, self.core.n))
         self.clipped_actions += out["clipped"]
         self.episode_returns += out["reward"]
         obs = self.core.observe()
-        if self.full_info:
+        if not dict_infos:
+            infos: list[dict] = []
+        elif self.full_info:
             infos = []
             for i in range(self.core.n):
                 info = self.core.info(i, self.core.step_flags(out, i))
@@ -98,50 +100,112 @@ class _Batch:
         return obs, out, infos, final
 
 
+#: the info keys every step carries, one array entry per copy (Gymnasium's vector convention)
+INFO_KEYS = ("delta", "delta_rate", "w_g", "tip_deflection", "mach", "qbar", "qbar_ratio", "clipped_actions")
+AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+
+
 class FlutterVectorEnv(_Batch, VectorEnv):
-    """Gymnasium ``VectorEnv`` (same-step autoreset: ``infos["final_obs"]``)."""
+    """Gymnasium ``VectorEnv`` of the environment.
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    ``autoreset_mode``: ``"next_step"`` (Gymnasium's default, what its vector wrappers need:
+    a copy whose episode ended returns its last observation with the flags, and is reset
+    by the next ``step``, whose action for it is ignored and whose reward for it is 0) or
+    ``"same_step"`` (the copy is reset within the step that ended it; its last observation
+    is in ``infos["final_obs"]``).  Either way a copy reproduces a single environment from
+    the same seed.  Infos follow Gymnasium's vector convention: ``infos[key]`` an array over
+    the copies and ``infos["_" + key]`` its mask; every step carries :data:`INFO_KEYS`, and
+    ``divergence`` (a message) where a copy diverged."""
 
-    def __init__(self, num_envs: int = 8, **kwargs: Any):
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 8, autoreset_mode: str | AutoresetMode = "next_step", **kwargs: Any):
         kwargs.pop("render_mode", None)
+        mode = autoreset_mode
+        if isinstance(mode, str):
+            if mode.lower() not in AUTORESET_MODES:
+                from flutter_env._validate import FlutterInputError
+
+                raise FlutterInputError(f"autoreset_mode must be one of {', '.join(AUTORESET_MODES)}, got {mode!r}")
+            mode = AUTORESET_MODES[mode.lower()]
+        elif mode not in AUTORESET_MODES.values():
+            from flutter_env._validate import FlutterInputError
+
+            raise FlutterInputError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         self._init_batch(num_envs, kwargs)
         self.num_envs = num_envs
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
+        self._pending = np.zeros(num_envs, dtype=bool)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict | None = None):
         self._reset_options = options
         obs = self._reset_all(seed)
-        return obs, self._stack_infos([self.core.info(i) for i in range(self.num_envs)])
+        self._pending[:] = False
+        return obs, self._infos(None)
 
     def step(self, actions):
-        obs, out, infos, final = self._step_batch(actions)
-        stacked = self._stack_infos(infos)
-        if final:
-            mask = np.zeros(self.num_envs, dtype=bool)
-            fo = np.empty(self.num_envs, dtype=object)
-            for i, o in final.items():
-                mask[i] = True
-                fo[i] = o
-            stacked["final_obs"] = fo
-            stacked["_final_obs"] = mask
-        return obs, out["reward"].astype(np.float64), out["terminated"], out["truncated"], stacked
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            obs, out, _, final = self._step_batch(actions, dict_infos=False)
+            infos = self._infos(out)
+            if final:
+                mask = np.zeros(self.num_envs, dtype=bool)
+                fo = np.empty(self.num_envs, dtype=object)
+                for i, o in final.items():
+                    mask[i] = True
+                    fo[i] = o
+                infos["final_obs"] = fo
+                infos["_final_obs"] = mask
+            return obs, out["reward"].astype(np.float64), out["terminated"], out["truncated"], infos
+        pending = np.flatnonzero(self._pending)
+        # the copies that ended last step are reset now, from their generators' states as
+        # they were (the batched step below must not advance them)
+        saved = {int(i): self.core.rng_states(int(i)) for i in pending}
+        out = self.core.step(check_actions(actions, self.core.n))
+        for i, st in saved.items():
+            self.core.restore_rng_states(i, st)
+            self._reset_copy(i, None)
+        reward = out["reward"].astype(np.float64)
+        term, trunc = out["terminated"].copy(), out["truncated"].copy()
+        if pending.size:
+            reward[pending] = 0.0
+            term[pending] = False
+            trunc[pending] = False
+            out = {**out, "terminated": term, "truncated": trunc,
+                   "clipped": np.where(self._pending, False, out["clipped"])}
+        live = ~self._pending
+        self.clipped_actions += out["clipped"] & live
+        self.episode_returns += np.where(live, reward, 0.0)
+        self._pending = term | trunc
+        return self.core.observe(), reward, term, trunc, self._infos(out)
 
-    def _stack_infos(self, infos: list[dict]) -> dict:
-        keys = {k for d in infos for k in d}
-        res: dict = {}
-        for k in keys:
-            vals = [d.get(k) for d in infos]
-            mask = np.array([k in d for d in infos])
-            scalar = all(isinstance(v, (int, float, bool, np.floating, np.bool_)) for v in vals if v is not None)
-            if scalar and mask.all():
-                res[k] = np.array(vals)
-            else:
-                arr = np.empty(len(vals), dtype=object)
-                arr[:] = vals
-                res[k] = arr
-            res[f"_{k}"] = mask
+    def _infos(self, out: dict | None) -> dict:
+        """Vector-convention infos from the core's arrays (no per-copy dicts)."""
+        core = self.core
+        n = self.num_envs
+        res = {"delta": core.delta.copy(), "delta_rate": core.delta_rate.copy(), "w_g": core.gusts(),
+               "tip_deflection": core.tip_deflections(), "mach": core.cond_mach.copy(),
+               "qbar": core.cond_qbar.copy(), "qbar_ratio": core.cond_qbar_ratio.copy(),
+               "clipped_actions": self.clipped_actions.copy()}
+        if self.full_info:
+            res["state"] = core._v[:, :core.n_plant].copy()
+        ones = np.ones(n, dtype=bool)
+        for k in list(res):
+            res[f"_{k}"] = ones
+        if out is not None:
+            for k, key in (("action_clipped", "clipped"), ("position_saturated", "position_saturated"),
+                           ("rate_saturated", "rate_saturated")):
+                res[k] = np.asarray(out[key], dtype=bool).copy()
+                res[f"_{k}"] = ones
+            term = np.asarray(out["terminated"], dtype=bool)
+            if term.any():
+                msg = np.empty(n, dtype=object)
+                for i in np.flatnonzero(term):
+                    msg[i] = core.info(int(i), core.step_flags(out, int(i))).get("divergence")
+                res["divergence"] = msg
+                res["_divergence"] = term.copy()
         return res
 
 
