@@ -26,7 +26,7 @@ from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
 from agents.controllers.linear import LinearLaw, design_law
 from flutter_env.envs.core import FlutterCore
-from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, empirical_boundary, run_episodes
+from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, run_episodes, survival_boundary
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
 from flutter_env.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval
 from flutter_env.spectral import default_band, rms_eq17
@@ -139,42 +139,43 @@ def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_rat
         out.update(run_episodes(controller, env_kw, episodes, duration, seed))
     if boundary:
         base_kw = {k: v for k, v in env_kw.items() if k != "qbar_ratio"}
-        out["empirical_flutter_qbar_ratio"] = empirical_boundary(
+        out["empirical_flutter_qbar_ratio"] = survival_boundary(
             controller, base_kw, protocol.boundary_episodes, protocol.boundary_duration_s,
-            seed + protocol.boundary_seed_offset, hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance)
+            seed + protocol.boundary_seed_offset, hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance,
+            level=protocol.boundary_level)
         out["linearized_flutter_qbar_ratio"] = linearized_boundary(bound, core, model.mach)
     return out
 
 
 def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, env_kwargs: dict,
                          episodes: int, duration: float, seed: int, protocol: EvaluationProtocol = PROTOCOL) -> dict:
-    """Closed-loop flutter q̄ ratio of a law with its gains fixed (module docstring)."""
+    """Closed-loop flutter q̄ ratio of a law with its gains fixed, one method for every law:
+    the survival boundary (:func:`flutter_env.evaluation.survival_boundary`: the largest
+    ratio whose survival's Wilson 95 % lower bound over ``episodes`` × ``duration`` s is at
+    least the protocol's level); beside it the small-signal boundary (no limit active):
+    Eq. 17's continuous loop for the LQR laws, the linearised sampled loop for the others."""
     model = wing.model(mach)
     qf = model.flutter().qbar
+    kw = {"wing": wing.name, "mach": mach, "observation": controller.observation, **env_kwargs}
+    emp = survival_boundary(controller, kw, episodes, duration, seed=seed + protocol.boundary_seed_offset,
+                            hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance, level=protocol.boundary_level)
+    res = {"cl_flutter_qbar_ratio": emp["qbar_ratio"] if emp["found"] else (
+               emp["qbar_ratio"] if emp["qbar_ratio"] == protocol.learned_ceiling else None),
+           "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": protocol.learned_ceiling,
+           "cl_flutter_bracket": emp["bracket"], "empirical": emp,
+           "method": (f"survival boundary: lower 95 % bound of survival ≥ {protocol.boundary_level:g} over "
+                      f"{episodes} × {duration:g} s")}
     if isinstance(controller, LinearLaw):
         if name == "open-loop":
-            res = {"cl_flutter_qbar_ratio": 1.0, "cl_flutter_found": True, "cl_flutter_ceiling_ratio": None,
-                   "method": "open-loop flutter"}
+            small = {"qbar_ratio": 1.0, "found": True, "method": "open-loop flutter"}
         else:
             si = stability_interval(model, controller.gains, controller.qbar, protocol.linear_ceiling * qf)
-            res = {"cl_flutter_qbar_ratio": si.upper / qf if si.upper_found else None,
-                   "cl_flutter_found": si.upper_found, "cl_flutter_ceiling_ratio": si.ceiling / qf,
-                   "method": "analytic (continuous law, gains fixed)"}
-        res["cl_flutter_linearized_ratio"] = res["cl_flutter_qbar_ratio"]
-        return res
-    kw = {"wing": wing.name, "mach": mach, "observation": controller.observation, **env_kwargs}
-    if getattr(controller, "linear_time_invariant", False):
+            small = {"qbar_ratio": si.upper / qf if si.upper_found else None, "found": si.upper_found,
+                     "method": "continuous loop, gains fixed (Eq. 17's model)"}
+    else:
         core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
-        lin = linearized_boundary(bind_policy(controller, core), core, mach, hi=protocol.linear_ceiling)
-        return {"cl_flutter_qbar_ratio": lin["qbar_ratio"] if lin["found"] else None,
-                "cl_flutter_found": lin["found"], "cl_flutter_ceiling_ratio": protocol.linear_ceiling,
-                "linearized": lin, "cl_flutter_linearized_ratio": lin["qbar_ratio"],
-                "method": "analytic (sampled loop, filter and gains fixed)"}
-    emp = empirical_boundary(controller, kw, episodes, duration, seed=seed + protocol.boundary_seed_offset,
-                             hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance)
-    core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
-    lin = linearized_boundary(bind_policy(controller, core), core, mach)
-    return {"cl_flutter_qbar_ratio": emp["qbar_ratio"] if emp["found"] else None,
-            "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": protocol.learned_ceiling,
-            "empirical": emp, "linearized": lin, "cl_flutter_linearized_ratio": lin["qbar_ratio"],
-            "method": "empirical (bisection)"}
+        small = {**linearized_boundary(bind_policy(controller, core), core, mach, hi=protocol.linear_ceiling),
+                 "method": "linearised sampled loop, gains (and filter) fixed"}
+    res["small_signal"] = small
+    res["cl_flutter_linearized_ratio"] = small["qbar_ratio"]
+    return res

@@ -4,8 +4,10 @@ A run is a grid of cells.  A *condition* is (Mach, q̄ ratio, gust intensity, ac
 *cell* is one controller at one condition: ``episodes`` episodes of ``duration`` seconds in
 the batched twin, episode i seeded ``seed + i`` at every condition, so that every
 controller meets the same gust records (common random numbers).  Besides the cells, one
-*boundary* task per controller and Mach number finds the closed-loop flutter q̄ (analytic
-for linear laws with fixed gains; linearised and empirical for learned ones), and one
+*boundary* task per controller and Mach number finds the closed-loop flutter q̄ with the
+same method for every law (the survival boundary: survival's Wilson 95 % lower bound over
+the boundary episodes at least the protocol's level), with the small-signal boundary beside
+it (continuous loop for the LQR laws, linearised sampled loop for the others), and one
 *history* task per controller records a time history on the common gust record at the
 design condition (for the figures).
 
@@ -80,11 +82,12 @@ COLUMNS = {
     "closed_loop_max_abs_eig": "largest |μ| of the (linearised) sampled loop",
     "closed_loop_max_real": "its continuous equivalent ln|μ|/dt (1/s)",
     "flutter_mode_damping": "damping ratio of the flutter mode, linearised sampled loop",
-    "cl_flutter_qbar_ratio": "closed-loop flutter q̄ ratio: analytic (linear laws) or empirical (learned); "
-                             "blank where none was found below the search ceiling",
+    "cl_flutter_qbar_ratio": "survival boundary, the same method for every law: the largest q̄ ratio whose "
+                             "survival has a Wilson 95 % lower bound ≥ the protocol's level (blank: none found)",
     "cl_flutter_found": "whether the boundary was found below the ceiling",
     "cl_flutter_ceiling_ratio": "the search ceiling (q̄ ratio): the boundary lies above it when not found",
-    "cl_flutter_linearized_ratio": "linearised estimate of the boundary (learned laws; linear laws: same as analytic)",
+    "cl_flutter_linearized_ratio": "small-signal boundary, gains fixed, no limit active (LQR laws: continuous loop; "
+                                   "others: linearised sampled loop)",
 }
 
 
@@ -98,8 +101,8 @@ class Grid:
     episodes: int = 12
     duration: float = 20.0
     seed: int = 0
-    boundary_episodes: int = 8
-    boundary_duration: float = 10.0
+    boundary_episodes: int = PROTOCOL.boundary_episodes
+    boundary_duration: float = PROTOCOL.boundary_duration_s
     wing: str = "newsom"
 
     @classmethod
@@ -148,7 +151,7 @@ def validate_grid(g: Grid) -> Grid:
     return g
 
 
-METRIC_VERSION = 2  # bump when a metric's code changes: every cell is then recomputed
+METRIC_VERSION = 3  # bump when a metric's code changes: every cell is then recomputed
 
 
 def content_digest(g: Grid, controller: str) -> str:

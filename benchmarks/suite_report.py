@@ -36,9 +36,10 @@ def headline(results: dict) -> str:
     lines = [f"Design condition: Mach {cond['mach']}, q̄ = {cond['qbar_ratio']} × q̄_F, von Kármán σ_w = "
              f"{cond['gust']} m/s, {results['grid']['actuator']} actuator, {results['grid']['episodes']} episodes × "
              f"{results['grid']['duration']:g} s (common gust records)", "",
-             "| controller | survival | rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | freq.-domain rms δ | "
-             "within allowable | at a limit | closed-loop flutter q̄/q̄_F | max abs μ |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"| controller | survival ({results['grid']['episodes']} × {results['grid']['duration']:g} s) | "
+             "rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | freq.-domain rms δ | "
+             "within allowable | at a limit | survival boundary q̄/q̄_F | small-signal boundary | max abs μ |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ci = f"[{_fmt(r['td_rms_delta_ci_low'])}, {_fmt(r['td_rms_delta_ci_high'])}]"
         fl = _fmt(r["cl_flutter_qbar_ratio"], ".3g") if r["cl_flutter_found"] else (
@@ -46,7 +47,7 @@ def headline(results: dict) -> str:
         lines.append(f"| {r['controller']} | {r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} {ci} | "
                      f"{_fmt(r['td_rms_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
                      f"{_fmt(r['within_allowable'])} | {_fmt(r['limit_fraction'], '.2%')} | {fl} | "
-                     f"{_fmt(r['closed_loop_max_abs_eig'], '.5f')} |")
+                     f"{_fmt(r['cl_flutter_linearized_ratio'], '.3g')} | {_fmt(r['closed_loop_max_abs_eig'], '.5f')} |")
     if rows:
         a = rows[0]
         own = (abs(a["allowable_delta_deg_per_mps"] - published.ALLOWABLE_RMS_DELTA_DEG) < 1e-9
@@ -54,7 +55,13 @@ def headline(results: dict) -> str:
         how = ("the paper's own: the wing's control activity is the paper's within [0.8, 1.25]" if own else
                "the paper's 6.57 deg and 656.60 deg/s scaled by the wing's control activity")
         lines += ["", f"Allowable rms: δ {a['allowable_delta_deg_per_mps']:.4g} deg/(m/s), "
-                      f"δ̇ {a['allowable_rate_deg_s_per_mps']:.4g} deg/s/(m/s) ({how})."]
+                      f"δ̇ {a['allowable_rate_deg_s_per_mps']:.4g} deg/s/(m/s) ({how}).",
+                  "", "Survival boundary, the same for every law: the largest q̄ ratio whose survival over "
+                      f"{results['grid']['boundary_episodes']} × {results['grid']['boundary_duration']:g} s episodes "
+                      "has a Wilson 95 % lower bound of at least "
+                      f"{results.get('protocol', {}).get('boundary_level', 0.5):g} (bisection; bracket and interval "
+                      "in the boundary table). Small-signal boundary: no limit active, gains fixed (the LQR laws' "
+                      "continuous loop, the others' linearised sampled loop)."]
     return "\n".join(lines)
 
 
@@ -175,15 +182,27 @@ def write_report(results: dict, out: str | Path) -> str:
     figs = _plots(results, out)
     g = results["grid"]
     lines = ["# flutter_env benchmark", "",
-             "The wing is `newsom`, a representative wing built and calibrated by the project to the paper's "
-             "published facts (the paper's structural data are not available).", "",
+             f"The wing is `{g['wing']}`" + (", the paper's wing reconstructed by the project to its published "
+                                            "numbers (the paper's structural data are not available; its card "
+                                            "lists what it meets and misses)." if g["wing"] == "newsom" else "."),
+             "",
              "## Headline", "", head, "",
              "## Boundaries (closed-loop flutter q̄ / q̄_F)", "",
-             "| controller | Mach | ratio | found | ceiling | linearised | method |", "|---|---|---|---|---|---|---|"]
+             "| controller | Mach | survival boundary | bracket | survival at the bracket's ends [95 % CI] | "
+             "ceiling | small-signal boundary | small-signal method |", "|---|---|---|---|---|---|---|---|"]
     for b in results["boundaries"]:
+        emp = b.get("empirical") or {}
+        br = b.get("cl_flutter_bracket") or [None, None]
+
+        def _end(e):
+            return "–" if not e else (f"{e['survival_rate']:.0%} [{e['survival_ci95'][0]:.2f}, "
+                                      f"{e['survival_ci95'][1]:.2f}]")
+
         lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('cl_flutter_qbar_ratio'), '.3g')} | "
-                     f"{_fmt(b.get('cl_flutter_found'))} | {_fmt(b.get('cl_flutter_ceiling_ratio'), '.3g')} | "
-                     f"{_fmt(b.get('cl_flutter_linearized_ratio'), '.3g')} | {b.get('method', '')} |")
+                     f"[{_fmt(br[0], '.3g')}, {_fmt(br[1], '.3g')}] | {_end(emp.get('passing'))} → "
+                     f"{_end(emp.get('failing'))} | {_fmt(b.get('cl_flutter_ceiling_ratio'), '.3g')} | "
+                     f"{_fmt(b.get('cl_flutter_linearized_ratio'), '.3g')} | "
+                     f"{(b.get('small_signal') or {}).get('method', '')} |")
     lines += ["", "## Every cell", "", "| controller | Mach | q̄/q̄_F | σ_w | survival | rms δ | rms δ̇ | fd rms δ | "
               "within allowable |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results["rows"]:

@@ -3,8 +3,9 @@
 :func:`run_episodes` runs any policy with stable-baselines3's ``predict`` on the batched
 twin: ``episodes`` copies side by side, episode i seeded ``seed + i`` (common random
 numbers across controllers), and returns survival and per-unit-gust rms δ and δ̇ over the
-surviving episodes.  :func:`empirical_boundary` bisects the q̄ ratio at which survival stops
-being total.  :class:`EvaluationProtocol` names the numbers these take — design margin,
+surviving episodes.  :func:`survival_boundary` bisects the q̄ ratio at which the survival
+rate's Wilson 95 % lower bound falls below the protocol's level: one boundary method for
+every law.  :class:`EvaluationProtocol` names the numbers these take — design margin,
 episode counts and lengths, seed offsets, search ceilings, allowables — once, so that the
 CLI, the suite and training evaluate alike and ``results.json`` records them.
 
@@ -39,8 +40,11 @@ class EvaluationProtocol:
       the suite's seeds, which start at the grid's seed).
     - ``boundary_episodes`` × ``boundary_duration_s``, ``boundary_seed_offset`` (added to the
       evaluation seed), ``boundary_tolerance``: the empirical boundary's bisection.
-    - ``learned_ceiling``: top of the empirical boundary search (q̄ ratio);
-      ``linear_ceiling``: top of the analytic search of linear laws (q̄ ratio).
+    - ``learned_ceiling``: top of the empirical boundary search (q̄ ratio), for every law;
+      ``linear_ceiling``: top of the small-signal (analytic) search (q̄ ratio).
+    - ``boundary_level``: the survival boundary is the largest q̄ ratio at which the Wilson
+      95 % lower bound of the survival rate over the boundary episodes is at least this
+      (:func:`survival_boundary`); the same for every law.
     - allowables: the paper's rms δ, δ̇ per m/s of gust; a wing's paper-equivalent
       allowables are these × its activity scale.
     """
@@ -51,8 +55,9 @@ class EvaluationProtocol:
     training_eval_episodes: int = 16
     training_eval_duration_s: float = 20.0
     training_eval_seed: int = 10_000
-    boundary_episodes: int = 8
+    boundary_episodes: int = 16
     boundary_duration_s: float = 10.0
+    boundary_level: float = 0.5
     boundary_seed_offset: int = 50_000
     boundary_tolerance: float = 0.02
     learned_ceiling: float = 3.0
@@ -160,14 +165,45 @@ def bisect_boundary(ok: Callable[[float], bool], lo: float, hi: float, tol: floa
     return {"qbar_ratio": 0.5 * (a + b), "found": True}
 
 
-def empirical_boundary(policy: Any, env_kwargs: dict, episodes: int = PROTOCOL.boundary_episodes,
-                       duration: float = PROTOCOL.boundary_duration_s, seed: int = PROTOCOL.boundary_seed_offset,
-                       lo: float = 1.0, hi: float = PROTOCOL.learned_ceiling,
-                       tol: float = PROTOCOL.boundary_tolerance) -> dict:
-    """Largest q̄ ratio with 100 % survival over the evaluation seeds, by bisection."""
+def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (95 % by default)."""
+    if n <= 0:
+        return (0.0, 1.0)
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
 
-    def survives(r: float) -> bool:
+
+def survival_boundary(policy: Any, env_kwargs: dict, episodes: int = PROTOCOL.boundary_episodes,
+                      duration: float = PROTOCOL.boundary_duration_s, seed: int = PROTOCOL.boundary_seed_offset,
+                      lo: float = 0.5, hi: float = PROTOCOL.learned_ceiling, tol: float = PROTOCOL.boundary_tolerance,
+                      level: float = PROTOCOL.boundary_level) -> dict:
+    """The survival boundary, one method for every law: the largest q̄ ratio in [lo, hi] at
+    which the Wilson 95 % lower bound of the survival rate over ``episodes`` episodes of
+    ``duration`` s (common gust records, seeds from ``seed``) is at least ``level``, by
+    bisection to ``tol``.  Returns the ratio, the bracket [last passing, first failing] and
+    the survival and its interval at both ends."""
+    probes: dict[float, tuple[int, int]] = {}
+
+    def ok(r: float) -> bool:
         res = run_episodes(policy, {**env_kwargs, "qbar_ratio": r}, episodes, duration, seed)
-        return res["survival_rate"] == 1.0
+        k = int(round(res["survival_rate"] * episodes))
+        probes[r] = (k, episodes)
+        return wilson_interval(k, episodes)[0] >= level
 
-    return {**bisect_boundary(survives, lo, hi, tol, "100 % survival"), "episodes": episodes, "duration_s": duration}
+    out = bisect_boundary(ok, lo, hi, tol, f"survival (lower 95 % bound ≥ {level:g})")
+    passing = [r for r in probes if wilson_interval(*probes[r])[0] >= level]
+    failing = [r for r in probes if wilson_interval(*probes[r])[0] < level]
+    a = max(passing) if passing else None
+    b = min(failing) if failing else None
+
+    def at(r):
+        if r is None:
+            return None
+        k, n = probes[r]
+        return {"qbar_ratio": r, "survival_rate": k / n, "survival_ci95": list(wilson_interval(k, n))}
+
+    return {**out, "bracket": [a, b], "passing": at(a), "failing": at(b), "episodes": episodes,
+            "duration_s": duration, "level": level}

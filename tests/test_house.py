@@ -220,3 +220,30 @@ def test_loop_matrix_with_controller_states_matches_simulation(actuator, lag):
     np.testing.assert_allclose(core.z[0, :N], s[:N], rtol=1e-4, atol=1e-6 * np.abs(s[:N]).max())
     assert core.delta[0] == pytest.approx(s[N], rel=1e-4, abs=1e-9)
     assert certify(ctrl, core).eigenvalues.size == N + 3
+
+
+def test_wilson_interval_matches_scipy():
+    # Reference: scipy.stats.binomtest(...).proportion_ci(method="wilson")
+    from scipy.stats import binomtest
+
+    from flutter_env.evaluation import wilson_interval
+
+    for k, n in ((0, 16), (12, 16), (16, 16), (5, 8)):
+        ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        lo, hi = wilson_interval(k, n)
+        assert lo == pytest.approx(ref.low, abs=1e-9) and hi == pytest.approx(ref.high, abs=1e-9)
+
+
+def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
+    # Reference: the open loop's own flutter point (ratio 1 by definition): with no control the
+    # wing survives below it and diverges above, so the survival boundary lies near 1
+    from agents.controllers.registry import make_controller
+    from flutter_env.evaluation import survival_boundary
+    from flutter_env.wings import NEWSOM
+
+    law = make_controller("open-loop", NEWSOM, 0.9)
+    res = survival_boundary(law, {"observation": "partial", "mach": 0.9}, episodes=8, duration=3.0, seed=0,
+                            lo=0.6, hi=1.6, tol=0.02, level=0.5)
+    assert res["found"] and 0.9 <= res["qbar_ratio"] <= 1.2
+    a, b = res["bracket"]
+    assert a < b and res["passing"]["survival_ci95"][0] >= 0.5 > res["failing"]["survival_ci95"][0]

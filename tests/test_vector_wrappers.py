@@ -137,3 +137,23 @@ def test_bad_obs_scale():
 
     with pytest.raises(FlutterInputError, match="obs_scale"):
         FlutterSuppressionEnv(obs_scale="normalised")
+
+
+def test_vector_env_checks():
+    # Reference: the checks gymnasium.utils.env_checker makes of a single environment, made of
+    # the vector one: spaces, dtypes, seeding determinism, infos, close
+    venv = gym.make_vec("FlutterSuppression-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    assert venv.num_envs == 3
+    obs, info = venv.reset(seed=7)
+    assert obs.dtype == venv.single_observation_space.dtype and obs in venv.observation_space
+    assert isinstance(info, dict)
+    a = venv.action_space.sample()
+    o1, r, te, tr, inf = venv.step(a)
+    assert o1 in venv.observation_space and r.dtype == np.float64 and te.dtype == bool and tr.dtype == bool
+    assert r.shape == te.shape == tr.shape == (3,)
+    again = gym.make_vec("FlutterSuppression-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    o2, _ = again.reset(seed=7)
+    np.testing.assert_array_equal(o2, obs)
+    np.testing.assert_array_equal(again.step(a)[0], o1)
+    venv.close()
+    again.close()
