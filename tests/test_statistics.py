@@ -8,8 +8,7 @@ probability of improvement's values for dominating and identical laws.
 import numpy as np
 import pytest
 
-from benchmarks.statistics import (iqm, iqm_ci, normalised_scores, performance_profile,
-                                   probability_of_improvement)
+from benchmarks.statistics import iqm, iqm_ci, normalised_scores, performance_profile, probability_of_improvement
 from flutter_env._validate import FlutterInputError
 
 
