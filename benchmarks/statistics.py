@@ -101,7 +101,8 @@ def normalised_scores(values: np.ndarray, reference: np.ndarray, survival: np.nd
     v = np.asarray(values, dtype=float)
     ref = np.asarray(reference, dtype=float)
     if ref.ndim != 1 or v.ndim != 2 or v.shape[1] != ref.size:
-        raise FlutterInputError(f"values (seeds, conditions) and reference (conditions,) disagree: {v.shape}, {ref.shape}")
+        raise FlutterInputError(f"values (seeds, conditions) and reference (conditions,) disagree: "
+                                f"{v.shape}, {ref.shape}")
     if np.any(~np.isfinite(ref)) or np.any(ref <= 0):
         raise FlutterInputError("reference values must be finite and > 0 at every condition")
     s = 1.0 - v / ref[None, :]
