@@ -5,6 +5,7 @@
     flutter-bench describe --wing newsom --out DIR
     flutter-bench evaluate --controller lqr-partial --json
     flutter-bench run --quick
+    flutter-bench sweep --algos ppo --obs partial --seeds 5
 """
 
 from __future__ import annotations
@@ -204,6 +205,23 @@ def cmd_run(args) -> int:
 
 # -- argument types: each names the option, the value and the valid range -------------------------
 
+def cmd_sweep(args) -> int:
+    from pathlib import Path
+
+    from benchmarks.sweep import SPLIT_PATH, run_sweep
+
+    algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
+    obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
+    agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=args.timesteps, n_envs=args.n_envs,
+                    split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
+                    progress=not args.no_progress)
+    if args.json:
+        _print(agg, True)
+    else:
+        print((Path(args.out) / "report.md").read_text())
+    return 0
+
+
 def _typed(kind: str, check):
     def parse(text: str):
         try:
@@ -368,6 +386,24 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_run)
+
+    sp = sub.add_parser("sweep", help="train every (algorithm, observation, seed) on the train split, judge on the "
+                                      "held-out test split with the classical laws, aggregate (IQM, bootstrap CIs)")
+    sp.add_argument("--algos", default="ppo", help="comma-separated algorithms (ppo)")
+    sp.add_argument("--obs", default="partial", help="comma-separated observation modes: full, partial, sensors")
+    sp.add_argument("--seeds", type=_int_at_least("seeds", 1), default=5, help="seeds per family (integer >= 1)")
+    sp.add_argument("--timesteps", type=_int_at_least("timesteps", 1), default=None,
+                    help="environment steps a run (integer >= 1; default: the algorithm's YAML)")
+    sp.add_argument("--n-envs", type=_int_at_least("n_envs", 1), default=None, help="copies a run (integer >= 1)")
+    sp.add_argument("--split", default=None, help="test split JSON (default benchmarks/test_split.json)")
+    sp.add_argument("--episodes", type=_int_at_least("episodes", 1), default=None,
+                    help="episodes a condition (integer >= 1; default: the split's)")
+    sp.add_argument("--duration", type=_positive("duration", "s"), default=None,
+                    help="episode length (s, > 0; default: the split's)")
+    sp.add_argument("--out", default="out/sweep", help="folder of runs, evaluations and the aggregate report")
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bars")
+    sp.set_defaults(func=cmd_sweep)
     return p
 
 

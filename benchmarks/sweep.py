@@ -1,0 +1,274 @@
+"""Seed sweeps: train every (algorithm, observation, seed), judge every policy and the
+classical laws on the held-out test split, aggregate with honest statistics
+(``flutter-bench sweep``).
+
+Training runs on the train split: Mach and q̄ ratio drawn per episode from ranges (default
+Mach 0.7–0.9, q̄ 1.0–2.0 × q̄_F), 1 m/s of gust, the actuator as evaluated.  The test split
+is a versioned data file (``benchmarks/test_split.json``, checked by :func:`load_split`):
+conditions inside and outside those ranges, each run on the same gust records for every
+law.  The classical laws are designed at each condition's Mach number (1.5 × q̄_F; a
+gain-scheduled law, the stronger baseline) and keep their gains over its q̄.
+
+Layout of ``--out``: ``runs/<algo>-<obs>-seed<s>/`` (the training run folders; a finished run
+is not rerun, an interrupted one resumes from its checkpoint), ``evaluations/<law>.json``
+(one per policy or classical law, written atomically, reused when present), and
+``aggregate.json`` + ``report.md`` + ``profile.png``.
+
+Aggregation (:mod:`benchmarks.statistics`): per condition, the normalised rms δ score
+1 - rms δ / rms δ of the best surviving classical law (-1 where a run survives no episode),
+and survival; the interquartile mean over seeds × conditions with a 95 % stratified
+bootstrap interval; the probability that a seed of the family beats each classical law at
+a condition; a performance profile.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from flutter_env._validate import FlutterInputError
+from flutter_env.files import write_text
+
+SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
+CLASSICAL = {"partial": ("lqr-partial",), "full": ("lqr-partial", "lqr-full"), "sensors": ("lqg-sensors",)}
+TRAIN_SPLIT = {"mach": {"uniform": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
+
+
+def load_split(path: str | Path = SPLIT_PATH) -> dict:
+    """The test split, checked against its schema (version 1): a clear error names what is wrong."""
+    p = Path(path)
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise FlutterInputError(f"test split {p}: cannot read it as JSON ({exc})") from None
+    if not isinstance(d, dict) or d.get("version") != 1:
+        got = d.get("version") if isinstance(d, dict) else d
+        raise FlutterInputError(f"test split {p}: 'version' must be 1, got {got!r}")
+    for key, kind in (("episodes", int), ("duration_s", (int, float)), ("seed", int), ("conditions", list)):
+        if not isinstance(d.get(key), kind) or isinstance(d.get(key), bool):
+            raise FlutterInputError(f"test split {p}: {key!r} must be {getattr(kind, '__name__', 'a number')}, "
+                                    f"got {d.get(key)!r}")
+    if d["episodes"] < 1 or d["duration_s"] <= 0 or not d["conditions"]:
+        raise FlutterInputError(f"test split {p}: episodes >= 1, duration_s > 0 and at least one condition needed")
+    names = set()
+    for i, c in enumerate(d["conditions"]):
+        where = f"test split {p}, condition {i}"
+        if not isinstance(c, dict) or set(c) - {"name", "mach", "qbar_ratio", "gust_intensity", "env"}:
+            raise FlutterInputError(f"{where}: keys must be name, mach, qbar_ratio, gust_intensity, env; got {c!r}")
+        if not 0 < float(c.get("mach", -1)) < 1:
+            raise FlutterInputError(f"{where}: mach must lie in (0, 1), got {c.get('mach')!r}")
+        if not 0 < float(c.get("qbar_ratio", -1)) <= 50:
+            raise FlutterInputError(f"{where}: qbar_ratio must lie in (0, 50], got {c.get('qbar_ratio')!r}")
+        if not float(c.get("gust_intensity", -1)) >= 0:
+            raise FlutterInputError(f"{where}: gust_intensity must be >= 0 m/s, got {c.get('gust_intensity')!r}")
+        if c.get("name") in names or not c.get("name"):
+            raise FlutterInputError(f"{where}: each condition needs a unique name, got {c.get('name')!r}")
+        names.add(c["name"])
+        if not isinstance(c.get("env", {}), dict):
+            raise FlutterInputError(f"{where}: env must be a mapping of environment arguments")
+    return d
+
+
+def condition_kwargs(c: dict, observation: str) -> dict:
+    """Environment arguments of one test condition for a law reading ``observation``."""
+    env = {k: (tuple(v) if isinstance(v, list) else v) for k, v in (c.get("env") or {}).items()}
+    return {"mach": float(c["mach"]), "qbar_ratio": float(c["qbar_ratio"]),
+            "gust_intensity": float(c["gust_intensity"]), "observation": observation, **env}
+
+
+def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom",
+                      episodes: int | None = None, duration: float | None = None, progress: bool = False) -> dict:
+    """Survival and rms δ, δ̇ per m/s of one law at every condition of the split.  A classical
+    law is given as its name (designed at each condition's Mach number)."""
+    from tqdm.auto import tqdm
+
+    from agents.controllers.registry import make_controller
+    from flutter_env.config import EnvConfig
+    from flutter_env.evaluation import run_episodes
+    from flutter_env.wings import get_wing
+
+    E = int(episodes or split["episodes"])
+    D = float(duration or split["duration_s"])
+    rows = []
+    for c in tqdm(split["conditions"], desc="test split", disable=not progress, leave=False):
+        kw = {"wing": wing, **condition_kwargs(c, observation)}
+        EnvConfig.from_kwargs(**kw)  # a bad condition fails here, named
+        law = make_controller(policy, get_wing(wing), float(c["mach"])) if isinstance(policy, str) else policy
+        r = run_episodes(law, kw, E, D, int(split["seed"]))
+        rows.append({"condition": c["name"], "survival_rate": r["survival_rate"],
+                     "rms_delta_deg_per_mps": r["td_rms_delta_deg_per_mps"],
+                     "rms_rate_deg_s_per_mps": r["td_rms_delta_rate_deg_s_per_mps"],
+                     "limit_fraction": r["limit_fraction"]})
+    return {"observation": observation, "episodes": E, "duration_s": D, "rows": rows}
+
+
+def _rows_to(ev: dict, key: str, names: list[str]) -> np.ndarray:
+    by = {r["condition"]: r for r in ev["rows"]}
+    return np.array([np.nan if by[n][key] is None else float(by[n][key]) for n in names])
+
+
+def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequence[str], split: dict,
+              n_resamples: int = 2000) -> dict:
+    """The statistics of the module docstring.  ``evaluations`` maps a law (run or classical
+    name) to its :func:`evaluate_on_split` result; ``families`` maps a family (algo-obs) to
+    its runs' names."""
+    from benchmarks.statistics import iqm_ci, normalised_scores, performance_profile, probability_of_improvement
+
+    names = [c["name"] for c in split["conditions"]]
+    cl = {c: _rows_to(evaluations[c], "rms_delta_deg_per_mps", names) for c in classical}
+    cl_surv = {c: _rows_to(evaluations[c], "survival_rate", names) for c in classical}
+    ref = np.array([np.nanmin([cl[c][j] if cl_surv[c][j] > 0 else np.nan for c in classical] + [np.inf])
+                    for j in range(len(names))])
+    usable = np.isfinite(ref) & (ref > 0)
+    out: dict = {"conditions": names, "reference_rms_delta_deg_per_mps": [None if not u else float(r)
+                                                                           for u, r in zip(usable, ref)],
+                 "conditions_with_a_classical_reference": int(usable.sum()), "families": {}}
+    if not usable.any():
+        out["note"] = "no classical law survived any condition: no normalised score"
+        return out
+    cols = np.flatnonzero(usable)
+
+    def scores_of(runs: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        v = np.array([_rows_to(evaluations[r], "rms_delta_deg_per_mps", names) for r in runs])[:, cols]
+        s = np.array([_rows_to(evaluations[r], "survival_rate", names) for r in runs])[:, cols]
+        return normalised_scores(v, ref[cols], s), s
+
+    cl_scores = {c: scores_of([c]) for c in classical}
+    thresholds = np.linspace(-1.0, 1.0, 41)
+    for fam, runs in families.items():
+        sc, surv = scores_of(runs)
+        entry = {"runs": runs, "rms_delta_score": iqm_ci(sc, n_resamples=n_resamples),
+                 "survival": iqm_ci(surv, n_resamples=n_resamples),
+                 "profile": {"thresholds": thresholds.tolist(),
+                             "fraction": performance_profile(sc, thresholds).tolist()},
+                 "probability_of_improvement": {}}
+        for c in classical:
+            entry["probability_of_improvement"][c] = {
+                "rms_delta_score": probability_of_improvement(sc, cl_scores[c][0], n_resamples=n_resamples),
+                "survival": probability_of_improvement(surv, cl_scores[c][1], n_resamples=n_resamples)}
+        out["families"][fam] = entry
+    out["classical"] = {c: {"rms_delta_score": float(np.mean(cl_scores[c][0])),
+                            "survival": float(np.mean(cl_scores[c][1]))}
+                        for c in classical}
+    return out
+
+
+def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
+              timesteps: int | None = None, n_envs: int | None = None, split_path: str | Path = SPLIT_PATH,
+              episodes: int | None = None, duration: float | None = None, eval_every: int = 200_000,
+              progress: bool = True, n_resamples: int = 2000, train_env: dict | None = None) -> dict:
+    """The whole sweep (module docstring); returns the aggregate."""
+    from agents.controllers.learned import load_learned
+    from agents.learners.algorithms import get_algorithm
+    from agents.learners.checkpoint import has_checkpoint
+    from agents.learners.train import train
+    from flutter_env.config import OBSERVATIONS
+
+    for a in algos:
+        get_algorithm(a)
+    for o in observations:
+        if o not in OBSERVATIONS:
+            raise FlutterInputError(f"unknown observation {o!r}; valid: {', '.join(OBSERVATIONS)}")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise FlutterInputError(f"seeds must be an integer >= 1, got {seeds!r}")
+    split = load_split(split_path)
+    out = Path(out)
+    env = dict(TRAIN_SPLIT if train_env is None else train_env)
+    families: dict[str, list[str]] = {}
+    for a in algos:
+        for o in observations:
+            fam = f"{a}-{o}"
+            families[fam] = []
+            for s in range(seeds):
+                name = f"{fam}-seed{s}"
+                run = out / "runs" / name
+                families[fam].append(name)
+                summary = run / "summary.json"
+                if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
+                    continue
+                if has_checkpoint(run):
+                    train(resume=run, progress=progress)
+                else:
+                    train(algo=a, obs=o, timesteps=timesteps, seed=s, n_envs=n_envs, out=run, env_kwargs=env,
+                          eval_every=eval_every, progress=progress, force=run.exists())
+    evaluations: dict = {}
+    classical = sorted({c for o in observations for c in CLASSICAL[o]})
+    laws = [(name, "run", fam.split("-", 1)[1]) for fam, names in families.items() for name in names]
+    laws += [(c, "classical", "sensors" if c.endswith("sensors") else ("full" if c == "lqr-full" else "partial"))
+             for c in classical]
+    for name, kind, obs in laws:
+        path = out / "evaluations" / f"{name}.json"
+        if path.is_file():
+            evaluations[name] = json.loads(path.read_text())
+            continue
+        policy = load_learned(out / "runs" / name / "best", name) if kind == "run" else name
+        ev = evaluate_on_split(policy, obs, split, episodes=episodes, duration=duration, progress=progress)
+        write_text(path, json.dumps(ev, indent=2))
+        evaluations[name] = ev
+    agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
+    agg["split"] = {"path": str(split_path), "version": split["version"]}
+    write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
+    write_text(out / "report.md", sweep_report(agg, evaluations))
+    _profile_figure(agg, out / "profile.png")
+    return agg
+
+
+def sweep_report(agg: dict, evaluations: dict) -> str:
+    """Markdown: each family's IQM and interval, its probability of improvement over each
+    classical law, and where it loses."""
+    lines = ["# Seed sweep on the test split", "",
+             f"{len(agg['conditions'])} conditions, {agg['conditions_with_a_classical_reference']} with a surviving "
+             "classical reference. Scores: 1 - rms δ / the best classical law's (0: as good; -1: no surviving "
+             "episode); IQM over seeds × conditions with 95 % stratified bootstrap intervals.", "",
+             "| family | seeds | rms δ score IQM [95 % CI] | survival IQM [95 % CI] | P(better rms δ score) vs | "
+             "P(better survival) vs |", "|---|---|---|---|---|---|"]
+
+    def ci(d):
+        lo, hi = d["ci95"]
+        return f"{d['iqm']:.3f} [{'–' if lo is None else f'{lo:.3f}'}, {'–' if hi is None else f'{hi:.3f}'}]"
+
+    for fam, e in agg.get("families", {}).items():
+        poi = e["probability_of_improvement"]
+        p = "; ".join(f"{c} {v['rms_delta_score']['probability']:.2f}" for c, v in poi.items())
+        q = "; ".join(f"{c} {v['survival']['probability']:.2f}" for c, v in e["probability_of_improvement"].items())
+        lines.append(f"| {fam} | {len(e['runs'])} | {ci(e['rms_delta_score'])} | {ci(e['survival'])} | {p} | {q} |")
+    lines += ["", "Per condition (survival, rms δ deg/(m/s)):", "",
+              "| law | " + " | ".join(agg["conditions"]) + " |", "|---|" + "---|" * len(agg["conditions"])]
+    for name, ev in evaluations.items():
+        cells = []
+        for r in ev["rows"]:
+            d = r["rms_delta_deg_per_mps"]
+            cells.append(f"{r['survival_rate']:.0%}, {'–' if d is None else f'{d:.3g}'}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    for fam, e in agg.get("families", {}).items():
+        loses = [c for c, v in e["probability_of_improvement"].items() if v["survival"]["probability"] < 0.5]
+        if loses:
+            lines.append(f"\n{fam} survives less often than {', '.join(loses)} "
+                         f"(probability of improvement below 0.5).")
+    return "\n".join(lines) + "\n"
+
+
+def _profile_figure(agg: dict, path: Path) -> None:
+    from flutter_env.plots import pyplot, save_figure
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for i, (fam, e) in enumerate(agg.get("families", {}).items()):
+        ax.step(e["profile"]["thresholds"], e["profile"]["fraction"], where="post", color=f"C{i}", label=fam)
+    for c, v in (agg.get("classical") or {}).items():
+        ax.axvline(v["rms_delta_score"], color="0.5", lw=0.8, ls="--")
+        ax.text(v["rms_delta_score"], 1.02, c, rotation=90, fontsize=7, va="bottom", ha="center")
+    ax.set_xlabel("rms δ score τ (1 - rms δ / best classical law's)")
+    ax.set_ylabel("fraction of seeds × conditions with score > τ")
+    ax.set_ylim(0, 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Performance profile on the test split", fontsize=10)
+    save_figure(fig, path)
+
+
+__all__ = ["SPLIT_PATH", "aggregate", "condition_kwargs", "evaluate_on_split", "load_split", "run_sweep",
+           "sweep_report"]

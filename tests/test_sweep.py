@@ -1,0 +1,63 @@
+"""The seed sweep: train, judge on the test split, aggregate; resumable; bad input refused.
+
+References: the shipped test split's schema (load_split), and the sweep's own contract (a
+finished run and a written evaluation are not redone; the aggregate is a function of the
+evaluations alone).
+"""
+
+import json
+
+import pytest
+
+from benchmarks.sweep import SPLIT_PATH, load_split, run_sweep
+from flutter_env._validate import FlutterInputError
+
+SMALL = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
+         "conditions": [{"name": "a", "mach": 0.9, "qbar_ratio": 1.2, "gust_intensity": 1.0, "env": {}},
+                        {"name": "b", "mach": 0.9, "qbar_ratio": 0.8, "gust_intensity": 1.0,
+                         "env": {"actuator_lag": 0.01}}]}
+
+
+def test_shipped_split_is_valid_and_held_out():
+    split = load_split(SPLIT_PATH)
+    names = [c["name"] for c in split["conditions"]]
+    assert len(names) == len(set(names)) >= 8
+    machs = {c["mach"] for c in split["conditions"]}
+    assert 0.95 in machs and 0.8 in machs  # outside and inside the training range
+    assert any(c["qbar_ratio"] > 2.0 for c in split["conditions"])
+
+
+def test_tiny_sweep_and_resume(tmp_path):
+    sp = tmp_path / "split.json"
+    sp.write_text(json.dumps(SMALL))
+    out = tmp_path / "sweep"
+    agg = run_sweep(["ppo"], ["partial"], 2, out, timesteps=512, n_envs=2, split_path=sp, progress=False,
+                    n_resamples=200)
+    fam = agg["families"]["ppo-partial"]
+    assert len(fam["runs"]) == 2 and "lqr-partial" in fam["probability_of_improvement"]
+    assert (out / "report.md").is_file() and (out / "profile.png").stat().st_size > 0
+    stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*.json") if "runs" in p.parts or "evaluations" in p.parts}
+    again = run_sweep(["ppo"], ["partial"], 2, out, timesteps=512, n_envs=2, split_path=sp, progress=False,
+                      n_resamples=200)
+    assert again["families"] == agg["families"]
+    assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # nothing retrained or re-evaluated
+
+
+@pytest.mark.parametrize("kw,match", [({"seeds": 0}, "seeds"), ({"algos": ["dqn"]}, "algorithm"),
+                                      ({"observations": ["pixels"]}, "observation")])
+def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
+    args = {"algos": ["ppo"], "observations": ["partial"], "seeds": 1, "out": tmp_path / "s"}
+    args.update(kw)
+    with pytest.raises(FlutterInputError, match=match):
+        run_sweep(**args)
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("edit,match", [({"version": 2}, "version"), ({"episodes": 0}, "episodes"),
+                                        ({"conditions": [{"name": "x", "mach": 1.2, "qbar_ratio": 1.5,
+                                                          "gust_intensity": 1.0}]}, "mach")])
+def test_bad_split_file(tmp_path, edit, match):
+    p = tmp_path / "split.json"
+    p.write_text(json.dumps({**SMALL, **edit}))
+    with pytest.raises(FlutterInputError, match=match):
+        load_split(p)
