@@ -1,5 +1,7 @@
-"""PPO training throughput on 2 cores: the batched twin against a DummyVecEnv of single
-environments, same hyperparameters (agents/hyperparams/ppo.yml), same number of copies.
+"""Training throughput on 2 cores: PPO on the batched twin against a DummyVecEnv of single
+environments, same hyperparameters (agents/hyperparams/ppo.yml), same number of copies; and
+SAC and TD3 on the batched twin (their YAMLs; steps after ``learning_starts``, the gradient
+updates included).
 
     python -m benchmarks.speed_train [--json] [--steps N]
 
@@ -34,6 +36,29 @@ def _rate(make_env, steps: int, hp: dict) -> float:
     return steps / (time.perf_counter() - t)
 
 
+def _offpolicy_rate(algo: str, steps: int) -> float:
+    import torch
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.learners.algorithms import get_algorithm
+    from agents.learners.run_config import algorithm_kwargs, load_hyperparams, resolve_hyperparams
+    from flutter_env.envs.sb3 import flutter_vec_env
+
+    torch.set_num_threads(1)
+    a = get_algorithm(algo)
+    hp = resolve_hyperparams(load_hyperparams(a.hyperparams, algo=algo))
+    kw = algorithm_kwargs(hp)
+    kw["learning_starts"] = 1000
+    vn = VecNormalize(VecMonitor(flutter_vec_env(int(hp["n_envs"]), seed=0)), gamma=kw.get("gamma", 0.99),
+                      **hp["normalize"])
+    model = a.load_class()(hp.get("policy", "MlpPolicy"), vn, seed=0, device="cpu",
+                           policy_kwargs=hp["policy_kwargs"], **kw)
+    model.learn(2000)  # past learning_starts
+    t = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    return steps / (time.perf_counter() - t)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
@@ -53,6 +78,8 @@ def main() -> None:
            "dummy_vec_env_steps_per_s": _rate(
                lambda: DummyVecEnv([lambda: gym.make("FlutterSuppression-v0") for _ in range(n)]), args.steps, hp)}
     res["speedup"] = res["batched_twin_steps_per_s"] / res["dummy_vec_env_steps_per_s"]
+    for algo in ("sac", "td3"):
+        res[f"{algo}_batched_twin_steps_per_s"] = _offpolicy_rate(algo, max(2000, args.steps // 16))
     print_results(res, args.json, "")
 
 if __name__ == "__main__":

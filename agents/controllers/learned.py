@@ -117,15 +117,77 @@ class LearnedPolicy(Controller):
         sd = torch.as_tensor(np.sqrt(self.obs_var + self.epsilon), dtype=torch.float32)
         o = torch.clamp((obs_t - mu) / sd, -self.clip_obs, self.clip_obs)
         pol = self.policy
+        if hasattr(pol, "actor"):  # SAC, TD3: the deterministic (squashed) actor output
+            return pol._predict(o, deterministic=True)
+        if self.recurrent:  # the action at the zero (episode-start) memory; linearize() has the dynamic form
+            import torch as _t
+
+            lstm = pol.lstm_actor
+            z = _t.zeros(lstm.num_layers, obs_t.shape[0], lstm.hidden_size)
+            feats = pol.extract_features(o, pol.pi_features_extractor)
+            out, _ = lstm(feats.unsqueeze(0), (z, z))
+            return pol.action_net(pol.mlp_extractor.forward_actor(out.squeeze(0)))
         features = pol.extract_features(o, pol.pi_features_extractor)
         latent_pi = pol.mlp_extractor.forward_actor(features)
         return pol.action_net(latent_pi)
 
+    @property
+    def recurrent(self) -> bool:
+        """An LSTM policy (RecurrentPPO): its memory is a controller state."""
+        return hasattr(self.policy, "lstm_actor")
+
     def linearize(self, obs_dim: int) -> LinearizedController:
-        """D_c = ∂a/∂o at o = 0 by autograd through the frozen normalisation."""
+        """D_c = ∂a/∂o at o = 0 by autograd through the frozen normalisation; for an LSTM
+        policy the full (A_c, B_c, C_c, D_c) at its trim memory (below)."""
         from agents.certificate import observation_jacobian
 
+        if self.recurrent:
+            return self._linearize_recurrent(obs_dim)
         return LinearizedController.static(observation_jacobian(self, np.zeros(obs_dim)))
+
+    def _normalize_t(self, obs_t):
+        import torch
+
+        mu = torch.as_tensor(self.obs_mean, dtype=torch.float32)
+        sd = torch.as_tensor(np.sqrt(self.obs_var + self.epsilon), dtype=torch.float32)
+        return torch.clamp((obs_t - mu) / sd, -self.clip_obs, self.clip_obs)
+
+    def _lstm_step(self, obs_t, h, c):
+        """(mean action, h', c') of the actor LSTM for raw observations ``obs_t`` (1 × n):
+        x_{k} = LSTM(o_k, x_{k-1}), a_k = head(x_k), as RecurrentPPO acts."""
+        pol = self.policy
+        feats = pol.extract_features(self._normalize_t(obs_t), pol.pi_features_extractor)
+        out, (h2, c2) = pol.lstm_actor(feats.unsqueeze(0), (h, c))
+        return pol.action_net(pol.mlp_extractor.forward_actor(out.squeeze(0))), h2, c2
+
+    def _linearize_recurrent(self, obs_dim: int, iterations: int = 5000, tol: float = 1e-9) -> LinearizedController:
+        """The LSTM's memory x = (h, c) as the controller state: its trim x* is the fixed point
+        of x = LSTM(0, x) (iterated from zero), then by autograd at (x*, o = 0)
+        A_c = ∂x'/∂x, B_c = ∂x'/∂o, C_c = ∂a/∂x, D_c = ∂a/∂o."""
+        import torch
+        from torch.autograd.functional import jacobian
+
+        lstm = self.policy.lstm_actor
+        shape = (lstm.num_layers, 1, lstm.hidden_size)
+        n = int(np.prod(shape))
+        o0 = torch.zeros(1, obs_dim)
+        h, c = torch.zeros(shape), torch.zeros(shape)
+        with torch.no_grad():
+            for _ in range(iterations):
+                _, h2, c2 = self._lstm_step(o0, h, c)
+                done = float(torch.max(torch.abs(h2 - h)).item()) < tol and float(torch.max(torch.abs(c2 - c))) < tol
+                h, c = h2, c2
+                if done:
+                    break
+
+        def f(x, o):
+            a, h2, c2 = self._lstm_step(o.reshape(1, -1), x[:n].reshape(shape), x[n:].reshape(shape))
+            return torch.cat([h2.reshape(-1), c2.reshape(-1), a.reshape(-1)])
+
+        Jx, Jo = jacobian(f, (torch.cat([h.reshape(-1), c.reshape(-1)]), o0.reshape(-1)))
+        Jx, Jo = Jx.detach().numpy().astype(np.float64), Jo.detach().numpy().astype(np.float64)
+        m = 2 * n
+        return LinearizedController(A=Jx[:m], B=Jo[:m], C=Jx[m:], D=Jo[m:])
 
 
 def normalization_dict(vn) -> dict:

@@ -30,6 +30,10 @@ class Algorithm:
 
 ALGORITHMS: dict[str, Algorithm] = {
     "ppo": Algorithm("ppo", "stable_baselines3:PPO", HYPERPARAMS_DIR / "ppo.yml", on_policy=True),
+    "sac": Algorithm("sac", "stable_baselines3:SAC", HYPERPARAMS_DIR / "sac.yml", on_policy=False),
+    "td3": Algorithm("td3", "stable_baselines3:TD3", HYPERPARAMS_DIR / "td3.yml", on_policy=False),
+    "recurrent-ppo": Algorithm("recurrent-ppo", "sb3_contrib:RecurrentPPO", HYPERPARAMS_DIR / "recurrent_ppo.yml",
+                               on_policy=True),
 }
 
 

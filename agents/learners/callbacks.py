@@ -61,9 +61,15 @@ class SnapshotCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         n = self.model.num_timesteps
-        self.snap = snapshot(self.model, self.vn, self.mon, self.base)
         stop = self.stop_at is not None and n >= self.stop_at
         due = self.seconds is not None and time.monotonic() - self.last_save >= self.seconds and n > 0
+        # an on-policy rollout is long and its snapshot cheap: take one at every boundary, so an
+        # interruption saves the last; an off-policy "rollout" is a step or a few and its
+        # snapshot holds the replay buffer: take one only when a checkpoint is due
+        from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+        if isinstance(self.model, OnPolicyAlgorithm) or n >= self.next_ckpt or stop or due:
+            self.snap = snapshot(self.model, self.vn, self.mon, self.base)
         if n >= self.next_ckpt or stop or due:
             self.save()
             if n >= self.next_ckpt:

@@ -42,12 +42,25 @@ from flutter_env._validate import FlutterInputError
 FILES = ("policy.safetensors", "optimizer.pt", "state.npz", "state.json", "config.json")
 
 
+RB_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def _torch_variables(model) -> list[str]:
+    """Names of the model's bare tensors saved beside its state dicts (SAC's log_ent_coef)."""
+    return list(model._get_torch_save_params()[1])
+
+
 def snapshot(model, vn, mon, base) -> dict:
-    """The whole training state at this instant (module docstring)."""
+    """The whole training state at this instant (module docstring).  Off-policy learners add
+    their replay buffer, episode counter and bare tensors; every optimiser's state is kept
+    by its attribute name (``policy.optimizer`` for PPO; ``actor.optimizer``,
+    ``critic.optimizer``, ``ent_coef_optimizer`` for SAC)."""
     import torch
 
-    return {"policy": copy.deepcopy(model.policy.state_dict()),
-            "optimizer": copy.deepcopy(model.policy.optimizer.state_dict()),
+    params = copy.deepcopy(model.get_parameters())
+    policy = params.pop("policy")
+    snap = {"policy": policy, "optimizer": params,
+            "tensors": {n: _getattr(model, n).detach().clone() for n in _torch_variables(model)},
             "num_timesteps": model.num_timesteps, "n_updates": model._n_updates,
             "last_obs": np.copy(model._last_obs),
             "last_original_obs": None if model._last_original_obs is None else np.copy(model._last_original_obs),
@@ -60,14 +73,46 @@ def snapshot(model, vn, mon, base) -> dict:
             "monitor": {"episode_returns": mon.episode_returns.copy(), "episode_lengths": mon.episode_lengths.copy(),
                         "episode_count": mon.episode_count},
             "batch": base.get_state()}
+    lstm = getattr(model, "_last_lstm_states", None)
+    if lstm is not None:  # RecurrentPPO: the actor's and critic's (h, c) at the boundary
+        snap["lstm"] = [t.detach().clone() for pair in lstm for t in pair]
+    rb = getattr(model, "replay_buffer", None)
+    if rb is not None:
+        snap["replay_buffer"] = {"pos": int(rb.pos), "full": bool(rb.full),
+                                 **{k: np.copy(getattr(rb, k)) for k in RB_FIELDS}}
+        snap["episode_num"] = int(model._episode_num)
+    return snap
+
+
+def _getattr(obj, dotted: str):
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
 
 
 def apply_snapshot(model, vn, mon, base, snap: dict) -> None:
     """Restore a :func:`snapshot` onto a freshly built model and its environment."""
     import torch
 
-    model.policy.load_state_dict(snap["policy"])
-    model.policy.optimizer.load_state_dict(snap["optimizer"])
+    opt = snap["optimizer"]
+    if "param_groups" in opt:  # a checkpoint of the first format: PPO's one optimiser
+        opt = {"policy.optimizer": opt}
+    model.set_parameters({"policy": snap["policy"], **opt}, exact_match=True, device="cpu")
+    for name, value in (snap.get("tensors") or {}).items():
+        with torch.no_grad():
+            _getattr(model, name).copy_(value)
+    if snap.get("lstm") is not None:
+        from sb3_contrib.common.recurrent.type_aliases import RNNStates
+
+        h = [t.clone() for t in snap["lstm"]]
+        model._last_lstm_states = RNNStates((h[0], h[1]), (h[2], h[3]))
+    rb = snap.get("replay_buffer")
+    if rb is not None:
+        buf = model.replay_buffer
+        for k in RB_FIELDS:
+            getattr(buf, k)[...] = rb[k]
+        buf.pos, buf.full = int(rb["pos"]), bool(rb["full"])
+        model._episode_num = int(snap["episode_num"])
     model.num_timesteps = snap["num_timesteps"]
     model._n_updates = snap["n_updates"]
     base.set_state(snap["batch"])
@@ -124,6 +169,17 @@ def encode(snap: dict) -> tuple[dict, dict]:
     for k in ("v", "delta", "delta_rate", "w_white", "steps", "ptr", "blocks"):
         arrays[f"core.{k}"] = core[k]
     arrays["batch.clipped_actions"], arrays["batch.episode_returns"] = b["clipped_actions"], b["episode_returns"]
+    for k in ("meas_noise", "sblocks"):
+        if k in core:
+            arrays[f"core.{k}"] = core[k]
+    for tname, t in (snap.get("tensors") or {}).items():
+        arrays[f"tensor.{tname}"] = t.detach().cpu().numpy()
+    rb = snap.get("replay_buffer")
+    if rb is not None:
+        for k in RB_FIELDS:
+            arrays[f"rb.{k}"] = rb[k]
+    for i, t in enumerate(snap.get("lstm") or []):
+        arrays[f"lstm.{i}"] = t.detach().cpu().numpy()
     meta = {"num_timesteps": int(snap["num_timesteps"]), "n_updates": int(snap["n_updates"]),
             "ep_info_buffer": [{k: float(x) if isinstance(x, (float, np.floating)) else int(x) for k, x in e.items()}
                                for e in snap["ep_info_buffer"]],
@@ -131,8 +187,11 @@ def encode(snap: dict) -> tuple[dict, dict]:
             "python_rng": [snap["python_rng"][0], list(snap["python_rng"][1]), snap["python_rng"][2]],
             "obs_rms": _rms_out(v["obs_rms"], "obs_rms", arrays), "ret_rms": _rms_out(v["ret_rms"], "ret_rms", arrays),
             "episode_count": int(m["episode_count"]),
-            "core": {"rngs": core["rngs"], "conditions": core["conditions"]},
-            "has_last_original_obs": snap["last_original_obs"] is not None}
+            "core": {"rngs": core["rngs"], "conditions": core["conditions"], "srngs": core.get("srngs")},
+            "has_last_original_obs": snap["last_original_obs"] is not None,
+            "tensors": sorted(snap.get("tensors") or {}),
+            "replay_buffer": None if rb is None else {"pos": rb["pos"], "full": rb["full"]},
+            "episode_num": snap.get("episode_num"), "lstm": len(snap.get("lstm") or [])}
     return meta, arrays
 
 
@@ -143,7 +202,16 @@ def decode(meta: dict, arrays, policy: dict, optimizer: dict) -> dict:
     a = {k: np.array(arrays[k]) for k in arrays.files}
     nr = meta["numpy_rng"]
     py = meta["python_rng"]
-    return {"policy": policy, "optimizer": optimizer, "num_timesteps": meta["num_timesteps"],
+    extra: dict = {"tensors": {n: torch.from_numpy(a[f"tensor.{n}"]) for n in meta.get("tensors", [])}}
+    if meta.get("replay_buffer") is not None:
+        extra["replay_buffer"] = {**meta["replay_buffer"], **{k: a[f"rb.{k}"] for k in RB_FIELDS}}
+        extra["episode_num"] = meta["episode_num"]
+    if meta.get("lstm"):
+        extra["lstm"] = [torch.from_numpy(a[f"lstm.{i}"]) for i in range(int(meta["lstm"]))]
+    core_extra = {k: a[f"core.{k}"] for k in ("meas_noise", "sblocks") if f"core.{k}" in a}
+    if meta["core"].get("srngs") is not None:
+        core_extra["srngs"] = meta["core"]["srngs"]
+    return {**extra, "policy": policy, "optimizer": optimizer, "num_timesteps": meta["num_timesteps"],
             "n_updates": meta["n_updates"], "last_obs": a["last_obs"],
             "last_original_obs": a["last_original_obs"] if meta["has_last_original_obs"] else None,
             "last_episode_starts": a["last_episode_starts"], "ep_info_buffer": meta["ep_info_buffer"],
@@ -158,7 +226,7 @@ def decode(meta: dict, arrays, policy: dict, optimizer: dict) -> dict:
                         "episode_lengths": a["monitor.episode_lengths"], "episode_count": meta["episode_count"]},
             "batch": {"core": {**{k: a[f"core.{k}"] for k in ("v", "delta", "delta_rate", "w_white", "steps", "ptr",
                                                                  "blocks")},
-                               "rngs": meta["core"]["rngs"], "conditions": meta["core"]["conditions"]},
+                               "rngs": meta["core"]["rngs"], "conditions": meta["core"]["conditions"], **core_extra},
                       "clipped_actions": a["batch.clipped_actions"], "episode_returns": a["batch.episode_returns"]}}
 
 

@@ -19,7 +19,7 @@ from flutter_env.config import EnvConfig, json_env_kwargs
 
 # rl-zoo keys that configure the run, not the algorithm's constructor
 ZOO_ONLY = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "frame_stack", "callback", "policy_kwargs",
-            "vec_env_wrapper", "env_kwargs")
+            "vec_env_wrapper", "env_kwargs", "noise_type", "noise_std")
 # arguments that set the flight condition: training's periodic evaluation drops them and
 # evaluates at the environment's design condition
 CONDITION_KWARGS = ("mach", "qbar_ratio", "qbar", "gust_intensity", "initial_tip")
@@ -128,6 +128,13 @@ def algorithm_kwargs(hp: dict) -> dict:
     kw["learning_rate"] = schedule(kw.get("learning_rate", 3e-4))
     if "clip_range" in kw:
         kw["clip_range"] = schedule(kw["clip_range"])
+    if hp.get("noise_type"):  # rl-zoo's exploration noise of the deterministic off-policy learners
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        if hp["noise_type"] != "normal":
+            raise FlutterInputError(f"noise_type must be 'normal', got {hp['noise_type']!r}")
+        std = float(hp.get("noise_std", 0.1))
+        kw["action_noise"] = NormalActionNoise(np.zeros(1), std * np.ones(1))
     return kw
 
 
