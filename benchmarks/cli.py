@@ -190,8 +190,17 @@ def cmd_run(args) -> int:
                               "actuator": args.actuator, "episodes": args.episodes, "duration": args.duration,
                               "seed": args.seed}.items() if v is not None}
     grid = validate_grid(Grid.quick(**over) if args.quick else Grid(**over))
+    executor = None
+    if args.backend == "ray":
+        from benchmarks.executors import RayExecutor
+
+        executor = RayExecutor(address=args.address)
+        executor._init()  # fail now, naming the extra, if Ray is missing
+    elif args.address:
+        raise FlutterInputError("--address needs --backend ray")
     try:
-        res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress)
+        res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress,
+                        executor=executor)
     except SuiteError as exc:
         print(f"flutter-bench: {exc}", file=sys.stderr)
         return 1
@@ -208,13 +217,22 @@ def cmd_run(args) -> int:
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
+    from benchmarks.executors import ProcessExecutor, RayExecutor
     from benchmarks.sweep import SPLIT_PATH, run_sweep
 
     algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
     obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
+    executor = None
+    if args.backend == "ray":
+        executor = RayExecutor(address=args.address)
+        executor._init()
+    elif args.address:
+        raise FlutterInputError("--address needs --backend ray")
+    elif args.jobs and args.jobs > 1:
+        executor = ProcessExecutor(args.jobs)
     agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=args.timesteps, n_envs=args.n_envs,
                     split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, executor=executor)
     if args.json:
         _print(agg, True)
     else:
@@ -374,6 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--controllers", default=None,
                     help="comma-separated (default: open-loop, the LQR laws, lqg-sensors and the shipped PPO policies)")
     sp.add_argument("--add", action="append", metavar="ppo:PATH", help="add a learned controller")
+    sp.add_argument("--backend", default="local", choices=["local", "ray"],
+                    help="local processes (default) | ray (tasks on a Ray cluster: the 'ray' extra)")
+    sp.add_argument("--address", default=None, help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
     sp.add_argument("--machs", default=None, help="Mach numbers in (0, 1), e.g. 0.7,0.9")
     sp.add_argument("--ratios", default=None, help="q̄ ratios (> 0), e.g. 0.8,1,1.25,1.5,1.75,2")
     sp.add_argument("--gusts", default=None, help="rms gust intensities (m/s, > 0), e.g. 1,1.83")
@@ -401,6 +422,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=_positive("duration", "s"), default=None,
                     help="episode length (s, > 0; default: the split's)")
     sp.add_argument("--out", default="out/sweep", help="folder of runs, evaluations and the aggregate report")
+    sp.add_argument("--jobs", type=_int_at_least("jobs", 1), default=None,
+                    help="local processes, one run or evaluation each (integer >= 1; default 1)")
+    sp.add_argument("--backend", default="local", choices=["local", "ray"],
+                    help="local (default) | ray (each training and evaluation a Ray task: the 'ray' extra)")
+    sp.add_argument("--address", default=None, help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bars")
     sp.set_defaults(func=cmd_sweep)

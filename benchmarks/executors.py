@@ -4,10 +4,13 @@ An executor has ``map(fn, items)``, yielding ``(item, result, error)`` as each t
 (in any order): ``error`` is None, or the text of the exception the task raised — one
 failing task never stops the others.  :class:`SerialExecutor` runs in this process,
 :class:`ProcessExecutor` in a local pool of spawned processes (the default with more than
-one job).
+one job), :class:`RayExecutor` as Ray tasks on a cluster (``--backend ray``, the ``ray``
+extra).
 
-Workers run torch on one thread (several single-threaded workers beat one multi-threaded one
-on these small networks, and the counts stay deterministic), ignore Ctrl-C (the parent
+Every task runs torch and the BLAS under numpy on one thread (``threadpoolctl``), whatever
+the backend: several single-threaded workers beat one multi-threaded one on these small
+problems, and a result does not depend on where it was computed (a BLAS on two threads
+rounds some ill-conditioned eigenvalue problems differently in the tenth digit).  Workers ignore Ctrl-C (the parent
 handles it and terminates the pool at once) and, on Linux, are sent SIGTERM when their
 parent dies, so that no worker outlives a killed run.
 """
@@ -18,6 +21,14 @@ import traceback
 from typing import Any, Callable, Iterable, Iterator
 
 
+def _blas_single_thread():
+    """Limit the BLAS and OpenMP pools of this process to one thread (returns the limiter:
+    a context manager that restores them)."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1)
+
+
 def init_worker() -> None:
     """Per-process set-up of a suite worker (module docstring)."""
     import signal
@@ -25,6 +36,7 @@ def init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
+    _blas_single_thread()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:  # Linux: PR_SET_PDEATHSIG = 1
         import ctypes
@@ -56,10 +68,12 @@ class SerialExecutor:
         old = torch.get_num_threads()
         torch.set_num_threads(1)
         guarded = Guarded(fn)
+        limiter = _blas_single_thread()
         try:
             for it in items:
                 yield guarded(it)
         finally:
+            limiter.restore_original_limits()
             torch.set_num_threads(old)
 
 
@@ -82,6 +96,68 @@ class ProcessExecutor:
         finally:
             pool.terminate()
             pool.join()
+
+
+def _require_ray():
+    try:
+        import ray
+    except ImportError:
+        from flutter_env._validate import FlutterInputError
+
+        raise FlutterInputError("--backend ray needs Ray: pip install -e \".[ray]\" (the 'ray' extra)") from None
+    return ray
+
+
+def _ray_task(guarded: Guarded, item: Any) -> tuple[Any, Any, str | None]:
+    import torch
+
+    torch.set_num_threads(1)
+    with _blas_single_thread():
+        return guarded(item)
+
+
+class RayExecutor:
+    """Run tasks as Ray tasks (one CPU each) on the cluster at ``address`` (or ``RAY_ADDRESS``,
+    else a local Ray of ``num_cpus``).  Results come back to the driver, which writes every
+    cell into the same ``--out`` layout as the local backend, so no shared folder is needed and
+    nothing is written partially by a worker.  A worker killed mid-task is retried
+    (``max_retries``) by Ray; a task that raises is reported like a local one."""
+
+    def __init__(self, address: str | None = None, num_cpus: int | None = None, max_retries: int = 3):
+        self.address = address
+        self.num_cpus = num_cpus
+        self.max_retries = int(max_retries)
+
+    def _init(self):
+        import os
+
+        ray = _require_ray()
+        if not ray.is_initialized():
+            address = self.address or os.environ.get("RAY_ADDRESS")
+            kw = {"address": address} if address else {"num_cpus": self.num_cpus}
+            ray.init(include_dashboard=False, log_to_driver=False, ignore_reinit_error=True, **kw)
+        return ray
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any, str | None]]:
+        items = list(items)
+        if not items:
+            return
+        ray = self._init()
+        remote = ray.remote(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False)(_ray_task)
+        guarded = ray.put(Guarded(fn))
+        refs = {remote.remote(guarded, it): it for it in items}
+        pending = list(refs)
+        try:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                for r in done:
+                    try:
+                        yield ray.get(r)
+                    except Exception as exc:  # noqa: BLE001 - a task lost beyond its retries
+                        yield refs[r], None, f"{type(exc).__name__}: {exc}"
+        finally:
+            for r in pending:
+                ray.cancel(r, force=True)
 
 
 def local_executor(jobs: int):

@@ -156,12 +156,43 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequ
     return out
 
 
+def _train_one(job: dict) -> dict:
+    """One training run of the sweep (a task for an executor): resume it where it has a
+    checkpoint, skip it where it has finished."""
+    from agents.learners.checkpoint import has_checkpoint
+    from agents.learners.train import train
+
+    run = Path(job["run"])
+    summary = run / "summary.json"
+    if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
+        return {"run": str(run), "skipped": True}
+    if has_checkpoint(run):
+        return train(resume=run, progress=False)
+    return train(algo=job["algo"], obs=job["obs"], timesteps=job["timesteps"], seed=job["seed"], n_envs=job["n_envs"],
+                 out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=False, force=run.exists())
+
+
+def _evaluate_one(job: dict) -> dict:
+    """One law's evaluation on the split (a task for an executor), written atomically."""
+    from agents.controllers.learned import load_learned
+
+    path = Path(job["path"])
+    if path.is_file():
+        return json.loads(path.read_text())
+    policy = load_learned(Path(job["run"]) / "best", job["name"]) if job["kind"] == "run" else job["name"]
+    ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"])
+    write_text(path, json.dumps(ev, indent=2))
+    return ev
+
+
 def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
               timesteps: int | None = None, n_envs: int | None = None, split_path: str | Path = SPLIT_PATH,
               episodes: int | None = None, duration: float | None = None, eval_every: int = 200_000,
-              progress: bool = True, n_resamples: int = 2000, train_env: dict | None = None) -> dict:
-    """The whole sweep (module docstring); returns the aggregate."""
-    from agents.controllers.learned import load_learned
+              progress: bool = True, n_resamples: int = 2000, train_env: dict | None = None,
+              executor=None) -> dict:
+    """The whole sweep (module docstring); returns the aggregate.  ``executor``: where the
+    trainings and evaluations run (:mod:`benchmarks.executors`: local processes, or Ray tasks
+    with ``--backend ray``); default: one at a time in this process, with progress bars."""
     from agents.learners.algorithms import get_algorithm
     from agents.learners.checkpoint import has_checkpoint
     from agents.learners.train import train
@@ -178,36 +209,48 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
     out = Path(out)
     env = dict(TRAIN_SPLIT if train_env is None else train_env)
     families: dict[str, list[str]] = {}
+    jobs = []
     for a in algos:
         for o in observations:
             fam = f"{a}-{o}"
             families[fam] = []
             for s in range(seeds):
                 name = f"{fam}-seed{s}"
-                run = out / "runs" / name
                 families[fam].append(name)
-                summary = run / "summary.json"
-                if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
-                    continue
-                if has_checkpoint(run):
-                    train(resume=run, progress=progress)
-                else:
-                    train(algo=a, obs=o, timesteps=timesteps, seed=s, n_envs=n_envs, out=run, env_kwargs=env,
-                          eval_every=eval_every, progress=progress, force=run.exists())
+                jobs.append({"run": str(out / "runs" / name), "algo": a, "obs": o, "seed": s, "timesteps": timesteps,
+                             "n_envs": n_envs, "env": env, "eval_every": eval_every})
+    if executor is None:
+        for job in jobs:
+            run = Path(job["run"])
+            summary = run / "summary.json"
+            if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
+                continue
+            if has_checkpoint(run):
+                train(resume=run, progress=progress)
+            else:
+                train(algo=job["algo"], obs=job["obs"], timesteps=timesteps, seed=job["seed"], n_envs=n_envs, out=run,
+                      env_kwargs=env, eval_every=eval_every, progress=progress, force=run.exists())
+    else:
+        errors = [(item["run"], err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
+        if errors:
+            raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
     evaluations: dict = {}
     classical = sorted({c for o in observations for c in CLASSICAL[o]})
     laws = [(name, "run", fam.split("-", 1)[1]) for fam, names in families.items() for name in names]
     laws += [(c, "classical", "sensors" if c.endswith("sensors") else ("full" if c == "lqr-full" else "partial"))
              for c in classical]
-    for name, kind, obs in laws:
-        path = out / "evaluations" / f"{name}.json"
-        if path.is_file():
-            evaluations[name] = json.loads(path.read_text())
-            continue
-        policy = load_learned(out / "runs" / name / "best", name) if kind == "run" else name
-        ev = evaluate_on_split(policy, obs, split, episodes=episodes, duration=duration, progress=progress)
-        write_text(path, json.dumps(ev, indent=2))
-        evaluations[name] = ev
+    ev_jobs = [{"path": str(out / "evaluations" / f"{name}.json"), "run": str(out / "runs" / name), "name": name,
+                "kind": kind, "obs": obs, "split": split, "episodes": episodes, "duration": duration}
+               for name, kind, obs in laws]
+    if executor is None:
+        for job in ev_jobs:
+            evaluations[job["name"]] = _evaluate_one(job)
+    else:
+        for item, ev, err in executor.map(_evaluate_one, ev_jobs):
+            if err is not None:
+                raise FlutterInputError(f"evaluation of {item['name']} failed: {err.splitlines()[0]}")
+            evaluations[item["name"]] = ev
+        evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
     agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
     agg["split"] = {"path": str(split_path), "version": split["version"]}
     write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
