@@ -2,8 +2,10 @@
 classical laws on the held-out test split, aggregate with honest statistics
 (``flutter-bench sweep``).
 
-Training runs on the train split: Mach and q̄ ratio drawn per episode from ranges (default
-Mach 0.7–0.9, q̄ 1.0–2.0 × q̄_F), 1 m/s of gust, the actuator as evaluated.  The test split
+Training runs on the train split: Mach drawn per episode from {0.7, 0.9} (the wing's
+tabulated Mach numbers: a new Mach number costs a doublet-lattice solve of seconds, so a
+continuous Mach range is not drawn per episode; Mach 0.8 in the test split then tests
+interpolation) and the q̄ ratio from 1.0–2.0 × q̄_F, 1 m/s of gust, the actuator as evaluated.  The test split
 is a versioned data file (``benchmarks/test_split.json``, checked by :func:`load_split`):
 conditions inside and outside those ranges, each run on the same gust records for every
 law.  The classical laws are designed at each condition's Mach number (1.5 × q̄_F; a
@@ -34,7 +36,9 @@ from flutter_env.files import write_text
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
 CLASSICAL = {"partial": ("lqr-partial",), "full": ("lqr-partial", "lqr-full"), "sensors": ("lqg-sensors",)}
-TRAIN_SPLIT = {"mach": {"uniform": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
+#: Mach is drawn from the two tabulated Mach numbers (each new Mach number costs a doublet-
+#: lattice solve; 0.8 then tests interpolation), the q̄ ratio from a range
+TRAIN_SPLIT = {"mach": {"choice": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
 
 
 def load_split(path: str | Path = SPLIT_PATH) -> dict:
