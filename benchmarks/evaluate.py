@@ -159,8 +159,7 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
     kw = {"wing": wing.name, "mach": mach, "observation": controller.observation, **env_kwargs}
     emp = survival_boundary(controller, kw, episodes, duration, seed=seed + protocol.boundary_seed_offset,
                             hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance, level=protocol.boundary_level)
-    res = {"cl_flutter_qbar_ratio": emp["qbar_ratio"] if emp["found"] else (
-               emp["qbar_ratio"] if emp["qbar_ratio"] == protocol.learned_ceiling else None),
+    res = {"cl_flutter_qbar_ratio": emp["qbar_ratio"],
            "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": protocol.learned_ceiling,
            "cl_flutter_bracket": emp["bracket"], "empirical": emp,
            "method": (f"survival boundary: lower 95 % bound of survival ≥ {protocol.boundary_level:g} over "

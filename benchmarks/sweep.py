@@ -160,7 +160,7 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequ
     return out
 
 
-def _train_one(job: dict) -> dict:
+def _train_one(job: dict, progress: bool = False) -> dict:
     """One training run of the sweep (a task for an executor): resume it where it has a
     checkpoint, skip it where it has finished."""
     from agents.learners.checkpoint import has_checkpoint
@@ -171,9 +171,9 @@ def _train_one(job: dict) -> dict:
     if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
         return {"run": str(run), "skipped": True}
     if has_checkpoint(run):
-        return train(resume=run, progress=False)
+        return train(resume=run, progress=progress)
     return train(algo=job["algo"], obs=job["obs"], timesteps=job["timesteps"], seed=job["seed"], n_envs=job["n_envs"],
-                 out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=False, force=run.exists())
+                 out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=progress, force=run.exists())
 
 
 def _evaluate_one(job: dict) -> dict:
@@ -198,8 +198,6 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
     trainings and evaluations run (:mod:`benchmarks.executors`: local processes, or Ray tasks
     with ``--backend ray``); default: one at a time in this process, with progress bars."""
     from agents.learners.algorithms import get_algorithm
-    from agents.learners.checkpoint import has_checkpoint
-    from agents.learners.train import train
     from flutter_env.config import OBSERVATIONS
 
     for a in algos:
@@ -225,15 +223,7 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
                              "n_envs": n_envs, "env": env, "eval_every": eval_every})
     if executor is None:
         for job in jobs:
-            run = Path(job["run"])
-            summary = run / "summary.json"
-            if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
-                continue
-            if has_checkpoint(run):
-                train(resume=run, progress=progress)
-            else:
-                train(algo=job["algo"], obs=job["obs"], timesteps=timesteps, seed=job["seed"], n_envs=n_envs, out=run,
-                      env_kwargs=env, eval_every=eval_every, progress=progress, force=run.exists())
+            _train_one(job, progress)
     else:
         errors = [(item["run"], err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
         if errors:

@@ -103,34 +103,29 @@ class DesignPoint:
 
 def design_point(wing, mach: float) -> DesignPoint:
     """Flutter point, open-loop and partial-state eigenvalues and Eq. 17 rms of both Q = 0 laws."""
-    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-    from flutter_env.regulator import lqr_gain, partial_state
-    from flutter_env.spectral import default_band, rms_eq17
+    from flutter_env.regulator import q0_design
+    from flutter_env.spectral import rms_eq17
 
     model = wing.model(mach)
     fp = model.flutter()
-    ss = model.state_space(published.DESIGN_MARGIN * fp.qbar)
-    K = lqr_gain(ss.A, ss.B, None, 1.0)
-    Kp = partial_state(K, ss)
-    band = default_band(model.structure.natural_frequencies)
-    gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE, band)
+    d = q0_design(model, published.DESIGN_MARGIN)
+    ss = d.ss
 
     def rms(gain):
-        r = rms_eq17(ss, gain, ["delta", "delta_dot"], gust, band)
+        r = rms_eq17(ss, gain, ["delta", "delta_dot"], d.gust, d.band)
         return math.degrees(r["delta"]), math.degrees(r["delta_dot"])
 
     return DesignPoint(mach=float(mach), qbar_flutter=fp.qbar, omega_flutter=fp.omega,
-                       open_loop=np.linalg.eigvals(ss.A), partial_loop=np.linalg.eigvals(ss.A + ss.B @ Kp),
-                       rms_full=rms(K), rms_partial=rms(Kp))
+                       open_loop=np.linalg.eigvals(ss.A), partial_loop=np.linalg.eigvals(ss.A + ss.B @ d.partial),
+                       rms_full=rms(d.full), rms_partial=rms(d.partial))
 
 
 def partial_flutter_root(point: DesignPoint) -> complex:
     """The partial-state loop's flutter-mode root: the one nearest the open-loop flutter root
     mirrored into the left half plane (where the full-state Q = 0 law puts it)."""
-    cx, _ = split_roots(point.open_loop, len(published.TABLE1_COMPLEX[0.9]))
-    lam = cx[0]
-    up = point.partial_loop[point.partial_loop.imag > 1e-6]
-    return complex(up[np.argmin(np.abs(up - complex(-abs(lam.real), lam.imag)))])
+    from flutter_env.regulator import flutter_mode
+
+    return flutter_mode(point.open_loop, point.partial_loop)[1]
 
 
 def compare_with_paper(wing, machs: tuple[float, ...] = (0.9, 0.7),

@@ -171,21 +171,17 @@ def _input_sensitivity(models: dict) -> list[str]:
     """Rows: rms δ, δ̇ per m/s of both Q = 0 laws at 1.5 × q̄_F, the paper's input form
     against the tabulated control and gust columns."""
     from flutter_env import published
-    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-    from flutter_env.regulator import lqr_gain, partial_state
-    from flutter_env.spectral import default_band, rms_eq17, rms_tabulated_inputs
+    from flutter_env.regulator import q0_design
+    from flutter_env.spectral import rms_eq17, rms_tabulated_inputs
 
     lines = ["| Mach | law | rms δ, paper's form | tabulated columns | rms δ̇, paper's form | tabulated columns |",
              "|---|---|---|---|---|---|"]
     for mach, m in models.items():
         q = published.DESIGN_MARGIN * m.flutter().qbar
-        ss = m.state_space(q)
-        band = default_band(m.structure.natural_frequencies)
-        g = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE, band)
-        K = lqr_gain(ss.A, ss.B, None, 1.0)
-        for name, gain in (("full state", K), ("partial state", partial_state(K, ss))):
-            a = rms_eq17(ss, gain, ["delta", "delta_dot"], g, band).rms
-            b = rms_tabulated_inputs(m, gain, q, g, band)
+        law = q0_design(m, published.DESIGN_MARGIN)
+        for name, gain in (("full state", law.full), ("partial state", law.partial)):
+            a = rms_eq17(law.ss, gain, ["delta", "delta_dot"], law.gust, law.band).rms
+            b = rms_tabulated_inputs(m, gain, q, law.gust, law.band)
             d, r = math.degrees(b["rms_delta"]), math.degrees(b["rms_delta_dot"])
             lines.append(f"| {mach:g} | {name} | {math.degrees(a[0]):.4g} deg | {d:.4g} deg "
                          f"({100 * (d / math.degrees(a[0]) - 1):+.0f} %) | {math.degrees(a[1]):.4g} deg/s | "

@@ -165,15 +165,14 @@ def bisect_boundary(ok: Callable[[float], bool], lo: float, hi: float, tol: floa
     return {"qbar_ratio": 0.5 * (a + b), "found": True}
 
 
-def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k/n (95 % by default)."""
+def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (``scipy.stats.binomtest``; 95 %)."""
+    from scipy.stats import binomtest
+
     if n <= 0:
         return (0.0, 1.0)
-    p = k / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def survival_boundary(policy: Any, env_kwargs: dict, episodes: int = PROTOCOL.boundary_episodes,

@@ -206,17 +206,38 @@ class ActivityScale:
         return published.ALLOWABLE_RMS_RATE_DEG_S * self.applied[1]
 
 
+@dataclass(frozen=True, eq=False)
+class Q0Design:
+    """The paper's two Q = 0 laws at ``qbar_ratio`` × q̄_F: the state space, the full-state
+    gains, the partial-state gains, the unit von Kármán gust and the rms band (1.5 × the
+    highest mode)."""
+
+    ss: StateSpace
+    full: np.ndarray
+    partial: np.ndarray
+    gust: object
+    band: float
+
+
+def q0_design(model, qbar_ratio: float = 1.5, scale: float | None = None) -> Q0Design:
+    """:class:`Q0Design` of a model (gust scale length ``scale``, default 762 m)."""
+    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
+    from flutter_env.spectral import default_band
+
+    ss = model.state_space(check_positive("qbar_ratio", qbar_ratio) * model.flutter().qbar)
+    K = lqr_gain(ss.A, ss.B, None, 1.0)
+    band = default_band(model.structure.natural_frequencies)
+    gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE if scale is None else scale, band)
+    return Q0Design(ss=ss, full=K, partial=partial_state(K, ss), gust=gust, band=band)
+
+
 def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -> ActivityScale:
     """:class:`ActivityScale` of a model (von Kármán, rms band 1.5 × highest mode)."""
     from flutter_env import published
-    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-    from flutter_env.spectral import default_band, rms_eq17
+    from flutter_env.spectral import rms_eq17
 
-    ss = model.state_space(check_positive("qbar_ratio", qbar_ratio) * model.flutter().qbar)
-    K = partial_state(lqr_gain(ss.A, ss.B, None, 1.0), ss)
-    band = default_band(model.structure.natural_frequencies)
-    gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE if scale is None else scale, band)
-    r = rms_eq17(ss, K, ["delta", "delta_dot"], gust, band)
+    d = q0_design(model, qbar_ratio, scale)
+    r = rms_eq17(d.ss, d.partial, ["delta", "delta_dot"], d.gust, d.band)
     d, v = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
     ref = published.PARTIAL_STATE
     return ActivityScale(delta=d / ref["rms_delta_deg"], rate=v / ref["rms_rate_deg_s"], rms_delta_deg=d,

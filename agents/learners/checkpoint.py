@@ -35,6 +35,7 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
+from stable_baselines3.common.save_util import recursive_getattr
 
 from agents.controllers.learned import normalization_dict, write_policy_folder
 from flutter_env._validate import FlutterInputError
@@ -60,7 +61,7 @@ def snapshot(model, vn, mon, base) -> dict:
     params = copy.deepcopy(model.get_parameters())
     policy = params.pop("policy")
     snap = {"policy": policy, "optimizer": params,
-            "tensors": {n: _getattr(model, n).detach().clone() for n in _torch_variables(model)},
+            "tensors": {n: recursive_getattr(model, n).detach().clone() for n in _torch_variables(model)},
             "num_timesteps": model.num_timesteps, "n_updates": model._n_updates,
             "last_obs": np.copy(model._last_obs),
             "last_original_obs": None if model._last_original_obs is None else np.copy(model._last_original_obs),
@@ -84,12 +85,6 @@ def snapshot(model, vn, mon, base) -> dict:
     return snap
 
 
-def _getattr(obj, dotted: str):
-    for part in dotted.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
 def apply_snapshot(model, vn, mon, base, snap: dict) -> None:
     """Restore a :func:`snapshot` onto a freshly built model and its environment."""
     import torch
@@ -100,7 +95,7 @@ def apply_snapshot(model, vn, mon, base, snap: dict) -> None:
     model.set_parameters({"policy": snap["policy"], **opt}, exact_match=True, device="cpu")
     for name, value in (snap.get("tensors") or {}).items():
         with torch.no_grad():
-            _getattr(model, name).copy_(value)
+            recursive_getattr(model, name).copy_(value)
     if snap.get("lstm") is not None:
         from sb3_contrib.common.recurrent.type_aliases import RNNStates
 

@@ -377,14 +377,10 @@ def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -
     ``qbar_ratio`` × q̄_F, by the Lyapunov solve of the filter-augmented loop over the rms band
     (:func:`flutter_env.spectral.rms_lyapunov`); for q_i, q̇_i, q̈_i, each sensor's
     acceleration, δ and δ̇ as the observation holds them."""
-    from flutter_env.gust import VON_KARMAN_SCALE
-    from flutter_env.regulator import lqr_gain, partial_state
-    from flutter_env.spectral import default_band, rms_lyapunov
+    from flutter_env.regulator import q0_design
+    from flutter_env.spectral import rms_lyapunov
 
-    ss = model.state_space(qbar_ratio * model.flutter().qbar)
-    K = partial_state(lqr_gain(ss.A, ss.B, None, 1.0), ss)
-    band = default_band(model.structure.natural_frequencies)
-    gust = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE, band)
+    d = q0_design(model, qbar_ratio)
     n = obs_map.n_modes
     modal = None
     if obs_map.mode == "sensors":
@@ -393,7 +389,7 @@ def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -
     else:
         qs = [f"q{i + 1}" for i in range(n)]
         names = ([] if obs_map.mode == "partial" else qs) + [f"{q}_dot" for q in qs] + [f"{q}_ddot" for q in qs]
-    r = rms_lyapunov(ss, K, names + ["delta", "delta_dot"], gust, band, modal)
+    r = rms_lyapunov(d.ss, d.partial, names + ["delta", "delta_dot"], d.gust, d.band, modal)
     scale = np.asarray(r.rms, dtype=float)
     if np.any(~np.isfinite(scale)) or np.any(scale <= 0):
         raise FlutterInputError(f"obs_scale='unit': a reference rms is not positive ({scale.tolist()})")
