@@ -117,7 +117,7 @@ def _plots(results: dict, out: Path) -> list[str]:
             ax.plot(t, d, color=f"C{i}", lw=0.7, label="δ")
             if lim_deg:
                 for sgn in (1, -1):
-                    ax.axhline(sgn * lim_deg, color="r", lw=0.6, ls="--")
+                    ax.axhline(sgn * lim_deg, color="r", lw=0.6, ls="--", label="position limit" if sgn > 0 else None)
             ax.set_ylim(-d_max, d_max)
             ax.set_ylabel("δ (deg)", fontsize=7)
             ax2 = ax.twinx()
@@ -126,13 +126,14 @@ def _plots(results: dict, out: Path) -> list[str]:
             ax2.set_ylabel("tip (mm)", fontsize=7, color="0.4")
             ax.set_title(f"{c}{'' if h['survived'] else ' (diverged)'}", fontsize=8, loc="left")
             if i == 0:
-                hs = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-                ax.legend(hs, ["δ", "tip deflection (mm, right axis)"] + (["position limit"] if lim_deg else []),
-                          fontsize=6, loc="upper right", ncol=2)
+                h1, l1 = ax.get_legend_handles_labels()
+                h2, l2 = ax2.get_legend_handles_labels()
+                ax.legend(h1 + h2, l1 + l2, fontsize=6, loc="upper right", ncol=3)
             if len(d) > 512 and np.std(d) > 0:  # the open loop commands nothing
                 fs = 1.0 / H["dt"]
-                f, P = welch(d, fs=fs, nperseg=1024)
-                fr, Pr = welch(np.diff(d) * fs, fs=fs, nperseg=1024)
+                seg = min(1024, len(d) - 1)
+                f, P = welch(d, fs=fs, nperseg=seg)
+                fr, Pr = welch(np.diff(d) * fs, fs=fs, nperseg=seg)
                 om = 2 * math.pi * f
                 p1.semilogy(om, P / (2 * math.pi), color=f"C{i}", label=c)
                 p2.semilogy(2 * math.pi * fr, Pr / (2 * math.pi), color=f"C{i}", label=c)
