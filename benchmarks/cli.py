@@ -214,6 +214,13 @@ def cmd_run(args) -> int:
 
 # -- argument types: each names the option, the value and the valid range -------------------------
 
+def cmd_promote(args) -> int:
+    from benchmarks.sweep import promote
+
+    _print(promote(args.sweep, args.family, args.to), True)
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
@@ -222,17 +229,48 @@ def cmd_sweep(args) -> int:
 
     algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
     obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
-    executor = None
+    pairs = None
+    if args.families:
+        pairs = []
+        for f in args.families.split(","):
+            a, sep, o = f.strip().partition(":")
+            if not sep or not a or not o:
+                raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS (e.g. sac:partial)")
+            pairs.append((a, o))
+    timesteps = args.timesteps
+    if timesteps is not None and "=" in timesteps:
+        budget = {}
+        for part in timesteps.split(","):
+            a, _, n = part.partition("=")
+            try:
+                budget[a.strip()] = int(float(n))
+            except ValueError:
+                raise FlutterInputError(f"--timesteps entry {part!r}: expected ALGO=STEPS with STEPS an integer "
+                                        ">= 1") from None
+        timesteps = budget
+    elif timesteps is not None:
+        try:
+            timesteps = int(timesteps)
+        except ValueError:
+            raise FlutterInputError(f"--timesteps must be an integer >= 1 or ALGO=STEPS,..., got {timesteps!r}") \
+                from None
+        if timesteps < 1:
+            raise FlutterInputError(f"--timesteps must be an integer >= 1, got {timesteps}")
+    executor = trainer = None
     if args.backend == "ray":
         executor = RayExecutor(address=args.address)
         executor._init()
-    elif args.address:
-        raise FlutterInputError("--address needs --backend ray")
+        if not args.ray_tasks:
+            from benchmarks.tuning import TuneTrainings
+
+            trainer = TuneTrainings(args.out, storage=args.storage, address=args.address)
+    elif args.address or args.storage or args.ray_tasks:
+        raise FlutterInputError("--address, --storage and --ray-tasks need --backend ray")
     elif args.jobs and args.jobs > 1:
         executor = ProcessExecutor(args.jobs)
-    agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=args.timesteps, n_envs=args.n_envs,
+    agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,
                     split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
-                    progress=not args.no_progress, executor=executor)
+                    progress=not args.no_progress, executor=executor, trainer=trainer)
     if args.json:
         _print(agg, True)
     else:
@@ -413,8 +451,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--algos", default="ppo", help="comma-separated algorithms (ppo)")
     sp.add_argument("--obs", default="partial", help="comma-separated observation modes: full, partial, sensors")
     sp.add_argument("--seeds", type=_int_at_least("seeds", 1), default=5, help="seeds per family (integer >= 1)")
-    sp.add_argument("--timesteps", type=_int_at_least("timesteps", 1), default=None,
-                    help="environment steps a run (integer >= 1; default: the algorithm's YAML)")
+    sp.add_argument("--families", default=None,
+                    help="comma-separated ALGO:OBS pairs instead of every --algos x --obs (e.g. "
+                         "ppo:partial,sac:partial,recurrent-ppo:sensors)")
+    sp.add_argument("--timesteps", default=None,
+                    help="environment steps a run: an integer >= 1, or ALGO=STEPS,... per algorithm "
+                         "(default: the algorithm's YAML)")
     sp.add_argument("--n-envs", type=_int_at_least("n_envs", 1), default=None, help="copies a run (integer >= 1)")
     sp.add_argument("--split", default=None, help="test split JSON (default benchmarks/test_split.json)")
     sp.add_argument("--episodes", type=_int_at_least("episodes", 1), default=None,
@@ -425,11 +467,22 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--jobs", type=_int_at_least("jobs", 1), default=None,
                     help="local processes, one run or evaluation each (integer >= 1; default 1)")
     sp.add_argument("--backend", default="local", choices=["local", "ray"],
-                    help="local (default) | ray (each training and evaluation a Ray task: the 'ray' extra)")
+                    help="local (default) | ray (each training a Ray Tune trial, each evaluation a Ray task: "
+                         "the 'ray' extra)")
     sp.add_argument("--address", default=None, help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
+    sp.add_argument("--storage", default=None,
+                    help="Ray Tune storage (default OUT/tune; on several machines a folder all mount, or a cloud URI)")
+    sp.add_argument("--ray-tasks", action="store_true",
+                    help="with --backend ray: trainings as plain Ray tasks instead of Tune trials")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bars")
     sp.set_defaults(func=cmd_sweep)
+
+    sp = sub.add_parser("promote", help="copy a sweep family's median seed (by validation score) as a policy folder")
+    sp.add_argument("--sweep", required=True, help="the sweep's --out folder")
+    sp.add_argument("--family", required=True, help="ALGO-OBS, e.g. ppo-partial")
+    sp.add_argument("--to", required=True, help="policy folder to write (e.g. agents/policies/ppo-partial)")
+    sp.set_defaults(func=cmd_promote)
     return p
 
 

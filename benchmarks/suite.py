@@ -42,7 +42,8 @@ from flutter_env.config import DEFAULT_DT
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 
-DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "ppo-full", "ppo-partial")
+DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
+                       "ppo-full", "ppo-partial")
 DEFAULT_MACHS = (0.7, 0.9)
 DEFAULT_RATIOS = (0.8, 1.0, 1.25, 1.5, 1.75, 2.0)
 DEFAULT_GUSTS = (1.0, 1.83)

@@ -35,7 +35,8 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
-CLASSICAL = {"partial": ("lqr-partial",), "full": ("lqr-partial", "lqr-full"), "sensors": ("lqg-sensors",)}
+CLASSICAL = {"partial": ("lqr-partial", "hinf-sensors"), "full": ("lqr-partial", "lqr-full", "hinf-sensors"),
+             "sensors": ("lqg-sensors", "hinf-sensors")}
 #: Mach is drawn from the two tabulated Mach numbers (each new Mach number costs a doublet-
 #: lattice solve; 0.8 then tests interpolation), the q̄ ratio from a range
 TRAIN_SPLIT = {"mach": {"choice": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
@@ -160,9 +161,10 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequ
     return out
 
 
-def _train_one(job: dict, progress: bool = False) -> dict:
-    """One training run of the sweep (a task for an executor): resume it where it has a
-    checkpoint, skip it where it has finished."""
+def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
+    """One training run of the sweep (a task for an executor, or a Ray Tune trial's body):
+    resume it where it has a checkpoint, skip it where it has finished.  ``on_checkpoint(step)``
+    is called after each checkpoint is on disk."""
     from agents.learners.checkpoint import has_checkpoint
     from agents.learners.train import train
 
@@ -171,9 +173,11 @@ def _train_one(job: dict, progress: bool = False) -> dict:
     if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
         return {"run": str(run), "skipped": True}
     if has_checkpoint(run):
-        return train(resume=run, progress=progress)
+        return train(resume=run, progress=progress, on_checkpoint=on_checkpoint)
     return train(algo=job["algo"], obs=job["obs"], timesteps=job["timesteps"], seed=job["seed"], n_envs=job["n_envs"],
-                 out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=progress, force=run.exists())
+                 out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=progress, force=run.exists(),
+                 checkpoint_every=job.get("checkpoint_every", 200_000), on_checkpoint=on_checkpoint,
+                 _stop_at=job.get("_stop_at"))
 
 
 def _evaluate_one(job: dict) -> dict:
@@ -189,19 +193,55 @@ def _evaluate_one(job: dict) -> dict:
     return ev
 
 
+def training_jobs(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
+                  timesteps: int | dict | None = None, n_envs: int | None = None, train_env: dict | None = None,
+                  eval_every: int = 200_000, checkpoint_every: int = 200_000,
+                  pairs: Sequence[tuple[str, str]] | None = None) -> tuple[dict[str, list[str]], list[dict]]:
+    """The sweep's families (name -> run names) and one job a training run: every algorithm ×
+    observation, or the (algorithm, observation) ``pairs`` when given.  ``timesteps``: one
+    budget, or one per algorithm ({algo: steps}; an algorithm not named trains its YAML's)."""
+    env = dict(TRAIN_SPLIT if train_env is None else train_env)
+    families: dict[str, list[str]] = {}
+    jobs = []
+    for a, o in (pairs if pairs is not None else [(a, o) for a in algos for o in observations]):
+        steps = timesteps.get(a) if isinstance(timesteps, dict) else timesteps
+        fam = f"{a}-{o}"
+        families[fam] = []
+        for s in range(seeds):
+            name = f"{fam}-seed{s}"
+            families[fam].append(name)
+            jobs.append({"run": str(Path(out) / "runs" / name), "algo": a, "obs": o, "seed": s,
+                         "timesteps": steps, "n_envs": n_envs, "env": env, "eval_every": eval_every,
+                         "checkpoint_every": checkpoint_every})
+    return families, jobs
+
+
 def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
-              timesteps: int | None = None, n_envs: int | None = None, split_path: str | Path = SPLIT_PATH,
+              timesteps: int | dict | None = None, n_envs: int | None = None, split_path: str | Path = SPLIT_PATH,
               episodes: int | None = None, duration: float | None = None, eval_every: int = 200_000,
               progress: bool = True, n_resamples: int = 2000, train_env: dict | None = None,
-              executor=None) -> dict:
+              executor=None, trainer=None, checkpoint_every: int = 200_000,
+              pairs: Sequence[tuple[str, str]] | None = None) -> dict:
     """The whole sweep (module docstring); returns the aggregate.  ``executor``: where the
     trainings and evaluations run (:mod:`benchmarks.executors`: local processes, or Ray tasks
-    with ``--backend ray``); default: one at a time in this process, with progress bars."""
+    with ``--backend ray``); default: one at a time in this process, with progress bars.
+    ``trainer``: where the trainings run instead, when given (an object whose ``run(jobs)``
+    returns the failed (run, error) pairs: :class:`benchmarks.tuning.TuneTrainings`, Ray Tune
+    trials)."""
     from agents.learners.algorithms import get_algorithm
     from flutter_env.config import OBSERVATIONS
 
+    if pairs is not None:
+        pairs = [(str(a), str(o)) for a, o in pairs]
+        algos = list(dict.fromkeys(a for a, _ in pairs))
+        observations = list(dict.fromkeys(o for _, o in pairs))
     for a in algos:
         get_algorithm(a)
+    if isinstance(timesteps, dict):
+        for a, n in timesteps.items():
+            get_algorithm(a)
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise FlutterInputError(f"timesteps for {a} must be an integer >= 1, got {n!r}")
     for o in observations:
         if o not in OBSERVATIONS:
             raise FlutterInputError(f"unknown observation {o!r}; valid: {', '.join(OBSERVATIONS)}")
@@ -209,19 +249,13 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
         raise FlutterInputError(f"seeds must be an integer >= 1, got {seeds!r}")
     split = load_split(split_path)
     out = Path(out)
-    env = dict(TRAIN_SPLIT if train_env is None else train_env)
-    families: dict[str, list[str]] = {}
-    jobs = []
-    for a in algos:
-        for o in observations:
-            fam = f"{a}-{o}"
-            families[fam] = []
-            for s in range(seeds):
-                name = f"{fam}-seed{s}"
-                families[fam].append(name)
-                jobs.append({"run": str(out / "runs" / name), "algo": a, "obs": o, "seed": s, "timesteps": timesteps,
-                             "n_envs": n_envs, "env": env, "eval_every": eval_every})
-    if executor is None:
+    families, jobs = training_jobs(algos, observations, seeds, out, timesteps, n_envs, train_env, eval_every,
+                                   checkpoint_every, pairs)
+    if trainer is not None:
+        errors = trainer.run(jobs)
+        if errors:
+            raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
+    elif executor is None:
         for job in jobs:
             _train_one(job, progress)
     else:
@@ -247,10 +281,72 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
         evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
     agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
     agg["split"] = {"path": str(split_path), "version": split["version"]}
+    agg["median_seed"] = median_seeds(out, families)
     write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
     write_text(out / "report.md", sweep_report(agg, evaluations))
     _profile_figure(agg, out / "profile.png")
     return agg
+
+
+def validation_score(run: str | Path) -> tuple:
+    """A run's validation score: its best periodic evaluation on the train split's own
+    conditions (``best_score.json``: survival, then -rms δ), then that evaluation's mean return;
+    the test split plays no part."""
+    import math
+
+    path = Path(run) / "best_score.json"
+    if not path.is_file():
+        return (-math.inf, -math.inf, -math.inf)
+    d = json.loads(path.read_text())
+    sc = tuple(-math.inf if v is None else float(v) for v in d["score"])
+    return sc + (float(d["evaluation"].get("mean_return", -math.inf)),)
+
+
+def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
+    """Each family's median seed by :func:`validation_score` (the lower median for an even
+    number of seeds): the run a family's shipped name points at."""
+    out = Path(out)
+    res = {}
+    for fam, runs in families.items():
+        ranked = sorted(runs, key=lambda r: (validation_score(out / "runs" / r), r))
+        pick = ranked[(len(ranked) - 1) // 2]
+        res[fam] = {"run": pick, "ranking_by_validation": ranked,
+                    "validation_score": [None if abs(v) == float("inf") else v
+                                         for v in validation_score(out / "runs" / pick)]}
+    return res
+
+
+def promote(out: str | Path, family: str, target: str | Path) -> dict:
+    """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
+    under a temporary name, then renamed), its config.json carrying where it came from."""
+    import os
+    import shutil
+
+    out = Path(out)
+    agg_path = out / "aggregate.json"
+    if not agg_path.is_file():
+        raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first)")
+    agg = json.loads(agg_path.read_text())
+    med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
+    if family not in med:
+        raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")
+    run = med[family]["run"]
+    src = out / "runs" / run / "best"
+    if not (src / "policy.safetensors").is_file():
+        raise FlutterInputError(f"{src}: no policy.safetensors")
+    target = Path(target)
+    tmp = target.with_name(target.name + ".incoming")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(src, tmp)
+    cfg = json.loads((tmp / "config.json").read_text())
+    cfg["promoted_from"] = {"sweep": str(out), "family": family, "run": run,
+                            "validation_score": med[family]["validation_score"],
+                            "ranking_by_validation": med[family]["ranking_by_validation"]}
+    write_text(tmp / "config.json", json.dumps(cfg, indent=2, default=str))
+    if target.exists():
+        shutil.rmtree(target)
+    os.replace(tmp, target)
+    return cfg["promoted_from"]
 
 
 def sweep_report(agg: dict, evaluations: dict) -> str:
@@ -280,11 +376,20 @@ def sweep_report(agg: dict, evaluations: dict) -> str:
             d = r["rms_delta_deg_per_mps"]
             cells.append(f"{r['survival_rate']:.0%}, {'–' if d is None else f'{d:.3g}'}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Where a learned family loses to a classical law (mean over seeds and conditions):", ""]
     for fam, e in agg.get("families", {}).items():
-        loses = [c for c, v in e["probability_of_improvement"].items() if v["survival"]["probability"] < 0.5]
-        if loses:
-            lines.append(f"\n{fam} survives less often than {', '.join(loses)} "
-                         f"(probability of improvement below 0.5).")
+        surv = float(np.mean([np.mean([r["survival_rate"] for r in evaluations[n]["rows"]]) for n in e["runs"]]))
+        for c, v in e["probability_of_improvement"].items():
+            cs = agg["classical"][c]["survival"]
+            if v["survival"]["probability"] < 0.5:
+                lines.append(f"- {fam} survives less often than {c}: {surv:.0%} against {cs:.0%} of episodes "
+                             f"({100 * (surv - cs):+.0f} points; P(improvement) {v['survival']['probability']:.2f}).")
+            else:
+                lines.append(f"- {fam} against {c}: {surv:.0%} against {cs:.0%} of episodes survive "
+                             f"(P(improvement) {v['survival']['probability']:.2f}).")
+    if agg.get("median_seed"):
+        lines += ["", "Median seed of each family by its validation score (train-split evaluations only):", ""]
+        lines += [f"- {fam}: {m['run']}" for fam, m in agg["median_seed"].items()]
     return "\n".join(lines) + "\n"
 
 

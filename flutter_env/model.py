@@ -61,11 +61,18 @@ class AeroelasticModel:
         raise FlutterInputError(f"form must be 'paper' or 'roger', got {form!r}")
 
     def flutter(self, method: str = "rfa") -> FlutterPoint:
-        if method == "rfa":
-            return flutter_rfa(self.structure, self.fit, **self.sweep_kwargs())
-        if method == "pk":
-            return flutter_pk(self.structure, self.tables, **self.sweep_kwargs())
-        raise FlutterInputError(f"method must be 'rfa' or 'pk', got {method!r}")
+        """The open-loop flutter point by the root locus of the fit ('rfa') or p-k on the tables
+        ('pk'); computed once per model and method (a randomised environment asks at every
+        reset: 60 ms each before it was kept)."""
+        cache = self.__dict__.setdefault("_flutter", {})  # frozen fields; the cache is not one
+        if method not in cache:
+            if method == "rfa":
+                cache[method] = flutter_rfa(self.structure, self.fit, **self.sweep_kwargs())
+            elif method == "pk":
+                cache[method] = flutter_pk(self.structure, self.tables, **self.sweep_kwargs())
+            else:
+                raise FlutterInputError(f"method must be 'rfa' or 'pk', got {method!r}")
+        return cache[method]
 
 
 def fit_at_flutter(structure: StructuralModel, tables: AeroTables, sweep_kwargs: dict, n_lags: int = 1,

@@ -41,10 +41,37 @@ def test_tiny_sweep_and_resume(tmp_path):
                       n_resamples=200)
     assert again["families"] == agg["families"]
     assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # nothing retrained or re-evaluated
+    # the family's median seed by validation score, promoted to a policy folder that loads as a law
+    from agents.controllers.learned import load_learned
+    from benchmarks.sweep import promote
+
+    assert agg["median_seed"]["ppo-partial"]["run"] in fam["runs"]
+    info = promote(out, "ppo-partial", tmp_path / "policy")
+    assert info["run"] == agg["median_seed"]["ppo-partial"]["run"]
+    assert load_learned(tmp_path / "policy", "promoted").observation == "partial"
+    with pytest.raises(FlutterInputError, match="family"):
+        promote(out, "sac-partial", tmp_path / "other")
+
+
+def test_median_seed_is_chosen_by_validation_score(tmp_path):
+    # Reference: the order written into each run's best_score.json (survival, then -rms δ, then return)
+    from benchmarks.sweep import median_seeds
+
+    scores = {"r0": ([0.5, -4.0], 10.0), "r1": ([1.0, -5.0], 1.0), "r2": ([0.0, None], 50.0),
+              "r3": ([1.0, -4.2], 2.0), "r4": ([0.5, -4.0], 11.0)}
+    for r, (sc, ret) in scores.items():
+        (tmp_path / "runs" / r).mkdir(parents=True)
+        (tmp_path / "runs" / r / "best_score.json").write_text(
+            json.dumps({"score": sc, "evaluation": {"mean_return": ret}}))
+    med = median_seeds(tmp_path, {"fam": list(scores)})["fam"]
+    assert med["ranking_by_validation"] == ["r2", "r0", "r4", "r1", "r3"]
+    assert med["run"] == "r4"
 
 
 @pytest.mark.parametrize("kw,match", [({"seeds": 0}, "seeds"), ({"algos": ["dqn"]}, "algorithm"),
-                                      ({"observations": ["pixels"]}, "observation")])
+                                      ({"observations": ["pixels"]}, "observation"),
+                                      ({"timesteps": {"ppo": 0}}, "timesteps for ppo"),
+                                      ({"pairs": [("ppo", "pixels")]}, "observation")])
 def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
     args = {"algos": ["ppo"], "observations": ["partial"], "seeds": 1, "out": tmp_path / "s"}
     args.update(kw)

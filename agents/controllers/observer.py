@@ -37,8 +37,35 @@ from flutter_env._validate import FlutterInputError, check_positive
 SIGMA_FLOOR = 0.01  # m/s²
 
 
+class SensorsLaw(Controller):
+    """Base of the linear time-invariant laws on the ``sensors`` observation that are designed
+    on an environment (:meth:`for_env`) before they act; subclasses define ``bound``."""
+
+    observation = "sensors"
+    #: a linear time-invariant law: its closed-loop flutter q̄ is the sampled loop's (controller fixed)
+    linear_time_invariant = True
+
+    def _require_bound(self) -> None:
+        if not self.bound:
+            raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
+
+
+def sensors_design_condition(name: str, env, mach: float, qbar: float):
+    """(core, condition) for a law on the ``sensors`` observation designed on the environment
+    ``env`` (a core or an environment with one): its own sampled wing + von Kármán gust filter
+    (σ_w = 1 m/s) + actuator at (Mach, q̄ in Pa), padded to the environment's state size."""
+    from flutter_env.envs.dynamics import sample_condition
+
+    core = getattr(env, "core", env)
+    if core.obs_map.mode != "sensors":
+        raise FlutterInputError(f"law {name!r} reads the 'sensors' observation, "
+                                f"the environment gives {core.obs_map.mode!r}")
+    cfg = core.config.replace(gust="von_karman", gust_intensity=1.0, qbar=float(qbar))
+    return core, sample_condition(core.model(mach), cfg, mach, float(qbar), pad_to=core.nz)
+
+
 @dataclass(frozen=True, eq=False)
-class KalmanLaw(Controller):
+class KalmanLaw(SensorsLaw):
     """LQG law of the module docstring.  Unbound it holds the state-feedback gains and the
     design condition; :meth:`for_env` designs the filter on an environment."""
 
@@ -61,10 +88,6 @@ class KalmanLaw(Controller):
     obs_unit: np.ndarray | None = None  # raw value of one unit of each observation entry
     P: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
-    observation = "sensors"
-    #: a linear time-invariant law: its closed-loop flutter q̄ is the sampled loop's (gains fixed)
-    linear_time_invariant = True
-
     @property
     def bound(self) -> bool:
         return self.M is not None
@@ -78,14 +101,7 @@ class KalmanLaw(Controller):
         """Design the filter on the environment ``env`` (a core or an environment with one)."""
         import scipy.linalg
 
-        from flutter_env.envs.dynamics import sample_condition
-
-        core = getattr(env, "core", env)
-        if core.obs_map.mode != "sensors":
-            raise FlutterInputError(f"law {self.name!r} reads the 'sensors' observation, "
-                                    f"the environment gives {core.obs_map.mode!r}")
-        cfg = core.config.replace(gust="von_karman", gust_intensity=1.0, qbar=float(self.qbar))
-        cond = sample_condition(core.model(self.mach), cfg, self.mach, float(self.qbar), pad_to=core.nz)
+        core, cond = sensors_design_condition(self.name, env, self.mach, self.qbar)
         nz = cond.Phi.shape[0]
         n_modes = core.n_plant // 3
         rows = core.obs_map.sensor_rows
@@ -109,10 +125,6 @@ class KalmanLaw(Controller):
                        sensor_noise=float(core.config.sensor_noise), P=P, obs_unit=core.obs_map.unit.copy())
 
     # -- the filter -------------------------------------------------------------------
-    def _require_bound(self) -> None:
-        if not self.bound:
-            raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
-
     def initial_state(self, n: int) -> np.ndarray:
         """(n, nz + 1): ẑ = 0 (the prior mean) and δ_prev = 0 (the environment's reset)."""
         return np.zeros((n, self.n_states))

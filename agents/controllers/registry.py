@@ -67,6 +67,12 @@ def _lqg(wing, mach: float, protocol: EvaluationProtocol) -> Controller:
     return design_lqg(wing.model(mach), protocol.design_margin)
 
 
+def _hinf(wing, mach: float, protocol: EvaluationProtocol) -> Controller:
+    from agents.controllers.hinf import design_hinf
+
+    return design_hinf(wing.model(mach), protocol.design_margin)
+
+
 def _mpc(wing, mach: float, protocol: EvaluationProtocol, sensors: bool) -> Controller:
     from agents.controllers.mpc import design_mpc
 
@@ -81,6 +87,9 @@ register(Entry("lqr-weighted", "linear", _linear("lqr-weighted"),
                help="full-state LQR with the torsion weight of Figs. 11-12's minimum"))
 register(Entry("lqg-sensors", "linear", lambda wing, mach, protocol=PROTOCOL, arg=None: _lqg(wing, mach, protocol),
                help="steady-state Kalman filter on the accelerometers with the lqr-partial gains (LQG)"))
+register(Entry("hinf-sensors", "linear",
+               lambda wing, mach, protocol=PROTOCOL, arg=None: _hinf(wing, mach, protocol),
+               help="H∞ output feedback on the accelerometers (SLICOT SB10DD, weights in agents/controllers/hinf.py)"))
 register(Entry("mpc", "predictive", lambda wing, mach, protocol=PROTOCOL, arg=None: _mpc(wing, mach, protocol, False),
                help="linear MPC, full state, the actuator's limits as hard constraints (OSQP)"))
 register(Entry("mpc-sensors", "predictive",

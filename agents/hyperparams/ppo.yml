@@ -4,8 +4,7 @@
 #       --conf-file agents/hyperparams/ppo.yml
 #
 # trains with them (rl-zoo steps a DummyVecEnv of single environments; `flutter-bench train`
-# reads the same entry and steps the batched twin: 12.6 k against 10.1 k steps/s measured by
-# `python -m benchmarks.speed_train`, PPO's own updates being most of the time).  Add
+# reads the same entry and steps the batched twin, measured by `python -m benchmarks.speed_train`).  Add
 # `--env-kwargs observation:"'full'"` for the full-state agent.
 #
 # Why these values:
@@ -20,15 +19,23 @@
 # - gamma 0.99: a horizon of about 100 steps (0.2 s), longer than the flutter mode's
 #   e-folding time at 1.5 x q̄_F (1/13.2 s = 38 steps on newsom), so divergence is felt early.
 # - linear learning-rate decay: late updates refine the nearly linear law instead of
-#   shaking it; n_steps x n_envs = 4096 samples an update.
+#   shaking it.
+# - n_envs 64 x n_steps 128 = 8192 samples an update, 2 minibatches of 4096, 5 epochs: PPO's
+#   update is most of its time, and large minibatches make it cheap on a CPU (one thread:
+#   16 x 256, batch 512, 10 epochs ran at 12.7 k steps/s, these at 53 k).  The rollout of 128
+#   steps (0.26 s) is longer than the flutter mode's e-folding time, so GAE still sees
+#   divergence.  Not worse for it: 6 M steps of ppo-partial at Mach 0.9 with these settings
+#   survive 16 of 20 60-s episodes (the earlier settings' shipped policy: 11 of 20), and a
+#   learning rate of lin_1e-3 gave the same 16 of 20 (`flutter-bench evaluate
+#   --controller ppo:RUN/best --episodes 20 --duration 60`).
 FlutterSuppression-v0:
-  n_envs: 16
+  n_envs: 64
   n_timesteps: !!float 6e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
-  n_steps: 256
-  batch_size: 512
-  n_epochs: 10
+  n_steps: 128
+  batch_size: 4096
+  n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_3e-4

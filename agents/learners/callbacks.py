@@ -44,8 +44,9 @@ class SnapshotCallback(BaseCallback):
     much work."""
 
     def __init__(self, folder: Path, vn, mon, base, config: dict, every: int, stop_at: int | None = None,
-                 seconds: float | None = None):
+                 seconds: float | None = None, on_checkpoint=None):
         super().__init__()
+        self.on_checkpoint = on_checkpoint
         self.folder, self.vn, self.mon, self.base, self.config = folder, vn, mon, base, config
         self.every = int(every)
         self.seconds = seconds
@@ -83,6 +84,8 @@ class SnapshotCallback(BaseCallback):
             save_checkpoint(self.folder, self.config, self.snap)
             self.saved_step = self.snap["num_timesteps"]
             self.last_save = time.monotonic()
+            if self.on_checkpoint is not None:
+                self.on_checkpoint(self.saved_step)
 
     def _on_step(self) -> bool:
         return True

@@ -29,6 +29,7 @@ import json
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from agents.learners.algorithms import get_algorithm
@@ -132,14 +133,16 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
           eval_episodes: int = PROTOCOL.training_eval_episodes,
           eval_duration: float = PROTOCOL.training_eval_duration_s, checkpoint_every: int = 200_000,
           progress: bool = True, algo: str = "ppo", threads: int | None = 1, force: bool = False,
-          checkpoint_seconds: float = 60.0, _stop_at: int | None = None) -> dict:
+          checkpoint_seconds: float = 60.0, on_checkpoint: Callable[[int], None] | None = None,
+          _stop_at: int | None = None) -> dict:
     """Train (module docstring).  Returns a summary dict (also written to summary.json).
 
     ``resume``: a run folder with a checkpoint; the run continues to the total ``timesteps``
     recorded in its config (or the one given), with its recorded evaluation and checkpoint
     settings.  ``threads``: torch threads for the run (restored afterwards).  ``_stop_at``
     (tests) stops after the first checkpoint at or beyond that many steps, as an interruption
-    would."""
+    would.  ``on_checkpoint(step)`` is called after each checkpoint is on disk (the Ray Tune
+    backend reports the run folder to Tune there)."""
     from stable_baselines3.common.callbacks import CallbackList
 
     started = time.time()
@@ -163,7 +166,7 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
         ev = cfg["eval"]
         bar = ProgressBar(total, f"{cfg.get('algo', 'ppo').upper()} {cfg['obs']}", progress)
         snap = SnapshotCallback(out / "checkpoint", vn, mon, base, cfg, cfg.get("checkpoint_every", checkpoint_every),
-                                _stop_at, cfg.get("checkpoint_seconds", checkpoint_seconds))
+                                _stop_at, cfg.get("checkpoint_seconds", checkpoint_seconds), on_checkpoint)
         evaluation = PeriodicEvaluation(out, vn, cfg, evaluation_kwargs(cfg["env_kwargs"]), ev["every"],
                                         ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar)
         interrupted = signal_name = None

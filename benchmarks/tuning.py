@@ -1,0 +1,156 @@
+"""The sweep's trainings as Ray Tune trials (``flutter-bench sweep --backend ray``).
+
+One trial per (algorithm, observation, seed), each with its CPU need
+(``tune.with_resources``).  A trial trains in a private copy of its run folder and, after
+each of the project's own exact-resume checkpoints (:func:`agents.learners.train.train`'s
+``on_checkpoint``), reports that folder to Tune as a ``tune.Checkpoint``: Tune stores it
+under ``storage`` (``--out``/tune by default; on a multi-node cluster a folder every node
+mounts, or a cloud URI, as Ray requires).  A trial whose worker dies is restarted by Tune
+(``max_failures``) from its last reported checkpoint, which the project's resume continues
+bit for bit.  An interrupted sweep (Ctrl-C, a lost driver) is continued by running the same
+command again: the experiment is found by the sweep's content key and restored with
+``Tuner.restore`` (finished trials are not rerun, unfinished and errored ones continue from
+their checkpoints).  When a trial finishes, the driver copies its final checkpoint into
+``--out``/runs/<name> (to a temporary name, then renamed), so the evaluation and the report
+read the same layout as the local backend.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Sequence
+
+from flutter_env.files import write_text
+
+#: the experiment being run, by content key (so that a rerun restores it)
+STATE_FILE = "experiment.json"
+
+
+def _finished(run: Path) -> bool:
+    summary = run / "summary.json"
+    return summary.is_file() and not json.loads(summary.read_text()).get("interrupted")
+
+
+def _trial(config: dict) -> None:
+    """Body of one trial: train (resuming from Tune's checkpoint where it gives one) and
+    report the run folder after every checkpoint and at the end."""
+    import tempfile
+
+    import torch
+    from ray import tune
+
+    from benchmarks.executors import _blas_single_thread
+    from benchmarks.sweep import _train_one
+
+    job = dict(config["job"])
+    run = Path(tempfile.mkdtemp(prefix="flutter-trial-")) / "run"
+    given = tune.get_checkpoint()
+    if given is not None:
+        with given.as_directory() as d:
+            shutil.copytree(d, run)
+    job["run"] = str(run)
+
+    def report(step: int, done: bool = False) -> None:
+        tune.report({"timesteps": int(step), "done": done},
+                    checkpoint=tune.Checkpoint.from_directory(str(run)))
+        if given is None and not done and step >= job.get("_exit_after", float("inf")):
+            os._exit(1)  # tests: the worker dies after its first checkpoint, as a lost node would
+
+    torch.set_num_threads(1)
+    try:
+        with _blas_single_thread():
+            summary = _train_one(job, on_checkpoint=report)
+        if summary.get("interrupted"):
+            raise RuntimeError(f"training of {config['job']['run']} stopped at step {summary['timesteps']}")
+        if not summary.get("skipped"):
+            report(summary["timesteps"], done=True)
+    finally:
+        shutil.rmtree(run.parent, ignore_errors=True)
+
+
+def _copy_in(src: str, dest: Path) -> None:
+    """Copy a finished trial's run folder into ``dest`` (temporary name, then rename)."""
+    tmp = dest.with_name(dest.name + ".incoming")
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(src, tmp)
+    if dest.exists():
+        shutil.rmtree(dest)
+    os.replace(tmp, dest)
+
+
+class TuneTrainings:
+    """Run a sweep's trainings as Ray Tune trials (module docstring).
+
+    ``storage``: Tune's storage (default ``<out>/tune``); ``cpus_per_trial``: each trial's
+    CPU need; ``max_failures``: restarts of a trial whose worker dies."""
+
+    def __init__(self, out: str | Path, storage: str | None = None, address: str | None = None,
+                 num_cpus: int | None = None, cpus_per_trial: float = 1, max_failures: int = 3):
+        from benchmarks.executors import RayExecutor, _require_ray
+
+        _require_ray()
+        try:
+            import ray.tune  # noqa: F401
+        except ImportError:
+            from flutter_env._validate import FlutterInputError
+
+            raise FlutterInputError("--backend ray trains with Ray Tune: pip install -e \".[ray]\" (the 'ray' extra "
+                                    "installs ray[tune])") from None
+        self.out = Path(out)
+        self.storage = storage or str((self.out / "tune").resolve())
+        self.cpus_per_trial = float(cpus_per_trial)
+        self.max_failures = int(max_failures)
+        self._ray = RayExecutor(address=address, num_cpus=num_cpus)
+
+    def _state(self) -> Path:
+        return self.out / f"tune-{STATE_FILE}"
+
+    def run(self, jobs: Sequence[dict]) -> list[tuple[str, str]]:
+        """Train every job not yet finished in ``--out``; returns (run, error) for the trials
+        that failed beyond their restarts."""
+        self._ray._init()
+        from ray import tune
+
+        todo = [dict(j) for j in jobs if not _finished(Path(j["run"]))]
+        if not todo:
+            return []
+        names = sorted(Path(j["run"]).name for j in todo)
+        state = self._state()
+        previous = json.loads(state.read_text()) if state.is_file() else None
+        trainable = tune.with_resources(_trial, {"cpu": self.cpus_per_trial})
+        if previous and set(names) <= set(previous["trials"]) and \
+                tune.Tuner.can_restore(f"{self.storage}/{previous['name']}"):
+            tuner = tune.Tuner.restore(f"{self.storage}/{previous['name']}", trainable,
+                                       resume_unfinished=True, resume_errored=True)
+        else:
+            key = hashlib.sha256(json.dumps(todo, sort_keys=True, default=str).encode()).hexdigest()[:12]
+            name = f"sweep-{key}"
+            write_text(state, json.dumps({"name": name, "trials": names, "storage": self.storage}, indent=2))
+            grid = [{"job": {**j, "name": Path(j["run"]).name}} for j in todo]
+            tuner = tune.Tuner(
+                trainable,
+                param_space={"job": tune.grid_search([g["job"] for g in grid])},
+                tune_config=tune.TuneConfig(trial_name_creator=lambda t: t.config["job"]["name"],
+                                            trial_dirname_creator=lambda t: t.config["job"]["name"]),
+                run_config=tune.RunConfig(name=name, storage_path=self.storage, verbose=0,
+                                          failure_config=tune.FailureConfig(max_failures=self.max_failures),
+                                          checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
+        results = tuner.fit()
+        errors = []
+        unfinished = False
+        for r in results:
+            job = r.config["job"]
+            if r.error is not None:
+                errors.append((job["run"], f"{type(r.error).__name__}: {r.error}"))
+            elif r.checkpoint is not None and (r.metrics or {}).get("done"):
+                with r.checkpoint.as_directory() as d:
+                    _copy_in(d, Path(job["run"]))
+            elif not _finished(Path(job["run"])):
+                unfinished = True
+        if not errors and not unfinished:
+            state.unlink(missing_ok=True)
+        return errors

@@ -1,0 +1,93 @@
+"""The sweep's trainings as Ray Tune trials (``flutter-bench sweep --backend ray``), on a local
+Ray of 2 CPUs.
+
+Reference: the same trainings run serially in this process without interruption (every
+weight of every final policy equal), for an uninterrupted Tune sweep, for a trial whose
+worker dies after its first checkpoint (Tune restarts it from that checkpoint) and for an
+interrupted sweep continued by ``Tuner.restore`` (the finished trial is not rerun).
+"""
+
+import json
+
+import pytest
+
+ray = pytest.importorskip("ray")
+pytest.importorskip("ray.tune")
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, ignore_reinit_error=True)
+    yield
+    ray.shutdown()
+
+
+KW = dict(timesteps=2048, n_envs=2, eval_every=10**9, checkpoint_every=512)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    from benchmarks.sweep import _train_one, training_jobs
+
+    out = tmp_path_factory.mktemp("serial")
+    _, jobs = training_jobs(["ppo"], ["partial"], 2, out, **KW)
+    for job in jobs:
+        _train_one(job)
+    return out
+
+
+def _same_policies(a, b) -> bool:
+    from safetensors.torch import load_file
+
+    for s in (0, 1):
+        pa = load_file(str(a / "runs" / f"ppo-partial-seed{s}" / "final" / "policy.safetensors"))
+        pb = load_file(str(b / "runs" / f"ppo-partial-seed{s}" / "final" / "policy.safetensors"))
+        if set(pa) != set(pb) or not all((pa[k] == pb[k]).all() for k in pa):
+            return False
+    return True
+
+
+def test_tune_trials_give_the_serial_policies(local_ray, reference, tmp_path):
+    from benchmarks.sweep import training_jobs
+    from benchmarks.tuning import TuneTrainings
+
+    _, jobs = training_jobs(["ppo"], ["partial"], 2, tmp_path, **KW)
+    assert TuneTrainings(tmp_path).run(jobs) == []
+    assert _same_policies(reference, tmp_path)
+    assert not (tmp_path / "tune-experiment.json").exists()  # finished: nothing left to restore
+    assert TuneTrainings(tmp_path).run(jobs) == []  # finished runs are not trained again
+
+
+def test_a_killed_trial_resumes_from_its_checkpoint(local_ray, reference, tmp_path):
+    from benchmarks.sweep import training_jobs
+    from benchmarks.tuning import TuneTrainings
+
+    _, jobs = training_jobs(["ppo"], ["partial"], 2, tmp_path, **KW)
+    jobs[1]["_exit_after"] = 512  # seed 1's worker dies after its first checkpoint
+    assert TuneTrainings(tmp_path, max_failures=2).run(jobs) == []
+    assert _same_policies(reference, tmp_path)
+
+
+def test_an_interrupted_sweep_is_restored(local_ray, reference, tmp_path):
+    from benchmarks.sweep import training_jobs
+    from benchmarks.tuning import TuneTrainings
+
+    _, jobs = training_jobs(["ppo"], ["partial"], 2, tmp_path, **KW)
+    jobs[1]["_stop_at"] = 1024  # seed 1 stops after a checkpoint: the sweep ends unfinished
+    errors = TuneTrainings(tmp_path, max_failures=0).run(jobs)
+    assert [r for r, _ in errors] == [jobs[1]["run"]]
+    state = json.loads((tmp_path / "tune-experiment.json").read_text())
+    finished = (tmp_path / "runs" / "ppo-partial-seed0" / "summary.json").read_text()
+    assert not (tmp_path / "runs" / "ppo-partial-seed1").exists()  # nothing partial in --out
+    # the same command again: Tuner.restore continues seed 1 from its checkpoint
+    assert TuneTrainings(tmp_path).run(jobs) == []
+    assert (tmp_path / "runs" / "ppo-partial-seed0" / "summary.json").read_text() == finished  # not rerun
+    assert _same_policies(reference, tmp_path)
+    assert state["trials"] == ["ppo-partial-seed0", "ppo-partial-seed1"]
+
+
+def test_ray_options_need_the_ray_backend(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    assert main(["sweep", "--storage", str(tmp_path), "--out", str(tmp_path / "o"), "--seeds", "1"]) == 2
+    assert "--backend ray" in capsys.readouterr().err
