@@ -268,7 +268,13 @@ def cmd_sweep(args) -> int:
         raise FlutterInputError("--address, --storage and --ray-tasks need --backend ray")
     elif args.jobs and args.jobs > 1:
         executor = ProcessExecutor(args.jobs)
+    train_env = None
+    if args.train_qbar is not None:
+        from benchmarks.sweep import TRAIN_SPLIT
+
+        train_env = dict(TRAIN_SPLIT, qbar_ratio={"uniform": list(args.train_qbar)})
     agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,
+                    train_env=train_env,
                     split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
                     progress=not args.no_progress, executor=executor, trainer=trainer)
     if args.json:
@@ -298,6 +304,18 @@ def _int_at_least(name: str, low: int):
             raise FlutterInputError(f"{name} must be an integer >= {low}, got {v}")
         return v
     return _typed(f"integer >= {low}", check)
+
+
+def _range(name: str):
+    def check(text: str) -> tuple[float, float]:
+        try:
+            lo, hi = (float(v) for v in text.split(","))
+        except ValueError:
+            raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}") from None
+        if not 0 < lo < hi:
+            raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}")
+        return lo, hi
+    return _typed("LOW,HIGH", check)
 
 
 def _positive(name: str, unit: str = ""):
@@ -458,6 +476,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="environment steps a run: an integer >= 1, or ALGO=STEPS,... per algorithm "
                          "(default: the algorithm's YAML)")
     sp.add_argument("--n-envs", type=_int_at_least("n_envs", 1), default=None, help="copies a run (integer >= 1)")
+    sp.add_argument("--train-qbar", type=_range("train_qbar"), default=None,
+                    help="the train split's q̄ ratio range LOW,HIGH (default 1.0,2.0)")
     sp.add_argument("--split", default=None, help="test split JSON (default benchmarks/test_split.json)")
     sp.add_argument("--episodes", type=_int_at_least("episodes", 1), default=None,
                     help="episodes a condition (integer >= 1; default: the split's)")

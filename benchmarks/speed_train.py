@@ -1,7 +1,8 @@
 """Training throughput on 2 cores: PPO on the batched twin against a DummyVecEnv of single
-environments, same hyperparameters (agents/hyperparams/ppo.yml), same number of copies; and
-SAC and TD3 on the batched twin (their YAMLs; steps after ``learning_starts``, the gradient
-updates included).
+environments, same hyperparameters (agents/hyperparams/ppo.yml), same number of copies; PPO
+with the earlier update shape (16 copies x 256 steps, minibatch 512, 10 epochs) for
+comparison; RecurrentPPO (its YAML); and SAC and TD3 on the batched twin (their YAMLs; steps
+after ``learning_starts``, the gradient updates included).  One torch thread each.
 
     python -m benchmarks.speed_train [--json] [--steps N]
 
@@ -19,17 +20,18 @@ import numpy as np
 from benchmarks._timing import print_results
 
 
-def _rate(make_env, steps: int, hp: dict) -> float:
+def _rate(make_env, steps: int, hp: dict, algo: str = "ppo") -> float:
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from agents.learners.algorithms import get_algorithm
     from agents.learners.run_config import algorithm_kwargs
 
     torch.set_num_threads(1)
     vn = VecNormalize(VecMonitor(make_env()), gamma=hp.get("gamma", 0.99), **hp["normalize"])
     kw = algorithm_kwargs(hp)
-    model = PPO(hp.get("policy", "MlpPolicy"), vn, seed=0, device="cpu", policy_kwargs=hp["policy_kwargs"], **kw)
+    model = get_algorithm(algo).load_class()(hp.get("policy", "MlpPolicy"), vn, seed=0, device="cpu",
+                                               policy_kwargs=hp["policy_kwargs"], **kw)
     model.learn(hp["n_steps"] * vn.num_envs)  # warm
     t = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
@@ -78,6 +80,15 @@ def main() -> None:
            "dummy_vec_env_steps_per_s": _rate(
                lambda: DummyVecEnv([lambda: gym.make("FlutterSuppression-v0") for _ in range(n)]), args.steps, hp)}
     res["speedup"] = res["batched_twin_steps_per_s"] / res["dummy_vec_env_steps_per_s"]
+    earlier = dict(hp, n_envs=16, n_steps=256, batch_size=512, n_epochs=10)
+    res["earlier_shape_16x256_b512_e10_steps_per_s"] = _rate(lambda: flutter_vec_env(16, seed=0), args.steps, earlier)
+    from agents.learners.algorithms import get_algorithm
+    from agents.learners.run_config import resolve_hyperparams
+
+    rhp = resolve_hyperparams(load_hyperparams(get_algorithm("recurrent-ppo").hyperparams, algo="recurrent-ppo"))
+    res["recurrent_ppo_steps_per_s"] = _rate(
+        lambda: flutter_vec_env(int(rhp["n_envs"]), seed=0, observation="sensors"), max(args.steps // 4, 8192), rhp,
+        "recurrent-ppo")
     for algo in ("sac", "td3"):
         res[f"{algo}_batched_twin_steps_per_s"] = _offpolicy_rate(algo, max(2000, args.steps // 16))
     print_results(res, args.json, "")

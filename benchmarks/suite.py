@@ -43,7 +43,7 @@ from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
-                       "ppo-full", "ppo-partial")
+                       "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
 DEFAULT_MACHS = (0.7, 0.9)
 DEFAULT_RATIOS = (0.8, 1.0, 1.25, 1.5, 1.75, 2.0)
 DEFAULT_GUSTS = (1.0, 1.83)

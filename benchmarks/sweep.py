@@ -264,7 +264,7 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
             raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
     evaluations: dict = {}
     classical = sorted({c for o in observations for c in CLASSICAL[o]})
-    laws = [(name, "run", fam.split("-", 1)[1]) for fam, names in families.items() for name in names]
+    laws = [(Path(j["run"]).name, "run", j["obs"]) for j in jobs]
     laws += [(c, "classical", "sensors" if c.endswith("sensors") else ("full" if c == "lqr-full" else "partial"))
              for c in classical]
     ev_jobs = [{"path": str(out / "evaluations" / f"{name}.json"), "run": str(out / "runs" / name), "name": name,
@@ -280,7 +280,8 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
             evaluations[item["name"]] = ev
         evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
     agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
-    agg["split"] = {"path": str(split_path), "version": split["version"]}
+    shown = "benchmarks/test_split.json" if Path(split_path).resolve() == SPLIT_PATH else str(split_path)
+    agg["split"] = {"path": shown, "version": split["version"]}
     agg["median_seed"] = median_seeds(out, families)
     write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
     write_text(out / "report.md", sweep_report(agg, evaluations))
@@ -376,11 +377,12 @@ def sweep_report(agg: dict, evaluations: dict) -> str:
             d = r["rms_delta_deg_per_mps"]
             cells.append(f"{r['survival_rate']:.0%}, {'–' if d is None else f'{d:.3g}'}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", "Where a learned family loses to a classical law (mean over seeds and conditions):", ""]
+    lines += ["", "Where a learned family loses to a classical law (survival averaged over every condition, and "
+                  "over the seeds):", ""]
     for fam, e in agg.get("families", {}).items():
         surv = float(np.mean([np.mean([r["survival_rate"] for r in evaluations[n]["rows"]]) for n in e["runs"]]))
         for c, v in e["probability_of_improvement"].items():
-            cs = agg["classical"][c]["survival"]
+            cs = float(np.mean([r["survival_rate"] for r in evaluations[c]["rows"]]))
             if v["survival"]["probability"] < 0.5:
                 lines.append(f"- {fam} survives less often than {c}: {surv:.0%} against {cs:.0%} of episodes "
                              f"({100 * (surv - cs):+.0f} points; P(improvement) {v['survival']['probability']:.2f}).")

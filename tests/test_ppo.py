@@ -1,6 +1,7 @@
 """PPO training, exact resume, learned-policy certificate (the PPO issue)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -123,13 +124,33 @@ def test_jacobian_of_exactly_linear_policy_is_its_gain():
     assert c_law.max_abs_eig == pytest.approx(np.abs(z.eigenvalues).max(), rel=1e-8)
 
 
+def _promoted(name):
+    import json
+
+    return json.loads((policy_path(name) / "config.json").read_text()).get("promoted_from")
+
+
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_policy_loads_and_survives_short_episode(name):
+    # A policy trained at the design point survives it; a sweep family's median seed (promoted,
+    # trained across the envelope) is the one the shipped study judged: reference, its row of
+    # the first test-split condition in benchmarks/results/study/evaluations/ (every number equal)
     from flutter_env.evaluation import run_episodes
 
     pol = load_policy(name)
-    res = run_episodes(pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
-    assert res["survival_rate"] == 1.0
+    info = _promoted(name)
+    if info is None:
+        res = run_episodes(pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
+        assert res["survival_rate"] == 1.0
+        return
+    from benchmarks.sweep import evaluate_on_split, load_split
+
+    root = Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "study"
+    want = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())["rows"][0]
+    split = load_split()
+    split["conditions"] = split["conditions"][:1]
+    got = evaluate_on_split(pol, pol.observation, split)["rows"][0]
+    assert got == want
 
 
 def test_evaluate_learned_policy_keys(capsys):

@@ -95,8 +95,16 @@ register(Entry("mpc", "predictive", lambda wing, mach, protocol=PROTOCOL, arg=No
 register(Entry("mpc-sensors", "predictive",
                lambda wing, mach, protocol=PROTOCOL, arg=None: _mpc(wing, mach, protocol, True),
                help="linear MPC from the Kalman filter's estimate (accelerometers)"))
-register(Entry("ppo-partial", "learned", _learned, POLICY_DIR / "ppo-partial", "shipped PPO policy, partial state"))
+register(Entry("ppo-partial", "learned", _learned, POLICY_DIR / "ppo-partial",
+               "shipped PPO policy, partial state: the median seed of the study's ppo-partial family (trained across "
+               "the envelope)"))
 register(Entry("ppo-full", "learned", _learned, POLICY_DIR / "ppo-full", "shipped PPO policy, full state"))
+register(Entry("ppo-partial-design", "learned", _learned, POLICY_DIR / "ppo-partial-design",
+               "shipped PPO policy, partial state, trained at the design point only (Mach 0.9, 1.5 x q̄_F)"))
+register(Entry("sac-partial", "learned", _learned, POLICY_DIR / "sac-partial",
+               "shipped SAC policy, partial state: the median seed of the study's sac-partial family"))
+register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
+               "shipped RecurrentPPO (LSTM) policy on the accelerometers: the median seed of the study's family"))
 register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)
 
 
