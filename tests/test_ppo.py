@@ -134,7 +134,7 @@ def _promoted(name):
 def test_shipped_policy_loads_and_survives_short_episode(name):
     # A policy trained at the design point survives it; a sweep family's median seed (promoted,
     # trained across the envelope) is the one the shipped study judged: reference, its row of
-    # the first test-split condition in benchmarks/results/study/evaluations/ (every number equal)
+    # the first test-split condition in benchmarks/results/study/evaluations/
     from flutter_env.evaluation import run_episodes
 
     pol = load_policy(name)
@@ -149,14 +149,29 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     want = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())["rows"][0]
     split = load_split()
     split["conditions"] = split["conditions"][:1]
-    got = evaluate_on_split(pol, pol.observation, split)["rows"][0]
-    assert got == want
+    import torch
+
+    from benchmarks.executors import _blas_single_thread
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as the study's evaluation tasks ran (a saturating law amplifies ulps)
+    try:
+        with _blas_single_thread():
+            got = evaluate_on_split(pol, pol.observation, split)["rows"][0]
+    finally:
+        torch.set_num_threads(threads)
+    # survival and rms exactly; the share of steps at a limit to 0.01: a law that saturates and
+    # diverges (sac-partial: 44 % of steps at a limit) amplifies last-bit differences of torch's
+    # matrix products between runs (measured: 0.4336, 0.4386, 0.4413)
+    assert {k: v for k, v in got.items() if k != "limit_fraction"} == \
+        {k: v for k, v in want.items() if k != "limit_fraction"}
+    assert got["limit_fraction"] == pytest.approx(want["limit_fraction"], abs=0.01)
 
 
 def test_evaluate_learned_policy_keys(capsys):
     from benchmarks.cli import main
 
-    assert main(["evaluate", "--controller", "ppo-partial", "--episodes", "2", "--duration", "1", "--json"]) == 0
+    assert main(["evaluate", "--controller", "ppo-partial-design", "--episodes", "2", "--duration", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("closed_loop_max_abs_eig", "closed_loop_max_real", "flutter_mode_damping", "effective_gains_plant",
                 "lqr-partial_gains", "lin_rms_delta_deg_per_mps", "survival_rate", "td_rms_delta_deg_per_mps"):
