@@ -161,6 +161,12 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequ
     return out
 
 
+def run_finished(run: str | Path) -> bool:
+    """Whether a run folder holds a finished (not interrupted) training."""
+    summary = Path(run) / "summary.json"
+    return summary.is_file() and not json.loads(summary.read_text()).get("interrupted")
+
+
 def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
     """One training run of the sweep (a task for an executor, or a Ray Tune trial's body):
     resume it where it has a checkpoint, skip it where it has finished.  ``on_checkpoint(step)``
@@ -169,8 +175,7 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
     from agents.learners.train import train
 
     run = Path(job["run"])
-    summary = run / "summary.json"
-    if summary.is_file() and not json.loads(summary.read_text()).get("interrupted"):
+    if run_finished(run):
         return {"run": str(run), "skipped": True}
     if has_checkpoint(run):
         return train(resume=run, progress=progress, on_checkpoint=on_checkpoint)
@@ -295,12 +300,13 @@ def validation_score(run: str | Path) -> tuple:
     the test split plays no part."""
     import math
 
+    from agents.learners.callbacks import _read_best
+
     path = Path(run) / "best_score.json"
-    if not path.is_file():
+    sc = _read_best(path)
+    if sc is None:
         return (-math.inf, -math.inf, -math.inf)
-    d = json.loads(path.read_text())
-    sc = tuple(-math.inf if v is None else float(v) for v in d["score"])
-    return sc + (float(d["evaluation"].get("mean_return", -math.inf)),)
+    return sc + (float(json.loads(path.read_text())["evaluation"].get("mean_return", -math.inf)),)
 
 
 def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
@@ -309,19 +315,20 @@ def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
     out = Path(out)
     res = {}
     for fam, runs in families.items():
-        ranked = sorted(runs, key=lambda r: (validation_score(out / "runs" / r), r))
+        score = {r: validation_score(out / "runs" / r) for r in runs}
+        ranked = sorted(runs, key=lambda r: (score[r], r))
         pick = ranked[(len(ranked) - 1) // 2]
         res[fam] = {"run": pick, "ranking_by_validation": ranked,
-                    "validation_score": [None if abs(v) == float("inf") else v
-                                         for v in validation_score(out / "runs" / pick)]}
+                    "validation_score": [None if abs(v) == float("inf") else v for v in score[pick]]}
     return res
 
 
 def promote(out: str | Path, family: str, target: str | Path) -> dict:
     """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
     under a temporary name, then renamed), its config.json carrying where it came from."""
-    import os
     import shutil
+
+    from agents.learners.checkpoint import atomic_dir
 
     out = Path(out)
     agg_path = out / "aggregate.json"
@@ -335,18 +342,16 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     src = out / "runs" / run / "best"
     if not (src / "policy.safetensors").is_file():
         raise FlutterInputError(f"{src}: no policy.safetensors")
-    target = Path(target)
-    tmp = target.with_name(target.name + ".incoming")
-    shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(src, tmp)
-    cfg = json.loads((tmp / "config.json").read_text())
+    cfg = json.loads((src / "config.json").read_text())
     cfg["promoted_from"] = {"sweep": str(out), "family": family, "run": run,
                             "validation_score": med[family]["validation_score"],
                             "ranking_by_validation": med[family]["ranking_by_validation"]}
-    write_text(tmp / "config.json", json.dumps(cfg, indent=2, default=str))
-    if target.exists():
-        shutil.rmtree(target)
-    os.replace(tmp, target)
+
+    def write(tmp: Path) -> None:
+        shutil.copytree(src, tmp, dirs_exist_ok=True)
+        (tmp / "config.json").write_text(json.dumps(cfg, indent=2, default=str))
+
+    atomic_dir(Path(target), write)
     return cfg["promoted_from"]
 
 

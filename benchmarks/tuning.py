@@ -30,11 +30,6 @@ from flutter_env.files import write_text
 STATE_FILE = "experiment.json"
 
 
-def _finished(run: Path) -> bool:
-    summary = run / "summary.json"
-    return summary.is_file() and not json.loads(summary.read_text()).get("interrupted")
-
-
 def _trial(config: dict) -> None:
     """Body of one trial: train (resuming from Tune's checkpoint where it gives one) and
     report the run folder after every checkpoint and at the end."""
@@ -72,16 +67,6 @@ def _trial(config: dict) -> None:
         shutil.rmtree(run.parent, ignore_errors=True)
 
 
-def _copy_in(src: str, dest: Path) -> None:
-    """Copy a finished trial's run folder into ``dest`` (temporary name, then rename)."""
-    tmp = dest.with_name(dest.name + ".incoming")
-    shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(src, tmp)
-    if dest.exists():
-        shutil.rmtree(dest)
-    os.replace(tmp, dest)
-
-
 class TuneTrainings:
     """Run a sweep's trainings as Ray Tune trials (module docstring).
 
@@ -115,7 +100,10 @@ class TuneTrainings:
         self._ray._init()
         from ray import tune
 
-        todo = [dict(j) for j in jobs if not _finished(Path(j["run"]))]
+        from agents.learners.checkpoint import atomic_dir
+        from benchmarks.sweep import run_finished
+
+        todo = [dict(j) for j in jobs if not run_finished(j["run"])]
         if not todo:
             return []
         names = sorted(Path(j["run"]).name for j in todo)
@@ -148,8 +136,8 @@ class TuneTrainings:
                 errors.append((job["run"], f"{type(r.error).__name__}: {r.error}"))
             elif r.checkpoint is not None and (r.metrics or {}).get("done"):
                 with r.checkpoint.as_directory() as d:
-                    _copy_in(d, Path(job["run"]))
-            elif not _finished(Path(job["run"])):
+                    atomic_dir(Path(job["run"]), lambda tmp, d=d: shutil.copytree(d, tmp, dirs_exist_ok=True))
+            elif not run_finished(job["run"]):
                 unfinished = True
         if not errors and not unfinished:
             state.unlink(missing_ok=True)
