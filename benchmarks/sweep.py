@@ -300,10 +300,10 @@ def validation_score(run: str | Path) -> tuple:
     the test split plays no part."""
     import math
 
-    from agents.learners.callbacks import _read_best
+    from agents.learners.callbacks import read_best
 
     path = Path(run) / "best_score.json"
-    sc = _read_best(path)
+    sc = read_best(path)
     if sc is None:
         return (-math.inf, -math.inf, -math.inf)
     return sc + (float(json.loads(path.read_text())["evaluation"].get("mean_return", -math.inf)),)

@@ -91,7 +91,7 @@ class SnapshotCallback(BaseCallback):
         return True
 
 
-def _read_best(path: Path) -> tuple | None:
+def read_best(path: Path) -> tuple | None:
     """The best score so far (null entries, from runs that never survived, are -inf)."""
     if not path.is_file():
         return None
@@ -117,7 +117,7 @@ class PeriodicEvaluation(BaseCallback):
         self.started = started
         self.progress = progress
         self.best_path = out / "best_score.json"
-        self.best = _read_best(self.best_path)
+        self.best = read_best(self.best_path)
         self.next_eval: int | None = None
 
     def _on_training_start(self) -> None:
