@@ -88,7 +88,7 @@ def gains_from_jacobian(core, J: np.ndarray) -> tuple[np.ndarray, float, float]:
     """(g_x, g_d, g_p) from ∂a/∂o (module docstring)."""
     J = np.asarray(J, dtype=float) / core.obs_map.unit  # ∂a/∂(raw observation)
     k = J.size - 2
-    dm = core.position_limit
+    dm = core.command_scale
     Jx, Jd, Jr = J[:k], J[k], J[k + 1]
     gx = dm * (Jx @ core.obs_map.C)
     return gx, dm * (Jd + Jr / core.dt), -dm * Jr / core.dt
@@ -99,7 +99,7 @@ def _dynamic_part(core, lin: LinearizedController, N: int):
     if lin.n_states == 0:
         return None
     O = observation_on_loop(core.obs_map, core.dt, N)
-    return lin.A, lin.B @ O, core.position_limit * lin.C
+    return lin.A, lin.B @ O, core.command_scale * lin.C
 
 
 def closed_loop(core, cond, lin: LinearizedController, with_gust: bool = False) -> np.ndarray:

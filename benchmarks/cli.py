@@ -20,6 +20,10 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive
 
+#: the sweep's curriculum: the design margin's q̄ ratio until half the design-point
+#: evaluation episodes survive (measured: without it no agent learns on the train split)
+SWEEP_CURRICULUM = "1.5:0.5"
+
 
 def _parse_sets(items: Sequence[str] | None) -> dict:
     out = {}
@@ -115,13 +119,20 @@ def cmd_paper(args) -> int:
 
 
 def _env_kwargs(items: Sequence[str] | None) -> dict:
-    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as (low, high), anything else as
-    text; validated as a whole by :class:`flutter_env.config.EnvConfig` before any work."""
+    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as (low, high) (drawn uniformly),
+    'a|b|c' as a list (one picked per episode), anything else as text; validated as a whole
+    by :class:`flutter_env.config.EnvConfig` before any work."""
     out = {}
     for item in items or []:
         if "=" not in item or not item.split("=", 1)[0].strip():
             raise FlutterInputError(f"--env-kwarg needs NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
+        if "|" in v:
+            try:
+                out[k.strip()] = [float(p) for p in v.split("|")]
+                continue
+            except ValueError:
+                raise FlutterInputError(f"--env-kwarg {k.strip()}: 'a|b|...' must list numbers, got {v!r}") from None
         parts = v.split(",")
         try:
             vals = [float(p) for p in parts]
@@ -164,7 +175,7 @@ def cmd_train(args) -> int:
                     resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every,
                     eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
                     checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds,
-                    force=args.force, progress=not args.no_progress)
+                    force=args.force, progress=not args.no_progress, curriculum=_curriculum(args.curriculum))
     _print(summary, args.json)
     if summary.get("signal"):
         return 143 if summary["signal"] == "SIGTERM" else 130
@@ -269,12 +280,12 @@ def cmd_sweep(args) -> int:
     elif args.jobs and args.jobs > 1:
         executor = ProcessExecutor(args.jobs)
     train_env = None
-    if args.train_qbar is not None:
-        from benchmarks.sweep import TRAIN_SPLIT
+    if args.train_qbar is not None or args.randomise:
+        from benchmarks.sweep import train_split
 
-        train_env = dict(TRAIN_SPLIT, qbar_ratio={"uniform": list(args.train_qbar)})
+        train_env = train_split(args.train_qbar, _randomise(args.randomise))
     agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,
-                    train_env=train_env,
+                    train_env=train_env, curriculum=None if args.no_curriculum else _curriculum(args.curriculum),
                     split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
                     progress=not args.no_progress, executor=executor, trainer=trainer)
     if args.json:
@@ -316,6 +327,35 @@ def _range(name: str):
             raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}")
         return lo, hi
     return _typed("LOW,HIGH", check)
+
+
+def _curriculum(text: str | None) -> dict | None:
+    """``--curriculum Q:S``: the q̄ ratio to start at and the survival share that widens it."""
+    if not text:
+        return None
+    try:
+        q, s = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise FlutterInputError(f"--curriculum must be QBAR_RATIO:SURVIVAL (e.g. 1.5:0.5), got {text!r}") from None
+    return {"qbar_ratio": q, "survival": s}
+
+
+def _randomise(text: str | None) -> dict | None:
+    """``--randomise authority,lag=0:0.02,noise``: names, each with an optional LOW:HIGH."""
+    if not text:
+        return None
+    out = {}
+    for item in text.split(","):
+        name, sep, rng = item.strip().partition("=")
+        if not sep:
+            out[name] = None
+            continue
+        try:
+            lo, hi = (float(v) for v in rng.split(":"))
+        except ValueError:
+            raise FlutterInputError(f"--randomise {name}: the range must be LOW:HIGH, got {rng!r}") from None
+        out[name] = (lo, hi)
+    return out
 
 
 def _positive(name: str, unit: str = ""):
@@ -437,6 +477,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="steps between checkpoints (>= 1)")
     sp.add_argument("--checkpoint-seconds", type=_positive("checkpoint_seconds", "s"), default=60.0,
                     help="wall time between checkpoints (s, > 0; taken at the next rollout boundary)")
+    sp.add_argument("--curriculum", default=None, metavar="Q:S",
+                    help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
+                         "q̄ distribution of --env-kwarg qbar_ratio=LOW,HIGH (the sweep's default: 1.5:0.5)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_train)
 
@@ -478,6 +521,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--n-envs", type=_int_at_least("n_envs", 1), default=None, help="copies a run (integer >= 1)")
     sp.add_argument("--train-qbar", type=_range("train_qbar"), default=None,
                     help="the train split's q̄ ratio range LOW,HIGH (default 1.0,2.0)")
+    sp.add_argument("--curriculum", default=SWEEP_CURRICULUM, metavar="Q:S",
+                    help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
+                         f"train split's q̄ range (default {SWEEP_CURRICULUM})")
+    sp.add_argument("--no-curriculum", action="store_true", help="draw q̄ from the train split's range from the start")
+    sp.add_argument("--randomise", default=None, metavar="NAME[=LOW:HIGH],...",
+                    help="domain randomisation of the train split, drawn per episode: authority (default "
+                         "0.8:1.2, both actuator limits), lag (0:0.01 s), noise (0:0.05 m/s², accelerometers)")
     sp.add_argument("--split", default=None, help="test split JSON (default benchmarks/test_split.json)")
     sp.add_argument("--episodes", type=_int_at_least("episodes", 1), default=None,
                     help="episodes a condition (integer >= 1; default: the split's)")

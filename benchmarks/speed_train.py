@@ -1,8 +1,9 @@
 """Training throughput on 2 cores: PPO on the batched twin against a DummyVecEnv of single
 environments, same hyperparameters (agents/hyperparams/ppo.yml), same number of copies; PPO
 with the earlier update shape (16 copies x 256 steps, minibatch 512, 10 epochs) for
-comparison; RecurrentPPO (its YAML); and SAC and TD3 on the batched twin (their YAMLs; steps
-after ``learning_starts``, the gradient updates included).  One torch thread each.
+comparison; RecurrentPPO (its YAML); and SAC (``sac.yml`` and ``sac_fast.yml``) and TD3 on the
+batched twin (their YAMLs; steps after ``learning_starts``, the gradient updates included).
+One torch thread each.
 
     python -m benchmarks.speed_train [--json] [--steps N]
 
@@ -38,7 +39,7 @@ def _rate(make_env, steps: int, hp: dict, algo: str = "ppo") -> float:
     return steps / (time.perf_counter() - t)
 
 
-def _offpolicy_rate(algo: str, steps: int) -> float:
+def _offpolicy_rate(algo: str, steps: int, yaml=None) -> float:
     import torch
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -48,7 +49,7 @@ def _offpolicy_rate(algo: str, steps: int) -> float:
 
     torch.set_num_threads(1)
     a = get_algorithm(algo)
-    hp = resolve_hyperparams(load_hyperparams(a.hyperparams, algo=algo))
+    hp = resolve_hyperparams(load_hyperparams(yaml or a.hyperparams, algo=algo))
     kw = algorithm_kwargs(hp)
     kw["learning_starts"] = 1000
     vn = VecNormalize(VecMonitor(flutter_vec_env(int(hp["n_envs"]), seed=0)), gamma=kw.get("gamma", 0.99),
@@ -91,6 +92,10 @@ def main() -> None:
         "recurrent-ppo")
     for algo in ("sac", "td3"):
         res[f"{algo}_batched_twin_steps_per_s"] = _offpolicy_rate(algo, max(2000, args.steps // 16))
+    from agents.learners.algorithms import HYPERPARAMS_DIR
+
+    res["sac_fast_yml_steps_per_s"] = _offpolicy_rate("sac", max(2000, args.steps // 16),
+                                                      HYPERPARAMS_DIR / "sac_fast.yml")
     print_results(res, args.json, "")
 
 if __name__ == "__main__":

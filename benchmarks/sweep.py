@@ -35,23 +35,50 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
+SPLIT_VERSIONS = (1, 2)
 CLASSICAL = {"partial": ("lqr-partial", "hinf-sensors"), "full": ("lqr-partial", "lqr-full", "hinf-sensors"),
              "sensors": ("lqg-sensors", "hinf-sensors")}
 #: Mach is drawn from the two tabulated Mach numbers (each new Mach number costs a doublet-
 #: lattice solve; 0.8 then tests interpolation), the q̄ ratio from a range
 TRAIN_SPLIT = {"mach": {"choice": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
+#: domain randomisation of the train split (``--randomise``): each drawn uniformly per
+#: episode; authority ±20 % (both limits; the test split's -30 % lies outside), a first-
+#: order lag of 0-10 ms (the test split's 10 ms at the edge), accelerometer noise 0-0.05 m/s²
+RANDOMISE = {"authority": (0.8, 1.2), "lag": (0.0, 0.01), "noise": (0.0, 0.05)}
+RANDOMISE_ARGS = {"authority": "authority", "lag": "actuator_lag", "noise": "sensor_noise"}
+
+
+def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Sequence[str] | None = None) -> dict:
+    """The train split's environment arguments: :data:`TRAIN_SPLIT`, its q̄ ratio range
+    replaced by ``qbar``, and domain randomisation of each name in ``randomise``
+    (authority, lag, noise: :data:`RANDOMISE`'s range, or a mapping name -> (low, high))."""
+    env = dict(TRAIN_SPLIT)
+    if qbar is not None:
+        env["qbar_ratio"] = {"uniform": [float(qbar[0]), float(qbar[1])]}
+    items = dict(randomise) if isinstance(randomise, dict) else {n: None for n in (randomise or ())}
+    for name, rng in items.items():
+        if name not in RANDOMISE:
+            raise FlutterInputError(f"randomise: unknown name {name!r}; valid: {', '.join(RANDOMISE)}")
+        lo, hi = RANDOMISE[name] if rng is None else rng
+        env[RANDOMISE_ARGS[name]] = {"uniform": [float(lo), float(hi)]}
+    from flutter_env.config import EnvConfig
+
+    EnvConfig.from_kwargs(**{k: v for k, v in env.items()})  # fail now on a bad range
+    return env
 
 
 def load_split(path: str | Path = SPLIT_PATH) -> dict:
-    """The test split, checked against its schema (version 1): a clear error names what is wrong."""
+    """The test split, checked against its schema (versions 1 and 2 share it; 2 gives the
+    reduced-authority condition as ``authority`` instead of smaller ``limits``, so that a
+    learned law's action asks for the same deflection): a clear error names what is wrong."""
     p = Path(path)
     try:
         d = json.loads(p.read_text())
     except (OSError, ValueError) as exc:
         raise FlutterInputError(f"test split {p}: cannot read it as JSON ({exc})") from None
-    if not isinstance(d, dict) or d.get("version") != 1:
+    if not isinstance(d, dict) or d.get("version") not in SPLIT_VERSIONS:
         got = d.get("version") if isinstance(d, dict) else d
-        raise FlutterInputError(f"test split {p}: 'version' must be 1, got {got!r}")
+        raise FlutterInputError(f"test split {p}: 'version' must be 1 or 2, got {got!r}")
     for key, kind in (("episodes", int), ("duration_s", (int, float)), ("seed", int), ("conditions", list)):
         if not isinstance(d.get(key), kind) or isinstance(d.get(key), bool):
             raise FlutterInputError(f"test split {p}: {key!r} must be {getattr(kind, '__name__', 'a number')}, "
@@ -182,7 +209,7 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
     return train(algo=job["algo"], obs=job["obs"], timesteps=job["timesteps"], seed=job["seed"], n_envs=job["n_envs"],
                  out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=progress, force=run.exists(),
                  checkpoint_every=job.get("checkpoint_every", 200_000), on_checkpoint=on_checkpoint,
-                 _stop_at=job.get("_stop_at"))
+                 curriculum=job.get("curriculum"), _stop_at=job.get("_stop_at"))
 
 
 def _evaluate_one(job: dict) -> dict:
@@ -201,10 +228,12 @@ def _evaluate_one(job: dict) -> dict:
 def training_jobs(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
                   timesteps: int | dict | None = None, n_envs: int | None = None, train_env: dict | None = None,
                   eval_every: int = 200_000, checkpoint_every: int = 200_000,
-                  pairs: Sequence[tuple[str, str]] | None = None) -> tuple[dict[str, list[str]], list[dict]]:
+                  pairs: Sequence[tuple[str, str]] | None = None,
+                  curriculum: dict | None = None) -> tuple[dict[str, list[str]], list[dict]]:
     """The sweep's families (name -> run names) and one job a training run: every algorithm ×
     observation, or the (algorithm, observation) ``pairs`` when given.  ``timesteps``: one
-    budget, or one per algorithm ({algo: steps}; an algorithm not named trains its YAML's)."""
+    budget, or one per algorithm ({algo: steps}; an algorithm not named trains its YAML's).
+    ``curriculum``: every run's (:func:`agents.learners.train.train`)."""
     env = dict(TRAIN_SPLIT if train_env is None else train_env)
     families: dict[str, list[str]] = {}
     jobs = []
@@ -217,7 +246,7 @@ def training_jobs(algos: Sequence[str], observations: Sequence[str], seeds: int,
             families[fam].append(name)
             jobs.append({"run": str(Path(out) / "runs" / name), "algo": a, "obs": o, "seed": s,
                          "timesteps": steps, "n_envs": n_envs, "env": env, "eval_every": eval_every,
-                         "checkpoint_every": checkpoint_every})
+                         "checkpoint_every": checkpoint_every, "curriculum": curriculum})
     return families, jobs
 
 
@@ -226,7 +255,7 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
               episodes: int | None = None, duration: float | None = None, eval_every: int = 200_000,
               progress: bool = True, n_resamples: int = 2000, train_env: dict | None = None,
               executor=None, trainer=None, checkpoint_every: int = 200_000,
-              pairs: Sequence[tuple[str, str]] | None = None) -> dict:
+              pairs: Sequence[tuple[str, str]] | None = None, curriculum: dict | None = None) -> dict:
     """The whole sweep (module docstring); returns the aggregate.  ``executor``: where the
     trainings and evaluations run (:mod:`benchmarks.executors`: local processes, or Ray tasks
     with ``--backend ray``); default: one at a time in this process, with progress bars.
@@ -255,7 +284,7 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
     split = load_split(split_path)
     out = Path(out)
     families, jobs = training_jobs(algos, observations, seeds, out, timesteps, n_envs, train_env, eval_every,
-                                   checkpoint_every, pairs)
+                                   checkpoint_every, pairs, curriculum)
     if trainer is not None:
         errors = trainer.run(jobs)
         if errors:
@@ -382,22 +411,54 @@ def sweep_report(agg: dict, evaluations: dict) -> str:
             d = r["rms_delta_deg_per_mps"]
             cells.append(f"{r['survival_rate']:.0%}, {'–' if d is None else f'{d:.3g}'}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", "Where a learned family loses to a classical law (survival averaged over every condition, and "
+    lines += ["", "Each learned family against each classical law (survival averaged over every condition, and "
                   "over the seeds):", ""]
     for fam, e in agg.get("families", {}).items():
         surv = float(np.mean([np.mean([r["survival_rate"] for r in evaluations[n]["rows"]]) for n in e["runs"]]))
         for c, v in e["probability_of_improvement"].items():
             cs = float(np.mean([r["survival_rate"] for r in evaluations[c]["rows"]]))
-            if v["survival"]["probability"] < 0.5:
-                lines.append(f"- {fam} survives less often than {c}: {surv:.0%} against {cs:.0%} of episodes "
-                             f"({100 * (surv - cs):+.0f} points; P(improvement) {v['survival']['probability']:.2f}).")
-            else:
-                lines.append(f"- {fam} against {c}: {surv:.0%} against {cs:.0%} of episodes survive "
-                             f"(P(improvement) {v['survival']['probability']:.2f}).")
+            how = "less often than" if surv < cs else ("more often than" if surv > cs else "as often as")
+            lines.append(f"- {fam} survives {how} {c}: {surv:.1%} against {cs:.1%} of episodes "
+                         f"({100 * (surv - cs):+.1f} points; P(improvement) {v['survival']['probability']:.2f}).")
+    lines += condition_losses(agg, evaluations)
     if agg.get("median_seed"):
         lines += ["", "Median seed of each family by its validation score (train-split evaluations only):", ""]
         lines += [f"- {fam}: {m['run']}" for fam, m in agg["median_seed"].items()]
     return "\n".join(lines) + "\n"
+
+
+def condition_losses(agg: dict, evaluations: dict) -> list[str]:
+    """Markdown lines: at each condition, each family (survival averaged over its seeds, rms δ
+    over its surviving seeds) against the best classical law there (highest survival, then
+    lowest rms δ): where it loses, on survival or on rms δ, and by how much."""
+    classical = [c for c in agg.get("classical", {}) if c in evaluations]
+    conds = agg["conditions"]
+    lines = ["", "Per condition, each family against the best classical law there (survival: mean over seeds; "
+                 "rms δ: over the seeds that survive):", "",
+             "| family | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
+    for fam, e in agg.get("families", {}).items():
+        cells = []
+        for j in range(len(conds)):
+            rows = [evaluations[n]["rows"][j] for n in e["runs"]]
+            fs = float(np.mean([r["survival_rate"] for r in rows]))
+            rms = [r["rms_delta_deg_per_mps"] for r in rows if r["rms_delta_deg_per_mps"] is not None]
+            fr = float(np.mean(rms)) if rms else None
+            best = max(classical, key=lambda c: (evaluations[c]["rows"][j]["survival_rate"],
+                                                 -(evaluations[c]["rows"][j]["rms_delta_deg_per_mps"] or np.inf)))
+            b = evaluations[best]["rows"][j]
+            bs, br = b["survival_rate"], b["rms_delta_deg_per_mps"]
+            if fs < bs - 1e-9:
+                cells.append(f"loses: {fs:.0%} vs {bs:.0%} ({best}, {100 * (fs - bs):+.0f} pts)")
+            elif fr is not None and br is not None and fr > br:
+                cells.append(f"loses on rms δ: {fr:.3g} vs {br:.3g} ({best}, {100 * (fr / br - 1):+.0f} %)")
+            elif fs > bs + 1e-9:
+                cells.append(f"wins: {fs:.0%} vs {bs:.0%} ({best})")
+            elif fr is not None and br is not None:
+                cells.append(f"wins on rms δ: {fr:.3g} vs {br:.3g} ({best})")
+            else:
+                cells.append(f"ties: {fs:.0%} vs {bs:.0%} ({best})")
+        lines.append(f"| {fam} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _profile_figure(agg: dict, path: Path) -> None:

@@ -42,6 +42,9 @@ POSITION_LIMIT_MAX_DEG = 90.0
 QBAR_RATIO_MAX = 50.0  # beyond this the fitted aerodynamics are far outside their calibration
 GUST_INTENSITY_MAX = 100.0  # m/s
 SENSOR_NOISE_MAX = 1e3  # m/s², rms of the accelerometers' noise
+AUTHORITY_RANGE = (0.05, 10.0)  # factor on both actuator limits (domain randomisation)
+#: the actuator and sensor arguments that may be drawn per episode (domain randomisation)
+ACTUATOR_DRAWS = ("authority", "actuator_lag", "sensor_noise")
 #: a realistic accelerometer noise for the evaluation of observer-based laws: 0.05 m/s² rms
 #: (about 5 milli-g over the 250 Hz sample band, a wind-tunnel-model MEMS or piezo sensor)
 REALISTIC_SENSOR_NOISE = 0.05
@@ -72,6 +75,10 @@ class Uniform:
         """The harsher end (the highest Mach or q̄ ratio): the one limits are sized at."""
         return self.high
 
+    @property
+    def mean(self) -> float:
+        return 0.5 * (self.low + self.high)
+
     def to_json(self) -> dict:
         return {"uniform": [self.low, self.high]}
 
@@ -97,6 +104,10 @@ class Choice:
     @property
     def nominal(self) -> float:
         return self.values[0]
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.values))
 
     def to_json(self) -> dict:
         return {"choice": list(self.values)}
@@ -183,6 +194,10 @@ def _nominal(d: Distribution) -> float:
     return d if isinstance(d, float) else d.nominal
 
 
+def _mean(d: Distribution) -> float:
+    return d if isinstance(d, float) else d.mean
+
+
 def _sample(d: Distribution, rng: np.random.Generator) -> float:
     return d if isinstance(d, float) else d.sample(rng)
 
@@ -207,11 +222,12 @@ class EnvConfig:
     dt: float = DEFAULT_DT
     actuator: str = "limited"
     limits: str | tuple[float, float] | None = None
-    actuator_lag: float = 0.0
+    authority: Distribution = 1.0
+    actuator_lag: Distribution = 0.0
     observation: str = "partial"
     obs_scale: str = "si"
     sensors: tuple[tuple[float, float], ...] | None = None
-    sensor_noise: float = 0.0
+    sensor_noise: Distribution = 0.0
     reward: str = "default"
     divergence_tip: float = 0.25
     divergence_penalty: float = 100.0
@@ -238,7 +254,10 @@ class EnvConfig:
         s(self, "gust_scale", check_range("gust_scale", self.gust_scale, *GUST_SCALE_RANGE, unit="m"))
         s(self, "dt", check_range("dt", self.dt, 0.0, DT_MAX, low_open=True, unit="s"))
         s(self, "actuator", check_choice("actuator", self.actuator, ACTUATORS))
-        s(self, "actuator_lag", check_range("actuator_lag", self.actuator_lag, 0.0, LAG_MAX, unit="s"))
+        s(self, "authority", distribution("authority", self.authority,
+                                          lambda v: check_range("authority", v, *AUTHORITY_RANGE)))
+        s(self, "actuator_lag", distribution("actuator_lag", self.actuator_lag,
+                                             lambda v: check_range("actuator_lag", v, 0.0, LAG_MAX, unit="s")))
         s(self, "observation", check_choice("observation", self.observation, OBSERVATIONS))
         s(self, "obs_scale", check_choice("obs_scale", self.obs_scale, OBS_SCALES))
         s(self, "reward", check_choice("reward", self.reward, REWARDS))
@@ -262,7 +281,9 @@ class EnvConfig:
         s(self, "limits", limits)
         if self.sensors is not None:
             s(self, "sensors", check_sensors(self.sensors))
-        s(self, "sensor_noise", check_range("sensor_noise", self.sensor_noise, 0.0, SENSOR_NOISE_MAX, unit="m/s²"))
+        s(self, "sensor_noise", distribution("sensor_noise", self.sensor_noise,
+                                             lambda v: check_range("sensor_noise", v, 0.0, SENSOR_NOISE_MAX,
+                                                                   unit="m/s²")))
         if self.lqr_Q is not None:
             try:
                 Q = np.asarray(self.lqr_Q, dtype=float)
@@ -293,6 +314,38 @@ class EnvConfig:
         if self.limits is not None:
             return self.limits
         return (IDEAL_TRAVEL_DEG, RATE_LIMIT_MAX_DEG_S) if self.actuator == "ideal" else "auto"
+
+    # -- the actuator and sensors, nominal and drawn ---------------------------------------
+    @property
+    def randomised_actuator(self) -> bool:
+        """Whether any of :data:`ACTUATOR_DRAWS` is drawn per episode (domain randomisation)."""
+        return any(not isinstance(getattr(self, n), float) for n in ACTUATOR_DRAWS)
+
+    @property
+    def nominal_authority(self) -> float:
+        """The factor on both actuator limits the laws are designed for and the reward is
+        scaled by: the value, or the mean of its distribution."""
+        return _mean(self.authority)
+
+    @property
+    def nominal_lag(self) -> float:
+        """The actuator lag (s) the laws are designed for: the value, or its distribution's mean."""
+        return _mean(self.actuator_lag)
+
+    @property
+    def nominal_sensor_noise(self) -> float:
+        """The accelerometers' noise (m/s² rms) the observers are designed for: the value, or
+        its distribution's mean."""
+        return _mean(self.sensor_noise)
+
+    @property
+    def max_sensor_noise(self) -> float:
+        return max(_corners(self.sensor_noise))
+
+    def draw_actuator(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        """(authority, lag s, sensor noise m/s²) of one episode; draws in this order, only
+        those that are randomised (a configuration without any draws nothing)."""
+        return tuple(_sample(getattr(self, n), rng) for n in ACTUATOR_DRAWS)
 
     @property
     def sensor_points(self) -> tuple[tuple[float, float], ...]:
@@ -394,7 +447,7 @@ def json_env_kwargs(kwargs: dict) -> dict:
     (a tuple becomes ``{"uniform": ...}``, a list ``{"choice": ...}``): what a run records."""
     out = {}
     for k, v in kwargs.items():
-        if k in ("mach", "qbar_ratio"):
+        if k in ("mach", "qbar_ratio") + ACTUATOR_DRAWS:
             v = _json(distribution(k, v, float)) if not isinstance(v, (int, float)) else v
         elif isinstance(v, tuple):
             v = list(v)

@@ -191,7 +191,7 @@ class HinfLaw(SensorsLaw):
         if isinstance(self.gamma_factor, bool) or not float(self.gamma_factor) >= 1.0:
             raise FlutterInputError(f"gamma_factor must be >= 1 (a multiple of γ_min), got {self.gamma_factor!r}")
         ref = observation_scale(core.obs_map, core.wing, core.model(self.mach), self.qbar_ratio)
-        noise = max(float(core.config.sensor_noise), DESIGN_NOISE)
+        noise = max(core.config.nominal_sensor_noise, DESIGN_NOISE)
         return generalized_plant(core, cond, ref, noise, check_positive("rho", self.rho),
                                  check_positive("rho_rate", self.rho_rate))
 
@@ -201,8 +201,8 @@ class HinfLaw(SensorsLaw):
         core = getattr(env, "core", env)
         K = synthesize(self.plant(core), self.gamma_factor)
         return replace(self, Ak=K["A"], Bk=K["B"], Ck=K["C"], Dk=K["D"], gamma_min=K["gamma_min"],
-                       gamma=K["gamma"], action_scale=core.position_limit, obs_unit=core.obs_map.unit.copy(),
-                       sensor_noise=float(core.config.sensor_noise))
+                       gamma=K["gamma"], action_scale=core.command_scale, obs_unit=core.obs_map.unit.copy(),
+                       sensor_noise=core.config.nominal_sensor_noise)
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros((n, self.n_states))

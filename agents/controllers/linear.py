@@ -91,7 +91,7 @@ class LinearLaw(Controller):
         """Bound to an environment's observation layout and position limit (:meth:`bind`)."""
         core = getattr(env, "core", env)
         unit = core.obs_map.unit if hasattr(core, "obs_map") else None
-        return self.bind(env.observation_layout(), env.position_limit, unit)
+        return self.bind(env.observation_layout(), env.command_scale, unit)
 
     def command(self, x: np.ndarray) -> np.ndarray:
         """δ (rad) for plant state(s) x of shape (N,) or (B, N)."""

@@ -85,6 +85,7 @@ class MPCLaw(Controller):
     V: np.ndarray | None = None  # unconstrained plan v* = V ξ0 = -H⁻¹ F ξ0
     P: np.ndarray | None = None
     position_limit: float = 0.0
+    command_scale: float = 0.0  # rad per unit action
     rate_step: float = math.inf
     layout: tuple[int, ...] = ()
     n_plant: int = 0
@@ -186,7 +187,7 @@ class MPCLaw(Controller):
         layout = tuple(int(v) for v in core.observation_layout()[:N]) if self.reads == "full" else ()
         est = self.estimator.for_env(core) if self.estimator is not None else None
         return replace(self, A=A, B=B, H=Hm, F=F, K=K, V=-np.linalg.solve(Hm, F), P=P,
-                       position_limit=core.position_limit,
+                       position_limit=core.position_limit, command_scale=core.command_scale,
                        rate_step=core.rate_limit * dt if limited else math.inf, layout=layout, n_plant=N,
                        obs_unit=core.obs_map.unit.copy(),
                        estimator=est, stats={"solves": 0, "fallbacks": 0, "solve_s": []})
@@ -293,7 +294,7 @@ class MPCLaw(Controller):
             else:
                 self.stats["fallbacks"] += 1
                 v0 = float(np.clip(self.K @ xi0, -self.position_limit, self.position_limit))
-            acts[i, 0] = np.clip(v0 / self.position_limit, -1.0, 1.0)
+            acts[i, 0] = np.clip(v0 / self.command_scale, -1.0, 1.0)
         return (acts[0] if single else acts), state
 
     def linearize(self, obs_dim: int) -> LinearizedController:
@@ -301,7 +302,7 @@ class MPCLaw(Controller):
         ``mpc-sensors`` (exact: the unconstrained QP's first move is the discrete LQR's)."""
         if not self.bound:
             raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
-        k = self.K / self.position_limit
+        k = self.K / self.command_scale
         N = self.n_plant
         u = np.ones(obs_dim) if self.obs_unit is None else self.obs_unit
         if self.estimator is None:

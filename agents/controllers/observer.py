@@ -109,7 +109,7 @@ class KalmanLaw(SensorsLaw):
         C = np.zeros((ns, nz))
         C[:, 2 * n_modes:3 * n_modes] = rows
         Qd = cond.L @ cond.L.T
-        sig = max(float(core.config.sensor_noise), check_positive("sigma_floor", self.sigma_floor, "m/s²"))
+        sig = max(core.config.nominal_sensor_noise, check_positive("sigma_floor", self.sigma_floor, "m/s²"))
         R = sig**2 * np.eye(ns)
         try:
             P = scipy.linalg.solve_discrete_are(cond.Phi.T, C.T, Qd, R)
@@ -121,8 +121,8 @@ class KalmanLaw(SensorsLaw):
         K = np.zeros(nz)
         K[:core.n_plant] = self.gains[0]
         return replace(self, Phi=cond.Phi, Gamma=cond.Gamma, Gamma_r=cond.Gamma_r, C=C, M=M, K=K,
-                       ramp=core.actuator.kind == "limited", action_scale=core.position_limit, n_sensors=ns,
-                       sensor_noise=float(core.config.sensor_noise), P=P, obs_unit=core.obs_map.unit.copy())
+                       ramp=core.actuator.kind == "limited", action_scale=core.command_scale, n_sensors=ns,
+                       sensor_noise=core.config.nominal_sensor_noise, P=P, obs_unit=core.obs_map.unit.copy())
 
     # -- the filter -------------------------------------------------------------------
     def initial_state(self, n: int) -> np.ndarray:

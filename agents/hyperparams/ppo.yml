@@ -18,6 +18,13 @@
 #   one scale (statistics saved with the model and frozen at evaluation).
 # - gamma 0.99: a horizon of about 100 steps (0.2 s), longer than the flutter mode's
 #   e-folding time at 1.5 x q̄_F (1/13.2 s = 38 steps on newsom), so divergence is felt early.
+#   Not near q̄_F, where the flutter mode grows over seconds: trained with q̄ drawn from 1.0-2.0
+#   x q̄_F from the start, most samples come from long low-q̄ episodes whose divergence lies
+#   beyond this horizon, and the agent learns to command nothing (measured: 0 % validation
+#   survival in 6 M steps, `flutter-bench sweep --no-curriculum`, the study in
+#   benchmarks/results/study-no-curriculum/).  The sweep therefore trains with a curriculum
+#   (`flutter-bench sweep --curriculum 1.5:0.5`, the default): q̄ fixed at 1.5 x q̄_F until
+#   half the design-point evaluation episodes survive, then drawn from the range.
 # - linear learning-rate decay: late updates refine the nearly linear law instead of
 #   shaking it.
 # - n_envs 64 x n_steps 128 = 8192 samples an update, 2 minibatches of 4096, 5 epochs: PPO's

@@ -8,7 +8,9 @@
    seeds (:func:`flutter_env.evaluation.run_episodes`), appends a line to
    ``evaluations.jsonl`` and keeps the best policy in ``best/`` (highest survival, then
    lowest rms δ);
-3. :class:`ProgressBar` — a tqdm bar over the run's total steps.
+3. :class:`Curriculum` — where the run has one, widens the q̄ ratio from its fixed start to
+   the run's distribution after the first evaluation that survives enough;
+4. :class:`ProgressBar` — a tqdm bar over the run's total steps.
 
 The snapshot is taken before the evaluation, which draws no random numbers of the training
 process, so an evaluated run and its resumed twin stay bit for bit alike.
@@ -110,8 +112,12 @@ def score(ev: dict) -> tuple:
 
 class PeriodicEvaluation(BaseCallback):
     def __init__(self, out: Path, vn, config: dict, env_kwargs: dict, every: int, episodes: int, duration: float,
-                 seed: int, started: float, progress: "ProgressBar | None" = None):
+                 seed: int, started: float, progress: "ProgressBar | None" = None, eligible=None):
         super().__init__()
+        #: ``eligible()``: whether the current policy may become best/ (a curriculum's
+        #: fixed-q̄ stage may not: it has not met the run's own conditions)
+        self.eligible = eligible
+        self.last: dict | None = None
         self.out, self.vn, self.config, self.env_kwargs = out, vn, config, env_kwargs
         self.every, self.episodes, self.duration, self.seed = int(every), int(episodes), float(duration), int(seed)
         self.started = started
@@ -136,8 +142,11 @@ class PeriodicEvaluation(BaseCallback):
                "td_rms_delta_deg_per_mps": ev["td_rms_delta_deg_per_mps"],
                "td_rms_delta_rate_deg_s_per_mps": ev["td_rms_delta_rate_deg_s_per_mps"],
                "mean_return": ev["mean_return"]}
+        if self.eligible is not None:
+            row["stage"] = "wide" if self.eligible() else "fixed"
         with open(self.out / "evaluations.jsonl", "a") as fh:
             fh.write(json.dumps(row) + "\n")
+        self.last = row
         for k in ("survival_rate", "td_rms_delta_deg_per_mps", "td_rms_delta_rate_deg_s_per_mps"):
             if row[k] is not None:
                 self.logger.record(f"eval/{k}", row[k])
@@ -145,11 +154,57 @@ class PeriodicEvaluation(BaseCallback):
             self.progress.bar.set_postfix(surv=f"{ev['survival_rate']:.2f}",
                                           rms=f"{(ev['td_rms_delta_deg_per_mps'] or math.nan):.4f}")
         sc = score(ev)
+        if self.eligible is not None and not self.eligible():
+            return
         if self.best is None or sc > self.best:
             self.best = sc
             save_policy(self.out / "best", self.model, vn, self.config, {"evaluation": row})
             write_text(self.best_path, json.dumps({"score": [s if math.isfinite(s) else None for s in sc],
                                                    "evaluation": row}, allow_nan=False))
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def widened_at(out: Path, curriculum: dict, upto: int) -> int | None:
+    """The step at which a run's curriculum widened: the first evaluation at or before
+    ``upto`` steps (a resume's snapshot) whose survival reached the curriculum's share."""
+    path = out / "evaluations.jsonl"
+    if not path.is_file():
+        return None
+    for line in path.read_text().splitlines():
+        row = json.loads(line)
+        if row["timesteps"] <= upto and row["survival_rate"] >= curriculum["survival"]:
+            return int(row["timesteps"])
+    return None
+
+
+class Curriculum(BaseCallback):
+    """q̄ ratio fixed at ``curriculum["qbar_ratio"]`` until the first periodic evaluation
+    (the design condition) survives a share >= ``curriculum["survival"]`` of its episodes; the
+    run's own q̄ distribution from that rollout on (``FlutterCore.redraw``).  Measured
+    reason: with q̄ drawn per episode from the start, most samples come from long
+    low-q̄ episodes whose divergence lies beyond the discount horizon, and the agents learn
+    to command nothing; a law learned at one q̄ keeps and widens its range when the draws
+    widen.  The stage is a function of ``evaluations.jsonl``, so a resume rebuilds it."""
+
+    def __init__(self, base, curriculum: dict, wide: dict, evaluation: PeriodicEvaluation, at: int | None):
+        super().__init__()
+        self.base, self.curriculum, self.wide, self.evaluation = base, curriculum, wide, evaluation
+        self.at = at
+        if at is None:
+            base.core.redraw(qbar_ratio=curriculum["qbar_ratio"])
+
+    @property
+    def widened(self) -> bool:
+        return self.at is not None
+
+    def _on_rollout_start(self) -> None:
+        row = self.evaluation.last
+        if self.at is None and row is not None and row["survival_rate"] >= self.curriculum["survival"]:
+            self.at = int(row["timesteps"])
+            self.base.core.redraw(**self.wide)
+            self.logger.record("curriculum/widened_at", self.at)
 
     def _on_step(self) -> bool:
         return True

@@ -14,7 +14,7 @@ import numpy as np
 from agents.controllers.learned import policy_kwargs_from_data, policy_kwargs_to_data
 from agents.learners.algorithms import get_algorithm
 from flutter_env import ENV_ID
-from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env._validate import FlutterInputError, check_positive, check_range
 from flutter_env.config import EnvConfig, json_env_kwargs
 
 # rl-zoo keys that configure the run, not the algorithm's constructor
@@ -144,9 +144,27 @@ def count_arg(name: str, value, low: int = 1) -> int:
     return int(value)
 
 
+def check_curriculum(curriculum: dict | None, env_kwargs: dict) -> dict | None:
+    """A run's curriculum, validated: ``{"qbar_ratio": q, "survival": s}`` trains with the q̄
+    ratio fixed at q until a periodic evaluation survives a share >= s of its episodes, then
+    with the run's own (randomised) q̄ ratio.  None: no curriculum."""
+    if curriculum is None:
+        return None
+    if not isinstance(curriculum, dict) or set(curriculum) != {"qbar_ratio", "survival"}:
+        raise FlutterInputError(f"curriculum must be {{'qbar_ratio': q, 'survival': s}}, got {curriculum!r}")
+    from flutter_env.config import check_qbar_ratio
+
+    q = check_qbar_ratio(curriculum["qbar_ratio"])
+    s = check_range("curriculum survival", curriculum["survival"], 0.0, 1.0, low_open=True)
+    if "qbar" in env_kwargs:
+        raise FlutterInputError("a curriculum fixes the q̄ ratio; the run's environment fixes qbar (Pa) instead")
+    return {"qbar_ratio": q, "survival": s}
+
+
 def new_run_config(algo: str, obs: str, timesteps: int | None, seed: int, n_envs: int | None,
                    config: str | Path | None, env_kwargs: dict | None, eval_every: int, eval_episodes: int,
-                   eval_duration: float, checkpoint_every: int, checkpoint_seconds: float = 60.0) -> dict:
+                   eval_duration: float, checkpoint_every: int, checkpoint_seconds: float = 60.0,
+                   curriculum: dict | None = None) -> dict:
     """The ``config.json`` of a new run: every option, validated here, before any training
     (a resume follows this record, never the YAML file again)."""
     get_algorithm(algo)
@@ -163,13 +181,15 @@ def new_run_config(algo: str, obs: str, timesteps: int | None, seed: int, n_envs
     hp = load_hyperparams(config, algo=algo)
     kw = json_env_kwargs({"observation": obs, **(env_kwargs or {})})
     EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument
+    curriculum = check_curriculum(curriculum, kw)
     return {"env_id": ENV_ID, "algo": algo, "obs": obs, "seed": int(seed), "n_envs": int(n_envs or hp["n_envs"]),
             "timesteps": int(timesteps if timesteps is not None else hp["n_timesteps"]),
             "hyperparams": {k: v for k, v in hp.items() if k not in ("policy_kwargs",)},
             "policy_kwargs": policy_kwargs_to_data(hp["policy_kwargs"]), "env_kwargs": kw,
             "config_file": None if config is None else str(config), "command": command_line(),
             "eval": {"every": eval_every, "episodes": eval_episodes, "duration_s": eval_duration},
-            "checkpoint_every": checkpoint_every, "checkpoint_seconds": float(checkpoint_seconds)}
+            "checkpoint_every": checkpoint_every, "checkpoint_seconds": float(checkpoint_seconds),
+            "curriculum": curriculum}
 
 
 def evaluation_kwargs(env_kwargs: dict) -> dict:

@@ -33,7 +33,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 from agents.learners.algorithms import get_algorithm
-from agents.learners.callbacks import PeriodicEvaluation, ProgressBar, SnapshotCallback, StopTraining
+from agents.learners.callbacks import (
+    Curriculum,
+    PeriodicEvaluation,
+    ProgressBar,
+    SnapshotCallback,
+    StopTraining,
+    widened_at,
+)
 from agents.learners.checkpoint import apply_snapshot, load_checkpoint, save_policy
 from agents.learners.run_config import (
     algorithm_kwargs,
@@ -134,7 +141,7 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
           eval_duration: float = PROTOCOL.training_eval_duration_s, checkpoint_every: int = 200_000,
           progress: bool = True, algo: str = "ppo", threads: int | None = 1, force: bool = False,
           checkpoint_seconds: float = 60.0, on_checkpoint: Callable[[int], None] | None = None,
-          _stop_at: int | None = None) -> dict:
+          curriculum: dict | None = None, _stop_at: int | None = None) -> dict:
     """Train (module docstring).  Returns a summary dict (also written to summary.json).
 
     ``resume``: a run folder with a checkpoint; the run continues to the total ``timesteps``
@@ -142,7 +149,10 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
     settings.  ``threads``: torch threads for the run (restored afterwards).  ``_stop_at``
     (tests) stops after the first checkpoint at or beyond that many steps, as an interruption
     would.  ``on_checkpoint(step)`` is called after each checkpoint is on disk (the Ray Tune
-    backend reports the run folder to Tune there)."""
+    backend reports the run folder to Tune there).  ``curriculum`` ``{"qbar_ratio": q,
+    "survival": s}``: train at q̄ ratio q until a periodic evaluation survives a share >= s,
+    then on the run's own q̄ distribution (:class:`agents.learners.callbacks.Curriculum`);
+    only evaluations after that may make best/."""
     from stable_baselines3.common.callbacks import CallbackList
 
     started = time.time()
@@ -157,7 +167,7 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
     else:
         out = Path(out)
         cfg = new_run_config(algo, obs, timesteps, seed, n_envs, config, env_kwargs, eval_every, eval_episodes,
-                             eval_duration, checkpoint_every, checkpoint_seconds)
+                             eval_duration, checkpoint_every, checkpoint_seconds, curriculum)
         _prepare_out(out, force)
         write_text(out / "config.json", json.dumps(cfg, indent=2, default=str))
     with torch_threads(threads):
@@ -167,14 +177,21 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
         bar = ProgressBar(total, f"{cfg.get('algo', 'ppo').upper()} {cfg['obs']}", progress)
         snap = SnapshotCallback(out / "checkpoint", vn, mon, base, cfg, cfg.get("checkpoint_every", checkpoint_every),
                                 _stop_at, cfg.get("checkpoint_seconds", checkpoint_seconds), on_checkpoint)
+        cur = cfg.get("curriculum")
         evaluation = PeriodicEvaluation(out, vn, cfg, evaluation_kwargs(cfg["env_kwargs"]), ev["every"],
                                         ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar)
+        callbacks = [snap, evaluation]
+        if cur is not None:
+            wide = {"mach": base.core.config.mach, "qbar_ratio": base.core.config.qbar_ratio}
+            stage = Curriculum(base, cur, wide, evaluation, widened_at(out, cur, model.num_timesteps))
+            evaluation.eligible = lambda: stage.widened
+            callbacks.append(stage)
         interrupted = signal_name = None
         try:
             remaining = max(total - model.num_timesteps, 0)
             if remaining:
                 with _sigterm_stops():
-                    model.learn(remaining, callback=CallbackList([snap, evaluation, bar]),
+                    model.learn(remaining, callback=CallbackList([*callbacks, bar]),
                                 reset_num_timesteps=resume is None and model.num_timesteps == 0,
                                 tb_log_name=cfg.get("algo", "ppo"))
         except StopTraining:
@@ -189,6 +206,8 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
         summary = {"out": str(out), "timesteps": model.num_timesteps, "target_timesteps": total,
                    "interrupted": bool(interrupted), "signal": signal_name,
                    "wall_s_this_session": time.time() - started}
+        if cur is not None:
+            summary["curriculum_widened_at"] = stage.at
         if not interrupted:
             save_policy(out / "final", model, vn, cfg)
             if not (out / "best").exists():

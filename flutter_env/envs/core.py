@@ -62,7 +62,9 @@ class FlutterCore:
         self._conditions: dict[tuple[float, float], Condition] = {}
         nominal = self.model(cfg.nominal_mach)
         pos, rate, self._scale = actuator_limits(cfg, nominal)
-        self.actuator = Actuator(cfg.actuator, pos, rate, cfg.actuator_lag, cfg.dt)
+        self._limits = (pos, rate)
+        au = cfg.nominal_authority
+        self.actuator = Actuator(cfg.actuator, pos * au, rate * au, cfg.nominal_lag, cfg.dt, command_scale=pos)
         mo = self.wing.modal_outputs() if hasattr(self.wing, "modal_outputs") else {}
         if "tip_deflection" not in mo:
             raise FlutterInputError(f"wing {self.wing.name!r} defines no tip deflection; the environment needs one")
@@ -100,8 +102,17 @@ class FlutterCore:
         self._nw = 1 if self.gust == "white" else 0  # one more normal a step for held white noise
         # one normal a sensor a step for the accelerometers' noise (sensors observation only)
         n_sens = self.obs_map.sensor_rows.shape[0]
-        self._ns = n_sens if (cfg.sensor_noise > 0 and self.obs_map.mode == "sensors") else 0
-        self.sensor_noise = cfg.sensor_noise
+        self._ns = n_sens if (cfg.max_sensor_noise > 0 and self.obs_map.mode == "sensors") else 0
+        self.sensor_noise = cfg.nominal_sensor_noise
+        # domain randomisation: each copy's actuator and noise of its episode (drawn at reset)
+        self._dr = cfg.randomised_actuator
+        self.actuators: list[Actuator] = [self.actuator] * self.n
+        self.draws = np.tile([au, cfg.nominal_lag, cfg.nominal_sensor_noise], (self.n, 1))
+        self._pos = np.full(self.n, self.actuator.position_limit)
+        self._rlim = np.full(self.n, self.actuator.rate_limit * cfg.dt)
+        self._alpha = np.full(self.n, self.actuator.alpha)
+        self._lagged = np.full(self.n, self.actuator.lag > 0)
+        self._noise = np.full((self.n, 1), self.sensor_noise)
         self.meas_noise = np.zeros((self.n, self.obs_map.dim))
         self._blocks = np.zeros((self.n, NOISE_BLOCK, self.nr + self._nw))
         # the sensors' noise comes from a generator of its own, seeded from the copy's
@@ -125,7 +136,14 @@ class FlutterCore:
 
     @property
     def position_limit(self) -> float:
+        """The nominal actuator's travel limit (rad)."""
         return self.actuator.position_limit
+
+    @property
+    def command_scale(self) -> float:
+        """The deflection (rad) an action of 1 commands (the rated travel; equal to the
+        position limit unless ``authority`` differs from 1)."""
+        return self.actuator.scale
 
     @property
     def rate_limit(self) -> float:
@@ -159,6 +177,21 @@ class FlutterCore:
             self._conditions[key] = sample_condition(self.model(mach), self.config, mach, q, self.nz)
         return self._conditions[key]
 
+    def redraw(self, **changes: Any) -> None:
+        """Draw the conditions of later episodes from changed ``mach`` / ``qbar_ratio``
+        distributions (a training curriculum); episodes under way keep theirs.  Every new
+        corner must fit the state size and noise directions sized at construction."""
+        bad = sorted(set(changes) - {"mach", "qbar_ratio"})
+        if bad:
+            raise FlutterInputError(f"redraw changes only mach and qbar_ratio, got {', '.join(bad)}")
+        new = self.config.replace(**changes)
+        for m, q in new.corner_conditions():
+            c = self.condition(m, q)
+            if factor_rank(c.L) > self.nr:
+                raise FlutterInputError(f"redraw: Mach {m:g}, q {q:g} needs {factor_rank(c.L)} noise directions, "
+                                        f"more than the {self.nr} sized at construction")
+        self.config = new
+
     def _draw_condition(self, rng: np.random.Generator, options: dict | None) -> Condition:
         return self.condition(*self.config.draw(rng, options))
 
@@ -169,6 +202,8 @@ class FlutterCore:
         if self._ns:
             self.srngs[i] = _derived_rng(rng)
         c = self._draw_condition(rng, options)
+        if self._dr:
+            self.set_actuator(i, *self.config.draw_actuator(rng))
         self.rngs[i] = rng
         N = self.n_plant
         n_modes = N // 3
@@ -194,9 +229,20 @@ class FlutterCore:
         self.w_white[i] = 0.0
         self.steps[i] = 0
         if self._ns:
-            self.meas_noise[i, :self._ns] = self.sensor_noise * self.srngs[i].standard_normal(self._ns)
+            self.meas_noise[i, :self._ns] = self._noise[i, 0] * self.srngs[i].standard_normal(self._ns)
         self._refill(i)
         self.set_condition(i, c)
+
+    def set_actuator(self, i: int, authority: float, lag: float, noise: float) -> None:
+        """Copy ``i``'s actuator for its episode: both limits × ``authority``, first-order
+        ``lag`` (s), and the accelerometers' noise rms ``noise`` (m/s²)."""
+        pos, rate = self._limits
+        a = Actuator(self.config.actuator, pos * authority, rate * authority, lag, self.dt, command_scale=pos)
+        self.actuators[i] = a
+        self.draws[i] = (authority, lag, noise)
+        self._pos[i], self._rlim[i], self._alpha[i] = a.position_limit, a.rate_limit * self.dt, a.alpha
+        self._lagged[i] = a.lag > 0
+        self._noise[i, 0] = noise
 
     def set_condition(self, i: int, c: Condition) -> None:
         """Install the sampled matrices of condition ``c`` for copy ``i``."""
@@ -231,10 +277,14 @@ class FlutterCore:
         d0 = self.delta
         nz = self.nz
         v = self._v
-        d1, start, ramp, rate_sat = self.actuator.advance(d0, a)
+        if self._dr:
+            d1, start, ramp, rate_sat = self._advance_drawn(d0, a)
+            pos_sat = np.abs(d1) >= self._pos * (1 - 1e-12)
+        else:
+            d1, start, ramp, rate_sat = self.actuator.advance(d0, a)
+            pos_sat = np.abs(d1) >= self.position_limit * (1 - 1e-12)
         v[:, nz] = start
         v[:, nz + 1] = ramp
-        pos_sat = np.abs(d1) >= self.position_limit * (1 - 1e-12)
         p = int(self._ptr[0])
         xi = self._blocks[:, p] if self._sync else self._blocks[np.arange(self.n), self._ptr]
         self._ptr += 1
@@ -243,7 +293,7 @@ class FlutterCore:
             v[:, nz + 2] = w_white
             self.w_white = w_white
         if self._ns:
-            self.meas_noise[:, :self._ns] = self.sensor_noise * (
+            self.meas_noise[:, :self._ns] = (self._noise if self._dr else self.sensor_noise) * (
                 self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
         v[:, nz + 3:] = xi[:, :self.nr]
         if self._uniform:
@@ -274,6 +324,17 @@ class FlutterCore:
                 "clipped": clipped, "position_saturated": pos_sat, "rate_saturated": rate_sat,
                 "not_finite": ~np.isfinite(tip) if any_div else np.zeros(self.n, dtype=bool)}
 
+    def _advance_drawn(self, d0: np.ndarray, a: np.ndarray) -> tuple:
+        """:meth:`Actuator.advance` with each copy's drawn limits and lag (arrays)."""
+        u = np.minimum(np.maximum(a, -1.0), 1.0) * self._limits[0]
+        u = np.minimum(np.maximum(u, -self._pos), self._pos)
+        if self.config.actuator == "ideal":
+            return u, u, np.zeros_like(u), np.zeros(u.shape, dtype=bool)
+        target = np.where(self._lagged, d0 + self._alpha * (u - d0), u)
+        want = target - d0
+        inc = np.minimum(np.maximum(want, -self._rlim), self._rlim)
+        return d0 + inc, d0, inc, inc != want
+
     def step1(self, action: float) -> tuple:
         """:meth:`step` for a single copy in Python floats (the single environment's fast path:
         the same objects and arithmetic, tested equal to :meth:`step` over every actuator ×
@@ -286,10 +347,11 @@ class FlutterCore:
         d0 = float(self.delta[0])
         nz = self.nz
         v = self._v[0]
-        d1, start, ramp, rate_sat = self.actuator.advance_scalar(d0, a)
+        act = self.actuators[0]
+        d1, start, ramp, rate_sat = act.advance_scalar(d0, a)
         v[nz] = start
         v[nz + 1] = ramp
-        pos_sat = abs(d1) >= self.position_limit * (1 - 1e-12)
+        pos_sat = abs(d1) >= act.position_limit * (1 - 1e-12)
         p = int(self._ptr[0])
         xi = self._blocks[0, p]
         self._ptr[0] = p + 1
@@ -298,7 +360,7 @@ class FlutterCore:
             v[nz + 2] = w
             self.w_white[0] = w
         if self._ns:
-            self.meas_noise[0, :self._ns] = self.sensor_noise * self._sblocks[0, p]
+            self.meas_noise[0, :self._ns] = float(self._noise[0, 0]) * self._sblocks[0, p]
         v[nz + 3:] = xi[:self.nr]
         ze = v @ self._WT[0]
         z = ze[:nz]
@@ -366,6 +428,8 @@ class FlutterCore:
         d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]), "w_g": self.gust_at(i),
              "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip,
              "mach": c.mach, "qbar": c.qbar, "qbar_ratio": c.qbar_ratio}
+        if self._dr:
+            d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, self.draws[i])))
         if flags is not None:
             clipped, pos_sat, rate_sat, terminated = flags
             d.update({"action_clipped": bool(clipped), "position_saturated": bool(pos_sat),
@@ -399,7 +463,8 @@ class FlutterCore:
                 "srngs": [None if r is None else _rng_state(r) for r in self.srngs],
                 "blocks": self._blocks.copy(),
                 "rngs": [None if r is None else _rng_state(r) for r in self.rngs],
-                "conditions": [None if c is None else list(c.key) for c in self.cond]}
+                "conditions": [None if c is None else list(c.key) for c in self.cond],
+                "actuator_draws": self.draws.copy()}
 
     def set_state(self, state: dict) -> None:
         """Restore a :meth:`get_state` result (same configuration and number of copies)."""
@@ -416,6 +481,9 @@ class FlutterCore:
             self._sblocks[:] = state["sblocks"]
             self.srngs = [None if r is None else _rng_from_state(r) for r in state["srngs"]]
         self._blocks[:] = state["blocks"]
+        if self._dr:
+            for i, d in enumerate(np.asarray(state["actuator_draws"], dtype=float)):
+                self.set_actuator(i, *d)
         for i, (key, rs) in enumerate(zip(state["conditions"], state["rngs"])):
             self.rngs[i] = None if rs is None else _rng_from_state(rs)
             if key is not None:

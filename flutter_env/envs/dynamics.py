@@ -55,13 +55,31 @@ def check_actions(actions, n: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Actuator:
-    """Command → deflection over one step (module docstring).  Limits in rad and rad/s."""
+    """Command → deflection over one step (module docstring).  Limits in rad and rad/s.
+
+    ``command_scale`` (rad, 0: the position limit) is the deflection an action of ±1 asks
+    for.  An actuator of reduced authority (``authority`` < 1: both limits × authority) keeps
+    the rated command scale, so the same action asks for the same deflection and only
+    saturates sooner: u = clip(δ_c clip(a, -1, 1), ±δ_max)."""
 
     kind: str  # "ideal" | "limited"
     position_limit: float
     rate_limit: float
     lag: float
     dt: float
+    command_scale: float = 0.0
+
+    @property
+    def scale(self) -> float:
+        """The deflection (rad) of an action of 1."""
+        return self.command_scale or self.position_limit
+
+    def command(self, a: np.ndarray) -> np.ndarray:
+        """u: the commanded deflection of actions ``a``, inside the position limit."""
+        u = np.minimum(np.maximum(a, -1.0), 1.0) * self.scale
+        if self.scale > self.position_limit:
+            u = np.minimum(np.maximum(u, -self.position_limit), self.position_limit)
+        return u
 
     @property
     def alpha(self) -> float:
@@ -70,7 +88,7 @@ class Actuator:
 
     def advance(self, d0: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Arrays: (δ_{k+1}, s_k, r_k, rate saturated) for actions ``a`` (already finite)."""
-        u = np.minimum(np.maximum(a, -1.0), 1.0) * self.position_limit
+        u = self.command(a)
         if self.kind == "ideal":
             return u, u, np.zeros_like(u), np.zeros(u.shape, dtype=bool)
         target = u if self.lag <= 0 else d0 + self.alpha * (u - d0)
@@ -83,7 +101,9 @@ class Actuator:
     def advance_scalar(self, d0: float, a: float) -> tuple[float, float, float, bool]:
         """:meth:`advance` in Python floats (the single environment's fast path; the same
         arithmetic, tested equal over every configuration)."""
-        u = min(max(a, -1.0), 1.0) * self.position_limit
+        u = min(max(a, -1.0), 1.0) * self.scale
+        if self.scale > self.position_limit:
+            u = min(max(u, -self.position_limit), self.position_limit)
         if self.kind == "ideal":
             return u, u, 0.0, False
         target = u if self.lag <= 0 else d0 + self.alpha * (u - d0)

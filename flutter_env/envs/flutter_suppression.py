@@ -90,11 +90,12 @@ class FlutterSuppressionEnv(gym.Env):
     | ``dt`` | 0.002 | control step, s (error if it samples the fastest root < 4 times a period) |
     | ``actuator`` | ``"limited"`` | ``ideal`` or ``limited`` (below) |
     | ``limits`` | ``"auto"`` | ``auto``, ``scaled``, ``paper`` or (deg, deg/s) (below); ±90 deg for ``ideal`` |
-    | ``actuator_lag`` | 0.0 | first-order lag time constant, s (0: none) |
+    | ``authority`` | 1.0 | factor on both limits, the command scale kept (below); drawable |
+    | ``actuator_lag`` | 0.0 | first-order lag time constant, s (0: none); drawable |
     | ``observation`` | ``"partial"`` | ``full``, ``partial``, ``sensors`` |
     | ``obs_scale`` | ``"si"`` | ``si`` (SI units) or ``unit``: each entry over its reference scale (below) |
     | ``sensors`` | 4 points | (chord fraction, span fraction) of each accelerometer |
-    | ``sensor_noise`` | 0 | rms (m/s²) of each accelerometer's white noise, once a step (``sensors``; 0.05 realistic) |
+    | ``sensor_noise`` | 0 | accelerometer white noise rms, m/s², once a step (``sensors``; 0.05 realistic); drawable |
     | ``reward`` | ``"default"`` | ``default`` or ``lqr`` |
     | ``divergence_tip`` | 0.25 | m |
     | ``divergence_penalty`` | 100.0 | |
@@ -109,6 +110,16 @@ class FlutterSuppressionEnv(gym.Env):
     plant sees exactly.  The action's range is the position limit in both; the ideal
     actuator defaults to ±90 deg of travel, which no linear law at the design point reaches
     (the paper's own Q = 0 full-state law needs 15.5 deg rms per m/s, beyond its 12 deg).
+    ``authority`` k scales both limits (k δ_max, k δ̇_max) and keeps the rated command scale
+    δ_c: an action a asks for δ_c a, and δ = clip(δ_c a, ±k δ_max), so a law sees a weaker
+    actuator saturate sooner, not a changed gain.
+
+    **Domain randomisation.**  ``authority``, ``actuator_lag`` and ``sensor_noise`` (the
+    "drawable" ones) may be a value, ``Uniform`` or ``Choice``, drawn per episode like
+    ``mach`` and ``qbar_ratio`` (after them, in that order, and only where randomised: a
+    configuration without draws keeps its random stream).  The
+    episode's values are in ``info`` (``authority``, ``actuator_lag``, ``sensor_noise``);
+    the laws are designed for, and the reward scaled by, each distribution's mean.
 
     **Observation scale.**  In SI units the entries differ in spread by about 10⁶ (q in m-ish
     modal units, q̈ in 1/s², δ̇ in rad/s).  ``obs_scale="unit"`` divides each entry by its
@@ -169,6 +180,11 @@ class FlutterSuppressionEnv(gym.Env):
     @property
     def position_limit(self) -> float:
         return self.core.position_limit
+
+    @property
+    def command_scale(self) -> float:
+        """The deflection (rad) an action of 1 commands."""
+        return self.core.command_scale
 
     @property
     def rate_limit(self) -> float:

@@ -73,6 +73,10 @@ class FlutterVecEnv(_Batch, VecEnv):
     def position_limit(self) -> float:
         return self.core.position_limit
 
+    @property
+    def command_scale(self) -> float:
+        return self.core.command_scale
+
 
 def flutter_vec_env(n_envs: int = 8, seed: int | None = None, **kwargs: Any) -> FlutterVecEnv:
     """The stable-baselines3 ``VecEnv`` twin of ``n_envs`` copies (copy i seeded ``seed + i``),
