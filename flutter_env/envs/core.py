@@ -33,6 +33,7 @@ from flutter_env.envs.dynamics import (
     Actuator,
     Condition,
     actuator_limits,
+    advance_actuator,
     make_reward,
     observation_map,
     sample_condition,
@@ -278,7 +279,8 @@ class FlutterCore:
         nz = self.nz
         v = self._v
         if self._dr:
-            d1, start, ramp, rate_sat = self._advance_drawn(d0, a)
+            d1, start, ramp, rate_sat = advance_actuator(self.config.actuator, d0, a, self._limits[0], self._pos,
+                                                         self._rlim, self._alpha, self._lagged)
             pos_sat = np.abs(d1) >= self._pos * (1 - 1e-12)
         else:
             d1, start, ramp, rate_sat = self.actuator.advance(d0, a)
@@ -293,7 +295,7 @@ class FlutterCore:
             v[:, nz + 2] = w_white
             self.w_white = w_white
         if self._ns:
-            self.meas_noise[:, :self._ns] = (self._noise if self._dr else self.sensor_noise) * (
+            self.meas_noise[:, :self._ns] = self._noise * (
                 self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
         v[:, nz + 3:] = xi[:, :self.nr]
         if self._uniform:
@@ -323,17 +325,6 @@ class FlutterCore:
         return {"reward": reward, "terminated": diverged, "truncated": truncated, "tip": tip,
                 "clipped": clipped, "position_saturated": pos_sat, "rate_saturated": rate_sat,
                 "not_finite": ~np.isfinite(tip) if any_div else np.zeros(self.n, dtype=bool)}
-
-    def _advance_drawn(self, d0: np.ndarray, a: np.ndarray) -> tuple:
-        """:meth:`Actuator.advance` with each copy's drawn limits and lag (arrays)."""
-        u = np.minimum(np.maximum(a, -1.0), 1.0) * self._limits[0]
-        u = np.minimum(np.maximum(u, -self._pos), self._pos)
-        if self.config.actuator == "ideal":
-            return u, u, np.zeros_like(u), np.zeros(u.shape, dtype=bool)
-        target = np.where(self._lagged, d0 + self._alpha * (u - d0), u)
-        want = target - d0
-        inc = np.minimum(np.maximum(want, -self._rlim), self._rlim)
-        return d0 + inc, d0, inc, inc != want
 
     def step1(self, action: float) -> tuple:
         """:meth:`step` for a single copy in Python floats (the single environment's fast path:

@@ -53,6 +53,25 @@ def check_actions(actions, n: int) -> np.ndarray:
 
 # -- the actuator ---------------------------------------------------------------------------
 
+def advance_actuator(kind: str, d0: np.ndarray, a: np.ndarray, scale: float, pos, rate_step, alpha,
+                     lagged) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Arrays (δ_{k+1}, s_k, r_k, rate saturated) of the module docstring's actuator for
+    actions ``a`` (finite): u = clip(δ_c clip(a, ±1), ±δ_max) with δ_c = ``scale``; the
+    limits ``pos``, ``rate_step`` (δ̇_max dt), ``alpha`` and ``lagged`` (τ > 0) scalars or
+    one per copy (domain randomisation)."""
+    u = np.minimum(np.maximum(a, -1.0), 1.0) * scale
+    if np.any(scale > pos):
+        u = np.minimum(np.maximum(u, -pos), pos)
+    if kind == "ideal":
+        return u, u, np.zeros_like(u), np.zeros(u.shape, dtype=bool)
+    target = np.where(lagged, d0 + alpha * (u - d0), u) if np.ndim(lagged) else (
+        d0 + alpha * (u - d0) if lagged else u)
+    want = target - d0
+    inc = np.minimum(np.maximum(want, -rate_step), rate_step)
+    # between δ_k and the (in-range) target: inside the position limit
+    return d0 + inc, d0, inc, inc != want
+
+
 @dataclass(frozen=True)
 class Actuator:
     """Command → deflection over one step (module docstring).  Limits in rad and rad/s.
@@ -74,13 +93,6 @@ class Actuator:
         """The deflection (rad) of an action of 1."""
         return self.command_scale or self.position_limit
 
-    def command(self, a: np.ndarray) -> np.ndarray:
-        """u: the commanded deflection of actions ``a``, inside the position limit."""
-        u = np.minimum(np.maximum(a, -1.0), 1.0) * self.scale
-        if self.scale > self.position_limit:
-            u = np.minimum(np.maximum(u, -self.position_limit), self.position_limit)
-        return u
-
     @property
     def alpha(self) -> float:
         """Fraction of the command error closed in one step: 1 - e^{-dt/τ}, or 1 without lag."""
@@ -88,15 +100,8 @@ class Actuator:
 
     def advance(self, d0: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Arrays: (δ_{k+1}, s_k, r_k, rate saturated) for actions ``a`` (already finite)."""
-        u = self.command(a)
-        if self.kind == "ideal":
-            return u, u, np.zeros_like(u), np.zeros(u.shape, dtype=bool)
-        target = u if self.lag <= 0 else d0 + self.alpha * (u - d0)
-        want = target - d0
-        lim = self.rate_limit * self.dt
-        inc = np.minimum(np.maximum(want, -lim), lim)
-        # between δ_k and the (in-range) target: inside the position limit
-        return d0 + inc, d0, inc, inc != want
+        return advance_actuator(self.kind, d0, a, self.scale, self.position_limit, self.rate_limit * self.dt,
+                                self.alpha, self.lag > 0)
 
     def advance_scalar(self, d0: float, a: float) -> tuple[float, float, float, bool]:
         """:meth:`advance` in Python floats (the single environment's fast path; the same
