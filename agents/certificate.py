@@ -144,10 +144,11 @@ def linearized_rms(core, cond, cert: Certificate) -> dict:
     nz = core.nz
     Q = np.zeros_like(M)
     Q[:nz, :nz] = cond.L @ cond.L.T
+    sigma = cond.gust_intensity
     if core.gust == "white":
-        Q[:nz, :nz] += core.sigma**2 * np.outer(cond.Gamma_w, cond.Gamma_w)
+        Q[:nz, :nz] += sigma**2 * np.outer(cond.Gamma_w, cond.Gamma_w)
     P = scipy.linalg.solve_discrete_lyapunov(M, Q)
-    sig = core.sigma if core.sigma > 0 else 1.0
+    sig = sigma if sigma > 0 else 1.0
     vd = P[nz, nz]
     vr = (P[nz, nz] - 2 * P[nz, nz + 1] + P[nz + 1, nz + 1]) / core.dt**2
     return {"lin_rms_delta_deg_per_mps": math.degrees(math.sqrt(max(vd, 0.0))) / sig,

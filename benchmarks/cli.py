@@ -162,7 +162,8 @@ def cmd_evaluate(args) -> int:
                   **env_kw})
     out = evaluate_cell(ctrl, name, wing, args.mach, args.qbar_ratio, env_kw, args.episodes, args.duration,
                         args.seed, boundary=args.boundary)
-    _print(out, args.json)
+    _print(out if args.json else {k: v for k, v in out.items() if k not in ("episode_data", "engine", "boundaries")},
+           args.json)
     return 0
 
 
@@ -438,17 +439,19 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--mach", type=_mach(True), default=0.9, help="Mach number in (0, 1)")
     sp.add_argument("--qbar-ratio", type=_positive("qbar_ratio"), default=PROTOCOL.design_margin,
                     help="dynamic pressure / open-loop flutter q̄ (> 0)")
-    sp.add_argument("--episodes", type=_int_at_least("episodes", 0), default=PROTOCOL.episodes,
-                    help="time-domain episodes (integer >= 0; 0: frequency domain only)")
-    sp.add_argument("--duration", type=_positive("duration", "s"), default=PROTOCOL.duration_s,
-                    help="episode length (s, > 0)")
+    sp.add_argument("--episodes", type=_int_at_least("episodes", 0), default=PROTOCOL.ladder_episodes,
+                    help=f"time-domain episodes (integer >= 0; 0: frequency domain only; default "
+                         f"{PROTOCOL.ladder_episodes}, the ladder's)")
+    sp.add_argument("--duration", type=_positive("duration", "s"), default=PROTOCOL.ladder_duration_s,
+                    help=f"episode length (s, > 0; default {PROTOCOL.ladder_duration_s:g})")
     sp.add_argument("--seed", type=_int_at_least("seed", 0), default=0, help="episode i uses seed + i (integer >= 0)")
     sp.add_argument("--actuator", default="limited", choices=["limited", "ideal"], help="limited (default) | ideal")
     sp.add_argument("--gust-intensity", type=_nonnegative("gust_intensity", "m/s"), default=1.0,
                     help="rms gust velocity (m/s, >= 0)")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE", help="any environment argument")
     sp.add_argument("--boundary", action="store_true",
-                    help="also find the empirical closed-loop flutter boundary (bisection in q̄ ratio)")
+                    help="also the survival curve over the protocol's q̄ ladder, its survival boundary and the "
+                         "small-signal boundary")
     sp.set_defaults(func=cmd_evaluate)
 
     sp = sub.add_parser("train", help="train an agent on the batched twin")

@@ -1,18 +1,20 @@
 """The one evaluation path: every metric of a control law at one condition.
 
-:func:`evaluate_cell` is what ``flutter-bench evaluate`` prints and what each suite cell is
-built from.  For every controller the sampled loop in the environment (its actuator and step)
-is linearised at trim (:mod:`agents.certificate`): ``closed_loop_max_abs_eig``, its
-continuous equivalent, the flutter-mode damping, the effective gains and the linearised
-stationary rms.  Linear laws add the frequency-domain keys of the continuous law
-(:func:`linear_metrics`: closed-loop eigenvalues, the flutter-mode damping, the stability
-interval in q̄ with the gains fixed, and rms δ, δ̇ per unit gust by Eq. 17 — von Kármán,
-L = 762 m, band 1.5 × the highest mode — and white noise).  With ``episodes`` the
-time-domain metrics are added (:func:`flutter_env.evaluation.run_episodes`).
+:func:`analyse_cell` gives the analytic keys of a law bound once to its environment, at one
+condition: the sampled loop in the environment (its actuator and step) linearised at trim
+(:mod:`agents.certificate`): ``closed_loop_max_abs_eig``, its continuous equivalent, the
+flutter-mode damping, the effective gains and the linearised stationary rms.  Linear laws add
+the frequency-domain keys of the continuous law (:func:`linear_metrics`: closed-loop
+eigenvalues, the flutter-mode damping, the stability interval in q̄ with the gains fixed, and
+rms δ, δ̇ per unit gust by Eq. 17 — von Kármán, L = 762 m, band 1.5 × the highest mode — and
+white noise).  The time-domain keys come from the engine (:mod:`flutter_env.engine`):
+:func:`evaluate_cell` (``flutter-bench evaluate``) runs one cell, the suite all cells of a
+law at a Mach number in one batch.
 
-:func:`closed_loop_boundary` gives the closed-loop flutter q̄ of a law with its gains fixed:
-analytic for linear laws (root locus of the continuous loop), empirical (bisection on total
-survival) and linearised for learned ones.
+:func:`closed_loop_boundary` gives the boundaries of a law with its design fixed: the survival
+boundary read from the survival curve (:func:`flutter_env.evaluation.survival_curve`) and the
+small-signal (closed-loop flutter) boundary: analytic for the LQR laws (root locus of the
+continuous loop), the linearised sampled loop for the others.
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ from gymnasium.utils import seeding
 from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
 from agents.controllers.linear import LinearLaw, design_law
+from flutter_env.engine import Cell, run_batch, summarise
 from flutter_env.envs.core import FlutterCore
-from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, run_episodes, survival_boundary
+from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, survival_curve
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
 from flutter_env.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval
 from flutter_env.spectral import default_band, rms_eq17
@@ -102,15 +105,19 @@ def trim_core(env_kwargs: dict) -> FlutterCore:
     return core
 
 
-def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_ratio: float,
-                  env_kwargs: dict | None = None, episodes: int = PROTOCOL.episodes,
-                  duration: float = PROTOCOL.duration_s, seed: int = 0, boundary: bool = False,
-                  protocol: EvaluationProtocol = PROTOCOL, analytic_boundary: bool = True) -> dict:
-    """Every metric of a controller at one condition (module docstring)."""
-    model = wing.model(mach)
+def is_linear_law(controller) -> bool:
+    """A law given by its gains on the plant state (the LQR family): Eq. 17 applies to it."""
+    return isinstance(controller, LinearLaw)
+
+
+def analyse_cell(controller: Controller, name: str, model, bound, core: FlutterCore, qbar_ratio: float,
+                 gust_intensity: float = 1.0, protocol: EvaluationProtocol = PROTOCOL,
+                 analytic_boundary: bool = True) -> dict:
+    """The analytic keys (module docstring) of ``controller`` (``bound``: the same law bound to
+    ``core``, the environment at its nominal actuator) at q̄ ratio × q̄_F and σ_w."""
     qf = model.flutter().qbar
     scale = activity_scale(model)
-    linear = isinstance(controller, LinearLaw)
+    linear = is_linear_law(controller)
     if linear:
         out = {"controller": name, **linear_metrics(model, controller.gains, qbar_ratio * qf, scale,
                                                     protocol=protocol, analytic_boundary=analytic_boundary),
@@ -118,11 +125,8 @@ def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_rat
     else:
         out = {"controller": name, "wing": model.wing, "mach": model.mach, "design_qbar_pa": qbar_ratio * qf,
                "qbar_ratio": qbar_ratio, "open_loop_flutter_qbar_pa": qf, **allowables(scale, protocol)}
-    env_kw = {"wing": wing, "mach": model.mach, "qbar_ratio": qbar_ratio, "observation": controller.observation,
-              **(env_kwargs or {})}
-    core = trim_core(env_kw)
-    bound = controller.for_env(core)
-    cert = certify(bound, core)
+    cond = core.condition(model.mach, qbar_ratio, gust_intensity)
+    cert = certify(bound, core, cond)
     cd = cert.as_dict()
     if linear:
         out["closed_loop_max_abs_eig"] = cd["closed_loop_max_abs_eig"]
@@ -131,40 +135,67 @@ def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_rat
         out["effective_gains_plant"] = cd["effective_gains_plant"]
     else:
         out.update(cd)
-        # the effective gains beside the LQR laws' (rad per unit of q, q̇, q̈)
-        for nm in ("lqr-full", "lqr-partial"):
-            out[f"{nm}_gains"] = design_law(nm, model, protocol.design_margin).gains[0].tolist()
-    out.update(linearized_rms(core, core.cond[0], cert))
-    if episodes:
-        out.update(run_episodes(controller, env_kw, episodes, duration, seed))
-    if boundary:
-        base_kw = {k: v for k, v in env_kw.items() if k != "qbar_ratio"}
-        out["empirical_flutter_qbar_ratio"] = survival_boundary(
-            controller, base_kw, protocol.boundary_episodes, protocol.boundary_duration_s,
-            seed + protocol.boundary_seed_offset, hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance,
-            level=protocol.boundary_level)
-        out["linearized_flutter_qbar_ratio"] = linearized_boundary(bound, core, model.mach)
+    out.update(linearized_rms(core, cond, cert))
     return out
 
 
-def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, env_kwargs: dict,
-                         episodes: int, duration: float, seed: int, protocol: EvaluationProtocol = PROTOCOL) -> dict:
-    """Closed-loop flutter q̄ ratio of a law with its gains fixed, one method for every law:
-    the survival boundary (:func:`flutter_env.evaluation.survival_boundary`: the largest
-    ratio whose survival's Wilson 95 % lower bound over ``episodes`` × ``duration`` s is at
-    least the protocol's level); beside it the small-signal boundary (no limit active):
-    Eq. 17's continuous loop for the LQR laws, the linearised sampled loop for the others."""
+def reference_gains(model, protocol: EvaluationProtocol = PROTOCOL) -> dict:
+    """The LQR laws' gains (rad per unit of q, q̇, q̈), printed beside a learned law's effective gains."""
+    return {f"{nm}_gains": design_law(nm, model, protocol.design_margin).gains[0].tolist()
+            for nm in ("lqr-full", "lqr-partial")}
+
+
+def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_ratio: float,
+                  env_kwargs: dict | None = None, episodes: int = PROTOCOL.ladder_episodes,
+                  duration: float = PROTOCOL.ladder_duration_s, seed: int = 0, boundary: bool = False,
+                  protocol: EvaluationProtocol = PROTOCOL, analytic_boundary: bool = True) -> dict:
+    """Every metric of a controller at one condition (module docstring): the analytic keys,
+    ``episodes`` × ``duration`` s through the engine (seeds ``seed`` on), and with
+    ``boundary`` the survival curve and small-signal boundary."""
+    model = wing.model(mach)
+    env_kw = {"wing": wing, "mach": model.mach, "qbar_ratio": qbar_ratio, "observation": controller.observation,
+              **(env_kwargs or {})}
+    core = trim_core(env_kw)
+    bound = controller.for_env(core)
+    sigma = core.config.gust_intensity
+    out = analyse_cell(controller, name, model, bound, core, qbar_ratio, sigma, protocol, analytic_boundary)
+    if not is_linear_law(controller):
+        out.update(reference_gains(model, protocol))
+    if episodes:
+        eps, stats = run_batch(bound, core.config, [Cell(qbar_ratio, sigma)], int(episodes), duration, seed,
+                               bound=True)
+        out.update({**summarise(eps[0]).to_json(), "seed": int(seed), "gust_intensity_m_s": sigma,
+                    "actuator": core.actuator.kind, "position_limit_deg": math.degrees(core.position_limit),
+                    "rate_limit_deg_s": math.degrees(core.rate_limit), "episode_data": eps[0].to_json(),
+                    "engine": stats.to_json()})
+    if boundary:
+        base = {k: v for k, v in env_kw.items() if k != "qbar_ratio"}
+        out["boundaries"] = closed_loop_boundary(controller, name, wing, mach, base, seed, protocol)
+    return out
+
+
+def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, env_kwargs: dict, seed: int = 0,
+                         protocol: EvaluationProtocol = PROTOCOL, progress=None, coarse: dict | None = None,
+                         bound=None) -> dict:
+    """The boundaries of a law with its design fixed (module docstring): the survival boundary
+    (q̄ ratio at which the Wilson 95 % lower bound of survival over the protocol's boundary
+    episodes is still ≥ its level) with its curve, and the small-signal boundary (no limit
+    active): Eq. 17's continuous loop for the LQR laws, the linearised sampled loop otherwise.
+    ``coarse``: the ladder's survivor counts from a batch already run (``bound``: the law bound
+    to the environment of ``env_kwargs``, used as it is)."""
     model = wing.model(mach)
     qf = model.flutter().qbar
-    kw = {"wing": wing.name, "mach": mach, "observation": controller.observation, **env_kwargs}
-    emp = survival_boundary(controller, kw, episodes, duration, seed=seed + protocol.boundary_seed_offset,
-                            hi=protocol.learned_ceiling, tol=protocol.boundary_tolerance, level=protocol.boundary_level)
-    res = {"cl_flutter_qbar_ratio": emp["qbar_ratio"],
-           "cl_flutter_found": emp["found"], "cl_flutter_ceiling_ratio": protocol.learned_ceiling,
-           "cl_flutter_bracket": emp["bracket"], "empirical": emp,
-           "method": (f"survival boundary: lower 95 % bound of survival ≥ {protocol.boundary_level:g} over "
-                      f"{episodes} × {duration:g} s")}
-    if isinstance(controller, LinearLaw):
+    kw = {"wing": getattr(wing, "name", wing), "mach": mach, "observation": controller.observation,
+          **{k: v for k, v in env_kwargs.items() if k not in ("wing", "mach", "observation", "qbar_ratio")}}
+    emp = survival_curve(controller if bound is None else bound, kw, protocol, seed=seed, progress=progress,
+                         coarse=coarse, bound=bound is not None)
+    top = protocol.boundary_ladder[1]
+    res = {"cl_flutter_qbar_ratio": emp["qbar_ratio"], "cl_flutter_found": emp["found"],
+           "cl_flutter_ceiling_ratio": top, "cl_flutter_bracket": emp["bracket"], "empirical": emp,
+           "method": (f"survival boundary: q̄ ratio at which ≥ {protocol.boundary_level:.0%} of "
+                      f"{protocol.boundary_episodes} × {protocol.boundary_duration_s:g} s episodes survive "
+                      f"(Wilson 95 % lower bound)")}
+    if is_linear_law(controller):
         if name == "open-loop":
             small = {"qbar_ratio": 1.0, "found": True, "method": "open-loop flutter"}
         else:
@@ -173,8 +204,9 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
                      "method": "continuous loop, gains fixed (Eq. 17's model)"}
     else:
         core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
-        small = {**linearized_boundary(bind_policy(controller, core), core, mach, hi=protocol.linear_ceiling),
-                 "method": "linearised sampled loop, gains (and filter) fixed"}
+        law = bind_policy(controller, core) if bound is None else bound
+        small = {**linearized_boundary(law, core, mach, hi=protocol.linear_ceiling),
+                 "method": "linearised sampled loop, design fixed"}
     res["small_signal"] = small
     res["cl_flutter_linearized_ratio"] = small["qbar_ratio"]
     return res

@@ -29,6 +29,24 @@ def _blas_single_thread():
     return threadpool_limits(limits=1)
 
 
+class single_threaded:
+    """torch and the BLAS on one thread inside the block, restored after (a task's threading
+    policy, whatever executor runs it)."""
+
+    def __enter__(self):
+        import torch
+
+        self.torch, self.before = torch, torch.get_num_threads()
+        torch.set_num_threads(1)
+        self.limiter = _blas_single_thread()
+        return self
+
+    def __exit__(self, *exc):
+        self.limiter.restore_original_limits()
+        self.torch.set_num_threads(self.before)
+        return False
+
+
 def init_worker() -> None:
     """Per-process set-up of a suite worker (module docstring)."""
     import signal
@@ -63,18 +81,10 @@ class SerialExecutor:
     """Run every task here, in order."""
 
     def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any, str | None]]:
-        import torch
-
-        old = torch.get_num_threads()
-        torch.set_num_threads(1)
         guarded = Guarded(fn)
-        limiter = _blas_single_thread()
-        try:
+        with single_threaded():
             for it in items:
                 yield guarded(it)
-        finally:
-            limiter.restore_original_limits()
-            torch.set_num_threads(old)
 
 
 class ProcessExecutor:

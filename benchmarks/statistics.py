@@ -110,3 +110,92 @@ def normalised_scores(values: np.ndarray, reference: np.ndarray, survival: np.nd
     if survival is not None:
         bad |= np.asarray(survival, dtype=float) <= 0
     return np.where(bad, -1.0, np.maximum(s, -1.0))
+
+
+# -- paired comparisons on common gust records ---------------------------------------------
+#
+# Two laws evaluated on the same records (episode e of both met the same gust) are compared
+# episode by episode:
+#
+# * survival: the exact McNemar test — of the n_ab episodes only A survived and n_ba only B
+#   survived, under H0 each discordant episode is A's with probability ½: p = the two-sided
+#   binomial test of n_ab in n_ab + n_ba (``scipy.stats.binomtest``); concordant episodes carry
+#   no information about the difference;
+# * rms δ: the mean of rms_A - rms_B over the episodes both survive, with a paired bootstrap
+#   95 % interval (``scipy.stats.bootstrap`` with ``paired=True``: episodes resampled whole);
+# * time to failure: the Kaplan–Meier estimate with the episodes that survive censored at the
+#   episode's end (``scipy.stats.ecdf`` on ``CensoredData``), its median (None while survival
+#   stays above ½) and the hazard over the episode (failures per episode-second of exposure,
+#   in equal time bins).
+# Several pairs at once: Holm's step-down correction of the McNemar p-values
+# (:func:`holm`), and a difference is called significant only where the corrected p < α.
+
+
+def mcnemar_exact(a: np.ndarray, b: np.ndarray) -> dict:
+    """Exact McNemar test of paired survival outcomes ``a``, ``b`` (booleans per episode)."""
+    a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if a.shape != b.shape or a.ndim != 1 or a.size == 0:
+        raise FlutterInputError(f"paired outcomes must be two equal non-empty vectors, got {a.shape} and {b.shape}")
+    n_ab, n_ba = int(np.sum(a & ~b)), int(np.sum(~a & b))
+    p = 1.0 if n_ab + n_ba == 0 else float(stats.binomtest(n_ab, n_ab + n_ba, 0.5).pvalue)
+    return {"episodes": int(a.size), "only_a": n_ab, "only_b": n_ba, "both": int(np.sum(a & b)),
+            "neither": int(np.sum(~a & ~b)), "difference": float(a.mean() - b.mean()), "p_value": p}
+
+
+def paired_difference(a: np.ndarray, b: np.ndarray, confidence: float = 0.95, n_resamples: int = 2000,
+                      seed: int = 0) -> dict:
+    """Mean of a - b over the pairs where both are finite (the episodes both laws survive),
+    with a paired bootstrap interval (None with fewer than 2 pairs)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise FlutterInputError(f"paired values must have one shape, got {a.shape} and {b.shape}")
+    both = np.isfinite(a) & np.isfinite(b)
+    n = int(both.sum())
+    if n == 0:
+        return {"pairs": 0, "mean_difference": None, "ci95": [None, None]}
+    d = a[both] - b[both]
+    point = float(d.mean())
+    if n < 2 or np.all(d == d[0]):
+        return {"pairs": n, "mean_difference": point, "ci95": [point, point] if n >= 2 else [None, None]}
+    res = stats.bootstrap((a[both], b[both]), lambda x, y, axis=-1: np.mean(x - y, axis=axis), paired=True,
+                          vectorized=True, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
+                          random_state=np.random.default_rng(seed))
+    return {"pairs": n, "mean_difference": point,
+            "ci95": [float(res.confidence_interval.low), float(res.confidence_interval.high)]}
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error control), in the input order."""
+    p = np.asarray(p_values, dtype=float)
+    m = p.size
+    order = np.argsort(p)
+    adj = np.empty(m)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        adj[i] = running
+    return adj.tolist()
+
+
+def kaplan_meier(time_s: np.ndarray, failed: np.ndarray, duration_s: float, bins: int = 6) -> dict:
+    """Kaplan–Meier survival of time to failure (``failed`` False: censored at ``time_s``),
+    its median time to failure (None while the estimate stays above ½) and the hazard in
+    ``bins`` equal bins of [0, duration_s] (failures / episode-seconds at risk)."""
+    t, f = np.asarray(time_s, dtype=float), np.asarray(failed, dtype=bool)
+    if t.shape != f.shape or t.ndim != 1 or t.size == 0:
+        raise FlutterInputError(f"times and failure flags must be two equal non-empty vectors, got {t.shape}, "
+                                f"{f.shape}")
+    data = stats.CensoredData(uncensored=t[f], right=t[~f])
+    sf = stats.ecdf(data).sf
+    grid = np.linspace(0.0, duration_s, 61)
+    s = sf.evaluate(grid)
+    k = np.flatnonzero(sf.probabilities <= 0.5)
+    median = float(sf.quantiles[k[0]]) if k.size else None
+    edges = np.linspace(0.0, duration_s, bins + 1)
+    hazard = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        exposure = float(np.sum(np.clip(t, lo, hi) - lo))
+        events = int(np.sum(f & (t > lo) & (t <= hi)))
+        hazard.append(events / exposure if exposure > 0 else None)
+    return {"time_s": grid.tolist(), "survival": [float(v) for v in s], "median_time_to_failure_s": median,
+            "hazard_edges_s": edges.tolist(), "hazard_per_s": hazard, "failures": int(f.sum()), "episodes": int(t.size)}

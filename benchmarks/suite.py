@@ -1,20 +1,20 @@
-"""The benchmark suite: learned against LQR laws across the envelope (``flutter-bench run``).
+"""The benchmark suite: learned against classical laws across the envelope (``flutter-bench run``).
 
-A run is a grid of cells.  A *condition* is (Mach, q̄ ratio, gust intensity, actuator); a
-*cell* is one controller at one condition: ``episodes`` episodes of ``duration`` seconds in
-the batched twin, episode i seeded ``seed + i`` at every condition, so that every
-controller meets the same gust records (common random numbers).  Besides the cells, one
-*boundary* task per controller and Mach number finds the closed-loop flutter q̄ with the
-same method for every law (the survival boundary: survival's Wilson 95 % lower bound over
-the boundary episodes at least the protocol's level), with the small-signal boundary beside
-it (continuous loop for the LQR laws, linearised sampled loop for the others), and one
-*history* task per controller records a time history on the common gust record at the
-design condition (for the figures).
+A run is a grid.  A *condition* is (Mach, q̄ ratio, gust intensity, actuator); a *cell* is
+one controller at one condition: ``episodes`` episodes of ``duration`` seconds, episode i
+seeded ``seed + i`` at every condition, so that every controller meets the same gust records
+(common random numbers).  The work is one task per controller and Mach number, one batch of
+the evaluation engine (:mod:`flutter_env.engine`) holding every q̄ ratio × gust intensity of
+the grid and the coarse survival curve over the protocol's q̄ ladder side by side (and
+recording the design condition's first episode for the figures), then the curve's refinement
+(:func:`flutter_env.evaluation.survival_curve`), with the small-signal boundary beside it.
+The law is designed (bound) once per task, on the nominal environment, and frozen.
 
 Each task's result is written atomically to ``DIR/cells/<id>.json`` as it finishes; a
 rerun into the same DIR skips finished tasks, so an interrupted run resumes and loses
 nothing.  ``results.json`` holds no timings, so the same command twice gives identical
-files.
+files.  Per-episode outcomes (survival, time of failure, rms) of every cell are in
+``results.json`` → ``episodes``, for paired comparisons on common records.
 
 Schema of a row of ``results.csv`` / ``results.json["rows"]`` (one per controller ×
 condition): see :data:`COLUMNS`.
@@ -31,7 +31,7 @@ import math
 import os
 import shutil
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +39,8 @@ import numpy as np
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.config import DEFAULT_DT
-from flutter_env.evaluation import PROTOCOL
+from flutter_env.engine import CELL_COLUMNS
+from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
 from flutter_env.files import write_text
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
@@ -48,7 +49,7 @@ DEFAULT_MACHS = (0.7, 0.9)
 DEFAULT_RATIOS = (0.8, 1.0, 1.25, 1.5, 1.75, 2.0)
 DEFAULT_GUSTS = (1.0, 1.83)
 DESIGN = {"mach": 0.9, "qbar_ratio": published.DESIGN_MARGIN, "gust": 1.0}
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 COLUMNS = {
     "controller": "controller name",
@@ -57,38 +58,27 @@ COLUMNS = {
     "qbar_pa": "dynamic pressure (Pa)",
     "gust_m_s": "rms gust intensity σ_w (m/s), von Kármán, L = 762 m",
     "actuator": "limited | ideal",
-    "episodes": "episodes run (seeds seed .. seed + episodes - 1)",
-    "duration_s": "episode length (s)",
-    "survival_rate": "fraction of episodes without divergence",
-    "td_rms_delta_deg_per_mps": "time-domain rms δ per unit gust over surviving episodes (deg per m/s)",
-    "td_rms_delta_ci_low": "95 % confidence interval of the above, low",
-    "td_rms_delta_ci_high": "95 % confidence interval, high",
-    "td_rms_rate_deg_s_per_mps": "time-domain rms δ̇ per unit gust (deg/s per m/s)",
-    "td_rms_rate_ci_low": "95 % confidence interval, low",
-    "td_rms_rate_ci_high": "95 % confidence interval, high",
+    **{k: v for k, v in CELL_COLUMNS.items()},
     "fd_rms_delta_deg_per_mps": "frequency-domain rms δ: Eq. 17 for linear laws (continuous law, ideal "
-                                "actuator), the linearised sampled loop for learned ones",
-    "fd_rms_rate_deg_s_per_mps": "frequency-domain rms δ̇, as above",
+                                "actuator), the linearised sampled loop for the others",
+    "fd_rms_delta_rate_deg_s_per_mps": "frequency-domain rms δ̇, as above",
     "allowable_delta_deg_per_mps": ("paper-equivalent allowable rms δ (the paper's "
                                     f"{published.ALLOWABLE_RMS_DELTA_DEG:.2f} × activity scale)"),
-    "allowable_rate_deg_s_per_mps": f"paper-equivalent allowable rms δ̇ ({published.ALLOWABLE_RMS_RATE_DEG_S:.2f} × "
-                                    "activity scale)",
+    "allowable_delta_rate_deg_s_per_mps": f"paper-equivalent allowable rms δ̇ ({published.ALLOWABLE_RMS_RATE_DEG_S:.2f}"
+                                          " × activity scale)",
     "within_allowable": "td rms δ and δ̇ both within the paper-equivalent allowables (and survival 100 %)",
     "within_paper_allowable": (f"td rms δ and δ̇ within the paper's own {published.ALLOWABLE_RMS_DELTA_DEG:.2f} deg and "
                                f"{published.ALLOWABLE_RMS_RATE_DEG_S:.2f} deg/s"),
-    "peak_delta_deg": "largest |δ| (deg)",
-    "peak_rate_deg_s": "largest |δ̇| (deg/s)",
-    "limit_fraction": "fraction of steps at the position or rate limit",
-    "mean_return": "mean episode return (default reward)",
     "closed_loop_max_abs_eig": "largest |μ| of the (linearised) sampled loop",
     "closed_loop_max_real": "its continuous equivalent ln|μ|/dt (1/s)",
     "flutter_mode_damping": "damping ratio of the flutter mode, linearised sampled loop",
-    "cl_flutter_qbar_ratio": "survival boundary, the same method for every law: the largest q̄ ratio whose "
-                             "survival has a Wilson 95 % lower bound ≥ the protocol's level (blank: none found)",
-    "cl_flutter_found": "whether the boundary was found below the ceiling",
-    "cl_flutter_ceiling_ratio": "the search ceiling (q̄ ratio): the boundary lies above it when not found",
-    "cl_flutter_linearized_ratio": "small-signal boundary, gains fixed, no limit active (LQR laws: continuous loop; "
-                                   "others: linearised sampled loop)",
+    "cl_flutter_qbar_ratio": "survival boundary, the same method for every law: the q̄ ratio at which the Wilson 95 % "
+                             "lower bound of survival over the boundary episodes is still ≥ the protocol's level, read "
+                             "from the survival curve (blank: none found)",
+    "cl_flutter_found": "whether the boundary was found below the top of the ladder",
+    "cl_flutter_ceiling_ratio": "the top of the q̄ ladder: the boundary lies above it when not found",
+    "cl_flutter_linearized_ratio": "small-signal boundary (closed-loop flutter q̄), design fixed, no limit active (LQR "
+                                   "laws: continuous loop; others: linearised sampled loop)",
 }
 
 
@@ -99,19 +89,28 @@ class Grid:
     ratios: tuple[float, ...] = DEFAULT_RATIOS
     gusts: tuple[float, ...] = DEFAULT_GUSTS
     actuator: str = "limited"
-    episodes: int = 12
-    duration: float = 20.0
+    episodes: int = PROTOCOL.cell_episodes
+    duration: float = PROTOCOL.cell_duration_s
     seed: int = 0
     boundary_episodes: int = PROTOCOL.boundary_episodes
     boundary_duration: float = PROTOCOL.boundary_duration_s
+    boundary_step: float = PROTOCOL.boundary_ladder[2]
     wing: str = "newsom"
 
     @classmethod
     def quick(cls, **kw) -> "Grid":
-        base = dict(machs=(0.9,), ratios=(1.0, 1.5, 2.0), gusts=(1.0,), episodes=6, duration=10.0,
-                    boundary_episodes=4, boundary_duration=5.0)
+        base = dict(machs=(0.9,), ratios=(1.0, 1.5, 2.0), gusts=(1.0,), episodes=20, duration=10.0,
+                    boundary_episodes=16, boundary_duration=5.0, boundary_step=0.1)
         base.update(kw)
         return cls(**base)
+
+    @property
+    def protocol(self) -> EvaluationProtocol:
+        """The protocol with this grid's boundary counts and ladder step."""
+        lo, hi, _ = PROTOCOL.boundary_ladder
+        return replace(PROTOCOL, boundary_episodes=self.boundary_episodes, boundary_duration_s=self.boundary_duration,
+                       boundary_ladder=(lo, hi, self.boundary_step),
+                       boundary_refine_step=min(PROTOCOL.boundary_refine_step, self.boundary_step / 2))
 
 
 def _int(name: str, value, low: int) -> int:
@@ -122,9 +121,10 @@ def _int(name: str, value, low: int) -> int:
 
 def validate_grid(g: Grid) -> Grid:
     """Fail at once, before any cell runs: unknown controller, a policy file that is missing
-    or does not load, Mach outside (0, 1), non-positive ratios, intensities or durations."""
+    or does not load, Mach outside (0, 1), ratios outside (0, 50], non-positive intensities
+    or durations."""
     from agents.controllers.registry import check_controller, is_learned, make_controller
-    from flutter_env.config import check_flight_mach
+    from flutter_env.config import check_flight_mach, check_qbar_ratio
     from flutter_env.wings import get_wing
 
     if not g.controllers or not g.machs or not g.ratios or not g.gusts:
@@ -134,7 +134,7 @@ def validate_grid(g: Grid) -> Grid:
     for m in g.machs:
         check_flight_mach(m)
     for r in g.ratios:
-        check_positive("qbar ratio", r)
+        check_qbar_ratio(r)
     for s in g.gusts:
         check_positive("gust intensity", s, "m/s")
     if g.actuator not in ("limited", "ideal"):
@@ -145,6 +145,9 @@ def validate_grid(g: Grid) -> Grid:
     for name, v in (("duration", g.duration), ("boundary_duration", g.boundary_duration)):
         if check_positive(name, v, "s") < DEFAULT_DT:
             raise FlutterInputError(f"{name} must be at least one step ({DEFAULT_DT} s), got {v}")
+    lo, hi, _ = PROTOCOL.boundary_ladder
+    if not 0.001 <= check_positive("boundary_step", g.boundary_step) <= hi - lo:
+        raise FlutterInputError(f"boundary_step must lie in [0.001, {hi - lo:g}], got {g.boundary_step}")
     wing = get_wing(g.wing)
     for c in dict.fromkeys(g.controllers):
         if is_learned(c):  # load once: a damaged policy fails here, not in the middle of the run
@@ -152,7 +155,7 @@ def validate_grid(g: Grid) -> Grid:
     return g
 
 
-METRIC_VERSION = 3  # bump when a metric's code changes: every cell is then recomputed
+METRIC_VERSION = 4  # bump when a metric's code changes: every cell is then recomputed
 
 
 def content_digest(g: Grid, controller: str) -> str:
@@ -181,22 +184,21 @@ def _task_id(kind: str, **kw) -> str:
     return f"{kind}_{name}_{h}"
 
 
+def task_work(t: dict) -> int:
+    """A task's env steps if every episode ran to its end (the progress bar's unit)."""
+    lo, hi, _ = PROTOCOL.boundary_ladder
+    n = int(round((hi - lo) / t["boundary_step"])) + 1 + 4
+    return (n * t["boundary_episodes"] * int(round(t["boundary_duration"] / DEFAULT_DT))
+            + len(t["ratios"]) * len(t["gusts"]) * t["episodes"] * int(round(t["duration"] / DEFAULT_DT)))
+
+
 def tasks(g: Grid) -> list[dict]:
-    """Every task of a grid, in a fixed order."""
-    out = []
-    for c in g.controllers:
-        for m in g.machs:
-            out.append({"kind": "boundary", "controller": c, "mach": m})
-    for c in g.controllers:
-        out.append({"kind": "history", "controller": c, "mach": DESIGN["mach"] if DESIGN["mach"] in g.machs
-                    else g.machs[0], "qbar_ratio": DESIGN["qbar_ratio"], "gust": g.gusts[0]})
-    for c in g.controllers:
-        for m in g.machs:
-            for r in g.ratios:
-                for s in g.gusts:
-                    out.append({"kind": "cell", "controller": c, "mach": m, "qbar_ratio": r, "gust": s})
+    """Every task of a grid, in a fixed order: one a controller and Mach number."""
+    out = [{"kind": "law", "controller": c, "mach": m, "ratios": list(g.ratios), "gusts": list(g.gusts)}
+           for c in g.controllers for m in g.machs]
     common = {"actuator": g.actuator, "episodes": g.episodes, "duration": g.duration, "seed": g.seed,
-              "boundary_episodes": g.boundary_episodes, "boundary_duration": g.boundary_duration, "wing": g.wing}
+              "boundary_episodes": g.boundary_episodes, "boundary_duration": g.boundary_duration,
+              "boundary_step": g.boundary_step, "wing": g.wing}
     digests = {c: content_digest(g, c) for c in dict.fromkeys(g.controllers)}
     for t in out:
         t.update(common)
@@ -210,20 +212,103 @@ def tasks(g: Grid) -> list[dict]:
 @functools.lru_cache(maxsize=64)
 def _controller(name: str, mach: float, wing: str):
     """The controller of a task, made once per worker process (an lqr-weighted design or a
-    policy load is worth keeping between the cells of one controller)."""
+    policy load is worth keeping between the tasks of one controller)."""
     from agents.controllers.registry import make_controller
     from flutter_env.wings import get_wing
 
     return make_controller(name, get_wing(wing), mach, PROTOCOL)
 
 
-def _env_kwargs(t: dict, ratio: float | None = None, gust: float | None = None) -> dict:
-    kw = {"actuator": t["actuator"]}
-    if ratio is not None:
-        kw["qbar_ratio"] = ratio
-    if gust is not None:
-        kw["gust_intensity"] = gust
-    return kw
+def _grid_of(t: dict) -> Grid:
+    return Grid(controllers=(t["controller"],), machs=(t["mach"],), actuator=t["actuator"],
+                boundary_episodes=t["boundary_episodes"], boundary_duration=t["boundary_duration"],
+                boundary_step=t["boundary_step"], wing=t["wing"])
+
+
+def episode_key(controller: str, mach: float, ratio: float, gust: float) -> str:
+    """The key of a cell's per-episode data in ``results.json`` → ``episodes``."""
+    return f"{controller}|M{mach:g}|q{ratio:g}|g{gust:g}"
+
+
+def run_law(t: dict) -> dict:
+    """One controller at one Mach number, one engine batch: every cell of the grid and the
+    coarse survival curve side by side, then the curve's refinement and the small-signal
+    boundary (:func:`benchmarks.evaluate.closed_loop_boundary`), the analytic keys of each cell
+    (:func:`benchmarks.evaluate.analyse_cell`), and at the design condition the first episode's
+    time history and the linearised loop's continuous-equivalent eigenvalues."""
+    from agents.certificate import certify
+    from benchmarks.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
+    from flutter_env.engine import Cell, run_batch, summarise
+    from flutter_env.evaluation import ladder_cells
+    from flutter_env.wings import get_wing
+
+    ctrl = _controller(t["controller"], t["mach"], t["wing"])
+    wing = get_wing(t["wing"])
+    model = wing.model(t["mach"])
+    kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation, "actuator": t["actuator"],
+          "qbar_ratio": t["ratios"][0]}
+    core = trim_core(kw)
+    bound = ctrl.for_env(core)
+    protocol = _grid_of(t).protocol
+    cells = [Cell(r, s) for r in t["ratios"] for s in t["gusts"]]
+    ladder = ladder_cells(protocol, t["seed"])
+    design = [j for j, c in enumerate(cells) if c.qbar_ratio == DESIGN["qbar_ratio"] and c.gust_intensity ==
+              t["gusts"][0]] if t["mach"] == DESIGN["mach"] else []
+    eps, st = run_batch(bound, core.config, cells + ladder, t["episodes"], t["duration"], t["seed"],
+                        record=design[:1], bound=True)
+    coarse = {c.qbar_ratio: int(e.survived.sum()) for c, e in zip(ladder, eps[len(cells):])}
+    boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], {"actuator": t["actuator"]}, t["seed"],
+                                    protocol, coarse=coarse, bound=bound)
+    boundary["empirical"]["env_steps"] += st.env_steps
+    linear = is_linear_law(ctrl)
+    rows, episodes = [], {}
+    for c, ep in zip(cells, eps):
+        ev = analyse_cell(ctrl, t["controller"], model, bound, core, c.qbar_ratio, c.gust_intensity, PROTOCOL,
+                          analytic_boundary=False)
+        rows.append(_row(t, c, ev, summarise(ep).to_json(), linear))
+        episodes[episode_key(t["controller"], t["mach"], c.qbar_ratio, c.gust_intensity)] = ep.to_json()
+    res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"], "rows": rows,
+           "episodes": episodes, "boundary": {"controller": t["controller"], "mach": t["mach"], **boundary}}
+    if design:
+        c = cells[design[0]]
+        h = _history(st.histories[design[0]], eps[design[0]])
+        cert = certify(bound, core, core.condition(t["mach"], c.qbar_ratio, c.gust_intensity))
+        s = np.log(cert.eigenvalues[np.abs(cert.eigenvalues) > 1e-300].astype(complex)) / core.dt
+        res["history"] = {**h, "mach": t["mach"], "qbar_ratio": c.qbar_ratio, "gust": c.gust_intensity,
+                          "continuous_equivalent_eigenvalues": [[float(v.real), float(v.imag)] for v in s]}
+    return res
+
+
+def _history(h: dict, ep) -> dict:
+    """The design condition's first episode (the cell's first gust record) over the protocol's
+    history length, and whether it survived that long."""
+    k = int(round(PROTOCOL.history_duration_s / h["dt"]))
+    failed = not ep.survived[0] and ep.time_s[0] <= PROTOCOL.history_duration_s + 1e-9
+    return {"history": {"dt": h["dt"], **{key: h[key][:k] for key in ("delta_rad", "tip_m", "w_g_m_s")}},
+            "survived": not failed}
+
+
+def _row(t: dict, c, ev: dict, td: dict, linear: bool) -> dict:
+    """One row of :data:`COLUMNS` from a cell's analytic keys ``ev`` and its summary ``td``."""
+    if linear:
+        fd_d, fd_r = ev["rms_delta_deg_per_mps"], ev["rms_delta_rate_deg_s_per_mps"]
+        cl_real, damping = ev["sampled_closed_loop_max_real"], ev["sampled_flutter_mode_damping"]
+    else:
+        fd_d, fd_r = ev["lin_rms_delta_deg_per_mps"], ev["lin_rms_delta_rate_deg_s_per_mps"]
+        cl_real, damping = ev["closed_loop_max_real"], ev["flutter_mode_damping"]
+    d, rr = td["td_rms_delta_deg_per_mps"], td["td_rms_delta_rate_deg_s_per_mps"]
+    ok = d is not None and td["survival_rate"] == 1.0
+    ad, ar = ev["allowable_delta_deg_per_mps"], ev["allowable_delta_rate_deg_s_per_mps"]
+    pd, pr = ev["paper_allowable_delta_deg_per_mps"], ev["paper_allowable_delta_rate_deg_s_per_mps"]
+    return {"id": t["id"], "kind": "cell", "controller": t["controller"], "mach": t["mach"],
+            "qbar_ratio": c.qbar_ratio, "qbar_pa": ev["design_qbar_pa"], "gust_m_s": c.gust_intensity,
+            "actuator": t["actuator"], **td,
+            "fd_rms_delta_deg_per_mps": fd_d, "fd_rms_delta_rate_deg_s_per_mps": fd_r,
+            "allowable_delta_deg_per_mps": ad, "allowable_delta_rate_deg_s_per_mps": ar,
+            "within_allowable": bool(ok and d <= ad and rr <= ar),
+            "within_paper_allowable": bool(ok and d <= pd and rr <= pr),
+            "closed_loop_max_abs_eig": ev["closed_loop_max_abs_eig"], "closed_loop_max_real": _finite(cl_real),
+            "flutter_mode_damping": damping}
 
 
 def _finite(x):
@@ -232,90 +317,17 @@ def _finite(x):
     return x
 
 
-def run_boundary(t: dict) -> dict:
-    """The closed-loop flutter q̄ of one controller at one Mach number."""
-    from benchmarks.evaluate import closed_loop_boundary
-    from flutter_env.wings import get_wing
-
-    ctrl = _controller(t["controller"], t["mach"], t["wing"])
-    res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"]}
-    res.update(closed_loop_boundary(ctrl, t["controller"], get_wing(t["wing"]), t["mach"],
-                                    _env_kwargs(t, gust=1.0), t["boundary_episodes"], t["boundary_duration"],
-                                    t["seed"], PROTOCOL))
-    return res
-
-
-def run_history(t: dict) -> dict:
-    """A time history of one controller on the common gust record at the design condition,
-    and its linearised loop's continuous-equivalent eigenvalues (for the figures)."""
-    from agents.certificate import certify
-    from benchmarks.evaluate import trim_core
-    from flutter_env.evaluation import run_episodes
-
-    ctrl = _controller(t["controller"], t["mach"], t["wing"])
-    kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation,
-          **_env_kwargs(t, t["qbar_ratio"], t["gust"])}
-    dur = PROTOCOL.history_duration_s
-    r = run_episodes(ctrl, kw, 1, dur, t["seed"], record=int(round(dur / DEFAULT_DT)))
-    res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"],
-           "qbar_ratio": t["qbar_ratio"], "gust": t["gust"], "history": r["history"],
-           "survived": r["survival_rate"] == 1.0}
-    core = trim_core(kw)
-    cert = certify(ctrl.for_env(core), core)
-    s = np.log(cert.eigenvalues[np.abs(cert.eigenvalues) > 1e-300].astype(complex)) / core.dt
-    res["continuous_equivalent_eigenvalues"] = [[float(v.real), float(v.imag)] for v in s]
-    return res
-
-
-def run_cell(t: dict) -> dict:
-    """One controller at one condition: :func:`benchmarks.evaluate.evaluate_cell`, as a row."""
-    from agents.controllers.linear import LinearLaw
-    from benchmarks.evaluate import evaluate_cell
-    from flutter_env.wings import get_wing
-
-    ctrl = _controller(t["controller"], t["mach"], t["wing"])
-    wing = get_wing(t["wing"])
-    ev = evaluate_cell(ctrl, t["controller"], wing, t["mach"], t["qbar_ratio"],
-                       {"wing": t["wing"], **_env_kwargs(t, gust=t["gust"])}, t["episodes"], t["duration"], t["seed"],
-                       protocol=PROTOCOL, analytic_boundary=False)
-    linear = isinstance(ctrl, LinearLaw)
-    if linear:
-        fd_d, fd_r = ev["rms_delta_deg_per_mps"], ev["rms_delta_rate_deg_s_per_mps"]
-        cl_real, damping = ev["sampled_closed_loop_max_real"], ev["sampled_flutter_mode_damping"]
-    else:
-        fd_d, fd_r = ev["lin_rms_delta_deg_per_mps"], ev["lin_rms_delta_rate_deg_s_per_mps"]
-        cl_real, damping = ev["closed_loop_max_real"], ev["flutter_mode_damping"]
-    d, rr = ev["td_rms_delta_deg_per_mps"], ev["td_rms_delta_rate_deg_s_per_mps"]
-    ok = d is not None and ev["survival_rate"] == 1.0
-    ad, ar = ev["allowable_delta_deg_per_mps"], ev["allowable_delta_rate_deg_s_per_mps"]
-    pd, pr = ev["paper_allowable_delta_deg_per_mps"], ev["paper_allowable_delta_rate_deg_s_per_mps"]
-    return {
-        "id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"],
-        "qbar_ratio": t["qbar_ratio"], "qbar_pa": ev["design_qbar_pa"], "gust_m_s": t["gust"],
-        "actuator": t["actuator"],
-        "episodes": t["episodes"], "duration_s": t["duration"], "survival_rate": ev["survival_rate"],
-        "td_rms_delta_deg_per_mps": d, "td_rms_delta_ci_low": _finite(ev["td_rms_delta_deg_per_mps_ci95"][0]),
-        "td_rms_delta_ci_high": _finite(ev["td_rms_delta_deg_per_mps_ci95"][1]),
-        "td_rms_rate_deg_s_per_mps": rr, "td_rms_rate_ci_low": _finite(ev["td_rms_delta_rate_deg_s_per_mps_ci95"][0]),
-        "td_rms_rate_ci_high": _finite(ev["td_rms_delta_rate_deg_s_per_mps_ci95"][1]),
-        "fd_rms_delta_deg_per_mps": fd_d, "fd_rms_rate_deg_s_per_mps": fd_r,
-        "allowable_delta_deg_per_mps": ad, "allowable_rate_deg_s_per_mps": ar,
-        "within_allowable": bool(ok and d <= ad and rr <= ar),
-        "within_paper_allowable": bool(ok and d <= pd and rr <= pr),
-        "peak_delta_deg": ev["peak_delta_deg"], "peak_rate_deg_s": ev["peak_delta_rate_deg_s"],
-        "limit_fraction": ev["limit_fraction"], "mean_return": ev["mean_return"],
-        "closed_loop_max_abs_eig": ev["closed_loop_max_abs_eig"], "closed_loop_max_real": _finite(cl_real),
-        "flutter_mode_damping": damping}
-
-
-TASK_KINDS = {"boundary": run_boundary, "history": run_history, "cell": run_cell}
+TASK_KINDS = {"law": run_law}
 
 
 def run_task(t: dict) -> dict:
-    """Run one task (a cell, a boundary or a history) and return its JSON-able result."""
+    """Run one task (a controller at a Mach number) and return its JSON-able result."""
     if t["kind"] not in TASK_KINDS:
         raise FlutterInputError(f"unknown task kind {t['kind']!r}; valid: {', '.join(TASK_KINDS)}")
-    return TASK_KINDS[t["kind"]](t)
+    from benchmarks.executors import single_threaded
+
+    with single_threaded():  # a result does not depend on the executor's threads
+        return TASK_KINDS[t["kind"]](t)
 
 
 # -- the run ------------------------------------------------------------------------------
@@ -399,7 +411,9 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
             if r is not None:
                 done[t["id"]] = r
     pending = [t for t in todo if t["id"] not in done]
-    bar = tqdm(total=len(todo), initial=len(done), desc="benchmark cells", disable=not progress)
+    # the bar counts env steps of full-length episodes (a diverged episode finishes its share early)
+    bar = tqdm(total=sum(map(task_work, todo)), initial=sum(task_work(t) for t in todo if t["id"] in done),
+               desc="benchmark (env steps)", unit="step", unit_scale=True, disable=not progress)
     ex = executor if executor is not None else local_executor(jobs)
     failed = []
     try:
@@ -409,7 +423,8 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
             else:
                 write_cell(cells_dir / f"{t['id']}.json", r)
                 done[t["id"]] = r
-            bar.update()
+            bar.set_postfix_str(f"{len(done)}/{len(todo)} tasks, last: {t['kind']} {t['controller']} M{t['mach']:g}")
+            bar.update(task_work(t))
     except KeyboardInterrupt:
         bar.close()
         raise KeyboardInterrupt(f"interrupted: {len(done)} of {len(todo)} tasks are kept in {cells_dir}; "
@@ -427,23 +442,23 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
 
 
 def assemble(g: Grid, parts: list[dict]) -> dict:
-    """rows (cells joined with their controller × Mach boundary), histories, metadata."""
-    bounds = {(p["controller"], p["mach"]): p for p in parts if p["kind"] == "boundary"}
-    rows = []
+    """rows (cells joined with their controller × Mach boundary), per-episode data, the
+    survival curves, histories, metadata."""
+    bounds = {(p["controller"], p["mach"]): p["boundary"] for p in parts}
+    rows, episodes = [], {}
     for p in parts:
-        if p["kind"] != "cell":
-            continue
         b = bounds.get((p["controller"], p["mach"]), {})
-        row = {k: p.get(k) for k in COLUMNS}
-        for k in ("cl_flutter_qbar_ratio", "cl_flutter_found", "cl_flutter_ceiling_ratio",
-                  "cl_flutter_linearized_ratio"):
-            row[k] = b.get(k)
-        rows.append(row)
-    histories = {p["controller"]: {k: p[k] for k in ("history", "survived", "continuous_equivalent_eigenvalues",
-                                                      "mach", "qbar_ratio", "gust")}
-                 for p in parts if p["kind"] == "history"}
-    return {"schema_version": SCHEMA_VERSION, "grid": asdict(g), "protocol": PROTOCOL.to_json(), "columns": COLUMNS,
-            "rows": rows, "boundaries": [bounds[k] for k in sorted(bounds)], "histories": histories}
+        for cell in p["rows"]:
+            row = {k: cell.get(k) for k in COLUMNS}
+            for k in ("cl_flutter_qbar_ratio", "cl_flutter_found", "cl_flutter_ceiling_ratio",
+                      "cl_flutter_linearized_ratio"):
+                row[k] = b.get(k)
+            rows.append(row)
+        episodes.update(p["episodes"])
+    histories = {p["controller"]: p["history"] for p in parts if p.get("history")}
+    return {"schema_version": SCHEMA_VERSION, "grid": asdict(g), "protocol": g.protocol.to_json(),
+            "columns": COLUMNS, "rows": rows, "boundaries": [bounds[k] for k in sorted(bounds)],
+            "histories": histories, "episodes": episodes}
 
 
 def to_csv(rows: list[dict]) -> str:

@@ -45,24 +45,127 @@ def headline(results: dict) -> str:
         fl = _fmt(r["cl_flutter_qbar_ratio"], ".3g") if r["cl_flutter_found"] else (
             f"> {_fmt(r['cl_flutter_ceiling_ratio'], '.3g')} (ceiling)" if r["cl_flutter_found"] is False else "–")
         lines.append(f"| {r['controller']} | {r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} {ci} | "
-                     f"{_fmt(r['td_rms_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
+                     f"{_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
                      f"{_fmt(r['within_allowable'])} | {_fmt(r['limit_fraction'], '.2%')} | {fl} | "
                      f"{_fmt(r['cl_flutter_linearized_ratio'], '.3g')} | {_fmt(r['closed_loop_max_abs_eig'], '.5f')} |")
     if rows:
         a = rows[0]
         own = (abs(a["allowable_delta_deg_per_mps"] - published.ALLOWABLE_RMS_DELTA_DEG) < 1e-9
-               and abs(a["allowable_rate_deg_s_per_mps"] - published.ALLOWABLE_RMS_RATE_DEG_S) < 1e-9)
+               and abs(a["allowable_delta_rate_deg_s_per_mps"] - published.ALLOWABLE_RMS_RATE_DEG_S) < 1e-9)
         how = ("the paper's own: the wing's control activity is the paper's within [0.8, 1.25]" if own else
                "the paper's 6.57 deg and 656.60 deg/s scaled by the wing's control activity")
         lines += ["", f"Allowable rms: δ {a['allowable_delta_deg_per_mps']:.4g} deg/(m/s), "
-                      f"δ̇ {a['allowable_rate_deg_s_per_mps']:.4g} deg/s/(m/s) ({how}).",
-                  "", "Survival boundary, the same for every law: the largest q̄ ratio whose survival over "
+                      f"δ̇ {a['allowable_delta_rate_deg_s_per_mps']:.4g} deg/s/(m/s) ({how}).",
+                  "", "Survival boundary (q̄ at which ≥ "
+                      f"{results.get('protocol', {}).get('boundary_level', 0.5):.0%} of "
                       f"{results['grid']['boundary_episodes']} × {results['grid']['boundary_duration']:g} s episodes "
-                      "has a Wilson 95 % lower bound of at least "
-                      f"{results.get('protocol', {}).get('boundary_level', 0.5):g} (bisection; bracket and interval "
-                      "in the boundary table). Small-signal boundary: no limit active, gains fixed (the LQR laws' "
+                      "survive, Wilson 95 % lower bound), the same for every law, read from the survival curve over a "
+                      f"q̄ ladder of step {results['grid'].get('boundary_step', 0.05):g} refined around the crossing. "
+                      "Small-signal boundary (closed-loop flutter q̄): no limit active, design fixed (the LQR laws' "
                       "continuous loop, the others' linearised sampled loop)."]
     return "\n".join(lines)
+
+
+def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
+    """The laws of ``rows`` (one condition) ranked by survival, then rms δ; each against the
+    next in the ranking: exact McNemar on the common records (Holm-corrected over the pairs),
+    the paired bootstrap interval of the rms δ difference over episodes both survive, and each
+    law's Kaplan–Meier median time to failure."""
+    from benchmarks.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
+    from benchmarks.suite import episode_key
+
+    eps = results.get("episodes", {})
+    data = {}
+    for r in rows:
+        e = eps.get(episode_key(r["controller"], r["mach"], r["qbar_ratio"], r["gust_m_s"]))
+        if e is not None:
+            data[r["controller"]] = e
+    if len(data) < 2:
+        return "(fewer than two laws with per-episode data)"
+    rank = sorted(data, key=lambda c: (-float(np.mean(data[c]["survived"])), _rms_mean(data[c])))
+    pairs = list(zip(rank[:-1], rank[1:]))
+    tests = [mcnemar_exact(np.array(data[a]["survived"], bool), np.array(data[b]["survived"], bool))
+             for a, b in pairs]
+    adj = holm([t["p_value"] for t in tests])
+    lines = ["| rank | controller | survival | KM median time to failure (s) | "
+             "vs next: only this / only next survive | McNemar p (Holm) | "
+             "rms δ difference [95 % CI] over both-survive episodes | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
+    for i, c in enumerate(rank):
+        d = data[c]
+        surv = np.array(d["survived"], bool)
+        t = np.array([d["duration_s"] if ft is None else ft for ft in d["failure_time_s"]])
+        km = kaplan_meier(t, ~surv, d["duration_s"])
+        med = km["median_time_to_failure_s"]
+        cells = [f"{i + 1}", c, f"{surv.mean():.0%} ({surv.sum()}/{surv.size})",
+                 _fmt(med, ".3g") if med is not None else f"> {d['duration_s']:g}"]
+        if i < len(pairs):
+            tt, p = tests[i], adj[i]
+            nxt = data[rank[i + 1]]
+            diff = paired_difference(_rms(d), _rms(nxt))
+            ci = diff["ci95"]
+            rms_sig = ci[0] is not None and (ci[0] > 0 or ci[1] < 0)
+            verdict = ("survives more often" if p < alpha and tt["difference"] > 0 else
+                       "tie on survival" + ("; lower rms δ" if rms_sig and ci[1] < 0 else
+                                            "; higher rms δ" if rms_sig else "; tie on rms δ"))
+            cells += [f"{tt['only_a']} / {tt['only_b']}", f"{tt['p_value']:.3g} ({p:.3g})",
+                      (f"{diff['mean_difference']:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}] ({diff['pairs']} pairs)"
+                       if ci[0] is not None else "–"), verdict]
+        else:
+            cells += ["", "", "", ""]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _rms(d: dict) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in d["rms_delta_deg_per_mps"]], dtype=float)
+
+
+def _rms_mean(d: dict) -> float:
+    v = _rms(d)
+    return float(np.nanmean(v)) if np.isfinite(v).any() else math.inf
+
+
+def design_ranking(results: dict) -> str:
+    rows, cond = design_rows(results)
+    head = (f"Mach {cond['mach']}, q̄ = {cond['qbar_ratio']} × q̄_F, σ_w = {cond['gust']} m/s, "
+            f"{results['grid']['episodes']} × {results['grid']['duration']:g} s episodes on common gust records "
+            f"(seeds {results['grid']['seed']} to {results['grid']['seed'] + results['grid']['episodes'] - 1}). "
+            "Each law is compared with the next below it; a difference is significant where Holm's corrected "
+            "p < 0.05 (survival) or the rms interval excludes 0.")
+    return head + "\n\n" + paired_table(results, rows)
+
+
+def _curve_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
+    """Survival against q̄ ratio per law (Wilson 95 % band), one panel per Mach number."""
+    bounds = results["boundaries"]
+    machs = sorted({b["mach"] for b in bounds})
+    if not machs:
+        return []
+    fig, axes = plt.subplots(1, len(machs), figsize=(6.4 * len(machs) + 2.0, 4.6), squeeze=False, sharey=True)
+    ctrls = results["grid"]["controllers"]
+    for k, mach in enumerate(machs):
+        ax = axes[0, k]
+        for i, c in enumerate(ctrls):
+            b = next((x for x in bounds if x["controller"] == c and x["mach"] == mach), None)
+            cv = (b or {}).get("empirical", {}).get("curve")
+            if not cv:
+                continue
+            col = f"C{i % 10}"
+            ls = "-" if i < 10 else "--"
+            ax.plot(cv["qbar_ratio"], cv["survival_rate"], ls, color=col, lw=1.2, label=c)
+            ax.fill_between(cv["qbar_ratio"], cv["ci_low"], cv["ci_high"], color=col, alpha=0.12, lw=0)
+        lvl = results.get("protocol", {}).get("boundary_level", 0.5)
+        ax.axhline(lvl, color="k", lw=0.7, ls=":", label=f"level {lvl:g} (lower bound)")
+        ax.axvline(1.0, color="0.5", lw=0.6)
+        ax.set_xlabel("q̄ / open-loop flutter q̄")
+        ax.set_title(f"Mach {mach}: survival of {results['grid']['boundary_episodes']} × "
+                     f"{results['grid']['boundary_duration']:g} s episodes (Wilson 95 % band)", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("survival rate")
+    axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.tight_layout()
+    return [save_figure(fig, out / "survival_curves.png").name]
 
 
 def _plots(results: dict, out: Path) -> list[str]:
@@ -70,7 +173,7 @@ def _plots(results: dict, out: Path) -> list[str]:
 
     plt = pyplot()
     g = results["grid"]
-    names = []
+    names = _curve_plot(results, out, plt, save_figure)
     ctrls = g["controllers"]
     dur = g.get("duration", None)
     for mach in g["machs"]:
@@ -188,28 +291,37 @@ def write_report(results: dict, out: str | Path) -> str:
                                             "lists what it meets and misses)." if g["wing"] == "newsom" else "."),
              "",
              "## Headline", "", head, "",
-             "## Boundaries (closed-loop flutter q̄ / q̄_F)", "",
+             "## Boundaries (q̄ / q̄_F)", "",
              "| controller | Mach | survival boundary | bracket | survival at the bracket's ends [95 % CI] | "
-             "ceiling | small-signal boundary | small-signal method |", "|---|---|---|---|---|---|---|---|"]
+             "not monotone | small-signal boundary | small-signal method |", "|---|---|---|---|---|---|---|---|"]
     for b in results["boundaries"]:
         emp = b.get("empirical") or {}
         br = b.get("cl_flutter_bracket") or [None, None]
+        cv = emp.get("curve") or {}
+        at = dict(zip(cv.get("qbar_ratio", []), zip(cv.get("survival_rate", []), cv.get("ci_low", []),
+                                                       cv.get("ci_high", []))))
 
-        def _end(e):
-            return "–" if not e else (f"{e['survival_rate']:.0%} [{e['survival_ci95'][0]:.2f}, "
-                                      f"{e['survival_ci95'][1]:.2f}]")
+        def _end(r, at=at):
+            if r is None or r not in at:
+                return "–"
+            v, lo, hi = at[r]
+            return f"{v:.0%} [{lo:.2f}, {hi:.2f}]"
 
-        lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('cl_flutter_qbar_ratio'), '.3g')} | "
-                     f"[{_fmt(br[0], '.3g')}, {_fmt(br[1], '.3g')}] | {_end(emp.get('passing'))} → "
-                     f"{_end(emp.get('failing'))} | {_fmt(b.get('cl_flutter_ceiling_ratio'), '.3g')} | "
+        nm = "; ".join(f"{x['kind']} ({', '.join(f'{v:g}' for v in x['qbar_ratios'])})" if "qbar_ratios" in x else
+                       f"{x['kind']} ({x['count']} pairs)" for x in emp.get("non_monotone", [])) or "monotone"
+        top = ("" if b.get("cl_flutter_found") else
+               f" (> top of ladder {_fmt(b.get('cl_flutter_ceiling_ratio'), '.3g')})")
+        lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('cl_flutter_qbar_ratio'), '.3g')}{top} | "
+                     f"[{_fmt(br[0], '.3g')}, {_fmt(br[1], '.3g')}] | {_end(br[0])} → {_end(br[1])} | {nm} | "
                      f"{_fmt(b.get('cl_flutter_linearized_ratio'), '.3g')} | "
                      f"{(b.get('small_signal') or {}).get('method', '')} |")
+    lines += ["", "## Paired comparisons at the design condition", "", design_ranking(results)]
     lines += ["", "## Every cell", "", "| controller | Mach | q̄/q̄_F | σ_w | survival | rms δ | rms δ̇ | fd rms δ | "
               "within allowable |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results["rows"]:
         lines.append(f"| {r['controller']} | {r['mach']} | {r['qbar_ratio']} | {r['gust_m_s']} | "
                      f"{r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} | "
-                     f"{_fmt(r['td_rms_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
+                     f"{_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
                      f"{_fmt(r['within_allowable'])} |")
     lines += ["", f"Grid: controllers {', '.join(g['controllers'])}; Mach {g['machs']}; q̄ ratios {g['ratios']}; "
               f"gusts {g['gusts']} m/s; seed {g['seed']}. Schema of results.csv: `results.json` → `columns`.", "",

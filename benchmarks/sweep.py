@@ -9,7 +9,8 @@ interpolation) and the q̄ ratio from 1.0–2.0 × q̄_F, 1 m/s of gust, the act
 is a versioned data file (``benchmarks/test_split.json``, checked by :func:`load_split`):
 conditions inside and outside those ranges, each run on the same gust records for every
 law.  The classical laws are designed at each condition's Mach number (1.5 × q̄_F; a
-gain-scheduled law, the stronger baseline) and keep their gains over its q̄.
+gain-scheduled law) on its nominal actuator and sensors and frozen: the actuator and sensor
+conditions of the split meet the same frozen law, as a learned law's do.
 
 Layout of ``--out``: ``runs/<algo>-<obs>-seed<s>/`` (the training run folders; a finished run
 is not rerun, an interrupted one resumes from its checkpoint), ``evaluations/<law>.json``
@@ -113,27 +114,41 @@ def condition_kwargs(c: dict, observation: str) -> dict:
 
 def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom",
                       episodes: int | None = None, duration: float | None = None, progress: bool = False) -> dict:
-    """Survival and rms δ, δ̇ per m/s of one law at every condition of the split.  A classical
-    law is given as its name (designed at each condition's Mach number)."""
-    from tqdm.auto import tqdm
-
+    """Survival and rms δ, δ̇ per m/s of one law at every condition of the split, through the
+    engine: one batch per Mach number (and per set of other environment arguments) holding
+    every condition's episodes, the law designed (bound) once on that Mach number's nominal
+    environment and frozen, each condition's actuator and sensors per copy.  A classical law
+    is given as its name (designed at each Mach number's design point)."""
     from agents.controllers.registry import make_controller
-    from flutter_env.config import EnvConfig
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.config import ACTUATOR_DRAWS, EnvConfig
+    from flutter_env.engine import Cell, run_batch, summarise
     from flutter_env.wings import get_wing
 
     E = int(episodes or split["episodes"])
     D = float(duration or split["duration_s"])
-    rows = []
-    for c in tqdm(split["conditions"], desc="test split", disable=not progress, leave=False):
+    groups: dict[tuple, list[int]] = {}
+    for j, c in enumerate(split["conditions"]):
         kw = {"wing": wing, **condition_kwargs(c, observation)}
         EnvConfig.from_kwargs(**kw)  # a bad condition fails here, named
-        law = make_controller(policy, get_wing(wing), float(c["mach"])) if isinstance(policy, str) else policy
-        r = run_episodes(law, kw, E, D, int(split["seed"]))
-        rows.append({"condition": c["name"], "survival_rate": r["survival_rate"],
-                     "rms_delta_deg_per_mps": r["td_rms_delta_deg_per_mps"],
-                     "rms_rate_deg_s_per_mps": r["td_rms_delta_rate_deg_s_per_mps"],
-                     "limit_fraction": r["limit_fraction"]})
+        other = {k: v for k, v in (c.get("env") or {}).items() if k not in ACTUATOR_DRAWS}
+        groups.setdefault((float(c["mach"]), json.dumps(other, sort_keys=True)), []).append(j)
+    rows: list[dict | None] = [None] * len(split["conditions"])
+    for (mach, other), idx in groups.items():
+        law = make_controller(policy, get_wing(wing), mach) if isinstance(policy, str) else policy
+        conds = [split["conditions"][j] for j in idx]
+        extra = {k: (tuple(v) if isinstance(v, list) else v) for k, v in json.loads(other).items()}
+        cfg = EnvConfig.from_kwargs(wing=wing, mach=mach, observation=observation,
+                                    qbar_ratio=float(conds[0]["qbar_ratio"]), **extra)
+        cells = [Cell(float(c["qbar_ratio"]), float(c["gust_intensity"]),
+                      **{k: (float(c["env"][k]) if k in (c.get("env") or {}) else None) for k in ACTUATOR_DRAWS})
+                 for c in conds]
+        eps, _ = run_batch(law, cfg, cells, E, D, int(split["seed"]))
+        for j, c, ep in zip(idx, conds, eps):
+            r = summarise(ep)
+            rows[j] = {"condition": c["name"], "survival_rate": r.survival_rate,
+                       "td_rms_delta_deg_per_mps": r.td_rms_delta_deg_per_mps,
+                       "td_rms_delta_rate_deg_s_per_mps": r.td_rms_delta_rate_deg_s_per_mps,
+                       "limit_fraction": r.limit_fraction, "episode_data": ep.to_json()}
     return {"observation": observation, "episodes": E, "duration_s": D, "rows": rows}
 
 
@@ -150,7 +165,7 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequ
     from benchmarks.statistics import iqm_ci, normalised_scores, performance_profile, probability_of_improvement
 
     names = [c["name"] for c in split["conditions"]]
-    cl = {c: _rows_to(evaluations[c], "rms_delta_deg_per_mps", names) for c in classical}
+    cl = {c: _rows_to(evaluations[c], "td_rms_delta_deg_per_mps", names) for c in classical}
     cl_surv = {c: _rows_to(evaluations[c], "survival_rate", names) for c in classical}
     ref = np.array([np.nanmin([cl[c][j] if cl_surv[c][j] > 0 else np.nan for c in classical] + [np.inf])
                     for j in range(len(names))])
@@ -164,7 +179,7 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequ
     cols = np.flatnonzero(usable)
 
     def scores_of(runs: list[str]) -> tuple[np.ndarray, np.ndarray]:
-        v = np.array([_rows_to(evaluations[r], "rms_delta_deg_per_mps", names) for r in runs])[:, cols]
+        v = np.array([_rows_to(evaluations[r], "td_rms_delta_deg_per_mps", names) for r in runs])[:, cols]
         s = np.array([_rows_to(evaluations[r], "survival_rate", names) for r in runs])[:, cols]
         return normalised_scores(v, ref[cols], s), s
 
@@ -408,7 +423,7 @@ def sweep_report(agg: dict, evaluations: dict) -> str:
     for name, ev in evaluations.items():
         cells = []
         for r in ev["rows"]:
-            d = r["rms_delta_deg_per_mps"]
+            d = r["td_rms_delta_deg_per_mps"]
             cells.append(f"{r['survival_rate']:.0%}, {'–' if d is None else f'{d:.3g}'}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += ["", "Each learned family against each classical law (survival averaged over every condition, and "
@@ -441,12 +456,12 @@ def condition_losses(agg: dict, evaluations: dict) -> list[str]:
         for j in range(len(conds)):
             rows = [evaluations[n]["rows"][j] for n in e["runs"]]
             fs = float(np.mean([r["survival_rate"] for r in rows]))
-            rms = [r["rms_delta_deg_per_mps"] for r in rows if r["rms_delta_deg_per_mps"] is not None]
+            rms = [r["td_rms_delta_deg_per_mps"] for r in rows if r["td_rms_delta_deg_per_mps"] is not None]
             fr = float(np.mean(rms)) if rms else None
             best = max(classical, key=lambda c: (evaluations[c]["rows"][j]["survival_rate"],
-                                                 -(evaluations[c]["rows"][j]["rms_delta_deg_per_mps"] or np.inf)))
+                                                 -(evaluations[c]["rows"][j]["td_rms_delta_deg_per_mps"] or np.inf)))
             b = evaluations[best]["rows"][j]
-            bs, br = b["survival_rate"], b["rms_delta_deg_per_mps"]
+            bs, br = b["survival_rate"], b["td_rms_delta_deg_per_mps"]
             if fs < bs - 1e-9:
                 cells.append(f"loses: {fs:.0%} vs {bs:.0%} ({best}, {100 * (fs - bs):+.0f} pts)")
             elif fr is not None and br is not None and fr > br:

@@ -1,18 +1,15 @@
-"""The one episode runner and the evaluation protocol every evaluator shares.
+"""The evaluation protocol, and the episode runs and survival curve every evaluator shares.
 
-:func:`run_episodes` runs any policy with stable-baselines3's ``predict`` on the batched
-twin: ``episodes`` copies side by side, episode i seeded ``seed + i`` (common random
-numbers across controllers), and returns survival and per-unit-gust rms δ and δ̇ over the
-surviving episodes.  :func:`survival_boundary` bisects the q̄ ratio at which the survival
-rate's Wilson 95 % lower bound falls below the protocol's level: one boundary method for
-every law.  :class:`EvaluationProtocol` names the numbers these take — design margin,
-episode counts and lengths, seed offsets, search ceilings, allowables — once, so that the
-CLI, the suite and training evaluate alike and ``results.json`` records them.
+Every time-domain number goes through the engine (:func:`flutter_env.engine.run_batch`):
+:func:`run_episodes` is one cell of it (training's periodic evaluation, quick checks), and
+:func:`survival_curve` runs a law over a ladder of q̄ ratios in one batch and reads the
+survival boundary from the curve.  :class:`EvaluationProtocol` names the numbers these take —
+design margin, episode counts and lengths, seed offsets, the ladder, allowables — once, so
+that the CLI, the suite and training evaluate alike and ``results.json`` records them.
 
 A policy is any object with ``predict(obs, state, episode_start, deterministic)``; one that
 also has ``for_env(env)`` is bound to the environment it runs in first (a linear law reads the
-environment's observation layout and action scale that way).  Recurrent or observer
-policies carry their state through ``predict``'s ``state`` slot, reset by ``episode_start``.
+environment's observation layout and action scale that way; an observer is designed on it).
 """
 
 from __future__ import annotations
@@ -25,135 +22,115 @@ import numpy as np
 
 from flutter_env import published
 from flutter_env._validate import FlutterInputError
-from flutter_env.config import DEFAULT_DT
+from flutter_env.config import EnvConfig
+from flutter_env.engine import Cell, bind_policy, run_batch, summarise
 
 
 @dataclass(frozen=True)
 class EvaluationProtocol:
     """How a law is judged (every field recorded in ``results.json`` → ``protocol``).
 
-    - ``design_margin``: linear laws are designed at this × the open-loop flutter q̄ of each
-      Mach number and keep their gains (the paper's 1.5).
-    - ``episodes`` × ``duration_s``: time-domain episodes of an evaluation (CLI ``evaluate``);
-      the suite's grid and training's periodic evaluation set their own counts.
-    - ``training_eval_seed``: first seed of training's periodic evaluation (held apart from
-      the suite's seeds, which start at the grid's seed).
-    - ``boundary_episodes`` × ``boundary_duration_s``, ``boundary_seed_offset`` (added to the
-      evaluation seed), ``boundary_tolerance``: the empirical boundary's bisection.
-    - ``learned_ceiling``: top of the empirical boundary search (q̄ ratio), for every law;
-      ``linear_ceiling``: top of the small-signal (analytic) search (q̄ ratio).
-    - ``boundary_level``: the survival boundary is the largest q̄ ratio at which the Wilson
-      95 % lower bound of the survival rate over the boundary episodes is at least this
-      (:func:`survival_boundary`); the same for every law.
+    - ``design_margin``: model-based laws are designed at this × the open-loop flutter q̄ of
+      each Mach number and keep their design (the paper's 1.5).
+    - ``ladder_episodes`` × ``ladder_duration_s``: the design-point evaluation of a law
+      (``flutter-bench evaluate``'s default, the ladder).
+    - ``cell_episodes`` × ``cell_duration_s``: each cell of the suite's grid.
+    - ``training_eval_*``: training's periodic evaluation (seeds from ``training_eval_seed``,
+      held apart from the suite's, which start at the grid's seed).
+    - ``boundary_*``: the survival curve: ``boundary_episodes`` × ``boundary_duration_s`` at
+      every q̄ ratio of ``boundary_ladder`` (low, high, step), seeds from the evaluation seed +
+      ``boundary_seed_offset``, then one batch at ``boundary_refine_step`` between the last
+      passing and the first failing ratio.  A ratio passes when the Wilson 95 % lower bound of
+      its survival is ≥ ``boundary_level``; the survival boundary is the last passing ratio
+      below the first failing one (:func:`survival_curve`).
+    - ``linear_ceiling``: top of the small-signal (analytic) search (q̄ ratio).
     - allowables: the paper's rms δ, δ̇ per m/s of gust; a wing's paper-equivalent
       allowables are these × its activity scale.
+
+    Power of the counts (:func:`detectable_difference`: two-sided 95 %, power 80 %, normal
+    approximation, independent samples at p = 0.5; pairing on common gust records only
+    sharpens it): 100 episodes resolve a survival difference of 0.20, 200 episodes 0.14, 64
+    episodes 0.25 (16, the earlier boundary count: 0.50).  A boundary ratio with 64 episodes
+    passes (lower bound ≥ 0.5) from 40 survivors (62.5 %) on; with 16 only from 12 (75 %).
     """
 
     design_margin: float = published.DESIGN_MARGIN
-    episodes: int = 10
-    duration_s: float = 10.0
+    ladder_episodes: int = 200
+    ladder_duration_s: float = 60.0
+    cell_episodes: int = 100
+    cell_duration_s: float = 20.0
     training_eval_episodes: int = 16
     training_eval_duration_s: float = 20.0
     training_eval_seed: int = 10_000
-    boundary_episodes: int = 16
+    boundary_episodes: int = 64
     boundary_duration_s: float = 10.0
     boundary_level: float = 0.5
     boundary_seed_offset: int = 50_000
-    boundary_tolerance: float = 0.02
-    learned_ceiling: float = 3.0
+    boundary_ladder: tuple[float, float, float] = (0.5, 3.0, 0.05)
+    boundary_refine_step: float = 0.01
     linear_ceiling: float = 5.0
     history_duration_s: float = 10.0
     allowable_rms_delta_deg_per_mps: float = published.ALLOWABLE_RMS_DELTA_DEG
     allowable_rms_rate_deg_s_per_mps: float = published.ALLOWABLE_RMS_RATE_DEG_S
 
     def to_json(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["boundary_ladder"] = list(self.boundary_ladder)
+        return d
+
+    @property
+    def ladder_ratios(self) -> np.ndarray:
+        """The coarse q̄ ratios of the survival curve."""
+        lo, hi, step = self.boundary_ladder
+        return np.round(np.arange(lo, hi + step / 2, step), 6)
+
+
+def detectable_difference(n: int, p: float = 0.5, alpha: float = 0.05, power: float = 0.8) -> float:
+    """Smallest survival difference two samples of ``n`` episodes resolve: (z_{1-α/2} + z_power)
+    √(2 p (1 - p) / n)."""
+    from scipy.stats import norm
+
+    return float((norm.ppf(1 - alpha / 2) + norm.ppf(power)) * math.sqrt(2 * p * (1 - p) / n))
 
 
 PROTOCOL = EvaluationProtocol()
 
-
-def bind_policy(policy: Any, env: Any) -> Any:
-    """``policy.for_env(env)`` where the policy has it (linear laws), else the policy itself."""
-    return policy.for_env(env) if hasattr(policy, "for_env") else policy
+__all__ = ["PROTOCOL", "EvaluationProtocol", "bind_policy", "detectable_difference", "ladder_cells", "read_boundary",
+           "run_episodes", "survival_curve", "wilson_interval", "bisect_boundary"]
 
 
-def ci95(per: np.ndarray) -> list[float]:
-    """Normal-approximation 95 % interval of the mean of per-episode values."""
-    if per.size == 0:
-        return [math.nan, math.nan]
-    m = float(per.mean())
-    h = 1.96 * float(per.std(ddof=1)) / math.sqrt(per.size) if per.size > 1 else math.nan
-    return [m - h, m + h]
+def _config(env_kwargs: dict | EnvConfig) -> EnvConfig:
+    if isinstance(env_kwargs, EnvConfig):
+        return env_kwargs
+    kw = dict(env_kwargs)
+    kw.pop("max_episode_steps", None)
+    return EnvConfig.from_kwargs(**kw)
 
 
 def run_episodes(policy: Any, env_kwargs: dict, episodes: int = 10, duration: float = 10.0, seed: int = 0,
                  record: int = 0) -> dict:
-    """Time-domain metrics of a policy over ``episodes`` episodes of ``duration`` seconds run
-    side by side in the batched twin (module docstring).  Per-episode rms δ and δ̇ (deg,
-    deg/s per m/s of gust intensity) are taken over surviving episodes; ``record`` > 0 keeps
-    the first episode's δ, tip deflection and gust histories (that many steps) for plots."""
-    from flutter_env.envs.sb3 import FlutterVecEnv
-
-    n = int(episodes)
-    if n < 1:
-        raise FlutterInputError(f"episodes must be >= 1, got {episodes}")
-    kw = dict(env_kwargs)
-    dt = float(kw.get("dt", DEFAULT_DT))
-    steps = int(round(float(duration) / dt))
-    if steps < 1:
-        raise FlutterInputError(f"duration must be at least one step ({dt} s), got {duration}")
-    venv = FlutterVecEnv(n, seed=int(seed), max_episode_steps=steps + 1, **kw)
-    obs = venv.reset()
-    pol = bind_policy(policy, venv)
-    core = venv.core
-    sigma = core.sigma if core.sigma > 0 else 1.0
-    alive = np.ones(n, dtype=bool)
-    sq = np.zeros((2, n))
-    peak = np.zeros((2, n))
-    at_limit = np.zeros(n)
-    returns = np.zeros(n)
-    counted = np.zeros(n)
-    hist = []
-    state = None
-    starts = np.ones(n, dtype=bool)
-    for k in range(steps):
-        action, state = pol.predict(obs, state=state, episode_start=starts, deterministic=True)
-        obs, rew, done, infos = venv.step(np.asarray(action, dtype=np.float32).reshape(n, 1))
-        starts = done
-        d, r = core.delta, core.delta_rate
-        returns += np.where(alive, rew, 0.0)
-        term = done & alive
-        live = alive & ~term
-        sq += np.where(live, np.stack([d, r]) ** 2, 0.0)
-        peak = np.maximum(peak, np.where(live, np.abs(np.stack([d, r])), 0.0))
-        at_limit += np.where(live, core.actuator.at_limit(d, r), 0.0)
-        counted += live
-        if record and k < record and alive[0]:  # the first episode only, up to its end
-            hist.append((float(d[0]), core.tip_deflection(0), core.gust_at(0)))
-        alive &= ~term
-    surv = alive
-    per = np.sqrt(sq[:, surv] / np.maximum(counted[surv], 1)) * (180 / math.pi) / sigma
-    out = {"episodes": n, "duration_s": steps * dt, "seed": int(seed), "survival_rate": float(surv.mean()),
-           "gust": core.gust, "gust_intensity_m_s": core.sigma, "actuator": core.actuator.kind,
-           "position_limit_deg": math.degrees(core.position_limit), "rate_limit_deg_s": math.degrees(core.rate_limit),
-           "td_rms_delta_deg_per_mps": float(np.sqrt(np.mean(per[0] ** 2))) if surv.any() else None,
-           "td_rms_delta_rate_deg_s_per_mps": float(np.sqrt(np.mean(per[1] ** 2))) if surv.any() else None,
-           "td_rms_delta_deg_per_mps_ci95": ci95(per[0]),
-           "td_rms_delta_rate_deg_s_per_mps_ci95": ci95(per[1]),
-           "peak_delta_deg": float(np.degrees(peak[0].max())),
-           "peak_delta_rate_deg_s": float(np.degrees(peak[1].max())),
-           "limit_fraction": float(at_limit.sum() / max(counted.sum(), 1)),
-           "mean_return": float(returns.mean())}
+    """Time-domain metrics (:data:`flutter_env.engine.CELL_COLUMNS`) of a policy over
+    ``episodes`` episodes of ``duration`` s at the condition of ``env_kwargs`` (episode e
+    seeded ``seed + e``), one cell of the engine; ``record`` > 0 keeps the first episode's δ,
+    tip deflection and gust histories (up to that many steps) for plots."""
+    cfg = _config(env_kwargs)
+    if not isinstance(cfg.qbar_ratio, float) or cfg.q_absolute:
+        raise FlutterInputError("run_episodes needs a fixed qbar_ratio (one condition)")
+    cell = Cell(cfg.qbar_ratio, cfg.gust_intensity)
+    eps, stats = run_batch(policy, cfg, [cell], int(episodes), duration, seed, record=(0,) if record else ())
+    ep = eps[0]
+    out = {**summarise(ep).to_json(), "seed": int(seed), "gust": cfg.gust, "gust_intensity_m_s": cfg.gust_intensity,
+           "actuator": cfg.actuator, "episode_data": ep.to_json()}
     if record:
-        out["history"] = {"dt": dt, "delta_rad": [h[0] for h in hist], "tip_m": [h[1] for h in hist],
-                          "w_g_m_s": [h[2] for h in hist]}
+        h = stats.histories[0]
+        out["history"] = {k: (v[:int(record)] if isinstance(v, list) else v) for k, v in h.items()}
     return out
 
 
 def bisect_boundary(ok: Callable[[float], bool], lo: float, hi: float, tol: float, what: str) -> dict:
-    """Largest q̄ ratio in [lo, hi] at which ``ok(ratio)`` holds (it holds below, fails above),
-    by bisection to ``tol``; ``found`` False where it fails at ``lo`` or holds at ``hi``."""
+    """Largest q̄ ratio in [lo, hi] at which a deterministic test ``ok(ratio)`` holds (it holds
+    below, fails above), by bisection to ``tol``; ``found`` False where it fails at ``lo`` or
+    holds at ``hi`` (the small-signal boundaries)."""
     if not ok(lo):
         return {"qbar_ratio": None, "found": False, "note": f"{what} fails at the lower end {lo:g}"}
     if ok(hi):
@@ -175,34 +152,83 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     return (float(ci.low), float(ci.high))
 
 
-def survival_boundary(policy: Any, env_kwargs: dict, episodes: int = PROTOCOL.boundary_episodes,
-                      duration: float = PROTOCOL.boundary_duration_s, seed: int = PROTOCOL.boundary_seed_offset,
-                      lo: float = 0.5, hi: float = PROTOCOL.learned_ceiling, tol: float = PROTOCOL.boundary_tolerance,
-                      level: float = PROTOCOL.boundary_level) -> dict:
-    """The survival boundary, one method for every law: the largest q̄ ratio in [lo, hi] at
-    which the Wilson 95 % lower bound of the survival rate over ``episodes`` episodes of
-    ``duration`` s (common gust records, seeds from ``seed``) is at least ``level``, by
-    bisection to ``tol``.  Returns the ratio, the bracket [last passing, first failing] and
-    the survival and its interval at both ends."""
-    probes: dict[float, tuple[int, int]] = {}
+def read_boundary(ratios: np.ndarray, survived: np.ndarray, n: int, level: float) -> dict:
+    """The survival boundary of a curve: ratio r passes when the Wilson 95 % lower bound of
+    survived[r] / n is ≥ ``level``; the boundary is the last passing ratio below the first
+    failing one above the lowest passing ratio.  ``non_monotone``: ratios above the first
+    failure that pass again, and pairs r_i < r_j whose survival intervals do not overlap
+    the wrong way round (a significant rise with q̄)."""
+    order = np.argsort(ratios)
+    r, k = np.asarray(ratios, dtype=float)[order], np.asarray(survived, dtype=int)[order]
+    ci = np.array([wilson_interval(int(x), n) for x in k])
+    passes = ci[:, 0] >= level
+    out = {"qbar_ratio": None, "found": False, "bracket": [None, None], "non_monotone": []}
+    if not passes.any():
+        out["note"] = f"no ratio passes (lowest {r[0]:g})"
+        return out
+    first = int(np.argmax(passes))
+    fail_after = np.flatnonzero(~passes[first:])
+    if fail_after.size == 0:
+        out.update(qbar_ratio=float(r[-1]), bracket=[float(r[-1]), None],
+                   note=f"survival holds up to the top of the ladder {r[-1]:g}")
+    else:
+        j = first + int(fail_after[0])
+        out.update(qbar_ratio=float(r[j - 1]), found=True, bracket=[float(r[j - 1]), float(r[j])])
+        again = [float(x) for x in r[j:][passes[j:]]]
+        if again:
+            out["non_monotone"].append({"kind": "passes again above the first failure", "qbar_ratios": again})
+    rises = [[float(r[i]), float(r[jj])] for i in range(r.size) for jj in range(i + 1, r.size)
+             if ci[jj, 0] > ci[i, 1]]
+    if rises:
+        out["non_monotone"].append({"kind": "survival significantly higher at the higher ratio",
+                                    "pairs": rises[:20], "count": len(rises)})
+    return out
 
-    def ok(r: float) -> bool:
-        res = run_episodes(policy, {**env_kwargs, "qbar_ratio": r}, episodes, duration, seed)
-        k = int(round(res["survival_rate"] * episodes))
-        probes[r] = (k, episodes)
-        return wilson_interval(k, episodes)[0] >= level
 
-    out = bisect_boundary(ok, lo, hi, tol, f"survival (lower 95 % bound ≥ {level:g})")
-    passing = [r for r in probes if wilson_interval(*probes[r])[0] >= level]
-    failing = [r for r in probes if wilson_interval(*probes[r])[0] < level]
-    a = max(passing) if passing else None
-    b = min(failing) if failing else None
+def ladder_cells(protocol: EvaluationProtocol, seed: int = 0, ratios=None) -> list[Cell]:
+    """The survival curve's coarse cells: every ratio of the protocol's ladder (or ``ratios``) at
+    σ_w = 1 m/s, ``boundary_duration_s`` long, seeds ``seed + boundary_seed_offset`` on (they
+    can share a batch with other cells)."""
+    rs = protocol.ladder_ratios if ratios is None else np.round(np.asarray(ratios, dtype=float), 6)
+    return [Cell(float(r), 1.0, duration_s=protocol.boundary_duration_s, seed=int(seed) + protocol.boundary_seed_offset,
+                 episodes=protocol.boundary_episodes) for r in rs]
 
-    def at(r):
-        if r is None:
-            return None
-        k, n = probes[r]
-        return {"qbar_ratio": r, "survival_rate": k / n, "survival_ci95": list(wilson_interval(k, n))}
 
-    return {**out, "bracket": [a, b], "passing": at(a), "failing": at(b), "episodes": episodes,
-            "duration_s": duration, "level": level}
+def survival_curve(policy: Any, env_kwargs: dict | EnvConfig, protocol: EvaluationProtocol | None = None,
+                   seed: int = 0, ratios: np.ndarray | None = None, refine: bool = True, progress=None,
+                   coarse: dict[float, int] | None = None, bound: bool = False) -> dict:
+    """Survival against q̄ ratio of one law at one Mach number (σ_w = 1 m/s): the cells of
+    :func:`ladder_cells` in one batch of ``boundary_episodes`` each (or their survivor counts
+    ``coarse``, from a batch shared with other cells), then one batch at ``boundary_refine_step``
+    between the last passing and the first failing ratio; the boundary by :func:`read_boundary`
+    on the union.  Returns the curve (ratio, survivors, Wilson band), the boundary, its bracket
+    and where the curve is not monotone."""
+    p = PROTOCOL if protocol is None else protocol
+    cfg = _config(env_kwargs).replace(gust_intensity=1.0)
+    n, level = p.boundary_episodes, p.boundary_level
+    ks: dict[float, int] = dict(coarse or {})
+    env_steps = 0
+
+    def run(cells):
+        nonlocal env_steps
+        eps, st = run_batch(policy, cfg, cells, n, p.boundary_duration_s, 0, progress=progress, bound=bound)
+        env_steps += st.env_steps
+        for c, e in zip(cells, eps):
+            ks[c.qbar_ratio] = int(e.survived.sum())
+
+    if coarse is None:
+        run(ladder_cells(p, seed, ratios))
+    b = read_boundary(np.array(list(ks)), np.array(list(ks.values())), n, level)
+    lo, hi = b["bracket"]
+    if refine and b["found"] and hi - lo > p.boundary_refine_step * 1.5:
+        st = p.boundary_refine_step
+        fine = [float(r) for r in np.round(np.arange(lo + st, hi - st / 2, st), 6) if float(r) not in ks]
+        if fine:
+            run(ladder_cells(p, seed, fine))
+        b = read_boundary(np.array(list(ks)), np.array(list(ks.values())), n, level)
+    rs = sorted(ks)
+    band = [wilson_interval(ks[r], n) for r in rs]
+    return {**b, "episodes": n, "duration_s": p.boundary_duration_s, "level": level,
+            "seed": int(seed) + p.boundary_seed_offset, "env_steps": env_steps,
+            "curve": {"qbar_ratio": rs, "survived": [ks[r] for r in rs], "survival_rate": [ks[r] / n for r in rs],
+                      "ci_low": [c[0] for c in band], "ci_high": [c[1] for c in band]}}

@@ -206,11 +206,11 @@ def test_evaluate_time_domain_keys(capsys):
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("survival_rate", "td_rms_delta_deg_per_mps", "td_rms_delta_rate_deg_s_per_mps",
-                "td_rms_delta_deg_per_mps_ci95", "td_rms_delta_rate_deg_s_per_mps_ci95", "limit_fraction",
+                "td_rms_delta_ci_low", "td_rms_delta_rate_ci_high", "limit_fraction",
                 "mean_return", "peak_delta_deg", "rms_delta_deg_per_mps"):
         assert key in out
     assert out["survival_rate"] == 1.0 and out["limit_fraction"] == 0.0
-    lo, hi = out["td_rms_delta_deg_per_mps_ci95"]
+    lo, hi = out["td_rms_delta_ci_low"], out["td_rms_delta_ci_high"]
     assert lo <= out["td_rms_delta_deg_per_mps"] <= hi * 1.2
     # same seed, same numbers
     assert main(["evaluate", "--controller", "lqr-full", "--episodes", "4", "--duration", "2", "--actuator", "ideal",

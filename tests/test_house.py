@@ -236,14 +236,21 @@ def test_wilson_interval_matches_scipy():
 
 def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
     # Reference: the open loop's own flutter point (ratio 1 by definition): with no control the
-    # wing survives below it and diverges above, so the survival boundary lies near 1
+    # wing survives below it and diverges above, so the survival curve falls through the
+    # protocol's level near 1, and the refinement brackets it at the fine step
+    from dataclasses import replace
+
     from agents.controllers.registry import make_controller
-    from flutter_env.evaluation import survival_boundary
+    from flutter_env.evaluation import PROTOCOL, survival_curve, wilson_interval
     from flutter_env.wings import NEWSOM
 
     law = make_controller("open-loop", NEWSOM, 0.9)
-    res = survival_boundary(law, {"observation": "partial", "mach": 0.9}, episodes=8, duration=3.0, seed=0,
-                            lo=0.6, hi=1.6, tol=0.02, level=0.5)
+    p = replace(PROTOCOL, boundary_episodes=8, boundary_duration_s=3.0, boundary_ladder=(0.6, 1.6, 0.1),
+                boundary_refine_step=0.02)
+    res = survival_curve(law, {"observation": "partial", "mach": 0.9}, p)
     assert res["found"] and 0.9 <= res["qbar_ratio"] <= 1.2
     a, b = res["bracket"]
-    assert a < b and res["passing"]["survival_ci95"][0] >= 0.5 > res["failing"]["survival_ci95"][0]
+    assert 0 < b - a <= 0.02 + 1e-9
+    cv = dict(zip(res["curve"]["qbar_ratio"], res["curve"]["survived"]))
+    assert wilson_interval(cv[a], 8)[0] >= 0.5 > wilson_interval(cv[b], 8)[0]
+    assert cv[0.6] == 8 and cv[1.6] == 0 and res["non_monotone"] == []

@@ -163,8 +163,15 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     # survival and rms exactly; the share of steps at a limit to 0.01: a law that saturates and
     # diverges (sac-partial: 44 % of steps at a limit) amplifies last-bit differences of torch's
     # matrix products between runs (measured: 0.4336, 0.4386, 0.4413)
-    assert {k: v for k, v in got.items() if k != "limit_fraction"} == \
-        {k: v for k, v in want.items() if k != "limit_fraction"}
+    renamed = {"rms_delta_deg_per_mps": "td_rms_delta_deg_per_mps",
+               "rms_rate_deg_s_per_mps": "td_rms_delta_rate_deg_s_per_mps"}  # the study's older key names
+    want = {renamed.get(k, k): v for k, v in want.items()}
+    assert got["condition"] == want["condition"] and got["survival_rate"] == want["survival_rate"]
+    # rms to 1e-5: the study ran on another machine, whose BLAS rounds the Mach 0.8 aerodynamic
+    # tables differently in the last bits; a saturating law carries that to 5e-7 of the rms
+    # (measured: 4.8442406 here, with the engine and with the per-cell loop alike, 4.8442429 there)
+    for k in ("td_rms_delta_deg_per_mps", "td_rms_delta_rate_deg_s_per_mps"):
+        assert (got[k] is None) == (want[k] is None) and (want[k] is None or got[k] == pytest.approx(want[k], rel=1e-5))
     assert got["limit_fraction"] == pytest.approx(want["limit_fraction"], abs=0.01)
 
 

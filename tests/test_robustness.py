@@ -203,7 +203,7 @@ def test_sigterm_checkpoints_and_exits_non_zero(tmp_path):
 
 def _tiny(**kw):
     base = dict(controllers=("open-loop", "lqr-partial"), machs=(0.9,), ratios=(1.5,), gusts=(1.0,), episodes=2,
-                duration=0.5, boundary_episodes=2, boundary_duration=0.5)
+                duration=0.5, boundary_episodes=2, boundary_duration=0.5, boundary_step=0.25)
     base.update(kw)
     return Grid(**base)
 
@@ -219,7 +219,7 @@ def suite_run(tmp_path_factory):
 def test_damaged_cells_are_moved_aside_and_recomputed(suite_run, tmp_path, damage):
     run = tmp_path / "run"
     shutil.copytree(suite_run, run)
-    cell = next(p for p in sorted((run / "cells").glob("cell_*.json")))
+    cell = next(p for p in sorted((run / "cells").glob("law_*.json")))
     if damage == "random":
         cell.write_bytes(os.urandom(200))
     elif damage == "empty_object":
@@ -266,13 +266,17 @@ def test_garbage_policy_fails_before_any_cell(tmp_path):
 
 
 def test_a_failing_task_keeps_every_other_cell(tmp_path, monkeypatch):
-    def broken(t):
-        raise RuntimeError("boom")
+    real = TASK_KINDS["law"]
 
-    monkeypatch.setitem(TASK_KINDS, "history", broken)
-    with pytest.raises(SuiteError, match="(?s)2 of 6 tasks failed.*history_.*boom"):
+    def broken(t):
+        if t["controller"] == "lqr-partial":
+            raise RuntimeError("boom")
+        return real(t)
+
+    monkeypatch.setitem(TASK_KINDS, "law", broken)
+    with pytest.raises(SuiteError, match="(?s)1 of 2 tasks failed.*law_lqr-partial.*boom"):
         run_suite(_tiny(), tmp_path, jobs=1, progress=False)
-    assert len(list((tmp_path / "cells").glob("*.json"))) == 4
+    assert len(list((tmp_path / "cells").glob("*.json"))) == 1
     assert not (tmp_path / "results.json").exists()
 
 

@@ -11,7 +11,7 @@ from flutter_env._validate import FlutterInputError
 
 def _tiny(**kw):
     base = dict(controllers=("open-loop", "lqr-partial", "ppo-partial"), machs=(0.9,), ratios=(0.8, 1.5),
-                gusts=(1.0,), episodes=2, duration=1.0, boundary_episodes=2, boundary_duration=1.0)
+                gusts=(1.0,), episodes=2, duration=1.0, boundary_episodes=2, boundary_duration=1.0, boundary_step=0.25)
     base.update(kw)
     return Grid(**base)
 
@@ -25,10 +25,10 @@ def tiny_run(tmp_path_factory):
 def test_tiny_grid_writes_every_file_with_schema(tiny_run):
     out, res = tiny_run
     for name in ("results.json", "results.csv", "report.md", "rms_survival_M0.9.png", "time_histories.png",
-                 "psd.png", "eigenvalues.png"):
+                 "psd.png", "eigenvalues.png", "survival_curves.png"):
         assert (out / name).is_file(), name
     data = json.loads((out / "results.json").read_text())
-    assert data["schema_version"] == 1 and set(data["columns"]) == set(COLUMNS)
+    assert data["schema_version"] == 2 and set(data["columns"]) == set(COLUMNS)
     assert len(data["rows"]) == 3 * 2
     for row in data["rows"]:
         assert set(row) == set(COLUMNS)
@@ -70,11 +70,9 @@ def test_bad_options_fail_before_any_cell(tmp_path, kw, needle):
 def test_results_record_the_protocol_and_any_executor_gives_the_same_run(tiny_run, tmp_path):
     # Reference: the serial run of the fixture; the executor seam (map over tasks, results in
     # any order) must not change a byte of results.json
-    from flutter_env.evaluation import PROTOCOL
-
     out, _ = tiny_run
     data = json.loads((out / "results.json").read_text())
-    assert data["protocol"] == PROTOCOL.to_json()
+    assert data["protocol"] == _tiny().protocol.to_json() and data["protocol"]["boundary_ladder"][2] == 0.25
 
     class Reversed:
         def map(self, fn, items):

@@ -96,7 +96,7 @@ def test_condition_losses_says_where_and_by_how_much():
     from benchmarks.sweep import condition_losses
 
     def ev(*rows):
-        return {"rows": [{"survival_rate": s, "rms_delta_deg_per_mps": r} for s, r in rows]}
+        return {"rows": [{"survival_rate": s, "td_rms_delta_deg_per_mps": r} for s, r in rows]}
 
     evaluations = {"f-seed0": ev((0.5, 5.0), (1.0, 6.0), (1.0, 4.0)),
                    "f-seed1": ev((0.0, None), (1.0, 6.0), (1.0, 4.0)),

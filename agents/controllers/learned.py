@@ -20,6 +20,7 @@ that converts it (:func:`convert_sb3_zip`, which reads only the zip's JSON and i
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import zipfile
@@ -89,6 +90,7 @@ class LearnedPolicy(Controller):
         self.obs_mean = np.asarray(mean, dtype=np.float64)
         self.obs_var = np.asarray(var, dtype=np.float64)
         self.epsilon = float(epsilon)
+        self._obs_sd = np.sqrt(self.obs_var + self.epsilon)
         self.clip_obs = float(clip_obs)
         self.config = config
         self.path = path
@@ -103,11 +105,81 @@ class LearnedPolicy(Controller):
         return dict(self.config.get("env_kwargs", {}))
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        o = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon)
+        o = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / self._obs_sd
         return np.clip(o, -self.clip_obs, self.clip_obs).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        return self.policy.predict(self.normalize(observation), state, episode_start, deterministic=True)
+        """The deterministic action: stable-baselines3's ``predict`` without its per-call mode
+        switch and checks (which cost more than the network for small batches); the same
+        operations otherwise (a PPO policy's Gaussian mean by the network's forward alone).
+        Recurrent policies go through ``predict``."""
+        if self.recurrent:
+            return self._predict_recurrent(observation, state, episode_start)
+        import torch
+
+        o = self.normalize(observation)
+        single = o.ndim == 1
+        pol = self.policy
+        with torch.no_grad():
+            t = torch.as_tensor(o.reshape(1, -1) if single else o)
+            if self._actor_ops is not None:
+                a = t
+                for f, args in self._actor_ops:
+                    a = f(a, *args)
+            else:
+                a = pol._predict(t, deterministic=True)
+        a = a.cpu().numpy().reshape(-1, 1)
+        a = pol.unscale_action(a) if pol.squash_output else np.clip(a, -1.0, 1.0)
+        return (a[0] if single else a), state
+
+    def _predict_recurrent(self, observation, state, episode_start):
+        """sb3-contrib's ``RecurrentActorCriticPolicy.predict`` (deterministic) without its
+        per-call mode switch: the same tensors and operations, the Gaussian's mean as the action."""
+        import torch
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        pol = self.policy
+        o = self.normalize(observation)
+        single = o.ndim == 1
+        o = o.reshape(1, -1) if single else o
+        n = o.shape[0]
+        if state is None:
+            z = np.concatenate([np.zeros(pol.lstm_hidden_state_shape) for _ in range(n)], axis=1)
+            state = (z, z)
+        starts = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start).reshape(n)
+        with torch.no_grad():
+            hc = (torch.tensor(state[0], dtype=torch.float32), torch.tensor(state[1], dtype=torch.float32))
+            feats = super(ActorCriticPolicy, pol).extract_features(torch.as_tensor(o), pol.pi_features_extractor)
+            latent, hc = pol._process_sequence(feats, hc, torch.tensor(starts, dtype=torch.float32), pol.lstm_actor)
+            a = pol.action_net(pol.mlp_extractor.forward_actor(latent))
+        a = np.clip(a.cpu().numpy().reshape(-1, 1), -1.0, 1.0)
+        return (a[0] if single else a), (hc[0].cpu().numpy(), hc[1].cpu().numpy())
+
+    @functools.cached_property
+    def _actor_ops(self) -> list | None:
+        """A PPO policy's deterministic action (its Gaussian mean) as the functions its modules
+        call — flatten, then each Linear's ``F.linear`` and each activation — so that a small
+        batch does not pay the modules' call overhead; None for any other structure."""
+        import torch
+        from stable_baselines3.common.distributions import DiagGaussianDistribution
+        from stable_baselines3.common.torch_layers import FlattenExtractor
+
+        pol = self.policy
+        if hasattr(pol, "actor") or not isinstance(getattr(pol, "action_dist", None), DiagGaussianDistribution):
+            return None
+        net = getattr(pol.mlp_extractor, "policy_net", None)
+        if not isinstance(pol.pi_features_extractor, FlattenExtractor) or not isinstance(net, torch.nn.Sequential):
+            return None
+        act = {torch.nn.Tanh: torch.tanh, torch.nn.ReLU: torch.relu}
+        ops: list = [(torch.flatten, (1,))]
+        for m in [*net, pol.action_net]:
+            if isinstance(m, torch.nn.Linear):
+                ops.append((torch.nn.functional.linear, (m.weight, m.bias)))
+            elif type(m) in act:
+                ops.append((act[type(m)], ()))
+            else:
+                return None
+        return ops
 
     def mean_action(self, obs_t):
         """Torch: the unclipped mean action for raw observations ``obs_t`` (batch × n)."""

@@ -20,6 +20,7 @@ environment, and N copies reproduce N single environments seeded alike.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -44,11 +45,26 @@ NOISE_BLOCK = 256
 __all__ = ["OBS_BOUND", "Condition", "FlutterCore"]
 
 
+@functools.lru_cache(maxsize=32)
+def shared_model(wing, mach: float):
+    """``wing.model(mach)``, one per process for a (hashable, frozen) wing, with its flutter
+    point (kept on the model), computed once however many cores are built (the evaluation engine
+    builds one per batch) and on one BLAS thread, so that a result does not depend on which
+    caller, threaded or not, built the shared model first."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        model = wing.model(mach)
+        model.flutter()
+    return model
+
+
 class FlutterCore:
     """Batched wing simulation (module docstring) of one :class:`flutter_env.config.EnvConfig`
     (``config``, or the environment's keyword arguments)."""
 
-    def __init__(self, n: int = 1, config: EnvConfig | None = None, **kwargs: Any):
+    def __init__(self, n: int = 1, config: EnvConfig | None = None, *, per_copy_actuators: bool = False,
+                 **kwargs: Any):
         self.n = int(n)
         if self.n < 1:
             raise FlutterInputError(f"num_envs must be >= 1, got {n}")
@@ -103,14 +119,18 @@ class FlutterCore:
         self._nw = 1 if self.gust == "white" else 0  # one more normal a step for held white noise
         # one normal a sensor a step for the accelerometers' noise (sensors observation only)
         n_sens = self.obs_map.sensor_rows.shape[0]
-        self._ns = n_sens if (cfg.max_sensor_noise > 0 and self.obs_map.mode == "sensors") else 0
+        self._ns = n_sens if ((cfg.max_sensor_noise > 0 or per_copy_actuators)
+                              and self.obs_map.mode == "sensors") else 0
         self.sensor_noise = cfg.nominal_sensor_noise
         # domain randomisation: each copy's actuator and noise of its episode (drawn at reset)
-        self._dr = cfg.randomised_actuator
+        # per_copy_actuators: each copy's actuator and sensor noise set by the caller
+        # (:meth:`reset_copies`; the evaluation engine's test conditions), the nominal kept for the laws
+        self._dr = cfg.randomised_actuator or bool(per_copy_actuators)
         self.actuators: list[Actuator] = [self.actuator] * self.n
         self.draws = np.tile([au, cfg.nominal_lag, cfg.nominal_sensor_noise], (self.n, 1))
         self._pos = np.full(self.n, self.actuator.position_limit)
         self._rlim = np.full(self.n, self.actuator.rate_limit * cfg.dt)
+        self._rate = np.full(self.n, self.actuator.rate_limit)  # rad/s, each copy's
         self._alpha = np.full(self.n, self.actuator.alpha)
         self._lagged = np.full(self.n, self.actuator.lag > 0)
         self._noise = np.full((self.n, 1), self.sensor_noise)
@@ -127,7 +147,10 @@ class FlutterCore:
         self.cond_mach = np.zeros(self.n)
         self.cond_qbar = np.zeros(self.n)
         self.cond_qbar_ratio = np.zeros(self.n)
+        self._sigma = np.full(self.n, float(cfg.gust_intensity))  # each copy's σ_w (held white noise)
         self._uniform = False
+        self._groups: list[tuple[int, int]] | None = None
+        self._layout_dirty = True
         self._sync = True
 
     @property
@@ -157,7 +180,7 @@ class FlutterCore:
     # -- conditions -------------------------------------------------------------------
     def model(self, mach: float):
         if mach not in self._models:
-            self._models[mach] = self.wing.model(mach)
+            self._models[mach] = shared_model(self.wing, mach)
         return self._models[mach]
 
     def activity_scale(self):
@@ -171,11 +194,20 @@ class FlutterCore:
                                          self.config.gust_scale)
         return self._scale
 
-    def condition(self, mach: float, q: float) -> Condition:
-        """The sampled matrices at (Mach, q) (:func:`flutter_env.envs.dynamics.sample_condition`), cached."""
-        key = (float(mach), float(q))
+    def condition(self, mach: float, q: float, gust_intensity: float | None = None) -> Condition:
+        """The sampled matrices at (Mach, q) (:func:`flutter_env.envs.dynamics.sample_condition`),
+        cached; ``gust_intensity`` (m/s) other than the configuration's gives a condition of its
+        own (its key then carries it: (Mach, q, σ_w))."""
+        sigma = self.config.gust_intensity if gust_intensity is None else float(gust_intensity)
+        key = (float(mach), float(q)) if sigma == self.config.gust_intensity else (float(mach), float(q), sigma)
         if key not in self._conditions:
-            self._conditions[key] = sample_condition(self.model(mach), self.config, mach, q, self.nz)
+            cfg = self.config if len(key) == 2 else self.config.replace(gust_intensity=sigma)
+            c = sample_condition(self.model(mach), cfg, mach, q, self.nz)
+            if len(key) == 3:
+                from dataclasses import replace as _replace
+
+                c = _replace(c, key=key)
+            self._conditions[key] = c
         return self._conditions[key]
 
     def redraw(self, **changes: Any) -> None:
@@ -205,6 +237,37 @@ class FlutterCore:
         c = self._draw_condition(rng, options)
         if self._dr:
             self.set_actuator(i, *self.config.draw_actuator(rng))
+        self._begin(i, rng, c)
+        self.set_condition(i, c)
+
+    def reset_copies(self, rngs: list[np.random.Generator], conditions: list[Condition],
+                     actuators: np.ndarray | None = None) -> None:
+        """Start every copy's episode at a given condition (no condition is drawn): copy i from
+        generator ``rngs[i]`` at ``conditions[i]``, with (authority, lag s, sensor noise m/s²)
+        ``actuators[i]`` where given (a core built with ``per_copy_actuators``).  The draws of
+        each copy are :meth:`reset_one`'s for a configuration fixed at that condition, so a copy
+        is the single environment built at it; the matrices are installed once per condition."""
+        if len(rngs) != self.n or len(conditions) != self.n:
+            raise FlutterInputError(f"reset_copies needs {self.n} generators and conditions, got {len(rngs)} and "
+                                    f"{len(conditions)}")
+        if actuators is not None and not self._dr:
+            raise FlutterInputError("reset_copies: per-copy actuators need a core built with per_copy_actuators=True")
+        for i, (rng, c) in enumerate(zip(rngs, conditions)):
+            if self._ns:
+                self.srngs[i] = _derived_rng(rng)
+            if actuators is not None:
+                self.set_actuator(i, *actuators[i])
+            self._begin(i, rng, c)
+        by: dict[int, list[int]] = {}
+        for i, c in enumerate(conditions):
+            by.setdefault(id(c), []).append(i)
+        for idx in by.values():
+            self._install(np.asarray(idx), conditions[idx[0]])
+        self._sync = bool(np.all(self._ptr == self._ptr[0]))
+
+    def _begin(self, i: int, rng: np.random.Generator, c: Condition) -> None:
+        """:meth:`reset_one` after the draws of the condition and actuator: the stationary gust
+        state, the release displacement, the first noise block."""
         self.rngs[i] = rng
         N = self.n_plant
         n_modes = N // 3
@@ -232,7 +295,6 @@ class FlutterCore:
         if self._ns:
             self.meas_noise[i, :self._ns] = self._noise[i, 0] * self.srngs[i].standard_normal(self._ns)
         self._refill(i)
-        self.set_condition(i, c)
 
     def set_actuator(self, i: int, authority: float, lag: float, noise: float) -> None:
         """Copy ``i``'s actuator for its episode: both limits × ``authority``, first-order
@@ -242,22 +304,63 @@ class FlutterCore:
         self.actuators[i] = a
         self.draws[i] = (authority, lag, noise)
         self._pos[i], self._rlim[i], self._alpha[i] = a.position_limit, a.rate_limit * self.dt, a.alpha
+        self._rate[i] = a.rate_limit
         self._lagged[i] = a.lag > 0
         self._noise[i, 0] = noise
 
     def set_condition(self, i: int, c: Condition) -> None:
         """Install the sampled matrices of condition ``c`` for copy ``i``."""
-        if factor_rank(c.L) > self.nr:
-            raise FlutterInputError(f"the noise of Mach {c.mach:g}, q̄ ratio {c.qbar_ratio:.4g} needs "
-                                    f"{factor_rank(c.L)} directions, more than the {self.nr} sized at construction")
-        self.cond_mach[i], self.cond_qbar[i], self.cond_qbar_ratio[i] = c.mach, c.qbar, c.qbar_ratio
-        self.cond[i] = c
-        W = np.hstack([c.Phi, c.Gamma[:, None], c.Gamma_r[:, None], c.Gamma_w[:, None], c.L[:, :self.nr]])
-        self._WT[i, :, :self.nz] = W.T
-        self._WT[i, :, self.nz] = self.tip_row @ W[:self.n_plant // 3]
-        self._Cw[i] = c.C_w
-        self._uniform = all(cc is self.cond[0] for cc in self.cond)
+        self._install(np.array([i]), c)
         self._sync = bool(np.all(self._ptr == self._ptr[0]))
+
+    def _install(self, idx: np.ndarray, c: Condition) -> None:
+        """Write condition ``c``'s transition into the copies ``idx``."""
+        if c.noise_rank > self.nr:
+            raise FlutterInputError(f"the noise of Mach {c.mach:g}, q̄ ratio {c.qbar_ratio:.4g} needs "
+                                    f"{c.noise_rank} directions, more than the {self.nr} sized at construction")
+        self.cond_mach[idx], self.cond_qbar[idx], self.cond_qbar_ratio[idx] = c.mach, c.qbar, c.qbar_ratio
+        self._sigma[idx] = c.gust_intensity
+        for i in idx:
+            self.cond[int(i)] = c
+        W = np.hstack([c.Phi, c.Gamma[:, None], c.Gamma_r[:, None], c.Gamma_w[:, None], c.L[:, :self.nr]])
+        WT = np.empty((W.shape[1], self.nz + 1))
+        WT[:, :self.nz] = W.T
+        WT[:, self.nz] = self.tip_row @ W[:self.n_plant // 3]
+        self._WT[idx] = WT
+        self._Cw[idx] = c.C_w
+        self._layout_dirty = True
+
+    def _refresh_layout(self) -> None:
+        """Which product the step takes: one matrix for all copies (one condition), one per run
+        of copies that share a condition (few runs: the evaluation engine orders its copies so),
+        or a batched product over copies."""
+        ids = np.fromiter((id(c) for c in self.cond), dtype=np.int64, count=self.n)
+        starts = np.flatnonzero(np.diff(ids)) + 1
+        self._uniform = starts.size == 0
+        bounds = np.concatenate([[0], starts, [self.n]])
+        self._groups = ([(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+                        if not self._uniform and bounds.size - 1 <= max(1, self.n // 8) else None)
+        self._layout_dirty = False
+
+    #: the per-copy arrays and lists, in the order :meth:`select` keeps them
+    _PER_COPY = ("_v", "_WT", "delta", "delta_rate", "w_white", "steps", "draws", "_pos", "_rlim", "_rate", "_alpha",
+                 "_lagged", "_noise", "meas_noise", "_blocks", "_sblocks", "_ptr", "_Cw", "cond_mach", "cond_qbar",
+                 "cond_qbar_ratio", "_sigma")
+    _PER_COPY_LISTS = ("cond", "rngs", "srngs", "actuators")
+
+    def select(self, keep: np.ndarray) -> None:
+        """Keep only the copies ``keep`` (indices, in order): the others' episodes are dropped,
+        the kept copies go on exactly as they would have (the evaluation engine drops the
+        copies whose episodes have ended)."""
+        keep = np.asarray(keep, dtype=np.int64)
+        for name in self._PER_COPY:
+            setattr(self, name, getattr(self, name)[keep])
+        for name in self._PER_COPY_LISTS:
+            old = getattr(self, name)
+            setattr(self, name, [old[int(i)] for i in keep])
+        self.n = int(keep.size)
+        self._layout_dirty = True
+        self._sync = bool(self.n == 0 or np.all(self._ptr == self._ptr[0]))
 
     def _refill(self, i: int) -> None:
         self._blocks[i] = self.rngs[i].standard_normal((NOISE_BLOCK, self.nr + self._nw))
@@ -291,15 +394,21 @@ class FlutterCore:
         xi = self._blocks[:, p] if self._sync else self._blocks[np.arange(self.n), self._ptr]
         self._ptr += 1
         if self._nw:
-            w_white = self.sigma * xi[:, self.nr]
+            w_white = self._sigma * xi[:, self.nr]
             v[:, nz + 2] = w_white
             self.w_white = w_white
         if self._ns:
             self.meas_noise[:, :self._ns] = self._noise * (
                 self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
         v[:, nz + 3:] = xi[:, :self.nr]
+        if self._layout_dirty:
+            self._refresh_layout()
         if self._uniform:
             ze = v @ self._WT[0]
+        elif self._groups is not None:
+            ze = np.empty((self.n, nz + 1))
+            for a, b in self._groups:
+                np.matmul(v[a:b], self._WT[a], out=ze[a:b])
         else:
             ze = np.matmul(v[:, None, :], self._WT)[:, 0, :]
         z = ze[:, :nz]
@@ -347,7 +456,7 @@ class FlutterCore:
         xi = self._blocks[0, p]
         self._ptr[0] = p + 1
         if self._nw:
-            w = self.sigma * float(xi[self.nr])
+            w = float(self._sigma[0]) * float(xi[self.nr])
             v[nz + 2] = w
             self.w_white[0] = w
         if self._ns:

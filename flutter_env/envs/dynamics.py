@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_finite
-from flutter_env.discrete import check_step, psd_factor, ramp_hold, stationary_covariance, van_loan
+from flutter_env.discrete import check_step, factor_rank, psd_factor, ramp_hold, stationary_covariance, van_loan
 from flutter_env.gust import GustSpec
 
 OBS_BOUND = 1e9
@@ -318,6 +318,8 @@ class Condition:
     key: tuple[float, float] = (0.0, 0.0)  # (mach, q) as configured (q: ratio or Pa)
     release: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # q̈₀ = release @ q₀
     static_gust: np.ndarray = field(default_factory=lambda: np.zeros(0))  # X* = static_gust w_g (A X* + H w_g = 0)
+    gust_intensity: float = 1.0  # σ_w (m/s) the noise matrices L, stationary (and held white noise) carry
+    noise_rank: int = 0  # non-zero columns of L (:func:`flutter_env.discrete.factor_rank`)
 
     @property
     def n_states(self) -> int:
@@ -378,7 +380,8 @@ def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> C
                      Gamma_w=Gw[:, 0] if config.gust == "white" else np.zeros_like(Gw[:, 0]), L=L, stationary=S,
                      C_w=Cw, open_loop_eigenvalues=np.linalg.eigvals(ss.A), key=(float(mach), float(q)),
                      release=-np.linalg.solve(ss.A[2 * n:, 2 * n:], ss.A[2 * n:, :n]),
-                     static_gust=-np.linalg.solve(ss.A, ss.H[:, 0]))
+                     static_gust=-np.linalg.solve(ss.A, ss.H[:, 0]), gust_intensity=float(config.gust_intensity),
+                     noise_rank=factor_rank(L))
 
 
 # -- a linear controller closed around the sampled wing -------------------------------------------

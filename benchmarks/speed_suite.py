@@ -1,0 +1,213 @@
+"""Speed of the evaluation engine against the per-cell path it replaced, in one run.
+
+    python -m benchmarks.speed_suite [--quick | --full] [--old] [--jobs J] [--json]
+
+Prints, measured in this process on this machine:
+
+1. the twin's own throughput: N = 256 copies at 0.8 × q̄_F with a zero action
+   (``FlutterCore.step`` alone: env steps per second);
+2. ``flutter-bench run`` on the engine (``--quick``: the quick grid; default and ``--full``:
+   the default grid with the protocol's counts), its wall time and env steps per second of
+   wall time, and the ratio of the latter to (1);
+3. with ``--old``, the same grid with the *old counts* (12 × 20 s cells, 16 × 10 s boundary
+   probes; quick: 6 × 10 s, 4 × 5 s) on the engine and on the per-cell path
+   (:func:`reference_cell`: one ``FlutterVecEnv`` of the cell's episodes stepped with the law's
+   ``predict``, the boundary by bisection with one such cell per probe), both timed here;
+4. training's periodic evaluation (16 × 20 s of ``ppo-partial-design`` at the design point)
+   and a sweep's test-split evaluation (``lqr-partial`` on the 8 conditions, 16 × 20 s) on the
+   engine and on the per-cell path.
+
+The per-cell path lives here, not in the library: it is the reference the engine is tested
+against (``tests/test_engine.py``) and the baseline it is timed against.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks._timing import print_results
+
+
+def reference_cell(policy, env_kwargs: dict, episodes: int, duration: float, seed: int) -> dict:
+    """The per-cell path: ``episodes`` copies of the stable-baselines3 twin seeded ``seed + i``,
+    stepped with ``predict`` until ``duration``; survival and the rms of the survivors' rms δ, δ̇
+    per m/s of gust (deg, deg/s), as the evaluation ran before the engine."""
+    from flutter_env.config import DEFAULT_DT
+    from flutter_env.engine import bind_policy
+    from flutter_env.envs.sb3 import FlutterVecEnv
+
+    n = int(episodes)
+    steps = int(round(duration / float(env_kwargs.get("dt", DEFAULT_DT))))
+    venv = FlutterVecEnv(n, seed=int(seed), max_episode_steps=steps + 1, **env_kwargs)
+    obs = venv.reset()
+    pol = bind_policy(policy, venv)
+    core = venv.core
+    sigma = core.sigma if core.sigma > 0 else 1.0
+    alive = np.ones(n, dtype=bool)
+    sq = np.zeros((2, n))
+    counted = np.zeros(n)
+    state, starts = None, np.ones(n, dtype=bool)
+    for _ in range(steps):
+        action, state = pol.predict(obs, state=state, episode_start=starts, deterministic=True)
+        obs, _, done, _ = venv.step(np.asarray(action, dtype=np.float32).reshape(n, 1))
+        starts = done
+        term = done & alive
+        live = alive & ~term
+        sq += np.where(live, np.stack([core.delta, core.delta_rate]) ** 2, 0.0)
+        counted += live
+        alive &= ~term
+    per = np.sqrt(sq[:, alive] / np.maximum(counted[alive], 1)) * (180 / math.pi) / sigma
+    return {"survival_rate": float(alive.mean()),
+            "td_rms_delta_deg_per_mps": float(np.sqrt(np.mean(per[0] ** 2))) if alive.any() else None,
+            "td_rms_delta_rate_deg_s_per_mps": float(np.sqrt(np.mean(per[1] ** 2))) if alive.any() else None,
+            "env_steps": int(counted.sum() + (~alive).sum())}
+
+
+def reference_boundary(policy, env_kwargs: dict, episodes: int, duration: float, seed: int, lo: float = 0.5,
+                       hi: float = 3.0, tol: float = 0.02, level: float = 0.5) -> float | None:
+    """The old survival boundary: bisection in q̄ ratio, one :func:`reference_cell` per probe."""
+    from flutter_env.evaluation import bisect_boundary, wilson_interval
+
+    def ok(r):
+        s = reference_cell(policy, {**env_kwargs, "qbar_ratio": r}, episodes, duration, seed)["survival_rate"]
+        return wilson_interval(int(round(s * episodes)), episodes)[0] >= level
+
+    return bisect_boundary(ok, lo, hi, tol, "survival")["qbar_ratio"]
+
+
+def twin_throughput(n: int = 256, steps: int = 4000) -> float:
+    """Env steps per second of ``FlutterCore.step`` alone, N copies, zero action, 0.8 × q̄_F."""
+    from gymnasium.utils import seeding
+
+    from flutter_env.envs.core import FlutterCore
+
+    core = FlutterCore(n, qbar_ratio=0.8)
+    for i in range(n):
+        core.reset_one(i, seeding.np_random(i)[0])
+    a = np.zeros(n)
+    core.step(a)
+    t = time.perf_counter()
+    for _ in range(steps):
+        core.step(a)
+    return n * steps / (time.perf_counter() - t)
+
+
+def _suite_env_steps(out: Path) -> int:
+    """Env steps a finished suite run took (the engine's counts in its cells)."""
+    data = json.loads((out / "results.json").read_text())
+    total = 0
+    for ep in data["episodes"].values():
+        total += sum(int(round((ep["duration_s"] if ft is None else ft) / 0.002)) for ft in ep["failure_time_s"])
+    for b in data["boundaries"]:
+        total += b["empirical"]["env_steps"]
+    return total
+
+
+def time_suite(grid, jobs: int) -> dict:
+    from benchmarks.suite import run_suite
+
+    with tempfile.TemporaryDirectory() as d:
+        t = time.perf_counter()
+        run_suite(grid, Path(d) / "bench", jobs=jobs, progress=False)
+        wall = time.perf_counter() - t
+        steps = _suite_env_steps(Path(d) / "bench")
+    return {"wall_s": wall, "env_steps": steps, "env_steps_per_s": steps / wall}
+
+
+def time_old_path(grid) -> dict:
+    """The per-cell path over a grid, serially (cells and bisected boundaries)."""
+    from agents.controllers.registry import make_controller
+    from flutter_env.evaluation import PROTOCOL
+    from flutter_env.wings import get_wing
+
+    wing = get_wing(grid.wing)
+    t = time.perf_counter()
+    steps = 0
+    for c in grid.controllers:
+        for m in grid.machs:
+            law = make_controller(c, wing, m)
+            kw = {"wing": grid.wing, "mach": m, "observation": law.observation, "actuator": grid.actuator}
+            for r in grid.ratios:
+                for s in grid.gusts:
+                    steps += reference_cell(law, {**kw, "qbar_ratio": r, "gust_intensity": s}, grid.episodes,
+                                            grid.duration, grid.seed)["env_steps"]
+            reference_boundary(law, kw, grid.boundary_episodes, grid.boundary_duration,
+                               grid.seed + PROTOCOL.boundary_seed_offset)
+    wall = time.perf_counter() - t
+    return {"wall_s": wall, "cell_env_steps": steps}
+
+
+def time_small_evaluations() -> dict:
+    """Training's periodic evaluation and a sweep's test-split evaluation, engine vs per-cell."""
+    from agents.controllers.registry import make_controller
+    from benchmarks.sweep import condition_kwargs, evaluate_on_split, load_split
+    from flutter_env.evaluation import PROTOCOL, run_episodes
+    from flutter_env.wings import get_wing
+
+    p = PROTOCOL
+    law = make_controller("ppo-partial-design", get_wing("newsom"), 0.9)
+    kw = {"observation": law.observation, "mach": 0.9, "qbar_ratio": p.design_margin}
+    n, d, s = p.training_eval_episodes, p.training_eval_duration_s, p.training_eval_seed
+    t = time.perf_counter()
+    run_episodes(law, kw, n, d, s)
+    eng = time.perf_counter() - t
+    t = time.perf_counter()
+    reference_cell(law, kw, n, d, s)
+    old = time.perf_counter() - t
+    split = load_split()
+    t = time.perf_counter()
+    evaluate_on_split("lqr-partial", "partial", split)
+    s_eng = time.perf_counter() - t
+    t = time.perf_counter()
+    for c in split["conditions"]:
+        lq = make_controller("lqr-partial", get_wing("newsom"), float(c["mach"]))
+        reference_cell(lq, condition_kwargs(c, "partial"), split["episodes"], split["duration_s"], split["seed"])
+    s_old = time.perf_counter() - t
+    return {"training_eval_engine_s": eng, "training_eval_per_cell_s": old, "training_eval_speedup": old / eng,
+            "split_eval_engine_s": s_eng, "split_eval_per_cell_s": s_old, "split_eval_speedup": s_old / s_eng}
+
+
+def main() -> None:
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    from benchmarks.suite import Grid, default_jobs
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="the quick grid (default: the default grid)")
+    ap.add_argument("--full", action="store_true", help="the default grid (the default)")
+    ap.add_argument("--old", action="store_true", help="also the old counts on the engine and the per-cell path")
+    ap.add_argument("--small", action="store_true", help="also training's and the split's evaluations")
+    ap.add_argument("--jobs", type=int, default=default_jobs())
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    res: dict = {}
+    with threadpool_limits(1):
+        res["twin_N256_zero_action_env_steps_per_s"] = twin_throughput()
+    grid = Grid.quick() if args.quick else Grid()
+    r = time_suite(grid, args.jobs)
+    res.update({f"suite_{k}": v for k, v in r.items()})
+    res["suite_over_twin"] = r["env_steps_per_s"] / res["twin_N256_zero_action_env_steps_per_s"]
+    if args.old:
+        old = (Grid.quick(episodes=6, duration=10.0, boundary_episodes=4, boundary_duration=5.0, boundary_step=0.1)
+               if args.quick else Grid(episodes=12, duration=20.0, boundary_episodes=16, boundary_duration=10.0))
+        r2 = time_suite(old, args.jobs)
+        res.update({f"old_counts_engine_{k}": v for k, v in r2.items()})
+        with threadpool_limits(1):
+            res.update({f"old_counts_per_cell_serial_{k}": v for k, v in time_old_path(old).items()})
+    if args.small:
+        with threadpool_limits(1):
+            res.update(time_small_evaluations())
+    print_results(res, args.json)
+
+
+if __name__ == "__main__":
+    main()

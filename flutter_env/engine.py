@@ -1,0 +1,450 @@
+"""The evaluation engine: every episode of a grid as one batch of the twin.
+
+A *batch* is one law at one Mach number over a list of *cells* (q̄ ratio, gust intensity
+σ_w and, optionally, the actuator's authority, lag and the sensors' noise), each cell
+``episodes`` episodes of ``duration`` s.  Episode e of every cell is seeded ``seed + e``
+(common random numbers: the same gust record whatever the cell and whatever else shares
+the batch).  All episodes are copies of one :class:`flutter_env.envs.core.FlutterCore`,
+ordered by cell so that the step takes one matrix product per cell; the law acts on all
+copies with one ``predict`` (linear laws and observers as matrix products with per-copy
+states, learned laws as one network forward).  A copy whose episode ends (divergence, or a
+non-finite action: a failure of the law, counted) is dropped from the batch.
+
+Per episode e of cell j (:class:`Episodes`):
+
+    survived   no divergence in the N = duration / dt steps
+    steps      steps run before the failure (N where it survived)
+    rms δ, δ̇   √(Σ_k x_k² / K) over the K steps before the end, per m/s of σ_w (deg, deg/s)
+
+and a cell's summary (:class:`CellResult`, :data:`CELL_COLUMNS`): the survival rate, the
+rms of the survivors' rms (with a normal 95 % interval over episodes), peaks, the share of
+steps at a limit, the mean return.  The law is bound to the batch's nominal environment once
+(``for_env``: an observer is designed once and frozen), whatever the cells' actuators.
+
+Memory: a batch needs about :func:`bytes_per_copy` a copy; copies beyond ``memory_budget``
+are run in successive sub-batches (cells kept whole where they fit).
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+import sys
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive
+from flutter_env.config import EnvConfig, check_qbar_ratio
+from flutter_env.envs.core import FlutterCore
+
+DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes
+FAIL_NONE, FAIL_DIVERGED, FAIL_ACTION = 0, 1, 2
+FAILURES = {FAIL_NONE: "survived", FAIL_DIVERGED: "diverged", FAIL_ACTION: "action not finite"}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One test condition of a batch: q̄ / q̄_F, σ_w (m/s), and the actuator and sensors
+    (None: the batch's nominal)."""
+
+    qbar_ratio: float
+    gust_intensity: float = 1.0
+    authority: float | None = None
+    actuator_lag: float | None = None
+    sensor_noise: float | None = None
+    duration_s: float | None = None  # None: the batch's episode length
+    seed: int | None = None  # the seed of its first episode; None: the batch's
+    episodes: int | None = None  # None: the batch's count
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "qbar_ratio", check_qbar_ratio(self.qbar_ratio))
+        s = check_nonnegative("gust_intensity", self.gust_intensity, "m/s")
+        object.__setattr__(self, "gust_intensity", s)
+        if self.duration_s is not None:
+            object.__setattr__(self, "duration_s", check_positive("duration_s", self.duration_s, "s"))
+        if self.episodes is not None and (isinstance(self.episodes, bool) or not isinstance(
+                self.episodes, (int, np.integer)) or self.episodes < 1):
+            raise FlutterInputError(f"episodes must be an integer >= 1, got {self.episodes!r}")
+
+    @property
+    def custom_actuator(self) -> bool:
+        return any(v is not None for v in (self.authority, self.actuator_lag, self.sensor_noise))
+
+
+@dataclass(frozen=True, eq=False)
+class Episodes:
+    """Per-episode outcomes of one cell (module docstring); arrays over the episodes."""
+
+    cell: Cell
+    seed: int
+    dt: float
+    n_steps: int
+    failure: np.ndarray  # FAIL_* codes
+    steps: np.ndarray
+    rms_delta_deg_per_mps: np.ndarray
+    rms_delta_rate_deg_s_per_mps: np.ndarray
+    peak_delta_deg: np.ndarray
+    peak_delta_rate_deg_s: np.ndarray
+    limit_steps: np.ndarray
+    returns: np.ndarray
+
+    @property
+    def survived(self) -> np.ndarray:
+        return self.failure == FAIL_NONE
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Time to failure (s: the end of the step that failed), or the episode length where it
+        survived (censored)."""
+        return np.where(self.survived, self.steps, self.steps + 1) * self.dt
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_steps * self.dt
+
+    def to_json(self) -> dict:
+        """Per-episode data (seeds ``seed`` .. ``seed + n - 1``; rms only where survived)."""
+        s = self.survived
+        return {"seed": self.seed, "duration_s": self.duration_s, "survived": s.astype(int).tolist(),
+                "failure_time_s": [None if ok else round(float(t), 6) for ok, t in zip(s, self.time_s)],
+                "rms_delta_deg_per_mps": [float(v) if ok else None for ok, v in zip(s, self.rms_delta_deg_per_mps)],
+                "rms_delta_rate_deg_s_per_mps": [float(v) if ok else None
+                                                 for ok, v in zip(s, self.rms_delta_rate_deg_s_per_mps)],
+                "failures": {FAILURES[c]: int(np.sum(self.failure == c)) for c in (FAIL_DIVERGED, FAIL_ACTION)}}
+
+
+#: the time-domain metrics of a cell: one name per quantity (``results.json`` → columns)
+CELL_COLUMNS = {
+    "episodes": "episodes run (seeds seed .. seed + episodes - 1)",
+    "duration_s": "episode length (s)",
+    "survival_rate": "fraction of episodes without divergence (a non-finite action counts as a failure)",
+    "failures_action_not_finite": "episodes ended by a non-finite action of the law (failures, counted above)",
+    "td_rms_delta_deg_per_mps": "time-domain rms δ per unit gust over surviving episodes (deg per m/s)",
+    "td_rms_delta_ci_low": "normal 95 % interval over the surviving episodes of the above, low",
+    "td_rms_delta_ci_high": "the same, high",
+    "td_rms_delta_rate_deg_s_per_mps": "time-domain rms δ̇ per unit gust over surviving episodes (deg/s per m/s)",
+    "td_rms_delta_rate_ci_low": "normal 95 % interval of the above, low",
+    "td_rms_delta_rate_ci_high": "the same, high",
+    "peak_delta_deg": "largest |δ| (deg)",
+    "peak_delta_rate_deg_s": "largest |δ̇| (deg/s)",
+    "limit_fraction": "fraction of steps at the position or rate limit",
+    "mean_return": "mean episode return (the environment's reward)",
+}
+
+
+@dataclass(frozen=True)
+class CellResult:
+    """A cell's summary (:data:`CELL_COLUMNS`); None where no episode survived."""
+
+    episodes: int
+    duration_s: float
+    survival_rate: float
+    failures_action_not_finite: int
+    td_rms_delta_deg_per_mps: float | None
+    td_rms_delta_ci_low: float | None
+    td_rms_delta_ci_high: float | None
+    td_rms_delta_rate_deg_s_per_mps: float | None
+    td_rms_delta_rate_ci_low: float | None
+    td_rms_delta_rate_ci_high: float | None
+    peak_delta_deg: float
+    peak_delta_rate_deg_s: float
+    limit_fraction: float
+    mean_return: float
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+assert tuple(f.name for f in fields(CellResult)) == tuple(CELL_COLUMNS)
+
+
+def _ci95(per: np.ndarray) -> tuple[float | None, float | None]:
+    if per.size < 2:
+        return (None, None)
+    m = float(per.mean())
+    h = 1.96 * float(per.std(ddof=1)) / math.sqrt(per.size)
+    return (m - h, m + h)
+
+
+def summarise(ep: Episodes) -> CellResult:
+    """The cell summary of :class:`Episodes` (module docstring)."""
+    s = ep.survived
+    d, r = ep.rms_delta_deg_per_mps[s], ep.rms_delta_rate_deg_s_per_mps[s]
+    any_s = bool(s.any())
+    dl, dh = _ci95(d)
+    rl, rh = _ci95(r)
+    counted = float(np.maximum(ep.steps, 0).sum())
+    return CellResult(
+        episodes=int(s.size), duration_s=ep.duration_s, survival_rate=float(s.mean()),
+        failures_action_not_finite=int(np.sum(ep.failure == FAIL_ACTION)),
+        td_rms_delta_deg_per_mps=float(np.sqrt(np.mean(d**2))) if any_s else None,
+        td_rms_delta_ci_low=dl, td_rms_delta_ci_high=dh,
+        td_rms_delta_rate_deg_s_per_mps=float(np.sqrt(np.mean(r**2))) if any_s else None,
+        td_rms_delta_rate_ci_low=rl, td_rms_delta_rate_ci_high=rh,
+        peak_delta_deg=float(ep.peak_delta_deg.max()), peak_delta_rate_deg_s=float(ep.peak_delta_rate_deg_s.max()),
+        limit_fraction=float(ep.limit_steps.sum() / max(counted, 1.0)), mean_return=float(ep.returns.mean()))
+
+
+@dataclass
+class BatchStats:
+    """What a batch cost: env steps taken, the largest sub-batch, its estimated memory and
+    the process's peak resident memory (bytes)."""
+
+    env_steps: int = 0
+    copies: int = 0
+    largest_batch: int = 0
+    memory_estimate_bytes: int = 0
+    peak_rss_bytes: int = 0
+    sub_batches: int = 0
+    histories: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if k != "histories"}
+
+
+def bind_policy(policy: Any, env: Any) -> Any:
+    """``policy.for_env(env)`` where the policy has it (linear laws, observers), else the policy."""
+    return policy.for_env(env) if hasattr(policy, "for_env") else policy
+
+
+def bytes_per_copy(core: FlutterCore) -> int:
+    """Bytes one copy of ``core`` holds in its per-copy arrays (the engine's accumulators and
+    the observation add about 200)."""
+    return int(sum(getattr(core, n).nbytes // max(core.n, 1) for n in core._PER_COPY)) + 200
+
+
+def _select_state(state, keep: np.ndarray):
+    """A policy's per-copy state kept for the copies ``keep``: rows of an array, or the copy
+    axis (1) of each array of a tuple (an LSTM's (h, c))."""
+    if state is None:
+        return None
+    if isinstance(state, tuple):
+        return tuple(_select_state_axis1(s, keep) for s in state)
+    return np.asarray(state)[keep]
+
+
+def _select_state_axis1(s, keep):
+    if hasattr(s, "pi"):  # sb3-contrib's RNNStates: actor and critic (h, c)
+        return type(s)(tuple(x[:, keep] for x in s.pi), tuple(x[:, keep] for x in s.vf))
+    return s[:, keep]
+
+
+def check_cells(cells: Sequence[Cell], episodes: int, duration: float, dt: float) -> int:
+    """Validate a batch before it starts; returns the steps per episode."""
+    if not cells:
+        raise FlutterInputError("a batch needs at least one cell")
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise FlutterInputError(f"episodes must be an integer >= 1, got {episodes!r}")
+    steps = int(round(check_positive("duration", duration, "s") / dt))
+    if steps < 1:
+        raise FlutterInputError(f"duration must be at least one step ({dt} s), got {duration}")
+    for c in cells:
+        if not isinstance(c, Cell):
+            raise FlutterInputError(f"cells must be Cell objects, got {type(c).__name__}")
+        if c.duration_s is not None and int(round(c.duration_s / dt)) < 1:
+            raise FlutterInputError(f"duration_s must be at least one step ({dt} s), got {c.duration_s}")
+    return steps
+
+
+def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: int, duration: float,
+              seed: int = 0, record: Sequence[int] = (), memory_budget: int = DEFAULT_MEMORY_BUDGET,
+              progress: Callable[[int], None] | None = None, bound: bool = False) -> tuple[list[Episodes], BatchStats]:
+    """Run ``episodes`` episodes of ``duration`` s of every cell (module docstring) with
+    ``policy`` on the environment ``config`` (its Mach number fixed; the cells set q̄ ratio,
+    σ_w and the actuator).  ``record``: cell indices whose first episode's δ (rad), tip
+    deflection (m) and w_g (m/s) are kept, step by step, in ``stats.histories[j]``.
+    ``progress(n)`` is called with the env steps of each step taken.  ``bound``: the policy is
+    already bound to an environment of ``config`` (``for_env`` is not called again)."""
+    if not isinstance(config.mach, float):
+        raise FlutterInputError("run_batch: the environment's Mach number must be fixed (one batch per Mach)")
+    steps = check_cells(cells, episodes, duration, config.dt)
+    seed = int(seed)
+    if seed < 0:
+        raise FlutterInputError(f"seed must be >= 0, got {seed}")
+    stats = BatchStats()
+    # a σ_w of 0 has no gust-filter states (another state size): its cells run as their own core
+    groups = [[j for j, c in enumerate(cells) if (c.gust_intensity > 0) == g] for g in (True, False)]
+    out: list[Episodes | None] = [None] * len(cells)
+    probe = None
+    for idx in (g for g in groups if g):
+        gcfg = config.replace(gust_intensity=max(cells[j].gust_intensity for j in idx) if cells[idx[0]].gust_intensity
+                              > 0 else 0.0, qbar_ratio=_ratio_range([cells[j].qbar_ratio for j in idx]),
+                              max_steps=2**62)
+        custom = any(cells[j].custom_actuator for j in idx)
+        probe = FlutterCore(1, gcfg, per_copy_actuators=custom)
+        per = bytes_per_copy(probe)
+        counts = {j: cells[j].episodes or int(episodes) for j in idx}
+        cap = int(check_positive("memory_budget", memory_budget, "bytes") // per)
+        for chunk in _chunks(idx, counts, cap):
+            res = _run_chunk(policy, bound, gcfg, custom, [cells[j] for j in chunk], int(episodes), steps, seed,
+                             [chunk.index(j) for j in record if j in chunk], progress, stats)
+            for j, ep in zip(chunk, res[0]):
+                out[j] = ep
+            for k, h in res[1].items():
+                stats.histories[chunk[k]] = h
+            m = sum(counts[j] for j in chunk)
+            stats.largest_batch = max(stats.largest_batch, m)
+            stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, m * per)
+            stats.sub_batches += 1
+    stats.copies = sum(c.episodes or int(episodes) for c in cells)
+    stats.peak_rss_bytes = int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
+    return out, stats
+
+
+def _ratio_range(ratios: list[float]):
+    from flutter_env.config import Uniform
+
+    lo, hi = min(ratios), max(ratios)
+    return lo if lo == hi else Uniform(lo, hi)
+
+
+def _chunks(idx: list[int], counts: dict[int, int], cap: int) -> list[list[int]]:
+    """Cells in sub-batches of at most ``cap`` copies (a cell is never split: one larger than
+    ``cap`` is a sub-batch of its own)."""
+    out: list[list[int]] = [[]]
+    size = 0
+    for j in idx:
+        if out[-1] and size + counts[j] > cap:
+            out.append([])
+            size = 0
+        out[-1].append(j)
+        size += counts[j]
+    return out
+
+
+class _OneTorchThread:
+    """torch at one intra-op thread while a batch runs (where torch is loaded): a policy's small
+    matrices gain nothing from threads and lose much to their contention with numpy's."""
+
+    def __enter__(self):
+        self.torch = sys.modules.get("torch")
+        if self.torch is not None:
+            self.before = self.torch.get_num_threads()
+            self.torch.set_num_threads(1)
+        return self
+
+    def __exit__(self, *exc):
+        if self.torch is not None:
+            self.torch.set_num_threads(self.before)
+        return False
+
+
+def _run_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
+               seed: int, record: list[int], progress, stats: BatchStats) -> tuple[list[Episodes], dict]:
+    with _OneTorchThread():
+        return _step_chunk(policy, bound, cfg, custom, cells, episodes, n_steps, seed, record, progress, stats)
+
+
+def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
+                seed: int, record: list[int], progress, stats: BatchStats) -> tuple[list[Episodes], dict]:
+
+    cell_steps = [n_steps if c.duration_s is None else int(round(c.duration_s / cfg.dt)) for c in cells]
+    n_steps = max(cell_steps)
+    counts = [c.episodes or episodes for c in cells]
+    first = np.concatenate([[0], np.cumsum(counts)]).astype(int)  # each cell's first copy
+    n = int(first[-1])
+    core = FlutterCore(n, cfg, per_copy_actuators=custom)
+    mach = cfg.mach
+    conds = [core.condition(mach, c.qbar_ratio, c.gust_intensity) for c in cells]
+    nominal = (cfg.nominal_authority, cfg.nominal_lag, cfg.nominal_sensor_noise)
+    act = None
+    if custom:
+        act = np.array([[c.authority if c.authority is not None else nominal[0],
+                         c.actuator_lag if c.actuator_lag is not None else nominal[1],
+                         c.sensor_noise if c.sensor_noise is not None else nominal[2]]
+                        for c, m in zip(cells, counts) for _ in range(m)], dtype=float)
+    rngs = [seeding.np_random((seed if c.seed is None else int(c.seed)) + e)[0]
+            for c, m in zip(cells, counts) for e in range(m)]
+    core.reset_copies(rngs, [c for c, m in zip(conds, counts) for _ in range(m)], act)
+    pol = policy if bound else bind_policy(policy, core)
+    limited = cfg.actuator == "limited"
+    # per-episode results by original copy; running sums over the core's rows (`live`: their copies)
+    live = np.arange(n)
+    sq_all, peak_all = np.zeros((2, n)), np.zeros((2, n))
+    lim_all, ret_all = np.zeros(n), np.zeros(n)
+    sq, peak = np.zeros((2, n)), np.zeros((2, n))
+    at_lim, ret = np.zeros(n), np.zeros(n)
+    ended = np.repeat(np.asarray(cell_steps, dtype=np.int64), counts)
+    limit = ended.copy()  # each copy's own episode length (steps)
+    uneven = len(set(cell_steps)) > 1
+    failure = np.zeros(n, dtype=np.int8)
+    hist = {k: [] for k in record}
+    rec_copy = {int(first[k]): k for k in record}
+    obs = core.observe()
+    state = None
+    starts = np.ones(n, dtype=bool)
+    for k in range(n_steps):
+        m = live.size
+        action, state = pol.predict(obs, state=state, episode_start=starts, deterministic=True)
+        if k == 0:
+            starts = np.zeros(m, dtype=bool)
+        a = np.asarray(action, dtype=float).reshape(m)
+        bad = ~np.isfinite(a)
+        any_bad = bad.any()
+        if any_bad:
+            a = np.where(bad, 0.0, a)
+        out = core.step(a)
+        d, r = core.delta, core.delta_rate
+        ret += out["reward"]
+        term = out["terminated"] | bad if any_bad else out["terminated"]
+        dr = np.stack([d, r])
+        lim = np.abs(d) >= core._pos * (1 - 1e-9)
+        if limited:
+            lim |= np.abs(r) >= core._rate * (1 - 1e-9)
+        if uneven:  # copies whose own episode ends with this step leave the batch, survived
+            over = limit[live] == k + 1
+            finish = over & ~term
+        any_term = term.any() or (uneven and finish.any())
+        if any_term:
+            ok = ~term
+            dr = np.where(ok, dr, 0.0)
+            lim &= ok
+        sq += dr * dr
+        np.maximum(peak, np.abs(dr), out=peak)
+        at_lim += lim
+        for c0, kk in rec_copy.items():
+            if failure[c0] == 0:
+                j = np.searchsorted(live, c0)
+                if j < m and live[j] == c0:
+                    hist[kk].append((float(d[j]), core.tip_deflection(int(j)), core.gust_at(int(j))))
+        stats.env_steps += m
+        if progress is not None:
+            progress(m)
+        if any_term:
+            gone = live[term]
+            ended[gone] = k
+            failure[gone] = np.where(bad[term], FAIL_ACTION, FAIL_DIVERGED)
+            leaving = term | finish if uneven else term
+            left = live[leaving]
+            sq_all[:, left], peak_all[:, left], lim_all[left], ret_all[left] = (sq[:, leaving], peak[:, leaving],
+                                                                               at_lim[leaving], ret[leaving])
+            keep = np.flatnonzero(~leaving)
+            live = live[keep]
+            if keep.size == 0:
+                break
+            core.select(keep)
+            state = _select_state(state, keep)
+            starts = starts[keep]
+            sq, peak, at_lim, ret = sq[:, keep], peak[:, keep], at_lim[keep], ret[keep]
+        obs = core.observe()
+    if live.size:
+        sq_all[:, live], peak_all[:, live], lim_all[live], ret_all[live] = sq, peak, at_lim, ret
+    sq, peak, at_lim, ret = sq_all, peak_all, lim_all, ret_all
+    counted = np.maximum(ended, 0)
+    sig = np.repeat([c.gust_intensity if c.gust_intensity > 0 else 1.0 for c in cells], counts)
+    rms = np.sqrt(sq / np.maximum(counted, 1)) * (180 / math.pi) / sig
+    res = []
+    for j, c in enumerate(cells):
+        s = slice(first[j], first[j + 1])
+        res.append(Episodes(cell=c, seed=seed if c.seed is None else int(c.seed), dt=cfg.dt, n_steps=cell_steps[j],
+                            failure=failure[s].copy(),
+                            steps=ended[s].copy(), rms_delta_deg_per_mps=rms[0, s].copy(),
+                            rms_delta_rate_deg_s_per_mps=rms[1, s].copy(),
+                            peak_delta_deg=np.degrees(peak[0, s]), peak_delta_rate_deg_s=np.degrees(peak[1, s]),
+                            limit_steps=at_lim[s].copy(), returns=ret[s].copy()))
+    histories = {kk: {"dt": cfg.dt, "delta_rad": [h[0] for h in v], "tip_m": [h[1] for h in v],
+                      "w_g_m_s": [h[2] for h in v]} for kk, v in hist.items()}
+    return res, histories
