@@ -234,8 +234,11 @@ def _evaluate_one(job: dict) -> dict:
     path = Path(job["path"])
     if path.is_file():
         return json.loads(path.read_text())
-    policy = load_learned(Path(job["run"]) / "best", job["name"]) if job["kind"] == "run" else job["name"]
-    ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"])
+    from benchmarks.executors import single_threaded
+
+    with single_threaded():  # the same numbers whichever executor runs the job
+        policy = load_learned(Path(job["run"]) / "best", job["name"]) if job["kind"] == "run" else job["name"]
+        ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"])
     write_text(path, json.dumps(ev, indent=2))
     return ev
 
