@@ -170,7 +170,7 @@ def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_rat
                     "engine": stats.to_json()})
     if boundary:
         base = {k: v for k, v in env_kw.items() if k != "qbar_ratio"}
-        out["boundaries"] = closed_loop_boundary(controller, name, wing, mach, base, seed, protocol)
+        out["boundaries"] = closed_loop_boundary(controller, name, wing, mach, base, seed, protocol, bound=bound)
     return out
 
 

@@ -100,14 +100,8 @@ def twin_throughput(n: int = 256, steps: int = 4000) -> float:
 
 
 def _suite_env_steps(out: Path) -> int:
-    """Env steps a finished suite run took (the engine's counts in its cells)."""
-    data = json.loads((out / "results.json").read_text())
-    total = 0
-    for ep in data["episodes"].values():
-        total += sum(int(round((ep["duration_s"] if ft is None else ft) / 0.002)) for ft in ep["failure_time_s"])
-    for b in data["boundaries"]:
-        total += b["empirical"]["env_steps"]
-    return total
+    """Env steps a finished suite run took (``results.json`` → ``env_steps``: every batch's)."""
+    return int(json.loads((out / "results.json").read_text())["env_steps"])
 
 
 def time_suite(grid, jobs: int) -> dict:

@@ -259,7 +259,6 @@ def run_law(t: dict) -> dict:
     coarse = {c.qbar_ratio: int(e.survived.sum()) for c, e in zip(ladder, eps[len(cells):])}
     boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], {"actuator": t["actuator"]}, t["seed"],
                                     protocol, coarse=coarse, bound=bound)
-    boundary["empirical"]["env_steps"] += st.env_steps
     linear = is_linear_law(ctrl)
     rows, episodes = [], {}
     for c, ep in zip(cells, eps):
@@ -268,7 +267,8 @@ def run_law(t: dict) -> dict:
         rows.append(_row(t, c, ev, summarise(ep).to_json(), linear))
         episodes[episode_key(t["controller"], t["mach"], c.qbar_ratio, c.gust_intensity)] = ep.to_json()
     res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"], "rows": rows,
-           "episodes": episodes, "boundary": {"controller": t["controller"], "mach": t["mach"], **boundary}}
+           "episodes": episodes, "boundary": {"controller": t["controller"], "mach": t["mach"], **boundary},
+           "env_steps": st.env_steps + boundary["empirical"]["env_steps"]}
     if design:
         c = cells[design[0]]
         h = _history(st.histories[design[0]], eps[design[0]])
@@ -458,7 +458,7 @@ def assemble(g: Grid, parts: list[dict]) -> dict:
     histories = {p["controller"]: p["history"] for p in parts if p.get("history")}
     return {"schema_version": SCHEMA_VERSION, "grid": asdict(g), "protocol": g.protocol.to_json(),
             "columns": COLUMNS, "rows": rows, "boundaries": [bounds[k] for k in sorted(bounds)],
-            "histories": histories, "episodes": episodes}
+            "histories": histories, "episodes": episodes, "env_steps": sum(p["env_steps"] for p in parts)}
 
 
 def to_csv(rows: list[dict]) -> str:

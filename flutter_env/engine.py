@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive
-from flutter_env.config import EnvConfig, check_qbar_ratio
+from flutter_env.config import EnvConfig, Uniform, check_qbar_ratio
 from flutter_env.envs.core import FlutterCore
 
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes
@@ -213,7 +213,7 @@ def bind_policy(policy: Any, env: Any) -> Any:
 def bytes_per_copy(core: FlutterCore) -> int:
     """Bytes one copy of ``core`` holds in its per-copy arrays (the engine's accumulators and
     the observation add about 200)."""
-    return int(sum(getattr(core, n).nbytes // max(core.n, 1) for n in core._PER_COPY)) + 200
+    return core.bytes_per_copy() + 200
 
 
 def _select_state(state, keep: np.ndarray):
@@ -295,8 +295,6 @@ def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: i
 
 
 def _ratio_range(ratios: list[float]):
-    from flutter_env.config import Uniform
-
     lo, hi = min(ratios), max(ratios)
     return lo if lo == hi else Uniform(lo, hi)
 
@@ -360,7 +358,6 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
             for c, m in zip(cells, counts) for e in range(m)]
     core.reset_copies(rngs, [c for c, m in zip(conds, counts) for _ in range(m)], act)
     pol = policy if bound else bind_policy(policy, core)
-    limited = cfg.actuator == "limited"
     # per-episode results by original copy; running sums over the core's rows (`live`: their copies)
     live = np.arange(n)
     sq_all, peak_all = np.zeros((2, n)), np.zeros((2, n))
@@ -391,9 +388,7 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
         ret += out["reward"]
         term = out["terminated"] | bad if any_bad else out["terminated"]
         dr = np.stack([d, r])
-        lim = np.abs(d) >= core._pos * (1 - 1e-9)
-        if limited:
-            lim |= np.abs(r) >= core._rate * (1 - 1e-9)
+        lim = core.at_limits()
         if uneven:  # copies whose own episode ends with this step leave the batch, survived
             over = limit[live] == k + 1
             finish = over & ~term

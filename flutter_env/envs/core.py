@@ -20,6 +20,7 @@ environment, and N copies reproduce N single environments seeded alike.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import Any
@@ -204,9 +205,7 @@ class FlutterCore:
             cfg = self.config if len(key) == 2 else self.config.replace(gust_intensity=sigma)
             c = sample_condition(self.model(mach), cfg, mach, q, self.nz)
             if len(key) == 3:
-                from dataclasses import replace as _replace
-
-                c = _replace(c, key=key)
+                c = dataclasses.replace(c, key=key)
             self._conditions[key] = c
         return self._conditions[key]
 
@@ -341,6 +340,18 @@ class FlutterCore:
         self._groups = ([(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
                         if not self._uniform and bounds.size - 1 <= max(1, self.n // 8) else None)
         self._layout_dirty = False
+
+    def at_limits(self, tol: float = 1e-9) -> np.ndarray:
+        """Whether each copy's deflection sits at its position limit or (limited actuator) its
+        rate at its rate limit, to relative ``tol`` (each copy's own actuator)."""
+        lim = np.abs(self.delta) >= self._pos * (1 - tol)
+        if self.actuator.kind == "limited":
+            lim |= np.abs(self.delta_rate) >= self._rate * (1 - tol)
+        return lim
+
+    def bytes_per_copy(self) -> int:
+        """Bytes one copy holds in the per-copy arrays."""
+        return int(sum(getattr(self, n).nbytes // max(self.n, 1) for n in self._PER_COPY))
 
     #: the per-copy arrays and lists, in the order :meth:`select` keeps them
     _PER_COPY = ("_v", "_WT", "delta", "delta_rate", "w_white", "steps", "draws", "_pos", "_rlim", "_rate", "_alpha",
