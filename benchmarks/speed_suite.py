@@ -149,6 +149,8 @@ def time_small_evaluations() -> dict:
     law = make_controller("ppo-partial-design", get_wing("newsom"), 0.9)
     kw = {"observation": law.observation, "mach": 0.9, "qbar_ratio": p.design_margin}
     n, d, s = p.training_eval_episodes, p.training_eval_duration_s, p.training_eval_seed
+    run_episodes(law, kw, 2, 0.1, s)  # warm both paths (model, torch) before timing
+    reference_cell(law, kw, 2, 0.1, s)
     t = time.perf_counter()
     run_episodes(law, kw, n, d, s)
     eng = time.perf_counter() - t
@@ -156,6 +158,7 @@ def time_small_evaluations() -> dict:
     reference_cell(law, kw, n, d, s)
     old = time.perf_counter() - t
     split = load_split()
+    evaluate_on_split("lqr-partial", "partial", split, episodes=1, duration=0.1)  # warm every Mach's model
     t = time.perf_counter()
     evaluate_on_split("lqr-partial", "partial", split)
     s_eng = time.perf_counter() - t

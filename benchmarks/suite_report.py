@@ -82,7 +82,8 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
             data[r["controller"]] = e
     if len(data) < 2:
         return "(fewer than two laws with per-episode data)"
-    rank = sorted(data, key=lambda c: (-float(np.mean(data[c]["survived"])), _rms_mean(data[c])))
+    rank = sorted(data, key=lambda c: (-float(np.mean(data[c]["survived"])), _rms_mean(data[c]),
+                                       -_mean_time(data[c])))
     pairs = list(zip(rank[:-1], rank[1:]))
     tests = [mcnemar_exact(np.array(data[a]["survived"], bool), np.array(data[b]["survived"], bool))
              for a, b in pairs]
@@ -109,7 +110,7 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
                        "tie on survival" + ("; lower rms δ" if rms_sig and ci[1] < 0 else
                                             "; higher rms δ" if rms_sig else "; tie on rms δ"))
             cells += [f"{tt['only_a']} / {tt['only_b']}", f"{tt['p_value']:.3g} ({p:.3g})",
-                      (f"{diff['mean_difference']:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}] ({diff['pairs']} pairs)"
+                      (f"{diff['mean_difference']:+.3g} [{ci[0]:+.3g}, {ci[1]:+.3g}] ({diff['pairs']} pairs)"
                        if ci[0] is not None else "–"), verdict]
         else:
             cells += ["", "", "", ""]
@@ -119,6 +120,11 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
 
 def _rms(d: dict) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in d["rms_delta_deg_per_mps"]], dtype=float)
+
+
+def _mean_time(d: dict) -> float:
+    """Mean time to failure, the survivors counted at the episode's end (ranks laws that all fail)."""
+    return float(np.mean([d["duration_s"] if t is None else t for t in d["failure_time_s"]]))
 
 
 def _rms_mean(d: dict) -> float:
@@ -131,8 +137,11 @@ def design_ranking(results: dict) -> str:
     head = (f"Mach {cond['mach']}, q̄ = {cond['qbar_ratio']} × q̄_F, σ_w = {cond['gust']} m/s, "
             f"{results['grid']['episodes']} × {results['grid']['duration']:g} s episodes on common gust records "
             f"(seeds {results['grid']['seed']} to {results['grid']['seed'] + results['grid']['episodes'] - 1}). "
-            "Each law is compared with the next below it; a difference is significant where Holm's corrected "
-            "p < 0.05 (survival) or the rms interval excludes 0.")
+            "Ranked by survival, then mean rms δ of the surviving episodes, then mean time to failure. Each "
+            "law is compared with the next below it on the same records: exact McNemar on survival (Holm's "
+            "correction over the pairs), and a paired bootstrap 95 % interval (over episodes) of the rms δ "
+            "difference over the episodes both survive; a difference is significant where the corrected "
+            "p < 0.05 or the interval excludes 0, a tie otherwise.")
     return head + "\n\n" + paired_table(results, rows)
 
 
