@@ -239,6 +239,18 @@ def cmd_sweep(args) -> int:
     from benchmarks.executors import ProcessExecutor, RayExecutor
     from benchmarks.sweep import SPLIT_PATH, run_sweep
 
+    if args.policies:
+        from benchmarks.sweep import judge_policies
+
+        names = [p.strip() for p in args.policies.split(",") if p.strip()]
+        executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
+        agg = judge_policies(names, args.out, split_path=args.split or SPLIT_PATH, episodes=args.episodes,
+                             duration=args.duration, executor=executor)
+        if args.json:
+            _print(agg, True)
+        else:
+            print((Path(args.out) / "report.md").read_text())
+        return 0
     algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
     obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
     pairs = None
@@ -444,7 +456,9 @@ def build_parser() -> argparse.ArgumentParser:
                          f"{PROTOCOL.ladder_episodes}, the ladder's)")
     sp.add_argument("--duration", type=_positive("duration", "s"), default=PROTOCOL.ladder_duration_s,
                     help=f"episode length (s, > 0; default {PROTOCOL.ladder_duration_s:g})")
-    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=0, help="episode i uses seed + i (integer >= 0)")
+    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=PROTOCOL.reporting_seed,
+                    help=f"episode i uses seed + i (integer >= 0; default {PROTOCOL.reporting_seed}, the protocol's "
+                         "reporting records)")
     sp.add_argument("--actuator", default="limited", choices=["limited", "ideal"], help="limited (default) | ideal")
     sp.add_argument("--gust-intensity", type=_nonnegative("gust_intensity", "m/s"), default=1.0,
                     help="rms gust velocity (m/s, >= 0)")
@@ -505,7 +519,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--episodes", type=_int_at_least("episodes", 2), default=None,
                     help="episodes a cell (integer >= 2)")
     sp.add_argument("--duration", type=_positive("duration", "s"), default=None, help="episode length (s, > 0)")
-    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=None, help="first episode seed (integer >= 0)")
+    sp.add_argument("--seed", type=_int_at_least("seed", 0), default=None,
+                    help=f"first episode seed (integer >= 0; default {PROTOCOL.reporting_seed}, the reporting records)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_run)
@@ -531,6 +546,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--randomise", default=None, metavar="NAME[=LOW:HIGH],...",
                     help="domain randomisation of the train split, drawn per episode: authority (default "
                          "0.8:1.2, both actuator limits), lag (0:0.01 s), noise (0:0.05 m/s², accelerometers)")
+    sp.add_argument("--policies", default=None, metavar="NAME,...",
+                    help="no training: judge these registered learned laws (e.g. ppo-partial,sac-partial; each a "
+                         "family of one seed) against the classical laws on the split")
     sp.add_argument("--split", default=None, help="test split JSON (default benchmarks/test_split.json)")
     sp.add_argument("--episodes", type=_int_at_least("episodes", 1), default=None,
                     help="episodes a condition (integer >= 1; default: the split's)")

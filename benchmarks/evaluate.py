@@ -27,6 +27,7 @@ from gymnasium.utils import seeding
 from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
 from agents.controllers.linear import LinearLaw, design_law
+from agents.margins import command_loop, margin_curve, margins
 from flutter_env.engine import Cell, run_batch, summarise
 from flutter_env.envs.core import FlutterCore
 from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, survival_curve
@@ -136,7 +137,16 @@ def analyse_cell(controller: Controller, name: str, model, bound, core: FlutterC
     else:
         out.update(cd)
     out.update(linearized_rms(core, cond, cert))
+    out.update(margin_keys(margins(command_loop(core, cond, cert.controller))))
     return out
+
+
+def margin_keys(m) -> dict:
+    """The loop margins at the actuator command as result keys (:mod:`agents.margins`)."""
+    return {"gain_margin_up_db": m.gain_margin_up_db, "gain_margin_down_db": m.gain_margin_down_db,
+            "phase_margin_deg": m.phase_margin_deg, "delay_margin_ms": m.delay_margin_ms,
+            "disk_margin_alpha": m.disk_alpha, "disk_gain_margin_db": m.disk_gain_margin_db,
+            "unstable_open_loop_poles": m.unstable_open_loop_poles, "margins_note": m.note}
 
 
 def reference_gains(model, protocol: EvaluationProtocol = PROTOCOL) -> dict:
@@ -147,14 +157,15 @@ def reference_gains(model, protocol: EvaluationProtocol = PROTOCOL) -> dict:
 
 def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_ratio: float,
                   env_kwargs: dict | None = None, episodes: int = PROTOCOL.ladder_episodes,
-                  duration: float = PROTOCOL.ladder_duration_s, seed: int = 0, boundary: bool = False,
+                  duration: float = PROTOCOL.ladder_duration_s, seed: int = PROTOCOL.reporting_seed,
+                  boundary: bool = False,
                   protocol: EvaluationProtocol = PROTOCOL, analytic_boundary: bool = True) -> dict:
     """Every metric of a controller at one condition (module docstring): the analytic keys,
     ``episodes`` × ``duration`` s through the engine (seeds ``seed`` on), and with
     ``boundary`` the survival curve and small-signal boundary."""
     model = wing.model(mach)
     env_kw = {"wing": wing, "mach": model.mach, "qbar_ratio": qbar_ratio, "observation": controller.observation,
-              **(env_kwargs or {})}
+              **protocol.observation_kwargs(controller.observation), **(env_kwargs or {})}
     core = trim_core(env_kw)
     bound = controller.for_env(core)
     sigma = core.config.gust_intensity
@@ -190,8 +201,8 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
     emp = survival_curve(controller if bound is None else bound, kw, protocol, seed=seed, progress=progress,
                          coarse=coarse, bound=bound is not None)
     top = protocol.boundary_ladder[1]
-    res = {"cl_flutter_qbar_ratio": emp["qbar_ratio"], "cl_flutter_found": emp["found"],
-           "cl_flutter_ceiling_ratio": top, "cl_flutter_bracket": emp["bracket"], "empirical": emp,
+    res = {"survival_boundary_ratio": emp["qbar_ratio"], "survival_boundary_found": emp["found"],
+           "survival_boundary_ceiling_ratio": top, "survival_boundary_bracket": emp["bracket"], "empirical": emp,
            "method": (f"survival boundary: q̄ ratio at which ≥ {protocol.boundary_level:.0%} of "
                       f"{protocol.boundary_episodes} × {protocol.boundary_duration_s:g} s episodes survive "
                       f"(Wilson 95 % lower bound)")}
@@ -202,11 +213,15 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
             si = stability_interval(model, controller.gains, controller.qbar, protocol.linear_ceiling * qf)
             small = {"qbar_ratio": si.upper / qf if si.upper_found else None, "found": si.upper_found,
                      "method": "continuous loop, gains fixed (Eq. 17's model)"}
-    else:
-        core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
-        law = bind_policy(controller, core) if bound is None else bound
+    core = FlutterCore(1, **kw, qbar_ratio=protocol.design_margin)
+    law = bind_policy(controller, core) if bound is None else bound
+    if not is_linear_law(controller):
         small = {**linearized_boundary(law, core, mach, hi=protocol.linear_ceiling),
                  "method": "linearised sampled loop, design fixed"}
     res["small_signal"] = small
-    res["cl_flutter_linearized_ratio"] = small["qbar_ratio"]
+    res["small_signal_boundary_ratio"] = small["qbar_ratio"]
+    curve = margin_curve(law, core, mach, protocol.ladder_ratios)
+    res["margins"] = curve
+    res["robust_mil_boundary_ratio"] = curve["robust_mil_ratio"]
+    res["robust_disk_boundary_ratio"] = curve["robust_disk_ratio"]
     return res

@@ -199,3 +199,59 @@ def kaplan_meier(time_s: np.ndarray, failed: np.ndarray, duration_s: float, bins
         hazard.append(events / exposure if exposure > 0 else None)
     return {"time_s": grid.tolist(), "survival": [float(v) for v in s], "median_time_to_failure_s": median,
             "hazard_edges_s": edges.tolist(), "hazard_per_s": hazard, "failures": int(f.sum()), "episodes": int(t.size)}
+
+
+# -- every test condition, seeds and records together ---------------------------------------
+#
+# A law's per-episode outcomes on the test split form an array (seeds, conditions, episodes)
+# on common records: episode e of condition c met the same gust for every law and seed.  The
+# hierarchical bootstrap resamples both levels: the records (episodes within each condition,
+# one draw shared by every law, so that comparisons stay paired) and each law's seeds (with
+# replacement); its percentile interval covers seed-to-seed and record-to-record variation.
+# A law with one seed (a classical law, a single policy) gets an interval over records only.
+
+
+def hierarchical_bootstrap(laws: dict, statistic, n_resamples: int = 2000, seed: int = 0,
+                           confidence: float = 0.95) -> dict:
+    """Point value and percentile interval of each entry of ``statistic(laws)`` (a mapping
+    name -> float) under the resampling above.  ``laws``: name -> mapping of per-episode
+    arrays (seeds, conditions, episodes) of one shape per law (e.g. survived, rms)."""
+    shapes = {n: next(iter(v.values())).shape for n, v in laws.items()}
+    ce = {s[1:] for s in shapes.values()}
+    if len(ce) != 1 or any(len(s) != 3 for s in shapes.values()):
+        raise FlutterInputError(f"every law needs (seeds, conditions, episodes) arrays on the same records, "
+                                f"got {shapes}")
+    C, E = ce.pop()
+    point = statistic(laws)
+    rng = np.random.default_rng(seed)
+    draws = {k: [] for k in point}
+    for _ in range(int(n_resamples)):
+        ep = rng.integers(0, E, size=(C, E))
+        res = {}
+        for n, arrays in laws.items():
+            s = rng.integers(0, shapes[n][0], size=shapes[n][0])
+            idx = np.broadcast_to(ep, (s.size, C, E))
+            res[n] = {k: np.take_along_axis(a[s], idx, axis=2) for k, a in arrays.items()}
+        for k, v in statistic(res).items():
+            draws[k].append(v)
+    a = (1 - confidence) / 2
+    out = {}
+    for k, v in point.items():
+        d = np.asarray(draws[k], dtype=float)
+        d = d[np.isfinite(d)]
+        out[k] = {"value": v, "ci95": [float(np.quantile(d, a)), float(np.quantile(d, 1 - a))] if d.size else
+                  [None, None]}
+    return out
+
+
+def paired_sign_test(a: np.ndarray, b: np.ndarray) -> dict:
+    """Exact two-sided sign test of per-record outcomes ``a``, ``b`` in [0, 1] (a family's
+    survival averaged over its seeds, or one law's 0/1): records where a > b against a < b;
+    for two single laws it is the exact McNemar test."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape or a.ndim != 1 or a.size == 0:
+        raise FlutterInputError(f"paired outcomes must be two equal non-empty vectors, got {a.shape} and {b.shape}")
+    up, down = int(np.sum(a > b)), int(np.sum(a < b))
+    p = 1.0 if up + down == 0 else float(stats.binomtest(up, up + down, 0.5).pvalue)
+    return {"records": int(a.size), "a_better": up, "b_better": down, "difference": float(a.mean() - b.mean()),
+            "p_value": p}

@@ -44,12 +44,15 @@ from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
 from flutter_env.files import write_text
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
-                       "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
+                       "lqg-gust", "h2-gust", "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial",
+                       "rppo-sensors")
 DEFAULT_MACHS = (0.7, 0.9)
 DEFAULT_RATIOS = (0.8, 1.0, 1.25, 1.5, 1.75, 2.0)
 DEFAULT_GUSTS = (1.0, 1.83)
 DESIGN = {"mach": 0.9, "qbar_ratio": published.DESIGN_MARGIN, "gust": 1.0}
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
+MARGIN_COLUMNS = ("gain_margin_up_db", "gain_margin_down_db", "phase_margin_deg", "delay_margin_ms",
+                  "disk_margin_alpha")
 
 COLUMNS = {
     "controller": "controller name",
@@ -72,12 +75,22 @@ COLUMNS = {
     "closed_loop_max_abs_eig": "largest |μ| of the (linearised) sampled loop",
     "closed_loop_max_real": "its continuous equivalent ln|μ|/dt (1/s)",
     "flutter_mode_damping": "damping ratio of the flutter mode, linearised sampled loop",
-    "cl_flutter_qbar_ratio": "survival boundary, the same method for every law: the q̄ ratio at which the Wilson 95 % "
+    "gain_margin_up_db": "gain margin upward (dB) of the linearised sampled loop broken at the actuator command "
+                         "(blank: none, or the loop unstable)",
+    "gain_margin_down_db": "gain margin downward (dB, <= 0; an open-loop-unstable loop loses stability below it)",
+    "phase_margin_deg": "phase margin (deg) at the command",
+    "delay_margin_ms": "delay margin (ms) at the command: the smallest pure delay that destabilises the loop",
+    "disk_margin_alpha": "symmetric disk margin α at the command (Seiler et al. 2020); 2/3 is a 6 dB disk gain margin",
+    "survival_boundary_ratio": "survival boundary, the same method for every law: the q̄ ratio at which the Wilson 95 % "
                              "lower bound of survival over the boundary episodes is still ≥ the protocol's level, read "
                              "from the survival curve (blank: none found)",
-    "cl_flutter_found": "whether the boundary was found below the top of the ladder",
-    "cl_flutter_ceiling_ratio": "the top of the q̄ ladder: the boundary lies above it when not found",
-    "cl_flutter_linearized_ratio": "small-signal boundary (closed-loop flutter q̄), design fixed, no limit active (LQR "
+    "survival_boundary_found": "whether the boundary was found below the top of the ladder",
+    "survival_boundary_ceiling_ratio": "the top of the q̄ ladder: the boundary lies above it when not found",
+    "robust_mil_boundary_ratio": "robust flutter boundary: the largest q̄ ratio up to which the loop at the command "
+                                 "meets 6 dB both ways and 45 deg (MIL-F-9490D), design fixed (blank: not even at the "
+                                 "ladder's bottom)",
+    "robust_disk_boundary_ratio": "the same with a symmetric disk gain margin of 6 dB",
+    "small_signal_boundary_ratio": "small-signal boundary (closed-loop flutter q̄), design fixed, no limit active (LQR "
                                    "laws: continuous loop; others: linearised sampled loop)",
 }
 
@@ -91,7 +104,7 @@ class Grid:
     actuator: str = "limited"
     episodes: int = PROTOCOL.cell_episodes
     duration: float = PROTOCOL.cell_duration_s
-    seed: int = 0
+    seed: int = PROTOCOL.reporting_seed
     boundary_episodes: int = PROTOCOL.boundary_episodes
     boundary_duration: float = PROTOCOL.boundary_duration_s
     boundary_step: float = PROTOCOL.boundary_ladder[2]
@@ -245,11 +258,11 @@ def run_law(t: dict) -> dict:
     ctrl = _controller(t["controller"], t["mach"], t["wing"])
     wing = get_wing(t["wing"])
     model = wing.model(t["mach"])
-    kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation, "actuator": t["actuator"],
-          "qbar_ratio": t["ratios"][0]}
+    protocol = _grid_of(t).protocol
+    fixed = {"actuator": t["actuator"], **protocol.observation_kwargs(ctrl.observation)}
+    kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation, "qbar_ratio": t["ratios"][0], **fixed}
     core = trim_core(kw)
     bound = ctrl.for_env(core)
-    protocol = _grid_of(t).protocol
     cells = [Cell(r, s) for r in t["ratios"] for s in t["gusts"]]
     ladder = ladder_cells(protocol, t["seed"])
     design = [j for j, c in enumerate(cells) if c.qbar_ratio == DESIGN["qbar_ratio"] and c.gust_intensity ==
@@ -257,7 +270,7 @@ def run_law(t: dict) -> dict:
     eps, st = run_batch(bound, core.config, cells + ladder, t["episodes"], t["duration"], t["seed"],
                         record=design[:1], bound=True)
     coarse = {c.qbar_ratio: int(e.survived.sum()) for c, e in zip(ladder, eps[len(cells):])}
-    boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], {"actuator": t["actuator"]}, t["seed"],
+    boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], fixed, t["seed"],
                                     protocol, coarse=coarse, bound=bound)
     linear = is_linear_law(ctrl)
     rows, episodes = [], {}
@@ -276,7 +289,19 @@ def run_law(t: dict) -> dict:
         s = np.log(cert.eigenvalues[np.abs(cert.eigenvalues) > 1e-300].astype(complex)) / core.dt
         res["history"] = {**h, "mach": t["mach"], "qbar_ratio": c.qbar_ratio, "gust": c.gust_intensity,
                           "continuous_equivalent_eigenvalues": [[float(v.real), float(v.imag)] for v in s]}
+        res["nyquist"] = nyquist(core, core.condition(t["mach"], c.qbar_ratio, c.gust_intensity), cert.controller)
     return res
+
+
+def nyquist(core, cond, lin) -> dict:
+    """The loop at the command L(e^{iω dt}) on the margins' frequency grid (ω rad/s, Re, Im), for
+    the report's Nyquist plot."""
+    from agents.margins import command_loop, frequency_grid
+
+    loop = command_loop(core, cond, lin)
+    w = frequency_grid(loop, 400)
+    L = loop.response(w)
+    return {"omega_rad_s": w.round(6).tolist(), "re": L.real.round(6).tolist(), "im": L.imag.round(6).tolist()}
 
 
 def _history(h: dict, ep) -> dict:
@@ -308,7 +333,7 @@ def _row(t: dict, c, ev: dict, td: dict, linear: bool) -> dict:
             "within_allowable": bool(ok and d <= ad and rr <= ar),
             "within_paper_allowable": bool(ok and d <= pd and rr <= pr),
             "closed_loop_max_abs_eig": ev["closed_loop_max_abs_eig"], "closed_loop_max_real": _finite(cl_real),
-            "flutter_mode_damping": damping}
+            "flutter_mode_damping": damping, **{k: ev[k] for k in MARGIN_COLUMNS}}
 
 
 def _finite(x):
@@ -450,15 +475,21 @@ def assemble(g: Grid, parts: list[dict]) -> dict:
         b = bounds.get((p["controller"], p["mach"]), {})
         for cell in p["rows"]:
             row = {k: cell.get(k) for k in COLUMNS}
-            for k in ("cl_flutter_qbar_ratio", "cl_flutter_found", "cl_flutter_ceiling_ratio",
-                      "cl_flutter_linearized_ratio"):
+            for k in ("survival_boundary_ratio", "survival_boundary_found", "survival_boundary_ceiling_ratio",
+                      "small_signal_boundary_ratio", "robust_mil_boundary_ratio", "robust_disk_boundary_ratio"):
                 row[k] = b.get(k)
             rows.append(row)
         episodes.update(p["episodes"])
     histories = {p["controller"]: p["history"] for p in parts if p.get("history")}
+    nyq = {p["controller"]: p["nyquist"] for p in parts if p.get("nyquist")}
     return {"schema_version": SCHEMA_VERSION, "grid": asdict(g), "protocol": g.protocol.to_json(),
+            "records": {"seed": g.seed, "episodes": g.episodes,
+                        "seed_range": g.protocol.seed_range(g.seed, g.episodes),
+                        "boundary_seed_range": g.protocol.seed_range(g.seed + g.protocol.boundary_seed_offset,
+                                                                     g.boundary_episodes)},
             "columns": COLUMNS, "rows": rows, "boundaries": [bounds[k] for k in sorted(bounds)],
-            "histories": histories, "episodes": episodes, "env_steps": sum(p["env_steps"] for p in parts)}
+            "histories": histories, "nyquist": nyq, "episodes": episodes,
+            "env_steps": sum(p["env_steps"] for p in parts)}
 
 
 def to_csv(rows: list[dict]) -> str:

@@ -20,6 +20,13 @@ def _fmt(x, spec: str = ".4g") -> str:
     return f"{x:{spec}}"
 
 
+def _margin(x, stable: bool, sign: str = "") -> str:
+    """A margin: '∞' where a stable loop has no crossover, '–' where the loop is unstable."""
+    if x is None:
+        return f"{sign}∞" if stable else "–"
+    return _fmt(x, ".3g")
+
+
 def design_rows(results: dict) -> tuple[list[dict], dict]:
     """Rows at the design condition (Mach 0.9, 1.5 q̄_F, the first gust intensity), or the
     nearest the grid has."""
@@ -38,16 +45,32 @@ def headline(results: dict) -> str:
              f"{results['grid']['duration']:g} s (common gust records)", "",
              f"| controller | survival ({results['grid']['episodes']} × {results['grid']['duration']:g} s) | "
              "rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | freq.-domain rms δ | "
-             "within allowable | at a limit | survival boundary q̄/q̄_F | small-signal boundary | max abs μ |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "within allowable | at a limit |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         ci = f"[{_fmt(r['td_rms_delta_ci_low'])}, {_fmt(r['td_rms_delta_ci_high'])}]"
-        fl = _fmt(r["cl_flutter_qbar_ratio"], ".3g") if r["cl_flutter_found"] else (
-            f"> {_fmt(r['cl_flutter_ceiling_ratio'], '.3g')} (ceiling)" if r["cl_flutter_found"] is False else "–")
         lines.append(f"| {r['controller']} | {r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} {ci} | "
                      f"{_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
-                     f"{_fmt(r['within_allowable'])} | {_fmt(r['limit_fraction'], '.2%')} | {fl} | "
-                     f"{_fmt(r['cl_flutter_linearized_ratio'], '.3g')} | {_fmt(r['closed_loop_max_abs_eig'], '.5f')} |")
+                     f"{_fmt(r['within_allowable'])} | {_fmt(r['limit_fraction'], '.2%')} |")
+    lines += ["", "Stability at the same condition: the linearised sampled loop broken at the actuator command "
+                  "(gain margins up and down, phase and delay margins, symmetric disk margin α), and the boundaries "
+                  "in q̄/q̄_F with the design fixed: robust (6 dB both ways and 45 deg, MIL-F-9490D; and a 6 dB disk "
+                  "margin), small-signal (closed-loop flutter) and survival.", "",
+              "| controller | GM up (dB) | GM down (dB) | PM (deg) | delay margin (ms) | disk α | robust boundary "
+              "6 dB / 45° | robust boundary, disk | small-signal boundary | survival boundary | max abs μ |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        fl = _fmt(r["survival_boundary_ratio"], ".3g") if r["survival_boundary_found"] else (
+            f"> {_fmt(r['survival_boundary_ceiling_ratio'], '.3g')} (ceiling)" if r["survival_boundary_found"] is False
+            else "–")
+        stable = r["closed_loop_max_abs_eig"] is not None and r["closed_loop_max_abs_eig"] < 1.0
+        keys = (("gain_margin_up_db", ""), ("gain_margin_down_db", "-"), ("phase_margin_deg", ""),
+                ("delay_margin_ms", ""))
+        cells = [_margin(r.get(k), stable, sign) for k, sign in keys]
+        cells += [_fmt(r.get("disk_margin_alpha"), ".3f")]
+        cells += [_fmt(r.get(k), ".3g") for k in ("robust_mil_boundary_ratio", "robust_disk_boundary_ratio",
+                                                  "small_signal_boundary_ratio")]
+        cells += [fl, _fmt(r["closed_loop_max_abs_eig"], ".5f")]
+        lines.append(f"| {r['controller']} | " + " | ".join(cells) + " |")
     if rows:
         a = rows[0]
         own = (abs(a["allowable_delta_deg_per_mps"] - published.ALLOWABLE_RMS_DELTA_DEG) < 1e-9
@@ -160,8 +183,7 @@ def _curve_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
             cv = (b or {}).get("empirical", {}).get("curve")
             if not cv:
                 continue
-            col = f"C{i % 10}"
-            ls = "-" if i < 10 else "--"
+            col, ls = _style(i)
             ax.plot(cv["qbar_ratio"], cv["survival_rate"], ls, color=col, lw=1.2, label=c)
             ax.fill_between(cv["qbar_ratio"], cv["ci_low"], cv["ci_high"], color=col, alpha=0.12, lw=0)
         lvl = results.get("protocol", {}).get("boundary_level", 0.5)
@@ -177,12 +199,80 @@ def _curve_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
     return [save_figure(fig, out / "survival_curves.png").name]
 
 
+def _style(i: int) -> tuple[str, str]:
+    """Colour and line style of the i-th law: ten colours, then the same dashed (20 laws apart)."""
+    return f"C{i % 10}", ("-", "--", ":")[min(i // 10, 2)]
+
+
+def _margin_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
+    """Gain margins (up, down) and phase margin at the command against q̄ per law, one column per
+    Mach number, with the 6 dB and 45 deg requirements."""
+    bounds = [b for b in results["boundaries"] if b.get("margins")]
+    machs = sorted({b["mach"] for b in bounds})
+    if not machs:
+        return []
+    fig, axes = plt.subplots(3, len(machs), figsize=(6.0 * len(machs) + 2.0, 9.0), squeeze=False, sharex=True)
+    ctrls = results["grid"]["controllers"]
+    for k, mach in enumerate(machs):
+        for i, c in enumerate(ctrls):
+            b = next((x for x in bounds if x["controller"] == c and x["mach"] == mach), None)
+            if b is None:
+                continue
+            m = b["margins"]
+            col, ls = _style(i)
+            for row, key in enumerate(("gain_margin_up_db", "gain_margin_down_db", "phase_margin_deg")):
+                y = [np.nan if v is None else v for v in m[key]]
+                axes[row, k].plot(m["qbar_ratio"], y, ls, color=col, lw=1.1, label=c)
+        for row, (ref, lab) in enumerate(((6.0, "GM up (dB)"), (-6.0, "GM down (dB)"), (45.0, "PM (deg)"))):
+            ax = axes[row, k]
+            ax.axhline(ref, color="k", lw=0.8, ls=":")
+            ax.axvline(1.0, color="0.5", lw=0.6)
+            ax.grid(alpha=0.3)
+            if k == 0:
+                ax.set_ylabel(lab)
+        axes[0, k].set_title(f"Mach {mach}: loop at the actuator command, design fixed", fontsize=9)
+        axes[2, k].set_xlabel("q̄ / open-loop flutter q̄")
+    axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.tight_layout()
+    return [save_figure(fig, out / "margins.png").name]
+
+
+def _nyquist_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
+    """Each law's loop L(e^{iω dt}) at the design condition near -1, with the 6 dB / 45 deg region."""
+    ny = results.get("nyquist") or {}
+    if not ny:
+        return []
+    fig, ax = plt.subplots(figsize=(7.4, 6.0))
+    for i, c in enumerate(results["grid"]["controllers"]):
+        if c in ny:
+            col, ls = _style(i)
+            ax.plot(ny[c]["re"], ny[c]["im"], ls, color=col, lw=1.0, label=c)
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.6)
+    ph = np.radians(np.linspace(180 - 45, 180 + 45, 50))
+    ax.plot(np.cos(ph), np.sin(ph), color="k", lw=1.5, label="45 deg on |L| = 1")
+    ax.plot([-2.0, -0.5], [0, 0], "k", lw=2.5, alpha=0.4, label="6 dB: -2 to -0.5")
+    ax.plot([-1], [0], "k+", ms=10)
+    ax.set_xlim(-3, 1.5)
+    ax.set_ylim(-2.5, 2.5)
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("Re L")
+    ax.set_ylabel("Im L")
+    ax.set_title("Nyquist at the design condition (loop at the command)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.tight_layout()
+    return [save_figure(fig, out / "nyquist.png").name]
+
+
 def _plots(results: dict, out: Path) -> list[str]:
     from flutter_env.plots import pyplot, save_figure
 
     plt = pyplot()
     g = results["grid"]
     names = _curve_plot(results, out, plt, save_figure)
+    names += _margin_plot(results, out, plt, save_figure)
+    names += _nyquist_plot(results, out, plt, save_figure)
     ctrls = g["controllers"]
     dur = g.get("duration", None)
     for mach in g["machs"]:
@@ -305,7 +395,7 @@ def write_report(results: dict, out: str | Path) -> str:
              "not monotone | small-signal boundary | small-signal method |", "|---|---|---|---|---|---|---|---|"]
     for b in results["boundaries"]:
         emp = b.get("empirical") or {}
-        br = b.get("cl_flutter_bracket") or [None, None]
+        br = b.get("survival_boundary_bracket") or [None, None]
         cv = emp.get("curve") or {}
         at = dict(zip(cv.get("qbar_ratio", []), zip(cv.get("survival_rate", []), cv.get("ci_low", []),
                                                        cv.get("ci_high", []))))
@@ -318,11 +408,11 @@ def write_report(results: dict, out: str | Path) -> str:
 
         nm = "; ".join(f"{x['kind']} ({', '.join(f'{v:g}' for v in x['qbar_ratios'])})" if "qbar_ratios" in x else
                        f"{x['kind']} ({x['count']} pairs)" for x in emp.get("non_monotone", [])) or "monotone"
-        top = ("" if b.get("cl_flutter_found") else
-               f" (> top of ladder {_fmt(b.get('cl_flutter_ceiling_ratio'), '.3g')})")
-        lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('cl_flutter_qbar_ratio'), '.3g')}{top} | "
+        top = ("" if b.get("survival_boundary_found") else
+               f" (> top of ladder {_fmt(b.get('survival_boundary_ceiling_ratio'), '.3g')})")
+        lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('survival_boundary_ratio'), '.3g')}{top} | "
                      f"[{_fmt(br[0], '.3g')}, {_fmt(br[1], '.3g')}] | {_end(br[0])} → {_end(br[1])} | {nm} | "
-                     f"{_fmt(b.get('cl_flutter_linearized_ratio'), '.3g')} | "
+                     f"{_fmt(b.get('small_signal_boundary_ratio'), '.3g')} | "
                      f"{(b.get('small_signal') or {}).get('method', '')} |")
     lines += ["", "## Paired comparisons at the design condition", "", design_ranking(results)]
     lines += ["", "## Every cell", "", "| controller | Mach | q̄/q̄_F | σ_w | survival | rms δ | rms δ̇ | fd rms δ | "

@@ -14,14 +14,13 @@ conditions of the split meet the same frozen law, as a learned law's do.
 
 Layout of ``--out``: ``runs/<algo>-<obs>-seed<s>/`` (the training run folders; a finished run
 is not rerun, an interrupted one resumes from its checkpoint), ``evaluations/<law>.json``
-(one per policy or classical law, written atomically, reused when present), and
-``aggregate.json`` + ``report.md`` + ``profile.png``.
+(one per policy, classical law and oracle-redesign row, written atomically, reused when
+present), and ``aggregate.json`` + ``report.md`` + ``profile.png``.
 
-Aggregation (:mod:`benchmarks.statistics`): per condition, the normalised rms δ score
-1 - rms δ / rms δ of the best surviving classical law (-1 where a run survives no episode),
-and survival; the interquartile mean over seeds × conditions with a 95 % stratified
-bootstrap interval; the probability that a seed of the family beats each classical law at
-a condition; a performance profile.
+The verdict (:mod:`benchmarks.verdict`): every condition in every aggregate, mean and IQM with
+hierarchical-bootstrap intervals over seeds and gust records, P(improvement) with its interval,
+and per-condition paired tests with Holm's correction.  ``--policies`` judges registered
+learned laws without training (:func:`judge_policies`).
 """
 
 from __future__ import annotations
@@ -30,15 +29,21 @@ import json
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
-
+from benchmarks.verdict import ORACLE, aggregate, profile_figure
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
-SPLIT_VERSIONS = (1, 2)
-CLASSICAL = {"partial": ("lqr-partial", "hinf-sensors"), "full": ("lqr-partial", "lqr-full", "hinf-sensors"),
-             "sensors": ("lqg-sensors", "hinf-sensors")}
+SPLIT_VERSIONS = (1, 2, 3)
+CLASSICAL = {"partial": ("lqr-partial", "h2-gust", "hinf-sensors", "lqg-gust"),
+             "full": ("lqr-partial", "lqr-full", "h2-gust", "hinf-sensors", "lqg-gust"),
+             "sensors": ("lqg-sensors", "hinf-sensors", "lqg-gust")}
+#: the observation each classical law reads
+LAW_OBSERVATION = {"lqr-partial": "partial", "lqr-full": "full", "h2-gust": "partial", "lqg-sensors": "sensors",
+                   "hinf-sensors": "sensors", "lqg-gust": "sensors"}
+#: the laws whose design reads the environment's actuator or sensors: shown redesigned per test
+#: condition as labelled "oracle redesign" rows (never their score)
+ORACLE_LAWS = ("hinf-sensors", "lqg-gust", "h2-gust")
 #: Mach is drawn from the two tabulated Mach numbers (each new Mach number costs a doublet-
 #: lattice solve; 0.8 then tests interpolation), the q̄ ratio from a range
 TRAIN_SPLIT = {"mach": {"choice": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
@@ -69,7 +74,8 @@ def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Seque
 
 
 def load_split(path: str | Path = SPLIT_PATH) -> dict:
-    """The test split, checked against its schema (versions 1 and 2 share it; 2 gives the
+    """The test split, checked against its schema (versions 1-3 share it; 3 raised the episodes
+    to the protocol's 100; 2 gives the
     reduced-authority condition as ``authority`` instead of smaller ``limits``, so that a
     learned law's action asks for the same deflection): a clear error names what is wrong."""
     p = Path(path)
@@ -79,7 +85,7 @@ def load_split(path: str | Path = SPLIT_PATH) -> dict:
         raise FlutterInputError(f"test split {p}: cannot read it as JSON ({exc})") from None
     if not isinstance(d, dict) or d.get("version") not in SPLIT_VERSIONS:
         got = d.get("version") if isinstance(d, dict) else d
-        raise FlutterInputError(f"test split {p}: 'version' must be 1 or 2, got {got!r}")
+        raise FlutterInputError(f"test split {p}: 'version' must be 1, 2 or 3, got {got!r}")
     for key, kind in (("episodes", int), ("duration_s", (int, float)), ("seed", int), ("conditions", list)):
         if not isinstance(d.get(key), kind) or isinstance(d.get(key), bool):
             raise FlutterInputError(f"test split {p}: {key!r} must be {getattr(kind, '__name__', 'a number')}, "
@@ -113,15 +119,20 @@ def condition_kwargs(c: dict, observation: str) -> dict:
 
 
 def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom",
-                      episodes: int | None = None, duration: float | None = None, progress: bool = False) -> dict:
+                      episodes: int | None = None, duration: float | None = None, progress: bool = False,
+                      oracle: bool = False) -> dict:
     """Survival and rms δ, δ̇ per m/s of one law at every condition of the split, through the
     engine: one batch per Mach number (and per set of other environment arguments) holding
     every condition's episodes, the law designed (bound) once on that Mach number's nominal
     environment and frozen, each condition's actuator and sensors per copy.  A classical law
-    is given as its name (designed at each Mach number's design point)."""
+    is given as its name (designed at each Mach number's design point).  ``oracle``: the law
+    redesigned on each condition's own environment (actuator and sensors as its nominal), one
+    batch a condition: the "oracle redesign" row."""
+    if oracle:
+        return _oracle_on_split(policy, observation, split, wing, episodes, duration)
     from agents.controllers.registry import make_controller
     from flutter_env.config import ACTUATOR_DRAWS, EnvConfig
-    from flutter_env.engine import Cell, run_batch, summarise
+    from flutter_env.engine import Cell, run_batch
     from flutter_env.wings import get_wing
 
     E = int(episodes or split["episodes"])
@@ -144,63 +155,38 @@ def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom
                  for c in conds]
         eps, _ = run_batch(law, cfg, cells, E, D, int(split["seed"]))
         for j, c, ep in zip(idx, conds, eps):
-            r = summarise(ep)
-            rows[j] = {"condition": c["name"], "survival_rate": r.survival_rate,
-                       "td_rms_delta_deg_per_mps": r.td_rms_delta_deg_per_mps,
-                       "td_rms_delta_rate_deg_s_per_mps": r.td_rms_delta_rate_deg_s_per_mps,
-                       "limit_fraction": r.limit_fraction, "episode_data": ep.to_json()}
+            rows[j] = _split_row(c, ep)
     return {"observation": observation, "episodes": E, "duration_s": D, "rows": rows}
 
 
-def _rows_to(ev: dict, key: str, names: list[str]) -> np.ndarray:
-    by = {r["condition"]: r for r in ev["rows"]}
-    return np.array([np.nan if by[n][key] is None else float(by[n][key]) for n in names])
+def _split_row(c: dict, ep) -> dict:
+    from flutter_env.engine import summarise
+
+    r = summarise(ep)
+    return {"condition": c["name"], "survival_rate": r.survival_rate,
+            "td_rms_delta_deg_per_mps": r.td_rms_delta_deg_per_mps,
+            "td_rms_delta_rate_deg_s_per_mps": r.td_rms_delta_rate_deg_s_per_mps,
+            "limit_fraction": r.limit_fraction, "episode_data": ep.to_json()}
 
 
-def aggregate(evaluations: dict, families: dict[str, list[str]], classical: Sequence[str], split: dict,
-              n_resamples: int = 2000) -> dict:
-    """The statistics of the module docstring.  ``evaluations`` maps a law (run or classical
-    name) to its :func:`evaluate_on_split` result; ``families`` maps a family (algo-obs) to
-    its runs' names."""
-    from benchmarks.statistics import iqm_ci, normalised_scores, performance_profile, probability_of_improvement
+def _oracle_on_split(name: str, observation: str, split: dict, wing: str, episodes, duration) -> dict:
+    """:func:`evaluate_on_split` with the classical law ``name`` redesigned on each condition's
+    own environment (its actuator and sensors as nominal), one batch a condition."""
+    from agents.controllers.registry import make_controller
+    from flutter_env.config import EnvConfig
+    from flutter_env.engine import Cell, run_batch
+    from flutter_env.wings import get_wing
 
-    names = [c["name"] for c in split["conditions"]]
-    cl = {c: _rows_to(evaluations[c], "td_rms_delta_deg_per_mps", names) for c in classical}
-    cl_surv = {c: _rows_to(evaluations[c], "survival_rate", names) for c in classical}
-    ref = np.array([np.nanmin([cl[c][j] if cl_surv[c][j] > 0 else np.nan for c in classical] + [np.inf])
-                    for j in range(len(names))])
-    usable = np.isfinite(ref) & (ref > 0)
-    out: dict = {"conditions": names, "reference_rms_delta_deg_per_mps": [None if not u else float(r)
-                                                                           for u, r in zip(usable, ref)],
-                 "conditions_with_a_classical_reference": int(usable.sum()), "families": {}}
-    if not usable.any():
-        out["note"] = "no classical law survived any condition: no normalised score"
-        return out
-    cols = np.flatnonzero(usable)
-
-    def scores_of(runs: list[str]) -> tuple[np.ndarray, np.ndarray]:
-        v = np.array([_rows_to(evaluations[r], "td_rms_delta_deg_per_mps", names) for r in runs])[:, cols]
-        s = np.array([_rows_to(evaluations[r], "survival_rate", names) for r in runs])[:, cols]
-        return normalised_scores(v, ref[cols], s), s
-
-    cl_scores = {c: scores_of([c]) for c in classical}
-    thresholds = np.linspace(-1.0, 1.0, 41)
-    for fam, runs in families.items():
-        sc, surv = scores_of(runs)
-        entry = {"runs": runs, "rms_delta_score": iqm_ci(sc, n_resamples=n_resamples),
-                 "survival": iqm_ci(surv, n_resamples=n_resamples),
-                 "profile": {"thresholds": thresholds.tolist(),
-                             "fraction": performance_profile(sc, thresholds).tolist()},
-                 "probability_of_improvement": {}}
-        for c in classical:
-            entry["probability_of_improvement"][c] = {
-                "rms_delta_score": probability_of_improvement(sc, cl_scores[c][0], n_resamples=n_resamples),
-                "survival": probability_of_improvement(surv, cl_scores[c][1], n_resamples=n_resamples)}
-        out["families"][fam] = entry
-    out["classical"] = {c: {"rms_delta_score": float(np.mean(cl_scores[c][0])),
-                            "survival": float(np.mean(cl_scores[c][1]))}
-                        for c in classical}
-    return out
+    E = int(episodes or split["episodes"])
+    D = float(duration or split["duration_s"])
+    rows = []
+    for c in split["conditions"]:
+        cfg = EnvConfig.from_kwargs(wing=wing, **condition_kwargs(c, observation))
+        law = make_controller(name, get_wing(wing), float(c["mach"]))
+        eps, _ = run_batch(law, cfg, [Cell(float(c["qbar_ratio"]), float(c["gust_intensity"]))], E, D,
+                           int(split["seed"]))
+        rows.append(_split_row(c, eps[0]))
+    return {"observation": observation, "episodes": E, "duration_s": D, "rows": rows, "oracle_redesign": True}
 
 
 def run_finished(run: str | Path) -> bool:
@@ -227,6 +213,14 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
                  curriculum=job.get("curriculum"), _stop_at=job.get("_stop_at"))
 
 
+def evaluation_job(out: Path, name: str, kind: str, obs: str, split: dict, episodes, duration) -> dict:
+    """The job of one law's split evaluation: ``kind`` 'run' (a sweep run's best/), 'policy' (a
+    registered learned law), 'classical' or 'oracle' (a classical law redesigned per condition)."""
+    slug = name.replace(ORACLE, ".oracle")
+    return {"path": str(Path(out) / "evaluations" / f"{slug}.json"), "run": str(Path(out) / "runs" / name),
+            "name": name, "kind": kind, "obs": obs, "split": split, "episodes": episodes, "duration": duration}
+
+
 def _evaluate_one(job: dict) -> dict:
     """One law's evaluation on the split (a task for an executor), written atomically."""
     from agents.controllers.learned import load_learned
@@ -237,8 +231,12 @@ def _evaluate_one(job: dict) -> dict:
     from benchmarks.executors import single_threaded
 
     with single_threaded():  # the same numbers whichever executor runs the job
-        policy = load_learned(Path(job["run"]) / "best", job["name"]) if job["kind"] == "run" else job["name"]
-        ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"])
+        if job["kind"] == "run":
+            policy = load_learned(Path(job["run"]) / "best", job["name"])
+        else:
+            policy = job["name"].replace(ORACLE, "")
+        ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"],
+                               oracle=job["kind"] == "oracle")
     write_text(path, json.dumps(ev, indent=2))
     return ev
 
@@ -314,14 +312,27 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
         errors = [(item["run"], err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
         if errors:
             raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
-    evaluations: dict = {}
     classical = sorted({c for o in observations for c in CLASSICAL[o]})
     laws = [(Path(j["run"]).name, "run", j["obs"]) for j in jobs]
-    laws += [(c, "classical", "sensors" if c.endswith("sensors") else ("full" if c == "lqr-full" else "partial"))
-             for c in classical]
-    ev_jobs = [{"path": str(out / "evaluations" / f"{name}.json"), "run": str(out / "runs" / name), "name": name,
-                "kind": kind, "obs": obs, "split": split, "episodes": episodes, "duration": duration}
-               for name, kind, obs in laws]
+    agg = judge(out, laws, families, classical, split, split_path, episodes, duration, executor, n_resamples)
+    evaluations = agg.pop("_evaluations")
+    agg["median_seed"] = median_seeds(out, families)
+    write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
+    write_text(out / "report.md", sweep_report(agg, evaluations))
+    profile_figure(agg, out / "profile.png")
+    return agg
+
+
+def judge(out: Path, laws: list[tuple[str, str, str]], families: dict[str, list[str]], classical: Sequence[str],
+          split: dict, split_path, episodes, duration, executor, n_resamples: int) -> dict:
+    """Evaluate the learned ``laws`` ((name, kind, observation)), the ``classical`` laws and their
+    oracle-redesign rows on the split (each written to ``out/evaluations/``, reused when
+    present) and aggregate (:func:`benchmarks.verdict.aggregate`); the evaluations ride along
+    under ``_evaluations``."""
+    laws = list(laws) + [(c, "classical", LAW_OBSERVATION[c]) for c in classical]
+    laws += [(c + ORACLE, "oracle", LAW_OBSERVATION[c]) for c in classical if c in ORACLE_LAWS]
+    ev_jobs = [evaluation_job(out, name, kind, obs, split, episodes, duration) for name, kind, obs in laws]
+    evaluations: dict = {}
     if executor is None:
         for job in ev_jobs:
             evaluations[job["name"]] = _evaluate_one(job)
@@ -333,11 +344,37 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
         evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
     agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
     shown = "benchmarks/test_split.json" if Path(split_path).resolve() == SPLIT_PATH else str(split_path)
-    agg["split"] = {"path": shown, "version": split["version"]}
-    agg["median_seed"] = median_seeds(out, families)
+    from flutter_env.evaluation import PROTOCOL
+
+    agg["split"] = {"path": shown, "version": split["version"], "seed": split["seed"],
+                    "seed_range": PROTOCOL.seed_range(split["seed"], int(episodes or split["episodes"]))}
+    agg["_evaluations"] = evaluations
+    return agg
+
+
+def judge_policies(policies: Sequence[str], out: str | Path, split_path: str | Path = SPLIT_PATH,
+                   episodes: int | None = None, duration: float | None = None, executor=None,
+                   n_resamples: int = 2000) -> dict:
+    """The verdict for registered learned laws (each a family of one seed: intervals over records
+    only) against every classical law of their observations, no training
+    (``flutter-bench sweep --policies``)."""
+    from agents.controllers.registry import check_controller, is_learned, make_controller
+    from flutter_env.wings import get_wing
+
+    for p in policies:
+        check_controller(p)
+        if not is_learned(p):
+            raise FlutterInputError(f"--policies takes learned laws, got the classical {p!r}")
+    split = load_split(split_path)
+    out = Path(out)
+    obs = {p: make_controller(p, get_wing("newsom"), 0.9).observation for p in policies}
+    classical = sorted({c for o in obs.values() for c in CLASSICAL[o]})
+    agg = judge(out, [(p, "policy", obs[p]) for p in policies], {p: [p] for p in policies}, classical, split,
+                split_path, episodes, duration, executor, n_resamples)
+    evaluations = agg.pop("_evaluations")
     write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
     write_text(out / "report.md", sweep_report(agg, evaluations))
-    _profile_figure(agg, out / "profile.png")
+    profile_figure(agg, out / "profile.png")
     return agg
 
 
@@ -403,99 +440,14 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
 
 
 def sweep_report(agg: dict, evaluations: dict) -> str:
-    """Markdown: each family's IQM and interval, its probability of improvement over each
-    classical law, and where it loses."""
-    lines = ["# Seed sweep on the test split", "",
-             f"{len(agg['conditions'])} conditions, {agg['conditions_with_a_classical_reference']} with a surviving "
-             "classical reference. Scores: 1 - rms δ / the best classical law's (0: as good; -1: no surviving "
-             "episode); IQM over seeds × conditions with 95 % stratified bootstrap intervals.", "",
-             "| family | seeds | rms δ score IQM [95 % CI] | survival IQM [95 % CI] | P(better rms δ score) vs | "
-             "P(better survival) vs |", "|---|---|---|---|---|---|"]
+    """Markdown: the verdict (:func:`benchmarks.verdict.verdict_report`) and each family's median seed."""
+    from benchmarks.verdict import verdict_report
 
-    def ci(d):
-        lo, hi = d["ci95"]
-        return f"{d['iqm']:.3f} [{'–' if lo is None else f'{lo:.3f}'}, {'–' if hi is None else f'{hi:.3f}'}]"
-
-    for fam, e in agg.get("families", {}).items():
-        poi = e["probability_of_improvement"]
-        p = "; ".join(f"{c} {v['rms_delta_score']['probability']:.2f}" for c, v in poi.items())
-        q = "; ".join(f"{c} {v['survival']['probability']:.2f}" for c, v in e["probability_of_improvement"].items())
-        lines.append(f"| {fam} | {len(e['runs'])} | {ci(e['rms_delta_score'])} | {ci(e['survival'])} | {p} | {q} |")
-    lines += ["", "Per condition (survival, rms δ deg/(m/s)):", "",
-              "| law | " + " | ".join(agg["conditions"]) + " |", "|---|" + "---|" * len(agg["conditions"])]
-    for name, ev in evaluations.items():
-        cells = []
-        for r in ev["rows"]:
-            d = r["td_rms_delta_deg_per_mps"]
-            cells.append(f"{r['survival_rate']:.0%}, {'–' if d is None else f'{d:.3g}'}")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", "Each learned family against each classical law (survival averaged over every condition, and "
-                  "over the seeds):", ""]
-    for fam, e in agg.get("families", {}).items():
-        surv = float(np.mean([np.mean([r["survival_rate"] for r in evaluations[n]["rows"]]) for n in e["runs"]]))
-        for c, v in e["probability_of_improvement"].items():
-            cs = float(np.mean([r["survival_rate"] for r in evaluations[c]["rows"]]))
-            how = "less often than" if surv < cs else ("more often than" if surv > cs else "as often as")
-            lines.append(f"- {fam} survives {how} {c}: {surv:.1%} against {cs:.1%} of episodes "
-                         f"({100 * (surv - cs):+.1f} points; P(improvement) {v['survival']['probability']:.2f}).")
-    lines += condition_losses(agg, evaluations)
+    lines = [verdict_report(agg, evaluations).rstrip("\n")]
     if agg.get("median_seed"):
         lines += ["", "Median seed of each family by its validation score (train-split evaluations only):", ""]
         lines += [f"- {fam}: {m['run']}" for fam, m in agg["median_seed"].items()]
     return "\n".join(lines) + "\n"
-
-
-def condition_losses(agg: dict, evaluations: dict) -> list[str]:
-    """Markdown lines: at each condition, each family (survival averaged over its seeds, rms δ
-    over its surviving seeds) against the best classical law there (highest survival, then
-    lowest rms δ): where it loses, on survival or on rms δ, and by how much."""
-    classical = [c for c in agg.get("classical", {}) if c in evaluations]
-    conds = agg["conditions"]
-    lines = ["", "Per condition, each family against the best classical law there (survival: mean over seeds; "
-                 "rms δ: over the seeds that survive):", "",
-             "| family | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
-    for fam, e in agg.get("families", {}).items():
-        cells = []
-        for j in range(len(conds)):
-            rows = [evaluations[n]["rows"][j] for n in e["runs"]]
-            fs = float(np.mean([r["survival_rate"] for r in rows]))
-            rms = [r["td_rms_delta_deg_per_mps"] for r in rows if r["td_rms_delta_deg_per_mps"] is not None]
-            fr = float(np.mean(rms)) if rms else None
-            best = max(classical, key=lambda c: (evaluations[c]["rows"][j]["survival_rate"],
-                                                 -(evaluations[c]["rows"][j]["td_rms_delta_deg_per_mps"] or np.inf)))
-            b = evaluations[best]["rows"][j]
-            bs, br = b["survival_rate"], b["td_rms_delta_deg_per_mps"]
-            if fs < bs - 1e-9:
-                cells.append(f"loses: {fs:.0%} vs {bs:.0%} ({best}, {100 * (fs - bs):+.0f} pts)")
-            elif fr is not None and br is not None and fr > br:
-                cells.append(f"loses on rms δ: {fr:.3g} vs {br:.3g} ({best}, {100 * (fr / br - 1):+.0f} %)")
-            elif fs > bs + 1e-9:
-                cells.append(f"wins: {fs:.0%} vs {bs:.0%} ({best})")
-            elif fr is not None and br is not None:
-                cells.append(f"wins on rms δ: {fr:.3g} vs {br:.3g} ({best})")
-            else:
-                cells.append(f"ties: {fs:.0%} vs {bs:.0%} ({best})")
-        lines.append(f"| {fam} | " + " | ".join(cells) + " |")
-    return lines
-
-
-def _profile_figure(agg: dict, path: Path) -> None:
-    from flutter_env.plots import pyplot, save_figure
-
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    for i, (fam, e) in enumerate(agg.get("families", {}).items()):
-        ax.step(e["profile"]["thresholds"], e["profile"]["fraction"], where="post", color=f"C{i}", label=fam)
-    for c, v in (agg.get("classical") or {}).items():
-        ax.axvline(v["rms_delta_score"], color="0.5", lw=0.8, ls="--")
-        ax.text(v["rms_delta_score"], 1.02, c, rotation=90, fontsize=7, va="bottom", ha="center")
-    ax.set_xlabel("rms δ score τ (1 - rms δ / best classical law's)")
-    ax.set_ylabel("fraction of seeds × conditions with score > τ")
-    ax.set_ylim(0, 1.0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Performance profile on the test split", fontsize=10)
-    save_figure(fig, path)
 
 
 __all__ = ["SPLIT_PATH", "aggregate", "condition_kwargs", "evaluate_on_split", "load_split", "run_sweep",

@@ -51,6 +51,8 @@ REALISTIC_SENSOR_NOISE = 0.05
 GUST_SCALE_RANGE = (1.0, 1e5)  # m (MIL-F-8785C's 762 m in the middle)
 DT_MAX = 0.1  # s (check_step then asks for the fastest root to be sampled 4 times a period)
 LAG_MAX = 10.0  # s
+LOOP_GAIN_RANGE = (0.01, 100.0)  # factor between the law's command and the actuator
+LOOP_DELAY_MAX = 100  # steps of pure delay between the law's command and the actuator
 RATE_LIMIT_MAX_DEG_S = 1e5
 #: the ideal (linear) actuator's default travel, deg
 IDEAL_TRAVEL_DEG = POSITION_LIMIT_MAX_DEG
@@ -228,6 +230,8 @@ class EnvConfig:
     obs_scale: str = "si"
     sensors: tuple[tuple[float, float], ...] | None = None
     sensor_noise: Distribution = 0.0
+    loop_gain: float = 1.0
+    loop_delay: int = 0
     reward: str = "default"
     divergence_tip: float = 0.25
     divergence_penalty: float = 100.0
@@ -284,6 +288,12 @@ class EnvConfig:
         s(self, "sensor_noise", distribution("sensor_noise", self.sensor_noise,
                                              lambda v: check_range("sensor_noise", v, 0.0, SENSOR_NOISE_MAX,
                                                                    unit="m/s²")))
+        s(self, "loop_gain", check_range("loop_gain", self.loop_gain, *LOOP_GAIN_RANGE))
+        if (isinstance(self.loop_delay, bool) or not isinstance(self.loop_delay, (int, np.integer))
+                or not 0 <= self.loop_delay <= LOOP_DELAY_MAX):
+            raise FlutterInputError(f"loop_delay must be an integer in [0, {LOOP_DELAY_MAX}] (steps), "
+                                    f"got {self.loop_delay!r}")
+        s(self, "loop_delay", int(self.loop_delay))
         if self.lqr_Q is not None:
             try:
                 Q = np.asarray(self.lqr_Q, dtype=float)

@@ -36,8 +36,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from gymnasium.utils import seeding
 
-from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive
-from flutter_env.config import EnvConfig, Uniform, check_qbar_ratio
+from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
+from flutter_env.config import LOOP_DELAY_MAX, LOOP_GAIN_RANGE, EnvConfig, Uniform, check_qbar_ratio
 from flutter_env.envs.core import FlutterCore
 
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes
@@ -55,6 +55,8 @@ class Cell:
     authority: float | None = None
     actuator_lag: float | None = None
     sensor_noise: float | None = None
+    loop_gain: float | None = None  # a known loop perturbation (None: the batch's; the core's loop_gain)
+    loop_delay: int | None = None  # steps (None: the batch's)
     duration_s: float | None = None  # None: the batch's episode length
     seed: int | None = None  # the seed of its first episode; None: the batch's
     episodes: int | None = None  # None: the batch's count
@@ -68,10 +70,20 @@ class Cell:
         if self.episodes is not None and (isinstance(self.episodes, bool) or not isinstance(
                 self.episodes, (int, np.integer)) or self.episodes < 1):
             raise FlutterInputError(f"episodes must be an integer >= 1, got {self.episodes!r}")
+        if self.loop_gain is not None:
+            object.__setattr__(self, "loop_gain", check_range("loop_gain", self.loop_gain, *LOOP_GAIN_RANGE))
+        if self.loop_delay is not None and (isinstance(self.loop_delay, bool) or not isinstance(
+                self.loop_delay, (int, np.integer)) or not 0 <= self.loop_delay <= LOOP_DELAY_MAX):
+            raise FlutterInputError(f"loop_delay must be an integer in [0, {LOOP_DELAY_MAX}] (steps), "
+                                    f"got {self.loop_delay!r}")
 
     @property
     def custom_actuator(self) -> bool:
         return any(v is not None for v in (self.authority, self.actuator_lag, self.sensor_noise))
+
+    @property
+    def custom_loop(self) -> bool:
+        return self.loop_gain is not None or self.loop_delay is not None
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,12 +229,17 @@ def bytes_per_copy(core: FlutterCore) -> int:
 
 
 def _select_state(state, keep: np.ndarray):
-    """A policy's per-copy state kept for the copies ``keep``: rows of an array, or the copy
-    axis (1) of each array of a tuple (an LSTM's (h, c))."""
+    """A policy's per-copy state kept for the copies ``keep``: rows of an array, items of a
+    list (one solver a copy), each value of a mapping, or the copy axis (1) of each array of a
+    tuple (an LSTM's (h, c))."""
     if state is None:
         return None
     if isinstance(state, tuple):
         return tuple(_select_state_axis1(s, keep) for s in state)
+    if isinstance(state, dict):
+        return {k: _select_state(v, keep) for k, v in state.items()}
+    if isinstance(state, list):
+        return [state[i] for i in np.flatnonzero(keep)] if np.asarray(keep).dtype == bool else [state[i] for i in keep]
     return np.asarray(state)[keep]
 
 
@@ -344,7 +361,8 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
     counts = [c.episodes or episodes for c in cells]
     first = np.concatenate([[0], np.cumsum(counts)]).astype(int)  # each cell's first copy
     n = int(first[-1])
-    core = FlutterCore(n, cfg, per_copy_actuators=custom)
+    loops = any(c.custom_loop for c in cells)
+    core = FlutterCore(n, cfg, per_copy_actuators=custom, per_copy_loops=loops)
     mach = cfg.mach
     conds = [core.condition(mach, c.qbar_ratio, c.gust_intensity) for c in cells]
     nominal = (cfg.nominal_authority, cfg.nominal_lag, cfg.nominal_sensor_noise)
@@ -357,6 +375,9 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
     rngs = [seeding.np_random((seed if c.seed is None else int(c.seed)) + e)[0]
             for c, m in zip(cells, counts) for e in range(m)]
     core.reset_copies(rngs, [c for c, m in zip(conds, counts) for _ in range(m)], act)
+    if loops:
+        core.set_loops(np.repeat([cfg.loop_gain if c.loop_gain is None else c.loop_gain for c in cells], counts),
+                       np.repeat([cfg.loop_delay if c.loop_delay is None else c.loop_delay for c in cells], counts))
     pol = policy if bound else bind_policy(policy, core)
     # per-episode results by original copy; running sums over the core's rows (`live`: their copies)
     live = np.arange(n)

@@ -22,7 +22,7 @@ import numpy as np
 
 from flutter_env import published
 from flutter_env._validate import FlutterInputError
-from flutter_env.config import EnvConfig
+from flutter_env.config import REALISTIC_SENSOR_NOISE, EnvConfig
 from flutter_env.engine import Cell, bind_policy, run_batch, summarise
 
 
@@ -44,6 +44,18 @@ class EvaluationProtocol:
       its survival is ≥ ``boundary_level``; the survival boundary is the last passing ratio
       below the first failing one (:func:`survival_curve`).
     - ``linear_ceiling``: top of the small-signal (analytic) search (q̄ ratio).
+    - seed ranges (each [low, high) of episode seeds, disjoint): ``training_seeds`` (training
+      runs and their tuning trials), ``validation_seeds`` (every choice, for both sides: a
+      learned run's best checkpoint and median seed, a classical law's weights, γ factor, rate
+      weight; records from ``validation_seed``) and ``reporting_seeds`` (the suite, the ladder,
+      the test split: what is reported; records from ``reporting_seed``).
+    - one design protocol: a model-based law is designed once per Mach number, on the nominal
+      model at the design point (``design_margin`` × q̄_F, nominal actuator and sensors), and
+      frozen, as a learned law is trained and frozen; a redesign per test condition is shown
+      only as a row labelled "oracle redesign".
+    - ``sensor_noise``: the accelerometers' noise rms (m/s²) of every evaluation of a law on the
+      ``sensors`` observation (suite cells, the ladder, the design choices; the test split sets
+      its own per condition).
     - allowables: the paper's rms δ, δ̇ per m/s of gust; a wing's paper-equivalent
       allowables are these × its activity scale.
 
@@ -70,12 +82,48 @@ class EvaluationProtocol:
     boundary_refine_step: float = 0.01
     linear_ceiling: float = 5.0
     history_duration_s: float = 10.0
+    training_seeds: tuple[int, int] = (0, 10_000)
+    validation_seeds: tuple[int, int] = (10_000, 60_000)
+    reporting_seeds: tuple[int, int] = (60_000, 1_000_000)
+    validation_seed: int = 20_000
+    reporting_seed: int = 100_000
+    sensor_noise: float = REALISTIC_SENSOR_NOISE
     allowable_rms_delta_deg_per_mps: float = published.ALLOWABLE_RMS_DELTA_DEG
     allowable_rms_rate_deg_s_per_mps: float = published.ALLOWABLE_RMS_RATE_DEG_S
 
+    def __post_init__(self) -> None:
+        ranges = sorted((self.training_seeds, self.validation_seeds, self.reporting_seeds))
+        for (lo, hi), (lo2, _) in zip(ranges, ranges[1:]):
+            if not 0 <= lo < hi <= lo2:
+                raise FlutterInputError(f"seed ranges must be disjoint [low, high) intervals of integers >= 0, "
+                                        f"got {ranges}")
+        for name, rng in (("training_eval_seed", "validation"), ("validation_seed", "validation"),
+                          ("reporting_seed", "reporting")):
+            if self.seed_range(getattr(self, name)) != rng:
+                raise FlutterInputError(f"{name} must lie in the {rng} seed range "
+                                        f"{getattr(self, rng + '_seeds')}, got {getattr(self, name)}")
+
+    def seed_range(self, seed: int, count: int = 1) -> str:
+        """'training', 'validation' or 'reporting': the range holding seeds ``seed`` … ``seed +
+        count - 1`` (with the survival curve's offset ones); 'mixed' where they straddle ranges,
+        'none' beyond them."""
+        found = set()
+        for s in (int(seed), int(seed) + max(int(count), 1) - 1):
+            hit = [n for n in ("training", "validation", "reporting")
+                   if getattr(self, n + "_seeds")[0] <= s < getattr(self, n + "_seeds")[1]]
+            found.add(hit[0] if hit else "none")
+        return found.pop() if len(found) == 1 else "mixed"
+
+    def observation_kwargs(self, observation: str) -> dict:
+        """Environment arguments the protocol fixes for a law on ``observation``: the
+        accelerometers' ``sensor_noise``."""
+        return {"sensor_noise": self.sensor_noise} if observation == "sensors" else {}
+
     def to_json(self) -> dict:
         d = asdict(self)
-        d["boundary_ladder"] = list(self.boundary_ladder)
+        for k, v in d.items():
+            if isinstance(v, tuple):
+                d[k] = list(v)
         return d
 
     @property

@@ -146,7 +146,8 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     from benchmarks.sweep import evaluate_on_split, load_split
 
     root = Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "study"
-    want = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())["rows"][0]
+    recorded = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())
+    want = recorded["rows"][0]
     split = load_split()
     split["conditions"] = split["conditions"][:1]
     import torch
@@ -157,7 +158,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     torch.set_num_threads(1)  # as the study's evaluation tasks ran (a saturating law amplifies ulps)
     try:
         with _blas_single_thread():
-            got = evaluate_on_split(pol, pol.observation, split)["rows"][0]
+            got = evaluate_on_split(pol, pol.observation, split, episodes=recorded["episodes"])["rows"][0]
     finally:
         torch.set_num_threads(threads)
     # survival and rms exactly; the share of steps at a limit to 0.01: a law that saturates and

@@ -80,7 +80,7 @@ def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
     assert not (tmp_path / "s").exists()
 
 
-@pytest.mark.parametrize("edit,match", [({"version": 3}, "must be 1 or 2, got 3"), ({"episodes": 0}, "episodes"),
+@pytest.mark.parametrize("edit,match", [({"version": 4}, "must be 1, 2 or 3, got 4"), ({"episodes": 0}, "episodes"),
                                         ({"conditions": [{"name": "x", "mach": 1.2, "qbar_ratio": 1.5,
                                                           "gust_intensity": 1.0}]}, "mach")])
 def test_bad_split_file(tmp_path, edit, match):
@@ -88,23 +88,3 @@ def test_bad_split_file(tmp_path, edit, match):
     p.write_text(json.dumps({**SMALL, **edit}))
     with pytest.raises(FlutterInputError, match=match):
         load_split(p)
-
-
-def test_condition_losses_says_where_and_by_how_much():
-    # Reference: hand-computed from three synthetic conditions (mean survival over seeds,
-    # rms δ over the surviving seeds, against the best classical law at each condition)
-    from benchmarks.sweep import condition_losses
-
-    def ev(*rows):
-        return {"rows": [{"survival_rate": s, "td_rms_delta_deg_per_mps": r} for s, r in rows]}
-
-    evaluations = {"f-seed0": ev((0.5, 5.0), (1.0, 6.0), (1.0, 4.0)),
-                   "f-seed1": ev((0.0, None), (1.0, 6.0), (1.0, 4.0)),
-                   "lqr": ev((0.75, 5.0), (1.0, 5.0), (0.5, 4.5)),
-                   "hinf": ev((0.5, 4.0), (1.0, 4.8), (0.25, 4.0))}
-    agg = {"conditions": ["a", "b", "c"], "classical": {"lqr": {}, "hinf": {}},
-           "families": {"f": {"runs": ["f-seed0", "f-seed1"]}}}
-    row = condition_losses(agg, evaluations)[-1]
-    assert "loses: 25% vs 75% (lqr, -50 pts)" in row
-    assert "loses on rms δ: 6 vs 4.8 (hinf, +25 %)" in row
-    assert "wins: 100% vs 50% (lqr)" in row

@@ -27,13 +27,9 @@ is the central suboptimal H∞ controller of SLICOT's SB10DD (through ``slycot``
 γ = ``gamma_factor`` × γ_min, where γ_min, the smallest γ whose controller exists and
 stabilises the sampled loop, is found by bisection; the design is done on a diagonally
 balanced state (``scipy.linalg.matrix_balance``) because the raw states span 10⁻⁴ (q) to
-10³ (q̈).  Weights: ρ = 8, ρ_r = 2, γ = 3 γ_min (module constants): a heavier control weight
-and a suboptimal γ lower the rms δ and the peak demands that saturate the limited actuator.
-Survival of 20 × 60 s at 1 m/s (Mach 0.9 / 0.7), the weights tried: ρ = 1, ρ_r = 1,
-γ = 1.5 γ_min 10 % at Mach 0.9; ρ = 4: 65 %; ρ = 8: 60 %; ρ = 16: 10 %; ρ = 8, γ = 3 γ_min:
-ρ_r = 1 80 % / 20 %, ρ_r = 2 75 % / 25 % (rms δ̇ 341 / 421 deg/s per m/s against 416 / 519),
-ρ_r = 3 65 % / 25 %; ρ = 8, ρ_r = 1, γ = 5 γ_min 80 % / 25 %; ρ = 6, ρ_r = 2, γ = 4 γ_min
-65 % / 20 %.
+10³ (q̈).  Weights (ρ, ρ_r, γ factor) per Mach number (:data:`WEIGHTS`): chosen on validation records
+by ``python -m benchmarks.design_choice`` over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5} (the
+record and the earlier choice in ``docs/decisions.md``).
 
 The law is linear and time invariant: its closed-loop flutter q̄ is the sampled loop's with
 the controller fixed, as for the LQG law.
@@ -49,9 +45,16 @@ from agents.controllers.interface import LinearizedController
 from agents.controllers.observer import SensorsLaw
 from flutter_env._validate import FlutterInputError, check_positive
 
-RHO = 8.0
-RHO_RATE = 2.0
-GAMMA_FACTOR = 3.0
+#: (ρ, ρ_r, γ factor) per Mach number, chosen on the validation records
+#: (``python -m benchmarks.design_choice``, ``benchmarks/results/design_choice.json``)
+WEIGHTS = {0.7: {"rho": 8.0, "rho_rate": 3.0, "gamma_factor": 5.0},
+           0.9: {"rho": 4.0, "rho_rate": 1.0, "gamma_factor": 5.0}}
+RHO, RHO_RATE, GAMMA_FACTOR = (WEIGHTS[0.9][k] for k in ("rho", "rho_rate", "gamma_factor"))
+
+
+def weights_of(mach: float) -> dict:
+    """The chosen weights at the nearest tabulated Mach number."""
+    return dict(WEIGHTS[min(WEIGHTS, key=lambda m: abs(m - mach))])
 #: the accelerometer noise the design assumes at least (m/s²): the evaluation's realistic 0.05
 #: (flutter_env.config.REALISTIC_SENSOR_NOISE); designing for less makes the law lean on the
 #: accelerometers' high frequencies and saturate the actuator (measured: designed for
@@ -244,4 +247,5 @@ def design_hinf(model, qbar_ratio: float, name: str = "hinf-sensors", **weights)
     """The unbound H∞ law at ``qbar_ratio`` × the open-loop flutter q̄ (``weights``: rho,
     rho_rate, gamma_factor)."""
     r = check_positive("qbar_ratio", qbar_ratio)
-    return HinfLaw(name=name, mach=model.mach, qbar=r * model.flutter().qbar, qbar_ratio=r, **weights)
+    return HinfLaw(name=name, mach=model.mach, qbar=r * model.flutter().qbar, qbar_ratio=r,
+                   **{**weights_of(model.mach), **weights})

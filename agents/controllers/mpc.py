@@ -35,7 +35,11 @@ command clipped to the limits, and is counted (``stats``), never raised.
 
 ``mpc`` reads the full state (q, q̇, q̈ from the ``full`` observation); ``mpc-sensors``
 reads the ``sensors`` observation through the LQG law's Kalman filter
-(:mod:`agents.controllers.observer`) and predicts from its estimate of X.
+(:mod:`agents.controllers.observer`) and predicts from its estimate of X.  ``mpc-gust``
+predicts the gust too: its model is on ξ = [z, δ] with z = [X, gust filter] (the filter's
+states evolve freely over the horizon from their estimate), its filter and the law it tracks
+are ``lqg-gust``'s (:mod:`agents.controllers.h2`: K_t = [K_z, k_δ]), so that unconstrained it
+is that law exactly.
 """
 
 from __future__ import annotations
@@ -74,7 +78,10 @@ class MPCLaw(Controller):
     horizon: int = DEFAULT_HORIZON
     rate_weight: float = 0.0  # S on δ̇² (module docstring)
     track: np.ndarray | None = None  # (3n,) gains of the law to follow (objective 'track'); None: LQR cost
-    estimator: object | None = None  # an unbound KalmanLaw for mpc-sensors
+    estimator: object | None = None  # an unbound KalmanLaw for mpc-sensors / mpc-gust
+    #: predict the gust: the prediction model on z = [X, gust filter], following the H2 law
+    #: ``estimator`` (mpc-gust)
+    gust: bool = False
     reads: str = "full"
     # bound:
     A: np.ndarray | None = None
@@ -88,7 +95,7 @@ class MPCLaw(Controller):
     command_scale: float = 0.0  # rad per unit action
     rate_step: float = math.inf
     layout: tuple[int, ...] = ()
-    n_plant: int = 0
+    n_plant: int = 0  # states of the prediction model before δ (X, or z for mpc-gust)
     obs_unit: np.ndarray | None = None
     stats: dict = field(default_factory=lambda: {"solves": 0, "fallbacks": 0, "solve_s": []})
 
@@ -115,9 +122,18 @@ class MPCLaw(Controller):
         if core.obs_map.mode != self.reads:
             raise FlutterInputError(f"law {self.name!r} reads the {self.reads!r} observation, "
                                     f"the environment gives {core.obs_map.mode!r}")
-        cfg = core.config.replace(gust="none", gust_intensity=0.0, qbar=float(self.qbar))
-        cond = sample_condition(core.model(self.mach), cfg, self.mach, float(self.qbar))
-        N = core.n_plant
+        est = self.estimator.for_env(core) if self.estimator is not None else None
+        track, track_delta = self.track, 0.0
+        if self.gust:
+            from agents.controllers.observer import sensors_design_condition
+
+            _, cond = sensors_design_condition(self.name, core, self.mach, self.qbar, self.reads)
+            N = core.nz
+            track, track_delta = est.K, est.delta_gain
+        else:
+            cfg = core.config.replace(gust="none", gust_intensity=0.0, qbar=float(self.qbar))
+            cond = sample_condition(core.model(self.mach), cfg, self.mach, float(self.qbar))
+            N = core.n_plant
         Phi, Gam, Gr = cond.Phi[:N, :N], cond.Gamma[:N], cond.Gamma_r[:N]
         limited = core.actuator.kind == "limited"
         G0, G1 = (Gam - Gr, Gr) if limited else (np.zeros(N), Gam)
@@ -138,9 +154,9 @@ class MPCLaw(Controller):
             Sx[j * n:(j + 1) * n] = Ap
             for i in range(j + 1):
                 Sv[j * n:(j + 1) * n, i] = (np.linalg.matrix_power(A, j - i) @ B)[:, 0]
-        if self.track is not None:
-            Hm, F, K, P = self._tracking_qp(A, B, Sx, Sv, N, dt)
-            return self._bound(core, A, B, Hm, F, K, P, limited)
+        if track is not None:
+            Hm, F, K, P = self._tracking_qp(A, B, Sx, Sv, np.concatenate([np.ravel(track), [track_delta]]), dt)
+            return self._bound(core, A, B, Hm, F, K, P, limited, est, N)
         Qx = np.zeros((N + 1, N + 1))
         Qx[:N, :N] = self.Q * dt
         # the rate term S ((v - δ)/dt)² dt = (S/dt) (v² - 2 δ v + δ²)
@@ -161,14 +177,14 @@ class MPCLaw(Controller):
         e0[0, N] = 1.0
         Hm = 2.0 * (Sv.T @ Qbar @ Sv + self.R * dt * np.eye(Hn) + Sr * D.T @ D)
         F = 2.0 * (Sv.T @ Qbar @ Sx - Sr * D.T @ e0)
-        return self._bound(core, A, B, Hm, F, K, P, limited)
+        return self._bound(core, A, B, Hm, F, K, P, limited, est, N)
 
-    def _tracking_qp(self, A, B, Sx, Sv, N: int, dt: float):
-        """Objective 'track': J = Σ_{j<H} (v_j - K_t ξ_j)² dt with K_t = [track, 0]; the
+    def _tracking_qp(self, A, B, Sx, Sv, Kt: np.ndarray, dt: float):
+        """Objective 'track': J = Σ_{j<H} (v_j - K_t ξ_j)² dt with K_t the followed law's gains
+        on ξ (on δ: zero for ``lqr-partial``, the H2 law's k_δ for ``mpc-gust``); the
         residuals r = (I - K_v) v - K_x ξ0 (I - K_v unit lower triangular, so the QP is
         strictly convex); unconstrained, v_j = K_t ξ_j: the followed law exactly."""
-        Hn, n = int(self.horizon), N + 1
-        Kt = np.concatenate([np.asarray(self.track, dtype=float).ravel(), [0.0]])
+        Hn, n = int(self.horizon), Kt.size
         Kv = np.zeros((Hn, Hn))
         Kx = np.zeros((Hn, n))
         Kx[0] = Kt
@@ -180,12 +196,10 @@ class MPCLaw(Controller):
         F = -2.0 * dt * IK.T @ Kx
         return Hm, F, Kt, np.zeros((n, n))
 
-    def _bound(self, core, A, B, Hm, F, K, P, limited: bool) -> "MPCLaw":
-        N = core.n_plant
+    def _bound(self, core, A, B, Hm, F, K, P, limited: bool, est, N: int) -> "MPCLaw":
         dt = core.dt
         Hm = 0.5 * (Hm + Hm.T)
         layout = tuple(int(v) for v in core.observation_layout()[:N]) if self.reads == "full" else ()
-        est = self.estimator.for_env(core) if self.estimator is not None else None
         return replace(self, A=A, B=B, H=Hm, F=F, K=K, V=-np.linalg.solve(Hm, F), P=P,
                        position_limit=core.position_limit, command_scale=core.command_scale,
                        rate_step=core.rate_limit * dt if limited else math.inf, layout=layout, n_plant=N,
@@ -330,15 +344,24 @@ class MPCLaw(Controller):
 
 
 def design_mpc(model, qbar_ratio: float, sensors: bool = False, horizon: int = DEFAULT_HORIZON,
-               objective: str = "track") -> MPCLaw:
+               objective: str = "track", gust: bool = False) -> MPCLaw:
     """The unbound MPC law at ``qbar_ratio`` × q̄_F: ``objective`` 'track' follows the
     ``lqr-partial`` law within the limits (the default), 'lqr' minimises the ``lqr-weighted``
-    law's cost (module docstring)."""
+    law's cost; ``gust`` (accelerometers): ``mpc-gust``, following ``lqg-gust`` with the gust
+    in the prediction (module docstring)."""
+    from agents.controllers.h2 import design_h2
     from agents.controllers.linear import design_law
     from agents.controllers.observer import design_lqg
 
     if objective not in OBJECTIVES:
         raise FlutterInputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    if gust:
+        if objective != "track":
+            raise FlutterInputError("mpc-gust tracks the lqg-gust law: objective must be 'track'")
+        est = design_h2(model, qbar_ratio, "sensors")
+        n = 3 * model.n_modes
+        return MPCLaw(name="mpc-gust", Q=np.zeros((n, n)), R=0.0, mach=model.mach, qbar=est.qbar, horizon=horizon,
+                      estimator=est, reads="sensors", gust=True)
     est = design_lqg(model, qbar_ratio) if sensors else None
     name = "mpc-sensors" if sensors else "mpc"
     reads = "sensors" if sensors else "full"

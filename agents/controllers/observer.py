@@ -35,6 +35,11 @@ from agents.controllers.interface import Controller, LinearizedController
 from flutter_env._validate import FlutterInputError, check_positive
 
 SIGMA_FLOOR = 0.01  # m/s²
+#: of each entry's reference rms: the partial state's (exact) q̇, q̈ in R.  Measured on newsom at
+#: Mach 0.9 (h2-gust, the loop's max |μ| with the design fixed, 1.0-2.0 × q̄_F): 10⁻³ leaves an
+#: estimator mode at |μ| = 1 - 4e-7 and the loop unstable off the design point (1.003 at 1.0 ×,
+#: 1.24 at 2.0 ×); 10⁻² to 1 keep it stable over the whole range
+PARTIAL_NOISE = 0.05
 
 
 class SensorsLaw(Controller):
@@ -50,15 +55,16 @@ class SensorsLaw(Controller):
             raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
 
 
-def sensors_design_condition(name: str, env, mach: float, qbar: float):
-    """(core, condition) for a law on the ``sensors`` observation designed on the environment
-    ``env`` (a core or an environment with one): its own sampled wing + von Kármán gust filter
-    (σ_w = 1 m/s) + actuator at (Mach, q̄ in Pa), padded to the environment's state size."""
+def sensors_design_condition(name: str, env, mach: float, qbar: float, observation: str = "sensors"):
+    """(core, condition) for a law on the ``observation`` (default ``sensors``) designed on the
+    environment ``env`` (a core or an environment with one): its own sampled wing + von Kármán
+    gust filter (σ_w = 1 m/s) + actuator at (Mach, q̄ in Pa), padded to the environment's state
+    size."""
     from flutter_env.envs.dynamics import sample_condition
 
     core = getattr(env, "core", env)
-    if core.obs_map.mode != "sensors":
-        raise FlutterInputError(f"law {name!r} reads the 'sensors' observation, "
+    if core.obs_map.mode != observation:
+        raise FlutterInputError(f"law {name!r} reads the {observation!r} observation, "
                                 f"the environment gives {core.obs_map.mode!r}")
     cfg = core.config.replace(gust="von_karman", gust_intensity=1.0, qbar=float(qbar))
     return core, sample_condition(core.model(mach), cfg, mach, float(qbar), pad_to=core.nz)
@@ -74,6 +80,12 @@ class KalmanLaw(SensorsLaw):
     mach: float
     qbar: float
     sigma_floor: float = SIGMA_FLOOR
+    observation: str = "sensors"
+    #: None: the ``gains`` on X (zero on the gust); a number ρ (s²): the H2 gains on [z, δ]
+    #: (:mod:`agents.controllers.h2`) designed on the environment's model
+    rate_weight: float | None = None
+    #: the accelerometer noise the filter assumes (m/s²); None: the environment's nominal
+    design_noise: float | None = None
     # bound:
     Phi: np.ndarray | None = None
     Gamma: np.ndarray | None = None
@@ -81,6 +93,7 @@ class KalmanLaw(SensorsLaw):
     C: np.ndarray | None = None
     M: np.ndarray | None = None
     K: np.ndarray | None = None  # (nz,) gains on z
+    delta_gain: float = 0.0  # gain on the measured δ (H2 laws)
     ramp: bool = True
     action_scale: float = 1.0
     n_sensors: int = 0
@@ -101,16 +114,14 @@ class KalmanLaw(SensorsLaw):
         """Design the filter on the environment ``env`` (a core or an environment with one)."""
         import scipy.linalg
 
-        core, cond = sensors_design_condition(self.name, env, self.mach, self.qbar)
+        core, cond = sensors_design_condition(self.name, env, self.mach, self.qbar, self.observation)
         nz = cond.Phi.shape[0]
-        n_modes = core.n_plant // 3
-        rows = core.obs_map.sensor_rows
-        ns = rows.shape[0]
+        N = core.n_plant
+        ns = core.obs_map.C.shape[0]
         C = np.zeros((ns, nz))
-        C[:, 2 * n_modes:3 * n_modes] = rows
+        C[:, :N] = core.obs_map.C
         Qd = cond.L @ cond.L.T
-        sig = max(core.config.nominal_sensor_noise, check_positive("sigma_floor", self.sigma_floor, "m/s²"))
-        R = sig**2 * np.eye(ns)
+        R = self._measurement_covariance(core)
         try:
             P = scipy.linalg.solve_discrete_are(cond.Phi.T, C.T, Qd, R)
         except (np.linalg.LinAlgError, ValueError) as exc:
@@ -118,11 +129,32 @@ class KalmanLaw(SensorsLaw):
                                     f"solution at Mach {self.mach:g}, q̄ = {self.qbar:.6g} Pa ({exc})") from None
         P = 0.5 * (P + P.T)
         M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-        K = np.zeros(nz)
-        K[:core.n_plant] = self.gains[0]
-        return replace(self, Phi=cond.Phi, Gamma=cond.Gamma, Gamma_r=cond.Gamma_r, C=C, M=M, K=K,
+        K, kd = np.zeros(nz), 0.0
+        if self.rate_weight is None:
+            K[:N] = self.gains[0]
+        else:
+            from agents.controllers.h2 import h2_gains
+
+            g = h2_gains(cond.Phi, cond.Gamma, cond.Gamma_r, core.actuator, self.rate_weight).K
+            K, kd = g[:nz], float(g[nz])
+        return replace(self, Phi=cond.Phi, Gamma=cond.Gamma, Gamma_r=cond.Gamma_r, C=C, M=M, K=K, delta_gain=kd,
                        ramp=core.actuator.kind == "limited", action_scale=core.command_scale, n_sensors=ns,
-                       sensor_noise=core.config.nominal_sensor_noise, P=P, obs_unit=core.obs_map.unit.copy())
+                       sensor_noise=float(np.sqrt(R[0, 0])) if self.observation == "sensors" else 0.0, P=P,
+                       obs_unit=core.obs_map.unit.copy())
+
+    def _measurement_covariance(self, core) -> np.ndarray:
+        """R: accelerometers σ² I with σ = max(design noise or the environment's, σ_floor); the
+        partial state's exact q̇, q̈ as PARTIAL_NOISE × their reference rms (a regular R)."""
+        floor = check_positive("sigma_floor", self.sigma_floor, "m/s²")
+        k = core.obs_map.C.shape[0]
+        if self.observation == "sensors":
+            noise = core.config.nominal_sensor_noise if self.design_noise is None else self.design_noise
+            return max(noise, floor) ** 2 * np.eye(k)
+        from flutter_env.envs.dynamics import observation_scale
+
+        model = core.model(self.mach)
+        ref = observation_scale(core.obs_map, core.wing, model, self.qbar / model.flutter().qbar)[:k]
+        return np.diag((PARTIAL_NOISE * ref) ** 2)
 
     # -- the filter -------------------------------------------------------------------
     def initial_state(self, n: int) -> np.ndarray:
@@ -149,7 +181,7 @@ class KalmanLaw(SensorsLaw):
         r = d - dprev if self.ramp else np.zeros(n)
         zpri = zhat @ self.Phi.T + np.outer(s, self.Gamma) + np.outer(r, self.Gamma_r)
         zpost = zpri + (y - zpri @ self.C.T) @ self.M.T
-        u = zpost @ self.K
+        u = zpost @ self.K + self.delta_gain * d
         a = np.clip(u / self.action_scale, -1.0, 1.0)[:, None].astype(np.float32)
         new = np.concatenate([zpost, d[:, None]], axis=1)
         return (a[0] if single else a), (new[0] if single else new)
@@ -177,7 +209,9 @@ class KalmanLaw(SensorsLaw):
         if self.obs_unit is not None:
             B = B * self.obs_unit[None, :]
         k = self.K / self.action_scale
-        return LinearizedController(A=A, B=B, C=(k @ A[:nz])[None, :], D=(k @ B[:nz])[None, :])
+        D = k @ B[:nz]
+        D[ns] += self.delta_gain / self.action_scale * (1.0 if self.obs_unit is None else self.obs_unit[ns])
+        return LinearizedController(A=A, B=B, C=(k @ A[:nz])[None, :], D=D[None, :])
 
     def estimator_eigenvalues(self) -> np.ndarray:
         """Eigenvalues of the estimator error dynamics (I - M C) Φ (discrete)."""
@@ -185,8 +219,14 @@ class KalmanLaw(SensorsLaw):
         return np.linalg.eigvals((np.eye(self.Phi.shape[0]) - self.M @ self.C) @ self.Phi)
 
     def as_dict(self) -> dict:
-        out = {"name": self.name, "gains": self.gains[0].tolist(), "mach": self.mach, "qbar_pa": self.qbar,
+        out = {"name": self.name, "observation": self.observation, "mach": self.mach, "qbar_pa": self.qbar,
                "sigma_floor_m_s2": self.sigma_floor}
+        if self.rate_weight is None:
+            out["gains"] = self.gains[0].tolist()
+        else:
+            out["rate_weight_s2"] = self.rate_weight
+        if self.bound and self.rate_weight is not None:
+            out.update({"gains_z": self.K.tolist(), "gain_delta": self.delta_gain})
         if self.bound:
             out.update({"sensor_noise_m_s2": self.sensor_noise, "filter_gain_norm": float(np.linalg.norm(self.M))})
         return out

@@ -73,10 +73,19 @@ def _hinf(wing, mach: float, protocol: EvaluationProtocol) -> Controller:
     return design_hinf(wing.model(mach), protocol.design_margin)
 
 
-def _mpc(wing, mach: float, protocol: EvaluationProtocol, sensors: bool) -> Controller:
+def _mpc(wing, mach: float, protocol: EvaluationProtocol, sensors: bool, gust: bool = False) -> Controller:
     from agents.controllers.mpc import design_mpc
 
-    return design_mpc(wing.model(mach), protocol.design_margin, sensors=sensors)
+    return design_mpc(wing.model(mach), protocol.design_margin, sensors=sensors, gust=gust)
+
+
+def _h2(observation: str):
+    def make(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None) -> Controller:
+        from agents.controllers.h2 import design_h2
+
+        return design_h2(wing.model(mach), protocol.design_margin, observation)
+
+    return make
 
 
 register(Entry("open-loop", "linear", _linear("open-loop"), help="no control (δ = 0)"))
@@ -87,6 +96,11 @@ register(Entry("lqr-weighted", "linear", _linear("lqr-weighted"),
                help="full-state LQR with the torsion weight of Figs. 11-12's minimum"))
 register(Entry("lqg-sensors", "linear", lambda wing, mach, protocol=PROTOCOL, arg=None: _lqg(wing, mach, protocol),
                help="steady-state Kalman filter on the accelerometers with the lqr-partial gains (LQG)"))
+register(Entry("lqg-gust", "linear", _h2("sensors"),
+               help="H2 (LQG) on the gust-augmented plant: Kalman filter of wing + von Kármán gust on the "
+                    "accelerometers, minimum rms δ gains with a rate weight (agents/controllers/h2.py)"))
+register(Entry("h2-gust", "linear", _h2("partial"),
+               help="the same H2 law on the partial state (q̇, q̈): the filter estimates q and the gust"))
 register(Entry("hinf-sensors", "linear",
                lambda wing, mach, protocol=PROTOCOL, arg=None: _hinf(wing, mach, protocol),
                help="H∞ output feedback on the accelerometers (SLICOT SB10DD, weights in agents/controllers/hinf.py)"))
@@ -95,6 +109,9 @@ register(Entry("mpc", "predictive", lambda wing, mach, protocol=PROTOCOL, arg=No
 register(Entry("mpc-sensors", "predictive",
                lambda wing, mach, protocol=PROTOCOL, arg=None: _mpc(wing, mach, protocol, True),
                help="linear MPC from the Kalman filter's estimate (accelerometers)"))
+register(Entry("mpc-gust", "predictive",
+               lambda wing, mach, protocol=PROTOCOL, arg=None: _mpc(wing, mach, protocol, True, gust=True),
+               help="linear MPC predicting the estimated gust, following lqg-gust within the limits"))
 register(Entry("ppo-partial", "learned", _learned, POLICY_DIR / "ppo-partial",
                "shipped PPO policy, partial state: the median seed of the study's ppo-partial family (trained across "
                "the envelope)"))

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.config import EnvConfig, env_config
+from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
 from flutter_env.discrete import factor_rank
 from flutter_env.envs.dynamics import (
     OBS_BOUND,
@@ -65,7 +65,7 @@ class FlutterCore:
     (``config``, or the environment's keyword arguments)."""
 
     def __init__(self, n: int = 1, config: EnvConfig | None = None, *, per_copy_actuators: bool = False,
-                 **kwargs: Any):
+                 per_copy_loops: bool = False, **kwargs: Any):
         self.n = int(n)
         if self.n < 1:
             raise FlutterInputError(f"num_envs must be >= 1, got {n}")
@@ -149,6 +149,12 @@ class FlutterCore:
         self.cond_qbar = np.zeros(self.n)
         self.cond_qbar_ratio = np.zeros(self.n)
         self._sigma = np.full(self.n, float(cfg.gust_intensity))  # each copy's σ_w (held white noise)
+        # a known loop perturbation between the law's command and the actuator (loop_gain,
+        # loop_delay; each copy its own with per_copy_loops: the engine's empirical margins)
+        self._perturbed = cfg.loop_gain != 1.0 or cfg.loop_delay > 0 or bool(per_copy_loops)
+        self._lgain = np.full(self.n, float(cfg.loop_gain))
+        self._ldelay = np.full(self.n, int(cfg.loop_delay), dtype=np.int64)
+        self._abuf = np.zeros((self.n, LOOP_DELAY_MAX + 1 if self._perturbed else 1))
         self._uniform = False
         self._groups: list[tuple[int, int]] | None = None
         self._layout_dirty = True
@@ -291,6 +297,7 @@ class FlutterCore:
         self.delta_rate[i] = 0.0
         self.w_white[i] = 0.0
         self.steps[i] = 0
+        self._abuf[i] = 0.0
         if self._ns:
             self.meas_noise[i, :self._ns] = self._noise[i, 0] * self.srngs[i].standard_normal(self._ns)
         self._refill(i)
@@ -356,7 +363,7 @@ class FlutterCore:
     #: the per-copy arrays and lists, in the order :meth:`select` keeps them
     _PER_COPY = ("_v", "_WT", "delta", "delta_rate", "w_white", "steps", "draws", "_pos", "_rlim", "_rate", "_alpha",
                  "_lagged", "_noise", "meas_noise", "_blocks", "_sblocks", "_ptr", "_Cw", "cond_mach", "cond_qbar",
-                 "cond_qbar_ratio", "_sigma")
+                 "cond_qbar_ratio", "_sigma", "_lgain", "_ldelay", "_abuf")
     _PER_COPY_LISTS = ("cond", "rngs", "srngs", "actuators")
 
     def select(self, keep: np.ndarray) -> None:
@@ -372,6 +379,25 @@ class FlutterCore:
         self.n = int(keep.size)
         self._layout_dirty = True
         self._sync = bool(self.n == 0 or np.all(self._ptr == self._ptr[0]))
+
+    def set_loops(self, gains: np.ndarray, delays: np.ndarray) -> None:
+        """Each copy's loop perturbation (a core built with ``per_copy_loops``): the action times
+        ``gains[i]``, ``delays[i]`` steps late."""
+        if not self._perturbed:
+            raise FlutterInputError("set_loops needs a core built with per_copy_loops=True")
+        g = np.asarray(gains, dtype=float).reshape(self.n)
+        d = np.asarray(delays).reshape(self.n)
+        if np.any(~(g > 0)) or np.any(d < 0) or np.any(d > LOOP_DELAY_MAX) or np.any(d != np.round(d)):
+            raise FlutterInputError(f"loop gains must be > 0 and delays integers in [0, {LOOP_DELAY_MAX}] steps")
+        self._lgain[:] = g
+        self._ldelay[:] = d.astype(np.int64)
+
+    def _perturb(self, a: np.ndarray) -> np.ndarray:
+        """a_k → gain × a_(k - delay), each copy's own (an action before its episode: 0)."""
+        m = self._abuf.shape[1]
+        rows = np.arange(self.n)
+        self._abuf[rows, self.steps % m] = a * self._lgain
+        return self._abuf[rows, (self.steps - self._ldelay) % m]
 
     def _refill(self, i: int) -> None:
         self._blocks[i] = self.rngs[i].standard_normal((NOISE_BLOCK, self.nr + self._nw))
@@ -389,6 +415,8 @@ class FlutterCore:
             where = f" (copy {i})" if self.n > 1 else ""
             raise ValueError(f"action must be finite (valid range [-1, 1]), got {a[i]}{where}")
         clipped = np.abs(a) > 1.0
+        if self._perturbed:
+            a = self._perturb(a)
         d0 = self.delta
         nz = self.nz
         v = self._v
@@ -455,6 +483,8 @@ class FlutterCore:
         if not math.isfinite(a):
             raise ValueError(f"action must be finite (valid range [-1, 1]), got {a}")
         clipped = a > 1.0 or a < -1.0
+        if self._perturbed:
+            a = float(self._perturb(np.array([a]))[0])
         d0 = float(self.delta[0])
         nz = self.nz
         v = self._v[0]
@@ -575,7 +605,8 @@ class FlutterCore:
                 "blocks": self._blocks.copy(),
                 "rngs": [None if r is None else _rng_state(r) for r in self.rngs],
                 "conditions": [None if c is None else list(c.key) for c in self.cond],
-                "actuator_draws": self.draws.copy()}
+                "actuator_draws": self.draws.copy(), "loop_buffer": self._abuf.copy(),
+                "loop": [self._lgain.tolist(), self._ldelay.tolist()]}
 
     def set_state(self, state: dict) -> None:
         """Restore a :meth:`get_state` result (same configuration and number of copies)."""
@@ -592,6 +623,9 @@ class FlutterCore:
             self._sblocks[:] = state["sblocks"]
             self.srngs = [None if r is None else _rng_from_state(r) for r in state["srngs"]]
         self._blocks[:] = state["blocks"]
+        if "loop_buffer" in state and np.shape(state["loop_buffer"]) == self._abuf.shape:
+            self._abuf[:] = state["loop_buffer"]
+            self._lgain[:], self._ldelay[:] = state["loop"][0], state["loop"][1]
         if self._dr:
             for i, d in enumerate(np.asarray(state["actuator_draws"], dtype=float)):
                 self.set_actuator(i, *d)

@@ -1,0 +1,128 @@
+"""The classical laws' design choices, made on validation records (``python -m benchmarks.design_choice``).
+
+Each candidate design is built once per Mach number on the nominal model at the design point
+(the protocol's ``design_margin`` × q̄_F) and frozen, then run at that design point (σ_w =
+1 m/s, limited actuator with the paper's limits, the protocol's accelerometer noise) on
+``episodes`` × ``PROTOCOL.ladder_duration_s`` episodes seeded from ``PROTOCOL.validation_seed``:
+records in the validation range, which no reported figure uses.  Rule: the most surviving
+episodes, then the lowest mean rms δ of the survivors.
+
+Candidates: the H2 laws' rate weight ρ (``lqg-gust``, ``h2-gust``: 10⁻⁹ … 10⁻² s², 15 values) and the
+H∞ law's (ρ, ρ_r, γ factor) over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5}.  The result is written to
+``benchmarks/results/design_choice.json``; the constants of :mod:`agents.controllers.h2` and
+:mod:`agents.controllers.hinf` are that file's choices (a test holds them equal).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+
+from flutter_env._validate import FlutterInputError
+from flutter_env.evaluation import PROTOCOL, run_episodes
+from flutter_env.files import write_text
+
+OUT = Path(__file__).resolve().parent / "results" / "design_choice.json"
+MACHS = (0.7, 0.9)
+RATE_GRID = tuple(float(f"{v:.3g}") for v in np.geomspace(1e-9, 1e-2, 15))
+HINF_GRID = tuple({"rho": a, "rho_rate": b, "gamma_factor": g}
+                  for a, b, g in itertools.product((4.0, 8.0, 16.0), (1.0, 2.0, 3.0), (1.5, 3.0, 5.0)))
+LAWS = ("lqg-gust", "h2-gust", "hinf-sensors")
+
+
+def candidates(name: str) -> tuple[dict, ...]:
+    """The design parameters tried for a law (module docstring)."""
+    if name in ("lqg-gust", "h2-gust"):
+        return tuple({"rate_weight": r} for r in RATE_GRID)
+    if name == "hinf-sensors":
+        return HINF_GRID
+    raise SystemExit(f"design_choice: unknown law {name!r}; valid: {', '.join(LAWS)}")
+
+
+def candidate_law(name: str, model, params: dict):
+    """The unbound law ``name`` with design parameters ``params`` at the design point."""
+    from agents.controllers.h2 import design_h2
+    from agents.controllers.hinf import design_hinf
+
+    if name == "hinf-sensors":
+        return design_hinf(model, PROTOCOL.design_margin, **params)
+    return design_h2(model, PROTOCOL.design_margin, "sensors" if name == "lqg-gust" else "partial", **params)
+
+
+def score(law, mach: float, episodes: int) -> dict:
+    """Survivors and rms of ``law`` on the validation records at Mach ``mach``'s design point."""
+    kw = {"mach": mach, "qbar_ratio": PROTOCOL.design_margin, "observation": law.observation,
+          **PROTOCOL.observation_kwargs(law.observation)}
+    r = run_episodes(law, kw, episodes, PROTOCOL.ladder_duration_s, PROTOCOL.validation_seed)
+    return {"survivors": int(round(r["survival_rate"] * episodes)), "episodes": int(episodes),
+            "rms_delta_deg_per_mps": r["td_rms_delta_deg_per_mps"],
+            "rms_delta_rate_deg_s_per_mps": r["td_rms_delta_rate_deg_s_per_mps"]}
+
+
+def rank_key(s: dict) -> tuple:
+    """Most survivors, then the lowest rms δ (a law with no survivor ranks by survivors only)."""
+    rms = s["rms_delta_deg_per_mps"]
+    return (-s["survivors"], rms if rms is not None else np.inf)
+
+
+def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
+    """Every candidate of ``name`` scored at each Mach number, and the choice per Mach number."""
+    from flutter_env.wings import get_wing
+
+    w = get_wing(wing)
+    out: dict = {}
+    for mach in MACHS:
+        model = w.model(mach)
+        rows = []
+        for params in candidates(name):
+            try:
+                s = score(candidate_law(name, model, params), mach, episodes)
+            except FlutterInputError as exc:  # a candidate with no design (no stabilising solution) is recorded
+                s = {"survivors": 0, "episodes": int(episodes), "rms_delta_deg_per_mps": None,
+                     "rms_delta_rate_deg_s_per_mps": None, "error": str(exc).splitlines()[0]}
+            rows.append({"params": params, **s})
+            if bar is not None:
+                bar.update(1)
+        best = min(rows, key=rank_key)
+        out[f"{mach:g}"] = {"candidates": rows, "chosen": best["params"]}
+    return out
+
+
+def main(argv=None) -> dict:
+    from tqdm import tqdm
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--laws", default=",".join(LAWS), help=f"comma-separated of {', '.join(LAWS)}")
+    ap.add_argument("--episodes", type=int, default=64, help="validation episodes per candidate (>= 1)")
+    ap.add_argument("--out", default=str(OUT), help="JSON record")
+    args = ap.parse_args(argv)
+    if args.episodes < 1:
+        raise SystemExit(f"--episodes must be an integer >= 1, got {args.episodes}")
+    laws = [n.strip() for n in args.laws.split(",") if n.strip()]
+    total = sum(len(candidates(n)) for n in laws) * len(MACHS)
+    record = {"rule": "most survivors, then lowest mean rms δ of the survivors", "seed": PROTOCOL.validation_seed,
+              "seed_range": PROTOCOL.seed_range(PROTOCOL.validation_seed, args.episodes),
+              "episodes": args.episodes, "duration_s": PROTOCOL.ladder_duration_s,
+              "qbar_ratio": PROTOCOL.design_margin, "sensor_noise_m_s2": PROTOCOL.sensor_noise, "laws": {}}
+    out = Path(args.out)
+    if out.is_file():  # choices of laws not rerun are kept
+        kept = json.loads(out.read_text()).get("laws", {})
+        record["laws"] = {n: v for n, v in kept.items() if n not in laws}
+    with tqdm(total=total, desc="design choices", unit="design") as bar:
+        for n in laws:
+            record["laws"][n] = choose(n, args.episodes, bar=bar)
+    write_text(out, json.dumps(record, indent=1) + "\n")
+    for n, per in record["laws"].items():
+        for mach, d in per.items():
+            best = min(d["candidates"], key=rank_key)
+            print(f"{n} Mach {mach}: {d['chosen']}  survivors {best['survivors']}/{best['episodes']}, "
+                  f"rms δ {best['rms_delta_deg_per_mps']}")
+    return record
+
+
+if __name__ == "__main__":
+    main()

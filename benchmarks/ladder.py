@@ -1,0 +1,160 @@
+"""The ladder: every law at each Mach number's design point on the reporting records
+(``python -m benchmarks.ladder``).
+
+Each law is designed once (model-based laws on the nominal model at 1.5 × q̄_F, then frozen;
+learned laws as shipped) and run through the engine (:func:`benchmarks.evaluate.evaluate_cell`)
+at its Mach number's design point: von Kármán σ_w = 1 m/s, the limited actuator with the
+paper's 12 deg and 1200 deg/s, the protocol's accelerometer noise for the laws on the
+``sensors`` observation, ``PROTOCOL.ladder_episodes`` × ``PROTOCOL.ladder_duration_s`` episodes
+seeded from ``PROTOCOL.reporting_seed`` (the reporting range: no design choice saw them).
+
+Per Mach number: the table of survival and rms (with the linearised loop's rms and flutter-mode
+damping), the paired ranking (:func:`benchmarks.suite_report.paired_table`: each law against the
+next, exact McNemar with Holm), and ``lqg-gust`` against every other law on the same records.
+Writes ``ladder.json`` (per-episode data included) and ``ladder.md`` to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.suite import episode_key
+from flutter_env.evaluation import PROTOCOL
+from flutter_env.files import write_text
+
+LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
+        "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
+MACHS = (0.9, 0.7)
+REFERENCE = "lqg-gust"
+
+
+def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
+               duration: float = PROTOCOL.ladder_duration_s, seed: int = PROTOCOL.reporting_seed, bar=None) -> dict:
+    """Every law at every Mach number's design point (module docstring)."""
+    from agents.controllers.registry import make_controller
+    from benchmarks.evaluate import evaluate_cell
+    from flutter_env.wings import get_wing
+
+    wing = get_wing("newsom")
+    rows, eps = [], {}
+    for mach in machs:
+        for name in laws:
+            t0 = time.perf_counter()
+            ctrl = make_controller(name, wing, mach)
+            ev = evaluate_cell(ctrl, name, wing, mach, PROTOCOL.design_margin, episodes=episodes, duration=duration,
+                               seed=seed, analytic_boundary=False)
+            key = episode_key(name, mach, PROTOCOL.design_margin, 1.0)
+            eps[key] = ev["episode_data"]
+            rows.append({"controller": name, "mach": mach, "qbar_ratio": PROTOCOL.design_margin, "gust_m_s": 1.0,
+                         "observation": ctrl.observation,
+                         "sensor_noise_m_s2": PROTOCOL.observation_kwargs(ctrl.observation).get("sensor_noise", 0.0),
+                         **{k: ev.get(k) for k in ("survival_rate", "td_rms_delta_deg_per_mps", "td_rms_delta_ci_low",
+                                                   "td_rms_delta_ci_high", "td_rms_delta_rate_deg_s_per_mps",
+                                                   "limit_fraction", "lin_rms_delta_deg_per_mps",
+                                                   "flutter_mode_damping", "closed_loop_max_abs_eig")},
+                         "wall_s": round(time.perf_counter() - t0, 2)})
+            if bar is not None:
+                bar.update(1)
+    return {"protocol": PROTOCOL.to_json(), "records": {"seed": seed, "episodes": episodes, "duration_s": duration,
+                                                        "seed_range": PROTOCOL.seed_range(seed, episodes)},
+            "rows": rows, "episodes": eps}
+
+
+def _f(x, spec=".4g") -> str:
+    return "–" if x is None else f"{x:{spec}}"
+
+
+def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> str:
+    """Markdown: ``reference`` against every other law at ``mach`` on the same records (exact
+    McNemar, Holm over the laws; paired bootstrap interval of the rms δ difference)."""
+    from benchmarks.statistics import holm, mcnemar_exact, paired_difference
+
+    eps = ladder["episodes"]
+    ref = eps.get(episode_key(reference, mach, PROTOCOL.design_margin, 1.0))
+    others = [r["controller"] for r in ladder["rows"] if r["mach"] == mach and r["controller"] != reference]
+    if ref is None or not others:
+        return ""
+    a = np.array(ref["survived"], bool)
+    ra = np.array([np.nan if v is None else v for v in ref["rms_delta_deg_per_mps"]], float)
+    tests, diffs = [], []
+    for o in others:
+        d = eps[episode_key(o, mach, PROTOCOL.design_margin, 1.0)]
+        tests.append(mcnemar_exact(a, np.array(d["survived"], bool)))
+        rb = np.array([np.nan if v is None else v for v in d["rms_delta_deg_per_mps"]], float)
+        diffs.append(paired_difference(ra, rb))
+    adj = holm([t["p_value"] for t in tests])
+    lines = [f"| {reference} against | only {reference} / only it survive | McNemar p (Holm) | "
+             "rms δ difference [95 % CI] (both survive) | verdict |", "|---|---|---|---|---|"]
+    for o, t, p, d in zip(others, tests, adj, diffs):
+        lo, hi = d["ci95"]
+        surv = "survives more often" if p < 0.05 and t["difference"] > 0 else (
+            "survives less often" if p < 0.05 else "tie on survival")
+        rms = "" if lo is None else ("; lower rms δ" if hi < 0 else "; higher rms δ" if lo > 0 else "; tie on rms δ")
+        ci = "–" if lo is None else f"{d['mean_difference']:+.3g} [{lo:+.3g}, {hi:+.3g}] ({d['pairs']} pairs)"
+        lines.append(f"| {o} | {t['only_a']} / {t['only_b']} | {t['p_value']:.3g} ({p:.3g}) | {ci} | {surv}{rms} |")
+    return "\n".join(lines)
+
+
+def ladder_report(ladder: dict) -> str:
+    """Markdown of the module docstring."""
+    from benchmarks.suite_report import paired_table
+
+    rec = ladder["records"]
+    lines = ["# The ladder at the design point", "",
+             f"{rec['episodes']} × {rec['duration_s']:g} s episodes a law, seeds {rec['seed']} to "
+             f"{rec['seed'] + rec['episodes'] - 1} (the protocol's {rec['seed_range']} range), q̄ = "
+             f"{PROTOCOL.design_margin} × q̄_F, von Kármán σ_w = 1 m/s, limited actuator (12 deg, 1200 deg/s), "
+             f"accelerometer noise {PROTOCOL.sensor_noise} m/s² for the laws on the sensors observation. Model-based "
+             "laws designed once on the nominal model and frozen; rms per m/s over the surviving episodes, with a "
+             "normal 95 % interval over them; \"linearised\": the sampled small-signal loop's stationary rms δ.", "",
+             "| law | Mach | survival | rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | linearised rms δ | "
+             "flutter-mode ζ | at a limit |", "|---|---|---|---|---|---|---|---|"]
+    for r in ladder["rows"]:
+        lines.append(f"| {r['controller']} | {r['mach']:g} | {r['survival_rate']:.1%} | "
+                     f"{_f(r['td_rms_delta_deg_per_mps'])} [{_f(r['td_rms_delta_ci_low'])}, "
+                     f"{_f(r['td_rms_delta_ci_high'])}] | {_f(r['td_rms_delta_rate_deg_s_per_mps'])} | "
+                     f"{_f(r['lin_rms_delta_deg_per_mps'])} | {_f(r['flutter_mode_damping'], '.3f')} | "
+                     f"{_f(100 * r['limit_fraction'] if r['limit_fraction'] is not None else None, '.2f')}% |")
+    for mach in sorted({r["mach"] for r in ladder["rows"]}, reverse=True):
+        rows = [r for r in ladder["rows"] if r["mach"] == mach]
+        res = {"episodes": ladder["episodes"]}
+        lines += ["", f"## Mach {mach:g}: paired ranking (each law against the next)", "", paired_table(res, rows)]
+        ref = against_reference(ladder, mach)
+        if ref:
+            lines += ["", f"## Mach {mach:g}: {REFERENCE} against every law", "", ref]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> dict:
+    from tqdm import tqdm
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--laws", default=",".join(LAWS), help="comma-separated registered laws")
+    ap.add_argument("--episodes", type=int, default=PROTOCOL.ladder_episodes, help="episodes a law (>= 2)")
+    ap.add_argument("--duration", type=float, default=PROTOCOL.ladder_duration_s, help="episode length (s, > 0)")
+    ap.add_argument("--out", default="out/ladder", help="folder for ladder.json and ladder.md")
+    args = ap.parse_args(argv)
+    if args.episodes < 2 or not args.duration > 0:
+        raise SystemExit(f"--episodes must be >= 2 and --duration > 0, got {args.episodes}, {args.duration}")
+    laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
+    from agents.controllers.registry import check_controller
+
+    for n in laws:
+        check_controller(n)
+    with tqdm(total=len(laws) * len(MACHS), desc="ladder", unit="law") as bar:
+        ladder = run_ladder(laws, episodes=args.episodes, duration=args.duration, bar=bar)
+    out = Path(args.out)
+    write_text(out / "ladder.json", json.dumps(ladder, indent=1) + "\n")
+    text = ladder_report(ladder)
+    write_text(out / "ladder.md", text)
+    print(text)
+    return ladder
+
+
+if __name__ == "__main__":
+    main()
