@@ -247,6 +247,32 @@ def margins(loop: BrokenLoop, n_grid: int = N_GRID) -> Margins:
                    note="" if pms.size else "no gain crossover: phase and delay margins infinite")
 
 
+def output_disk_margin(core, cond, lin: LinearizedController, n_grid: int = N_GRID) -> float | None:
+    """The multi-loop output disk margin of a law on the accelerometers: every accelerometer's
+    loop broken at once, L_o(z) = -C_y (zI - A_0)⁻¹ B_y (ns × ns), α = 1 / max_ω σ̄(S_o - I/2)
+    with S_o = (I + L_o)⁻¹ (simultaneous independent perturbations, unstructured: a lower bound
+    on the loop-at-a-time margins); None where the closed loop is unstable."""
+    import scipy.linalg
+
+    loops = [sensor_loop(core, cond, lin, i) for i in range(core.obs_map.C.shape[0])]
+    B = np.stack([lp.b for lp in loops], axis=1)
+    Cy = np.stack([lp.c for lp in loops], axis=0)
+    A0 = closed_loop(core, cond, lin) - B @ Cy
+    if np.abs(np.linalg.eigvals(A0 + B @ Cy)).max() >= 1.0:
+        return None
+    T, U = scipy.linalg.schur(A0.astype(complex), output="complex")
+    bt, ct = U.conj().T @ B, Cy @ U
+    omega = frequency_grid(BrokenLoop(A0, B[:, 0], Cy[0], core.dt), n_grid)
+    z = np.exp(1j * omega * core.dt)
+    n, m = T.shape[0], B.shape[1]
+    x = np.empty((z.size, n, m), dtype=complex)
+    for i in range(n - 1, -1, -1):
+        x[:, i, :] = (bt[i][None, :] + np.einsum("j,fjk->fk", T[i, i + 1:], x[:, i + 1:, :])) / (z - T[i, i])[:, None]
+    Lo = -np.einsum("ij,fjk->fik", ct, x)
+    S = np.linalg.inv(np.eye(m)[None] + Lo) - 0.5 * np.eye(m)[None]
+    return 1.0 / float(np.linalg.svd(S, compute_uv=False)[:, 0].max())
+
+
 def law_margins(policy, core, cond=None, sensors: bool = True) -> dict:
     """Margins of a law on ``core`` at ``cond`` (default copy 0's): at the command, and for a law
     on the ``sensors`` observation at each accelerometer; "not linearisable" where the law has
@@ -260,6 +286,7 @@ def law_margins(policy, core, cond=None, sensors: bool = True) -> dict:
     if sensors and core.obs_map.mode == "sensors":
         out["sensors"] = [margins(sensor_loop(core, cond, lin, i)).to_json()
                           for i in range(core.obs_map.C.shape[0])]
+        out["output_disk_alpha"] = output_disk_margin(core, cond, lin)
     return out
 
 

@@ -4,8 +4,11 @@ Each candidate design is built once per Mach number on the nominal model at the 
 (the protocol's ``design_margin`` × q̄_F) and frozen, then run at that design point (σ_w =
 1 m/s, limited actuator with the paper's limits, the protocol's accelerometer noise) on
 ``episodes`` × ``PROTOCOL.ladder_duration_s`` episodes seeded from ``PROTOCOL.validation_seed``:
-records in the validation range, which no reported figure uses.  Rule: the most surviving
-episodes, then the lowest mean rms δ of the survivors.
+records in the validation range, which no reported figure uses.  Rule: among the candidates
+whose linearised loop (design fixed) is stable over the train split's whole q̄ range (1.0 to
+2.0 × q̄_F, every 0.05: the range the learned laws are trained on), the most surviving
+episodes, then the lowest mean rms δ of the survivors; a candidate unstable somewhere in that
+range ranks below every stable one.
 
 Candidates: the H2 laws' rate weight ρ (``lqg-gust``, ``h2-gust``: 10⁻⁹ … 10⁻² s², 15 values) and the
 H∞ law's (ρ, ρ_r, γ factor) over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5}.  The result is written to
@@ -53,20 +56,39 @@ def candidate_law(name: str, model, params: dict):
     return design_h2(model, PROTOCOL.design_margin, "sensors" if name == "lqg-gust" else "partial", **params)
 
 
+STABLE_RANGE = tuple(float(v) for v in np.round(np.arange(1.0, 1.5 + 1e-9, 0.05), 6))
+
+
+def stable_over_range(law, mach: float) -> bool:
+    """Whether the law's linearised loop, designed and bound at the design point, is stable at
+    every q̄ ratio of :data:`STABLE_RANGE`."""
+    from agents.certificate import certify, linearize
+    from benchmarks.evaluate import trim_core
+
+    core = trim_core({"mach": mach, "qbar_ratio": PROTOCOL.design_margin, "observation": law.observation,
+                      **PROTOCOL.observation_kwargs(law.observation)})
+    bound = law.for_env(core)
+    lin = linearize(bound, core.obs_dim)
+    return all(certify(bound, core, core.condition(mach, r), lin=lin).stable for r in STABLE_RANGE)
+
+
 def score(law, mach: float, episodes: int) -> dict:
-    """Survivors and rms of ``law`` on the validation records at Mach ``mach``'s design point."""
+    """Survivors and rms of ``law`` on the validation records at Mach ``mach``'s design point,
+    and whether its loop is stable over :data:`STABLE_RANGE`."""
     kw = {"mach": mach, "qbar_ratio": PROTOCOL.design_margin, "observation": law.observation,
           **PROTOCOL.observation_kwargs(law.observation)}
     r = run_episodes(law, kw, episodes, PROTOCOL.ladder_duration_s, PROTOCOL.validation_seed)
-    return {"survivors": int(round(r["survival_rate"] * episodes)), "episodes": int(episodes),
+    return {"stable_over_range": stable_over_range(law, mach),
+            "survivors": int(round(r["survival_rate"] * episodes)), "episodes": int(episodes),
             "rms_delta_deg_per_mps": r["td_rms_delta_deg_per_mps"],
             "rms_delta_rate_deg_s_per_mps": r["td_rms_delta_rate_deg_s_per_mps"]}
 
 
 def rank_key(s: dict) -> tuple:
-    """Most survivors, then the lowest rms δ (a law with no survivor ranks by survivors only)."""
+    """Stable over the range first, then most survivors, then the lowest rms δ (a law with no
+    survivor ranks by survivors only)."""
     rms = s["rms_delta_deg_per_mps"]
-    return (-s["survivors"], rms if rms is not None else np.inf)
+    return (not s.get("stable_over_range", True), -s["survivors"], rms if rms is not None else np.inf)
 
 
 def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
@@ -82,7 +104,8 @@ def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
             try:
                 s = score(candidate_law(name, model, params), mach, episodes)
             except FlutterInputError as exc:  # a candidate with no design (no stabilising solution) is recorded
-                s = {"survivors": 0, "episodes": int(episodes), "rms_delta_deg_per_mps": None,
+                s = {"stable_over_range": False, "survivors": 0, "episodes": int(episodes),
+                     "rms_delta_deg_per_mps": None,
                      "rms_delta_rate_deg_s_per_mps": None, "error": str(exc).splitlines()[0]}
             rows.append({"params": params, **s})
             if bar is not None:
@@ -104,7 +127,8 @@ def main(argv=None) -> dict:
         raise SystemExit(f"--episodes must be an integer >= 1, got {args.episodes}")
     laws = [n.strip() for n in args.laws.split(",") if n.strip()]
     total = sum(len(candidates(n)) for n in laws) * len(MACHS)
-    record = {"rule": "most survivors, then lowest mean rms δ of the survivors", "seed": PROTOCOL.validation_seed,
+    record = {"rule": "linearised loop stable over q̄ 1.0-2.0 x q̄_F, then most survivors, then lowest mean rms δ of "
+                      "the survivors", "stable_range": list(STABLE_RANGE), "seed": PROTOCOL.validation_seed,
               "seed_range": PROTOCOL.seed_range(PROTOCOL.validation_seed, args.episodes),
               "episodes": args.episodes, "duration_s": PROTOCOL.ladder_duration_s,
               "qbar_ratio": PROTOCOL.design_margin, "sensor_noise_m_s2": PROTOCOL.sensor_noise, "laws": {}}

@@ -199,3 +199,15 @@ def test_loop_perturbation_arguments_are_checked():
             EnvConfig.from_kwargs(**kw)
         with pytest.raises(FlutterInputError, match=match):
             Cell(1.5, **kw)
+
+
+def test_output_disk_margin_of_one_accelerometer_is_its_loop_at_a_time_margin(newsom_models):
+    # Reference: with a single measured output the multi-loop output disk margin is the single loop's
+    from agents.controllers.observer import design_lqg
+    from flutter_env.envs.sb3 import FlutterVecEnv
+
+    venv = FlutterVecEnv(1, seed=0, observation="sensors", sensors=((0.4, 0.9),))
+    venv.reset()
+    m = law_margins(design_lqg(newsom_models[0.9], 1.5).for_env(venv), venv.core)
+    assert len(m["sensors"]) == 1 and m["sensors"][0]["stable"]
+    assert m["output_disk_alpha"] == pytest.approx(m["sensors"][0]["disk_alpha"], rel=2e-3)

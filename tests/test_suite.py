@@ -25,10 +25,11 @@ def tiny_run(tmp_path_factory):
 def test_tiny_grid_writes_every_file_with_schema(tiny_run):
     out, res = tiny_run
     for name in ("results.json", "results.csv", "report.md", "rms_survival_M0.9.png", "time_histories.png",
-                 "psd.png", "eigenvalues.png", "survival_curves.png"):
+                 "psd.png", "eigenvalues.png", "survival_curves.png", "margins.png", "nyquist.png"):
         assert (out / name).is_file(), name
     data = json.loads((out / "results.json").read_text())
-    assert data["schema_version"] == 2 and set(data["columns"]) == set(COLUMNS)
+    assert data["schema_version"] == 3 and set(data["columns"]) == set(COLUMNS)
+    assert data["records"]["seed_range"] == "reporting"
     assert len(data["rows"]) == 3 * 2
     for row in data["rows"]:
         assert set(row) == set(COLUMNS)
@@ -37,7 +38,9 @@ def test_tiny_grid_writes_every_file_with_schema(tiny_run):
     assert len(rows) == 6 and list(rows[0]) == list(COLUMNS)
     ol = [r for r in data["rows"] if r["controller"] == "open-loop"]
     assert {r["qbar_ratio"]: r["closed_loop_max_abs_eig"] > 1 for r in ol} == {0.8: False, 1.5: True}
-    assert "| lqr-partial |" in res["headline"]
+    assert "| lqr-partial |" in res["headline"] and "GM up (dB)" in res["headline"]
+    lqr = next(r for r in data["rows"] if r["controller"] == "lqr-partial" and r["qbar_ratio"] == 1.5)
+    assert lqr["gain_margin_up_db"] > 6 and lqr["gain_margin_down_db"] < 0 and lqr["phase_margin_deg"] > 0
 
 
 def test_rerun_is_identical_and_resumes(tiny_run, tmp_path):
