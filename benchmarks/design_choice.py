@@ -5,8 +5,9 @@ Each candidate design is built once per Mach number on the nominal model at the 
 1 m/s, limited actuator with the paper's limits, the protocol's accelerometer noise) on
 ``episodes`` × ``PROTOCOL.ladder_duration_s`` episodes seeded from ``PROTOCOL.validation_seed``:
 records in the validation range, which no reported figure uses.  Rule: among the candidates
-whose linearised loop (design fixed) is stable over the train split's whole q̄ range (1.0 to
-2.0 × q̄_F, every 0.05: the range the learned laws are trained on), the most surviving
+whose linearised loop (design fixed) is stable at every q̄ ratio from 1.0 to 1.5 (every 0.05:
+from the open-loop flutter point to the design point, the range the wing flies through to reach
+it), the most surviving
 episodes, then the lowest mean rms δ of the survivors; a candidate unstable somewhere in that
 range ranks below every stable one.
 
@@ -127,7 +128,7 @@ def main(argv=None) -> dict:
         raise SystemExit(f"--episodes must be an integer >= 1, got {args.episodes}")
     laws = [n.strip() for n in args.laws.split(",") if n.strip()]
     total = sum(len(candidates(n)) for n in laws) * len(MACHS)
-    record = {"rule": "linearised loop stable over q̄ 1.0-2.0 x q̄_F, then most survivors, then lowest mean rms δ of "
+    record = {"rule": "linearised loop stable over q̄ 1.0-1.5 x q̄_F, then most survivors, then lowest mean rms δ of "
                       "the survivors", "stable_range": list(STABLE_RANGE), "seed": PROTOCOL.validation_seed,
               "seed_range": PROTOCOL.seed_range(PROTOCOL.validation_seed, args.episodes),
               "episodes": args.episodes, "duration_s": PROTOCOL.ladder_duration_s,

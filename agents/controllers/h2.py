@@ -35,7 +35,7 @@ from flutter_env._validate import FlutterInputError, check_positive
 
 #: ρ (s²) per (law, Mach), chosen on the validation records (module docstring)
 RATE_WEIGHT = {("lqg-gust", 0.7): 1e-7, ("lqg-gust", 0.9): 1e-6,
-               ("h2-gust", 0.7): 1e-7, ("h2-gust", 0.9): 1e-9}
+               ("h2-gust", 0.7): 1e-5, ("h2-gust", 0.9): 3.16e-6}
 DEFAULT_RATE_WEIGHT = 1e-4
 
 
