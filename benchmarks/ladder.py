@@ -130,6 +130,23 @@ def ladder_report(ladder: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def merge(old: dict, new: dict) -> dict:
+    """``old`` with the rows and episodes of ``new``'s laws replaced (the records must agree)."""
+    if old["records"] != new["records"]:
+        raise SystemExit(f"--update: the records differ ({old['records']} against {new['records']})")
+    laws = {r["controller"] for r in new["rows"]}
+    rows = []
+    for r in old["rows"]:  # each law keeps its place
+        if r["controller"] in laws:
+            rows += [n for n in new["rows"] if n["controller"] == r["controller"] and n["mach"] == r["mach"]]
+        else:
+            rows.append(r)
+    rows += [n for n in new["rows"] if n not in rows]
+    eps = {k: v for k, v in old["episodes"].items() if k.split("|")[0] not in laws}
+    eps.update(new["episodes"])
+    return {**old, "rows": rows, "episodes": eps}
+
+
 def main(argv=None) -> dict:
     from tqdm import tqdm
 
@@ -138,6 +155,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--episodes", type=int, default=PROTOCOL.ladder_episodes, help="episodes a law (>= 2)")
     ap.add_argument("--duration", type=float, default=PROTOCOL.ladder_duration_s, help="episode length (s, > 0)")
     ap.add_argument("--out", default="out/ladder", help="folder for ladder.json and ladder.md")
+    ap.add_argument("--update", action="store_true",
+                    help="rerun only --laws and replace their rows in --out's ladder.json (same records)")
     args = ap.parse_args(argv)
     if args.episodes < 2 or not args.duration > 0:
         raise SystemExit(f"--episodes must be >= 2 and --duration > 0, got {args.episodes}, {args.duration}")
@@ -149,6 +168,8 @@ def main(argv=None) -> dict:
     with tqdm(total=len(laws) * len(MACHS), desc="ladder", unit="law") as bar:
         ladder = run_ladder(laws, episodes=args.episodes, duration=args.duration, bar=bar)
     out = Path(args.out)
+    if args.update and (out / "ladder.json").is_file():
+        ladder = merge(json.loads((out / "ladder.json").read_text()), ladder)
     write_text(out / "ladder.json", json.dumps(ladder, indent=1) + "\n")
     text = ladder_report(ladder)
     write_text(out / "ladder.md", text)

@@ -11,8 +11,9 @@ Per law, over **all** conditions (a condition where every law fails counts 0 for
 * survival: the mean over seeds × conditions (each condition weighted alike) and the IQM of the
   seed × condition cells (25 % trimmed at each end, ``scipy.stats.trim_mean``);
 * rms δ score per (seed, condition): s = 1 - rms δ / rms δ_ref with rms δ_ref the lowest
-  seed-mean rms δ of any law in the comparison that survives there; -1 where the seed survives
-  no episode; 0 for every law where no law survives;
+  seed-mean rms δ of any law in the comparison that survives there (oracle rows excluded: they
+  are scored against the same reference, but do not set it); -1 where the seed survives no
+  episode; 0 for every law where no law survives;
 * intervals: the hierarchical bootstrap (:func:`benchmarks.statistics.hierarchical_bootstrap`:
   records within conditions, shared by all laws, and each law's seeds), 95 % percentile; for a
   law with one seed they cover the records only;
@@ -70,7 +71,7 @@ def scores(laws: dict) -> dict:
     cells = {n: _cells(a) for n, a in laws.items()}
     C = next(iter(cells.values()))[0].shape[1]
     ref = np.full(C, np.nan)
-    for _, m in cells.values():
+    for _, m in (v for n, v in cells.items() if not n.endswith(ORACLE)):
         with np.errstate(invalid="ignore"):
             law_mean = np.array([np.nanmean(m[:, j]) if np.isfinite(m[:, j]).any() else np.nan for j in range(C)])
         ref = np.fmin(ref, law_mean)

@@ -29,7 +29,7 @@ DEAD = ([0, 0, 0, 0], [0, 0, 0, 0])
 EVALS = {"f-seed0": _ev(([1, 1, 1, 1], [4, 4, 4, 4]), ([1, 1, 0, 0], [6, 6, 0, 0]), DEAD),
          "f-seed1": _ev(([1, 1, 1, 0], [5, 5, 5, 0]), ([1, 1, 1, 1], [6, 6, 6, 6]), DEAD),
          "lqr": _ev(([0, 0, 0, 0], [0, 0, 0, 0]), ([1, 1, 1, 1], [3, 3, 3, 3]), DEAD),
-         "lqr" + ORACLE: _ev(([1, 1, 1, 1], [8, 8, 8, 8]), ([1, 1, 1, 1], [3, 3, 3, 3]), DEAD)}
+         "lqr" + ORACLE: _ev(([1, 1, 1, 1], [8, 8, 8, 8]), ([1, 1, 1, 1], [2, 2, 2, 2]), DEAD)}
 
 
 @pytest.fixture(scope="module")
@@ -48,12 +48,14 @@ def test_every_condition_counts_and_a_dead_one_is_zero_for_all(agg):
 
 
 def test_rms_score_against_the_best_surviving_law(agg):
-    # reference: a: min(f 4.5, oracle 8) = 4.5 (lqr survives nothing); b: 3 (lqr and oracle); dead: none -> 0
+    # reference: a: f's 4.5 (lqr survives nothing; the oracle row sets no reference); b: lqr's 3; dead: none -> 0
     # f-seed0: a 1 - 4/4.5, b 1 - 6/3 = -1, dead 0; f-seed1: a 1 - 5/4.5, b -1, dead 0
     want = np.mean([1 - 4 / 4.5, -1.0, 0.0, 1 - 5 / 4.5, -1.0, 0.0])
     assert agg["laws"]["f"]["score_mean"]["value"] == pytest.approx(want)
     # lqr survives nothing at a: -1; b: 0; dead: 0
     assert agg["laws"]["lqr"]["score_mean"]["value"] == pytest.approx(-1 / 3)
+    # the oracle row is scored against the reference but does not set it (b: 2 < 3 stays out)
+    assert agg["laws"]["lqr" + ORACLE]["score_mean"]["value"] == pytest.approx((1 - 8 / 4.5 + 1 - 2 / 3) / 3)
 
 
 def test_probability_of_improvement_and_its_interval(agg):
