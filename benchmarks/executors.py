@@ -87,6 +87,25 @@ class SerialExecutor:
                 yield guarded(it)
 
 
+def _kill_pool(pool) -> None:
+    """Kill a pool's workers at once.  ``Pool.terminate`` first takes the task queue's read lock,
+    which a worker idle on the queue holds until it gets a task, so with one task still running
+    elsewhere it waits for that task to end; killing the workers and dropping the pool's exit
+    finaliser (which would take the same lock) returns at once."""
+    from multiprocessing import pool as mp_pool
+
+    workers = list(getattr(pool, "_pool", []))
+    for p in workers:
+        if p.exitcode is None:
+            p.kill()
+    for p in workers:
+        p.join(5)
+    finaliser = getattr(pool, "_terminate", None)
+    if finaliser is not None and hasattr(finaliser, "cancel"):
+        finaliser.cancel()
+    pool._state = mp_pool.TERMINATE
+
+
 class ProcessExecutor:
     """Run tasks in ``jobs`` spawned local processes."""
 
@@ -102,10 +121,11 @@ class ProcessExecutor:
         pool = mp.get_context("spawn").Pool(self.jobs, initializer=init_worker)
         try:
             yield from pool.imap_unordered(Guarded(fn), items)
-            pool.close()
-        finally:
-            pool.terminate()
-            pool.join()
+        except BaseException:  # Ctrl-C, or the caller stopped early: stop the workers now
+            _kill_pool(pool)
+            raise
+        pool.close()
+        pool.join()
 
 
 def _require_ray():
