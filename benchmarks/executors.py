@@ -120,7 +120,17 @@ class ProcessExecutor:
             return
         pool = mp.get_context("spawn").Pool(self.jobs, initializer=init_worker)
         try:
-            yield from pool.imap_unordered(Guarded(fn), items)
+            results = pool.imap_unordered(Guarded(fn), items)
+            while True:
+                # wait in short slices: a Ctrl-C delivered to another thread of this process
+                # (torch's, the pool's) only wakes the main thread when it next checks signals
+                try:
+                    res = results.next(timeout=0.2)
+                except StopIteration:
+                    break
+                except mp.TimeoutError:
+                    continue
+                yield res
         except BaseException:  # Ctrl-C, or the caller stopped early: stop the workers now
             _kill_pool(pool)
             raise

@@ -280,13 +280,21 @@ def test_a_failing_task_keeps_every_other_cell(tmp_path, monkeypatch):
     assert not (tmp_path / "results.json").exists()
 
 
+def _as_from_a_shell() -> None:
+    """The child starts as a shell starts a command: SIGINT unblocked and at its default (a library
+    loaded earlier in this test process may have blocked it in the mask a child inherits)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT, signal.SIGTERM])
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_the_pool_at_once_and_kill_leaves_no_worker(tmp_path):
     argv = [sys.executable, "-m", "benchmarks.cli", "run", "--controllers", "lqr-partial,open-loop", "--machs", "0.9",
             "--ratios", "1,1.25,1.5,1.75,2", "--gusts", "1", "--episodes", "4", "--duration", "30", "--jobs", "2",
             "--no-progress"]
     for sig in (signal.SIGINT, signal.SIGKILL):
         out = tmp_path / sig.name
-        proc = subprocess.Popen(argv + ["--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+        proc = subprocess.Popen(argv + ["--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+                                preexec_fn=_as_from_a_shell)
         deadline = time.time() + 120
         workers: list[str] = []
         while time.time() < deadline and len(workers) < 2:
