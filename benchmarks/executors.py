@@ -94,6 +94,17 @@ def _kill_pool(pool) -> None:
     finaliser (which would take the same lock) returns at once."""
     from multiprocessing import pool as mp_pool
 
+    # first stop the pool's threads: its worker handler would start a new worker for each killed one
+    for name in ("_worker_handler", "_task_handler", "_result_handler"):
+        thread = getattr(pool, name, None)
+        if thread is not None:
+            thread._state = mp_pool.TERMINATE
+    handler = getattr(pool, "_worker_handler", None)
+    if handler is not None:
+        notifier = getattr(pool, "_change_notifier", None)
+        if notifier is not None:
+            notifier.put(None)  # wake it: it sees the state and ends
+        handler.join(2)
     workers = list(getattr(pool, "_pool", []))
     for p in workers:
         if p.exitcode is None:
