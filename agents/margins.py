@@ -158,10 +158,11 @@ def command_loop(core, cond, lin: LinearizedController) -> BrokenLoop:
     return BrokenLoop(Acl - np.outer(b, c), b, c, core.dt)
 
 
-def sensor_loop(core, cond, lin: LinearizedController, i: int) -> BrokenLoop:
-    """The loop broken at accelerometer (observation entry) ``i`` (module docstring)."""
+def sensor_loop(core, cond, lin: LinearizedController, i: int, Acl: np.ndarray | None = None) -> BrokenLoop:
+    """The loop broken at accelerometer (observation entry) ``i`` (module docstring); ``Acl``: the
+    closed loop already formed."""
     N = core.n_plant
-    Acl = closed_loop(core, cond, lin)
+    Acl = closed_loop(core, cond, lin) if Acl is None else Acl
     n = Acl.shape[0]
     unit = core.obs_map.unit[i]
     c = np.zeros(n)
@@ -247,18 +248,24 @@ def margins(loop: BrokenLoop, n_grid: int = N_GRID) -> Margins:
                    note="" if pms.size else "no gain crossover: phase and delay margins infinite")
 
 
-def output_disk_margin(core, cond, lin: LinearizedController, n_grid: int = N_GRID) -> float | None:
+def output_disk_margin(core, cond, lin: LinearizedController, n_grid: int = N_GRID,
+                       loops: list[BrokenLoop] | None = None) -> float | None:
     """The multi-loop output disk margin of a law on the accelerometers: every accelerometer's
     loop broken at once, L_o(z) = -C_y (zI - A_0)⁻¹ B_y (ns × ns), α = 1 / max_ω σ̄(S_o - I/2)
     with S_o = (I + L_o)⁻¹ (simultaneous independent perturbations, unstructured: a lower bound
-    on the loop-at-a-time margins); None where the closed loop is unstable."""
+    on the loop-at-a-time margins); None where the closed loop is unstable.  ``loops``: the
+    accelerometer loops already broken (:func:`sensor_loop`)."""
     import scipy.linalg
 
-    loops = [sensor_loop(core, cond, lin, i) for i in range(core.obs_map.C.shape[0])]
+    if loops is None:
+        Acl = closed_loop(core, cond, lin)
+        loops = [sensor_loop(core, cond, lin, i, Acl) for i in range(core.obs_map.C.shape[0])]
+    else:
+        Acl = loops[0].A0 + np.outer(loops[0].b, loops[0].c)
     B = np.stack([lp.b for lp in loops], axis=1)
     Cy = np.stack([lp.c for lp in loops], axis=0)
-    A0 = closed_loop(core, cond, lin) - B @ Cy
-    if np.abs(np.linalg.eigvals(A0 + B @ Cy)).max() >= 1.0:
+    A0 = Acl - B @ Cy
+    if np.abs(np.linalg.eigvals(Acl)).max() >= 1.0:
         return None
     T, U = scipy.linalg.schur(A0.astype(complex), output="complex")
     bt, ct = U.conj().T @ B, Cy @ U
@@ -284,9 +291,10 @@ def law_margins(policy, core, cond=None, sensors: bool = True) -> dict:
         return {"note": f"no margins: not linearisable ({exc})"}
     out = {"command": margins(command_loop(core, cond, lin)).to_json()}
     if sensors and core.obs_map.mode == "sensors":
-        out["sensors"] = [margins(sensor_loop(core, cond, lin, i)).to_json()
-                          for i in range(core.obs_map.C.shape[0])]
-        out["output_disk_alpha"] = output_disk_margin(core, cond, lin)
+        Acl = closed_loop(core, cond, lin)
+        loops = [sensor_loop(core, cond, lin, i, Acl) for i in range(core.obs_map.C.shape[0])]
+        out["sensors"] = [margins(lp).to_json() for lp in loops]
+        out["output_disk_alpha"] = output_disk_margin(core, cond, lin, loops=loops)
     return out
 
 

@@ -64,10 +64,9 @@ def stable_over_range(law, mach: float) -> bool:
     """Whether the law's linearised loop, designed and bound at the design point, is stable at
     every q̄ ratio of :data:`STABLE_RANGE`."""
     from agents.certificate import certify, linearize
-    from benchmarks.evaluate import trim_core
+    from benchmarks.evaluate import law_core
 
-    core = trim_core({"mach": mach, "qbar_ratio": PROTOCOL.design_margin, "observation": law.observation,
-                      **PROTOCOL.observation_kwargs(law.observation)})
+    core = law_core(law, mach)
     bound = law.for_env(core)
     lin = linearize(bound, core.obs_dim)
     return all(certify(bound, core, core.condition(mach, r), lin=lin).stable for r in STABLE_RANGE)

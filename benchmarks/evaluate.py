@@ -106,6 +106,13 @@ def trim_core(env_kwargs: dict) -> FlutterCore:
     return core
 
 
+def law_core(law, mach: float, qbar_ratio: float = PROTOCOL.design_margin,
+             protocol: EvaluationProtocol = PROTOCOL) -> FlutterCore:
+    """:func:`trim_core` for ``law`` at (Mach, q̄ ratio): its observation, the protocol's sensors."""
+    return trim_core({"mach": mach, "qbar_ratio": qbar_ratio, "observation": law.observation,
+                      **protocol.observation_kwargs(law.observation)})
+
+
 def is_linear_law(controller) -> bool:
     """A law given by its gains on the plant state (the LQR family): Eq. 17 applies to it."""
     return isinstance(controller, LinearLaw)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.suite import episode_key
+from benchmarks.suite_report import _fmt
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 
@@ -63,10 +64,6 @@ def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
     return {"protocol": PROTOCOL.to_json(), "records": {"seed": seed, "episodes": episodes, "duration_s": duration,
                                                         "seed_range": PROTOCOL.seed_range(seed, episodes)},
             "rows": rows, "episodes": eps}
-
-
-def _f(x, spec=".4g") -> str:
-    return "–" if x is None else f"{x:{spec}}"
 
 
 def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> str:
@@ -116,10 +113,10 @@ def ladder_report(ladder: dict) -> str:
              "flutter-mode ζ | at a limit |", "|---|---|---|---|---|---|---|---|"]
     for r in ladder["rows"]:
         lines.append(f"| {r['controller']} | {r['mach']:g} | {r['survival_rate']:.1%} | "
-                     f"{_f(r['td_rms_delta_deg_per_mps'])} [{_f(r['td_rms_delta_ci_low'])}, "
-                     f"{_f(r['td_rms_delta_ci_high'])}] | {_f(r['td_rms_delta_rate_deg_s_per_mps'])} | "
-                     f"{_f(r['lin_rms_delta_deg_per_mps'])} | {_f(r['flutter_mode_damping'], '.3f')} | "
-                     f"{_f(100 * r['limit_fraction'] if r['limit_fraction'] is not None else None, '.2f')}% |")
+                     f"{_fmt(r['td_rms_delta_deg_per_mps'])} [{_fmt(r['td_rms_delta_ci_low'])}, "
+                     f"{_fmt(r['td_rms_delta_ci_high'])}] | {_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | "
+                     f"{_fmt(r['lin_rms_delta_deg_per_mps'])} | {_fmt(r['flutter_mode_damping'], '.3f')} | "
+                     f"{_fmt(100 * r['limit_fraction'] if r['limit_fraction'] is not None else None, '.2f')}% |")
     for mach in sorted({r["mach"] for r in ladder["rows"]}, reverse=True):
         rows = [r for r in ladder["rows"] if r["mach"] == mach]
         res = {"episodes": ladder["episodes"]}

@@ -17,8 +17,7 @@ def main(argv=None) -> dict:
     from agents.certificate import linearize
     from agents.controllers.registry import make_controller
     from agents.margins import command_loop, margins
-    from benchmarks.evaluate import trim_core
-    from flutter_env.evaluation import PROTOCOL
+    from benchmarks.evaluate import law_core
     from flutter_env.wings import get_wing
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -27,8 +26,7 @@ def main(argv=None) -> dict:
     out = {}
     for name in LAWS:
         law = make_controller(name, get_wing("newsom"), 0.9)
-        core = trim_core({"mach": 0.9, "qbar_ratio": PROTOCOL.design_margin, "observation": law.observation,
-                          **PROTOCOL.observation_kwargs(law.observation)})
+        core = law_core(law, 0.9)
         bound = law.for_env(core)
         lin = linearize(bound, core.obs_dim)
         loop = command_loop(core, core.cond[0], lin)

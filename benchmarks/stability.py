@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.suite_report import _fmt
 from flutter_env.evaluation import PROTOCOL, wilson_interval
 from flutter_env.files import write_text
 
@@ -43,11 +44,9 @@ PAPER_RATIOS = (1.5, 2.25)
 
 
 def _core(law, mach: float, ratio: float):
-    from benchmarks.evaluate import trim_core
+    from benchmarks.evaluate import law_core
 
-    kw = {"mach": mach, "qbar_ratio": ratio, "observation": law.observation,
-          **PROTOCOL.observation_kwargs(law.observation)}
-    return trim_core(kw)
+    return law_core(law, mach, ratio)
 
 
 def linearised(name: str, law, mach: float) -> dict:
@@ -137,10 +136,6 @@ def run(laws=LAWS, machs=MACHS, empirical_too: bool = True, bar=None) -> dict:
             "rows": rows, "paper_laws": paper_laws()}
 
 
-def _f(x, spec=".3g", none="–") -> str:
-    return none if x is None else f"{x:{spec}}"
-
-
 def _emp(v, beyond: bool, end, unit_scale: float = 1.0, sign: str = "", first=1.0) -> str:
     if v is None:
         return f"< {sign}{first * unit_scale:g}"  # the first grid point fails already
@@ -184,7 +179,7 @@ def report(res: dict) -> str:
             pms = [s["phase_margin_deg"] for s in sens if s["stable"]]
             sens_txt = (f"{min((u for u in ups if u is not None), default=math.inf):.3g} / "
                         f"{min((q for q in pms if q is not None), default=math.inf):.3g} / "
-                        f"{_f(lin.get('output_disk_alpha'), '.3f')}")
+                        f"{_fmt(lin.get('output_disk_alpha'), '.3f')}")
         emp_up = _emp(e.get("gain_margin_up_db"), e.get("gain_up_beyond_grid"), GAIN_DB[-1]) if e else "–"
         emp_dn = _emp(e.get("gain_margin_down_db"), e.get("gain_down_beyond_grid"), GAIN_DB[-1], sign="-") if e else "–"
         emp_dl = _emp(e.get("delay_margin_ms"), e.get("delay_beyond_grid"), DELAY_STEPS[-1], 2.0) if e else "–"
@@ -192,8 +187,9 @@ def report(res: dict) -> str:
             emp_up = emp_dn = emp_dl = f"fails unperturbed ({e['nominal_survivors']}/{e['episodes']})"
         lines.append(f"| {r['controller']} | {r['mach']:g} | {_lin(c['gain_margin_up_db'], st)} / {emp_up} | "
                      f"{_lin(c['gain_margin_down_db'], st, '-')} / {emp_dn} | {_lin(c['delay_margin_ms'], st)} / "
-                     f"{emp_dl} | {_lin(c['phase_margin_deg'], st)} | {_f(c['disk_alpha'], '.3f')} | "
-                     f"{_f(lin.get('robust_mil_ratio'))} | {_f(lin.get('robust_disk_ratio'))} | {sens_txt} |")
+                     f"{emp_dl} | {_lin(c['phase_margin_deg'], st)} | {_fmt(c['disk_alpha'], '.3f')} | "
+                     f"{_fmt(lin.get('robust_mil_ratio'), '.3g')} | {_fmt(lin.get('robust_disk_ratio'), '.3g')} | "
+                     f"{sens_txt} |")
     lines += ["", "Where the paper stands: its Q = 0 laws on the reconstructed wing, loop at the command.", "",
               "| law | Mach | q̄/q̄_F | GM up (dB) | GM down (dB) | PM (deg) | delay (ms) | disk α | meets 6 dB / 45° |",
               "|---|---|---|---|---|---|---|---|---|"]
@@ -202,7 +198,7 @@ def report(res: dict) -> str:
         lines.append(f"| {r['controller']} | {r['mach']:g} | {r['qbar_ratio']:g} | "
                      f"{_lin(r['gain_margin_up_db'], st)} | "
                      f"{_lin(r['gain_margin_down_db'], st, '-')} | {_lin(r['phase_margin_deg'], st)} | "
-                     f"{_lin(r['delay_margin_ms'], st)} | {_f(r['disk_alpha'], '.3f')} | "
+                     f"{_lin(r['delay_margin_ms'], st)} | {_fmt(r['disk_alpha'], '.3f')} | "
                      f"{'yes' if r['meets_mil_spec'] else 'no'} |")
     return "\n".join(lines) + "\n"
 

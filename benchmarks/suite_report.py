@@ -168,6 +168,14 @@ def design_ranking(results: dict) -> str:
     return head + "\n\n" + paired_table(results, rows)
 
 
+def _by_law(results: dict, mach: float, bounds: list[dict]):
+    """(index, law, its boundary record at ``mach``) for each law of the grid that has one."""
+    for i, c in enumerate(results["grid"]["controllers"]):
+        b = next((x for x in bounds if x["controller"] == c and x["mach"] == mach), None)
+        if b is not None:
+            yield i, c, b
+
+
 def _curve_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
     """Survival against q̄ ratio per law (Wilson 95 % band), one panel per Mach number."""
     bounds = results["boundaries"]
@@ -175,12 +183,10 @@ def _curve_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
     if not machs:
         return []
     fig, axes = plt.subplots(1, len(machs), figsize=(6.4 * len(machs) + 2.0, 4.6), squeeze=False, sharey=True)
-    ctrls = results["grid"]["controllers"]
     for k, mach in enumerate(machs):
         ax = axes[0, k]
-        for i, c in enumerate(ctrls):
-            b = next((x for x in bounds if x["controller"] == c and x["mach"] == mach), None)
-            cv = (b or {}).get("empirical", {}).get("curve")
+        for i, c, b in _by_law(results, mach, bounds):
+            cv = b.get("empirical", {}).get("curve")
             if not cv:
                 continue
             col, ls = _style(i)
@@ -212,12 +218,8 @@ def _margin_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
     if not machs:
         return []
     fig, axes = plt.subplots(3, len(machs), figsize=(6.0 * len(machs) + 2.0, 9.0), squeeze=False, sharex=True)
-    ctrls = results["grid"]["controllers"]
     for k, mach in enumerate(machs):
-        for i, c in enumerate(ctrls):
-            b = next((x for x in bounds if x["controller"] == c and x["mach"] == mach), None)
-            if b is None:
-                continue
+        for i, c, b in _by_law(results, mach, bounds):
             m = b["margins"]
             col, ls = _style(i)
             for row, key in enumerate(("gain_margin_up_db", "gain_margin_down_db", "phase_margin_deg")):

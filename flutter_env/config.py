@@ -53,6 +53,13 @@ DT_MAX = 0.1  # s (check_step then asks for the fastest root to be sampled 4 tim
 LAG_MAX = 10.0  # s
 LOOP_GAIN_RANGE = (0.01, 100.0)  # factor between the law's command and the actuator
 LOOP_DELAY_MAX = 100  # steps of pure delay between the law's command and the actuator
+
+
+def check_loop_delay(value) -> int:
+    """A loop delay: an integer number of steps in [0, LOOP_DELAY_MAX]."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= LOOP_DELAY_MAX:
+        raise FlutterInputError(f"loop_delay must be an integer in [0, {LOOP_DELAY_MAX}] (steps), got {value!r}")
+    return int(value)
 RATE_LIMIT_MAX_DEG_S = 1e5
 #: the ideal (linear) actuator's default travel, deg
 IDEAL_TRAVEL_DEG = POSITION_LIMIT_MAX_DEG
@@ -289,11 +296,7 @@ class EnvConfig:
                                              lambda v: check_range("sensor_noise", v, 0.0, SENSOR_NOISE_MAX,
                                                                    unit="m/s²")))
         s(self, "loop_gain", check_range("loop_gain", self.loop_gain, *LOOP_GAIN_RANGE))
-        if (isinstance(self.loop_delay, bool) or not isinstance(self.loop_delay, (int, np.integer))
-                or not 0 <= self.loop_delay <= LOOP_DELAY_MAX):
-            raise FlutterInputError(f"loop_delay must be an integer in [0, {LOOP_DELAY_MAX}] (steps), "
-                                    f"got {self.loop_delay!r}")
-        s(self, "loop_delay", int(self.loop_delay))
+        s(self, "loop_delay", check_loop_delay(self.loop_delay))
         if self.lqr_Q is not None:
             try:
                 Q = np.asarray(self.lqr_Q, dtype=float)

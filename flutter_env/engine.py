@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
-from flutter_env.config import LOOP_DELAY_MAX, LOOP_GAIN_RANGE, EnvConfig, Uniform, check_qbar_ratio
+from flutter_env.config import LOOP_GAIN_RANGE, EnvConfig, Uniform, check_loop_delay, check_qbar_ratio
 from flutter_env.envs.core import FlutterCore
 
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes
@@ -72,10 +72,8 @@ class Cell:
             raise FlutterInputError(f"episodes must be an integer >= 1, got {self.episodes!r}")
         if self.loop_gain is not None:
             object.__setattr__(self, "loop_gain", check_range("loop_gain", self.loop_gain, *LOOP_GAIN_RANGE))
-        if self.loop_delay is not None and (isinstance(self.loop_delay, bool) or not isinstance(
-                self.loop_delay, (int, np.integer)) or not 0 <= self.loop_delay <= LOOP_DELAY_MAX):
-            raise FlutterInputError(f"loop_delay must be an integer in [0, {LOOP_DELAY_MAX}] (steps), "
-                                    f"got {self.loop_delay!r}")
+        if self.loop_delay is not None:
+            object.__setattr__(self, "loop_delay", check_loop_delay(self.loop_delay))
 
     @property
     def custom_actuator(self) -> bool:
