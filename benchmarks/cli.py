@@ -233,6 +233,24 @@ def cmd_promote(args) -> int:
     return 0
 
 
+def _judge_policies(args) -> int:
+    """``sweep --policies``: the verdict for registered learned laws, no training."""
+    from pathlib import Path
+
+    from benchmarks.executors import ProcessExecutor
+    from benchmarks.sweep import SPLIT_PATH, judge_policies
+
+    names = [p.strip() for p in args.policies.split(",") if p.strip()]
+    executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
+    agg = judge_policies(names, args.out, split_path=args.split or SPLIT_PATH, episodes=args.episodes,
+                         duration=args.duration, executor=executor)
+    if args.json:
+        _print(agg, True)
+    else:
+        print((Path(args.out) / "report.md").read_text())
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
@@ -240,17 +258,7 @@ def cmd_sweep(args) -> int:
     from benchmarks.sweep import SPLIT_PATH, run_sweep
 
     if args.policies:
-        from benchmarks.sweep import judge_policies
-
-        names = [p.strip() for p in args.policies.split(",") if p.strip()]
-        executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
-        agg = judge_policies(names, args.out, split_path=args.split or SPLIT_PATH, episodes=args.episodes,
-                             duration=args.duration, executor=executor)
-        if args.json:
-            _print(agg, True)
-        else:
-            print((Path(args.out) / "report.md").read_text())
-        return 0
+        return _judge_policies(args)
     algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
     obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
     pairs = None

@@ -144,16 +144,8 @@ class MPCLaw(Controller):
         B[:N, 0] = G1
         B[N, 0] = 1.0
         dt = core.dt
-        # condensed prediction: ξ_j = A^j ξ0 + Σ_{i<j} A^{j-1-i} B v_i, j = 1..H
-        Hn, n = int(self.horizon), N + 1
-        Sx = np.zeros((Hn * n, n))
-        Sv = np.zeros((Hn * n, Hn))
-        Ap = np.eye(n)
-        for j in range(Hn):
-            Ap = A @ Ap
-            Sx[j * n:(j + 1) * n] = Ap
-            for i in range(j + 1):
-                Sv[j * n:(j + 1) * n, i] = (np.linalg.matrix_power(A, j - i) @ B)[:, 0]
+        Hn = int(self.horizon)
+        Sx, Sv = condensed_prediction(A, B, Hn)
         if track is not None:
             Hm, F, K, P = self._tracking_qp(A, B, Sx, Sv, np.concatenate([np.ravel(track), [track_delta]]), dt)
             return self._bound(core, A, B, Hm, F, K, P, limited, est, N)
@@ -341,6 +333,21 @@ class MPCLaw(Controller):
                 "fallbacks": int(self.stats["fallbacks"]),
                 "solve_ms_median": float(np.median(t)) if t.size else None,
                 "solve_ms_p95": float(np.percentile(t, 95)) if t.size else None}
+
+
+def condensed_prediction(A: np.ndarray, B: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """(S_x, S_v) with ξ_j = A^j ξ0 + Σ_{i<j} A^{j-1-i} B v_i stacked for j = 1 … H:
+    [ξ_1; …; ξ_H] = S_x ξ0 + S_v v."""
+    n = A.shape[0]
+    Sx = np.zeros((horizon * n, n))
+    Sv = np.zeros((horizon * n, horizon))
+    Ap = np.eye(n)
+    for j in range(horizon):
+        Ap = A @ Ap
+        Sx[j * n:(j + 1) * n] = Ap
+        for i in range(j + 1):
+            Sv[j * n:(j + 1) * n, i] = (np.linalg.matrix_power(A, j - i) @ B)[:, 0]
+    return Sx, Sv
 
 
 def design_mpc(model, qbar_ratio: float, sensors: bool = False, horizon: int = DEFAULT_HORIZON,
