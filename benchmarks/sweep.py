@@ -32,6 +32,7 @@ from typing import Sequence
 from benchmarks.verdict import ORACLE, aggregate, profile_figure
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
+from flutter_env.tasks import ENVELOPE, FAULT_ARGS, FAULTS
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
 SPLIT_VERSIONS = (1, 2, 3)
@@ -44,14 +45,11 @@ LAW_OBSERVATION = {"lqr-partial": "partial", "lqr-full": "full", "h2-gust": "par
 #: the laws whose design reads the environment's actuator or sensors: shown redesigned per test
 #: condition as labelled "oracle redesign" rows (never their score)
 ORACLE_LAWS = ("hinf-sensors", "lqg-gust", "h2-gust")
-#: Mach is drawn from the two tabulated Mach numbers (each new Mach number costs a doublet-
-#: lattice solve; 0.8 then tests interpolation), the q̄ ratio from a range
-TRAIN_SPLIT = {"mach": {"choice": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
-#: domain randomisation of the train split (``--randomise``): each drawn uniformly per
-#: episode; authority ±20 % (both limits; the test split's -30 % lies outside), a first-
-#: order lag of 0-10 ms (the test split's 10 ms at the edge), accelerometer noise 0-0.05 m/s²
-RANDOMISE = {"authority": (0.8, 1.2), "lag": (0.0, 0.01), "noise": (0.0, 0.05)}
-RANDOMISE_ARGS = {"authority": "authority", "lag": "actuator_lag", "noise": "sensor_noise"}
+#: the train split and its domain randomisation (``--randomise``): the envelope task's
+#: (:data:`flutter_env.tasks.ENVELOPE`, :data:`flutter_env.tasks.FAULTS`)
+TRAIN_SPLIT = ENVELOPE
+RANDOMISE = FAULTS
+RANDOMISE_ARGS = FAULT_ARGS
 
 
 def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Sequence[str] | None = None) -> dict:

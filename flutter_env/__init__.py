@@ -1,16 +1,16 @@
 """flutter_env: active flutter suppression by optimal control, and a Gymnasium benchmark.
 
-Importing the package registers ``FlutterSuppression-v0``.
+Importing the package registers the task ids of :mod:`flutter_env.tasks` (``FlutterSection-v0``,
+``FlutterGoland-v0``, ``FlutterPaperWing-v0`` alias ``FlutterSuppression-v0``,
+``FlutterPaperEnvelope-v0``); :func:`plant` gives a condition's linear plant as a
+python-control ``StateSpace``.
 """
 
-from gymnasium.envs.registration import register, registry
-
-from flutter_env.config import MAX_EPISODE_STEPS
+from flutter_env.plant import plant
+from flutter_env.tasks import TASKS, register_tasks
 
 ENV_ID = "FlutterSuppression-v0"
 
-if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="flutter_env.envs.flutter_suppression:FlutterSuppressionEnv",
-             vector_entry_point="flutter_env.envs.vector:_vector_entry_point", max_episode_steps=MAX_EPISODE_STEPS)
+register_tasks()
 
-__all__ = ["ENV_ID"]
+__all__ = ["ENV_ID", "TASKS", "plant"]

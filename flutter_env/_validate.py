@@ -17,6 +17,11 @@ class FlutterInputError(ValueError):
     """Raised for an argument outside its valid range."""
 
 
+class UnknownArgumentError(FlutterInputError, TypeError):
+    """An unexpected keyword argument: a ``TypeError`` as Python raises for one (wrappers such
+    as torchrl's drop an argument only on a ``TypeError``), and a :class:`FlutterInputError`."""
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"

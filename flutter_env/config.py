@@ -20,6 +20,7 @@ import numpy as np
 
 from flutter_env._validate import (
     FlutterInputError,
+    UnknownArgumentError,
     check_choice,
     check_finite,
     check_nonnegative,
@@ -372,7 +373,7 @@ class EnvConfig:
         names = cls.argument_names()
         bad = sorted(set(kwargs) - set(names))
         if bad:
-            raise FlutterInputError(f"unknown environment argument(s) {', '.join(bad)}; valid: {', '.join(names)}")
+            raise UnknownArgumentError(f"unknown environment argument(s) {', '.join(bad)}; valid: {', '.join(names)}")
         return cls(**kwargs)
 
     @classmethod

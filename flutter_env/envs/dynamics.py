@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -326,17 +327,35 @@ class Condition:
         return self.Phi.shape[0]
 
 
-def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> Condition:
-    """The sampled plant + gust filter of ``model`` at (Mach, q) (q a ratio to the open-loop
-    flutter q̄, or Pa where the configuration fixes ``qbar``), padded with inert states to
-    ``pad_to`` so that every condition of a randomised environment shares one state size."""
+@dataclass(frozen=True, eq=False)
+class AugmentedPlant:
+    """The continuous wing + gust filter at one condition, z = [X, x_f]:
+
+        ż = A z + B δ + H_w w + G n,    w_g = C_w z
+
+    (w: a white gust input, the ``white`` gust's held noise; n: unit white noise driving the
+    forming filter x_f' = A_f x_f + B_f n, w_g = C_f x_f; no filter without a coloured gust)."""
+
+    qbar: float  # Pa
+    ss: Any  # flutter_env.statespace.StateSpace of the wing at q̄
+    A: np.ndarray
+    B: np.ndarray
+    H_w: np.ndarray
+    G: np.ndarray | None  # None without a forming filter
+    C_w: np.ndarray
+    filter_states: int
+
+
+def augmented_plant(model, config, mach: float, q: float) -> AugmentedPlant:
+    """:class:`AugmentedPlant` of ``model`` at (Mach, q) (q a ratio to the open-loop flutter q̄,
+    or Pa where the configuration fixes ``qbar``); the step ``config.dt`` is checked against
+    the fastest root."""
     from flutter_env.spectral import default_band
 
     qf = model.flutter().qbar
     qbar = q if config.q_absolute else q * qf
-    dt = config.dt
     ss = model.state_space(qbar)
-    check_step(np.linalg.eigvals(ss.A), dt, what=f"wing at Mach {mach:g}, q̄ = {qbar:.6g} Pa")
+    check_step(np.linalg.eigvals(ss.A), config.dt, what=f"wing at Mach {mach:g}, q̄ = {qbar:.6g} Pa")
     N = ss.n_states
     spec = GustSpec(config.gust, ss.velocity, config.gust_intensity, config.gust_scale,
                     band=max(default_band(model.structure.natural_frequencies), 1.0))
@@ -351,19 +370,33 @@ def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> C
     A[:N, :N] = ss.A
     A[:N, N:] = ss.H @ Cf
     A[N:, N:] = Af
-    B = np.vstack([ss.B, np.zeros((m, 1))])
-    Hw = np.vstack([ss.H, np.zeros((m, 1))])
+    return AugmentedPlant(qbar=qbar, ss=ss, A=A, B=np.vstack([ss.B, np.zeros((m, 1))]),
+                          H_w=np.vstack([ss.H, np.zeros((m, 1))]),
+                          G=None if f is None else np.vstack([np.zeros((N, 1)), Bf]),
+                          C_w=np.hstack([np.zeros((1, N)), Cf])[0], filter_states=m)
+
+
+def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> Condition:
+    """The sampled plant + gust filter of ``model`` at (Mach, q) (q a ratio to the open-loop
+    flutter q̄, or Pa where the configuration fixes ``qbar``), padded with inert states to
+    ``pad_to`` so that every condition of a randomised environment shares one state size."""
+    pl = augmented_plant(model, config, mach, q)
+    ss, A, B, Hw = pl.ss, pl.A, pl.B, pl.H_w
+    qf = model.flutter().qbar
+    qbar = pl.qbar
+    dt = config.dt
+    N = ss.n_states
+    nz = A.shape[0]
     Phi, Gam, Gw, Gr = ramp_hold(A, B, Hw, dt)
-    if f is not None:
-        G = np.vstack([np.zeros((N, 1)), Bf])
-        _, Qd = van_loan(A, G, dt)
+    if pl.G is not None:
+        _, Qd = van_loan(A, pl.G, dt)
         L = psd_factor(Qd)
         S = np.zeros((nz, nz))
-        S[N:, N:] = psd_factor(stationary_covariance(Af, Bf))
+        S[N:, N:] = psd_factor(stationary_covariance(A[N:, N:], pl.G[N:]))
     else:
         L = np.zeros((nz, nz))
         S = np.zeros((nz, nz))
-    Cw = np.hstack([np.zeros((1, N)), Cf])[0]
+    Cw = pl.C_w
     if pad_to:
         if nz > pad_to:
             raise FlutterInputError(f"condition Mach {mach:g}, q {q:g} needs {nz} states, more than the {pad_to} "

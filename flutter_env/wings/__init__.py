@@ -5,12 +5,13 @@ from __future__ import annotations
 from flutter_env._validate import FlutterInputError
 from flutter_env.wings.base import Wing
 from flutter_env.wings.beam_wing import BeamWing
-from flutter_env.wings.goland import GOLAND
+from flutter_env.wings.goland import GOLAND, GOLAND_DLM
 from flutter_env.wings.newsom import NEWSOM, NEWSOM_AIR
-from flutter_env.wings.typical_section import TypicalSection
+from flutter_env.wings.typical_section import FlappedSection, TypicalSection
 
-WINGS: dict[str, Wing] = {"newsom": NEWSOM, "newsom-air": NEWSOM_AIR, "goland": GOLAND,
-                          "typical-section": TypicalSection()}
+WINGS: dict[str, Wing] = {"newsom": NEWSOM, "newsom-air": NEWSOM_AIR, "goland": GOLAND, "goland-dlm": GOLAND_DLM,
+                          "typical-section": TypicalSection(),
+                          "typical-section-flap": FlappedSection()}
 
 
 def get_wing(name: str, /, **overrides) -> Wing:
@@ -23,4 +24,5 @@ def get_wing(name: str, /, **overrides) -> Wing:
     return w.with_overrides(**overrides) if overrides else w
 
 
-__all__ = ["WINGS", "Wing", "BeamWing", "TypicalSection", "get_wing", "NEWSOM", "NEWSOM_AIR", "GOLAND"]
+__all__ = ["WINGS", "Wing", "BeamWing", "TypicalSection", "FlappedSection", "get_wing", "NEWSOM", "NEWSOM_AIR",
+           "GOLAND", "GOLAND_DLM"]

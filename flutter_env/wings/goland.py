@@ -6,6 +6,7 @@ Flutter is sought by an airspeed sweep at sea-level density, incompressible."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
@@ -23,3 +24,8 @@ GOLAND = BeamWing(
     k_values=(0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2.0, 2.5, 3.0),
     b_ref=0.9144, sweep_mode="velocity", fixed_density=SEA_LEVEL_DENSITY, aero="strip",
 )
+
+#: the same wing with doublet-lattice aerodynamics (20 × 8 panels, 2 chordwise on the surface), the
+#: medium task's wing
+GOLAND_DLM = dataclasses.replace(GOLAND, name="goland-dlm", aero="dlm",
+                                 description="Goland wing (Goland 1945), outboard 20 % span flap, doublet lattice")

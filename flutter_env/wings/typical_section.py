@@ -96,3 +96,22 @@ class TypicalSection(Wing):
         """Speed index U/(b ω_α) and frequency ratio ω/ω_α (Hodges & Pierce's figures)."""
         return {"speed_index": point.velocity / (self.semichord * self.omega_alpha),
                 "frequency_ratio": point.omega / self.omega_alpha}
+
+    def modal_outputs(self) -> dict[str, np.ndarray]:
+        """The plunge h of the elastic axis (m, down positive) as the section's "tip" deflection."""
+        return {"tip_deflection": np.array([1.0, 0.0])}
+
+
+@dataclass(frozen=True)
+class FlappedSection(TypicalSection):
+    """The typical section of the easy task: Hodges & Pierce's section (a = -0.2, x_α = 0.1,
+    μ = 20, r_α² = 0.24, σ = 0.4, flap hinge at 80 % chord) at a dimensional scale, b = 0.5 m,
+    ω_α = 60 rad/s and m such that ρ = 1.225 kg/m³ (m = π μ ρ b²), flutter near 60 m/s and
+    6 Hz; one Roger lag, as the paper's [q, q̇, q̈] state space of the environment needs."""
+
+    semichord: float = 0.5
+    omega_alpha: float = 60.0
+    mass: float = math.pi * 20.0 * 1.225 * 0.25
+
+    name = "typical-section-flap"
+    n_lags = 1

@@ -1,0 +1,103 @@
+"""Registered tasks in three tiers, each a versioned Gymnasium id.
+
+A task is the environment ``FlutterSuppression`` with fixed arguments; its id names the wing
+and the difficulty, and its version changes whenever the dynamics or the reward of those
+arguments change (the spec's ``versions``).  Reference scores live in
+``benchmarks/results/tasks.json`` (``flutter-bench tasks``), and ``docs/tasks.md`` shows them.
+
+=========================  ======  ==========================================================
+id                         tier    what
+=========================  ======  ==========================================================
+FlutterSection-v0          easy    typical section with a trailing-edge flap (Theodorsen),
+                                   1.2 × its flutter q̄, the paper's actuator limits
+FlutterGoland-v0           medium  Goland wing, outboard 20 % span flap at 80 % chord,
+                                   doublet lattice in sea-level air, 1.3 × its flutter q̄
+FlutterPaperWing-v0        hard    the paper's wing at its design point (Mach 0.9, 1.5 × q̄_F);
+                                   ``FlutterSuppression-v0`` is its alias
+FlutterPaperEnvelope-v0    hard    the paper's wing across the train split's envelope and faults:
+                                   Mach 0.7 | 0.9, q̄ ratio 1.0:2.0, authority 0.8:1.2,
+                                   actuator lag 0:10 ms, accelerometer noise 0:0.05 m/s²
+=========================  ======  ==========================================================
+
+The easy and medium wings are incompressible (their tables are Mach 0): their ``mach`` only
+labels the flight (U / a at the flutter point, rounded) and is fixed at that value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from flutter_env._validate import FlutterInputError
+
+ENTRY_POINT = "flutter_env.envs.flutter_suppression:FlutterSuppressionEnv"
+VECTOR_ENTRY_POINT = "flutter_env.envs.vector:_vector_entry_point"
+
+#: the train split's envelope (Mach drawn from the two tabulated Mach numbers, each new one
+#: costing a doublet-lattice solve; the q̄ ratio from a range), and its faults: each drawn
+#: uniformly per episode — authority ±20 % (both limits), a first-order lag of 0-10 ms,
+#: accelerometer noise 0-0.05 m/s²
+ENVELOPE = {"mach": {"choice": [0.7, 0.9]}, "qbar_ratio": {"uniform": [1.0, 2.0]}, "gust_intensity": 1.0}
+FAULTS = {"authority": (0.8, 1.2), "lag": (0.0, 0.01), "noise": (0.0, 0.05)}
+FAULT_ARGS = {"authority": "authority", "lag": "actuator_lag", "noise": "sensor_noise"}
+
+
+@dataclass(frozen=True)
+class Task:
+    """A registered id: its tier, its fixed environment arguments and its version history
+    (``(version, what changed)``, oldest first)."""
+
+    id: str
+    tier: str
+    summary: str
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    versions: tuple[tuple[int, str], ...] = ((0, "first release"),)
+
+    @property
+    def version(self) -> int:
+        return self.versions[-1][0]
+
+
+def _faults() -> dict:
+    return {FAULT_ARGS[k]: {"uniform": list(v)} for k, v in FAULTS.items()}
+
+
+TASKS: dict[str, Task] = {t.id: t for t in (
+    Task("FlutterSection-v0", "easy",
+         "typical section with a trailing-edge flap (Theodorsen aerodynamics, one Roger lag) at 1.2 × its "
+         "flutter q̄ in von Kármán gusts, the paper's actuator limits",
+         {"wing": "typical-section-flap", "mach": 0.2, "qbar_ratio": 1.2, "limits": "paper"}),
+    Task("FlutterGoland-v0", "medium",
+         "Goland wing with an outboard 20 % span trailing-edge surface at 80 % chord (doublet lattice, sea-level "
+         "air) at 1.3 × its flutter q̄ in von Kármán gusts",
+         {"wing": "goland-dlm", "mach": 0.5, "qbar_ratio": 1.3}),
+    Task("FlutterPaperWing-v0", "hard",
+         "the paper's wing at its design point (Mach 0.9, 1.5 × q̄_F), von Kármán gusts of 1 m/s; "
+         "FlutterSuppression-v0 is its alias", {}),
+    Task("FlutterPaperEnvelope-v0", "hard",
+         "the paper's wing across the train split's envelope (Mach 0.7 | 0.9, q̄ ratio 1.0:2.0) with actuator "
+         "and sensor faults drawn per episode (authority 0.8:1.2, lag 0:10 ms, noise 0:0.05 m/s²)",
+         {**ENVELOPE, **_faults()}),
+)}
+#: ids kept for their old users, and the task they name
+ALIASES = {"FlutterSuppression-v0": "FlutterPaperWing-v0"}
+
+
+def task(task_id: str) -> Task:
+    """The task of an id (an alias resolves to its task); an unknown id names the valid ones."""
+    tid = ALIASES.get(task_id, task_id)
+    if tid not in TASKS:
+        raise FlutterInputError(f"unknown task {task_id!r}; valid: {', '.join(list(TASKS) + list(ALIASES))}")
+    return TASKS[tid]
+
+
+def register_tasks() -> None:
+    """Register every task id and alias with Gymnasium (once)."""
+    from gymnasium.envs.registration import register, registry
+
+    from flutter_env.config import MAX_EPISODE_STEPS
+
+    for tid, t in {**TASKS, **{a: TASKS[b] for a, b in ALIASES.items()}}.items():
+        if tid not in registry:
+            register(id=tid, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
+                     max_episode_steps=MAX_EPISODE_STEPS, kwargs=dict(t.kwargs))
