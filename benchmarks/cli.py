@@ -14,6 +14,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -150,7 +151,9 @@ def _check_env(**kw) -> None:
 
 def cmd_evaluate(args) -> int:
     from agents.controllers.registry import check_controller, is_learned, make_controller
+    from agents.controllers.statespace import check_stabilising
     from benchmarks.evaluate import evaluate_cell
+    from flutter_env.evaluation import PROTOCOL
 
     name = check_controller(args.controller)
     wing = _wing(args)
@@ -158,6 +161,8 @@ def cmd_evaluate(args) -> int:
     if args.episodes < (1 if is_learned(name) else 0):
         raise FlutterInputError(f"--episodes must be >= 1 for a learned policy, got {args.episodes}")
     ctrl = make_controller(name, wing, args.mach)
+    if name.startswith("statespace:"):
+        check_stabilising(ctrl, wing, args.mach, PROTOCOL.design_margin, PROTOCOL.observation_kwargs(ctrl.observation))
     _check_env(**{"wing": wing, "mach": args.mach, "qbar_ratio": args.qbar_ratio, "observation": ctrl.observation,
                   **env_kw})
     out = evaluate_cell(ctrl, name, wing, args.mach, args.qbar_ratio, env_kw, args.episodes, args.duration,
@@ -230,6 +235,18 @@ def cmd_promote(args) -> int:
     from benchmarks.sweep import promote
 
     _print(promote(args.sweep, args.family, args.to), True)
+    return 0
+
+
+def cmd_submit(args) -> int:
+    from benchmarks.submit import submit
+
+    card = submit(args.path, args.name, args.out, args.episodes, args.duration,
+                  empirical_margins=not args.no_empirical)
+    law = card["verdict"]["laws"][card["name"]]
+    summary = {"card": str(Path(args.out or Path("submissions") / args.name) / "card.md"),
+               "survival_mean": law["survival_mean"], "score_mean": law["score_mean"]}
+    _print(card if args.json else summary, args.json)
     return 0
 
 
@@ -582,6 +599,17 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--family", required=True, help="ALGO-OBS, e.g. ppo-partial")
     sp.add_argument("--to", required=True, help="policy folder to write (e.g. agents/policies/ppo-partial)")
     sp.set_defaults(func=cmd_promote)
+
+    sp = sub.add_parser("submit", help="judge a law of your own (a .npz/.mat state-space file or a policy folder) "
+                                       "on the reporting records beside the shipped laws; writes a results card")
+    sp.add_argument("path", help="law file (.npz or .mat: A, B, C, D, observation[, dt]) or policy folder")
+    sp.add_argument("--name", required=True, help="the law's name on the card (a-z, 0-9, '.', '_', '-')")
+    sp.add_argument("--out", default=None, help="card folder, new or empty (default submissions/NAME)")
+    sp.add_argument("--episodes", type=int, default=None, help="episodes a condition (default: the split's, 100)")
+    sp.add_argument("--duration", type=float, default=None, help="episode length (s; default: the split's, 20)")
+    sp.add_argument("--no-empirical", action="store_true", help="linearised margins only (no engine batch)")
+    sp.add_argument("--json", action="store_true", help="the whole card as JSON")
+    sp.set_defaults(func=cmd_submit)
     return p
 
 

@@ -151,9 +151,13 @@ def _lin(v, stable: bool, sign: str = "") -> str:
 
 def report(res: dict) -> str:
     """Markdown of the module docstring."""
-    p = res["protocol"]
-    lines = ["# Loop margins: linearised against empirical", "",
-             f"At each Mach number's design point ({p['design_margin']} × q̄_F). Linearised: the sampled loop broken at "
+    return "\n".join(["# Loop margins: linearised against empirical", "", margins_table(res["rows"], res["protocol"]),
+                      paper_table(res["paper_laws"])]) + "\n"
+
+
+def margins_table(rows: list[dict], p: dict) -> str:
+    """The linearised-against-empirical table of ``rows`` (:func:`run`'s) under protocol ``p``."""
+    lines = [f"At each Mach number's design point ({p['design_margin']} × q̄_F). Linearised: the sampled loop broken at "
              "the actuator command (no limit active). Empirical: survival of "
              f"{p['boundary_episodes']} × {p['boundary_duration_s']:g} s episodes (σ_w = 1 m/s, limited actuator) "
              "with a gain or a pure delay between the law's command and the actuator; the margin is the last grid "
@@ -164,7 +168,7 @@ def report(res: dict) -> str:
              "robust boundary 6 dB / 45° | robust, disk | accelerometer loops: min GM up (dB) / min PM (deg) / "
              "multi-loop output disk α |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in res["rows"]:
+    for r in rows:
         lin, e = r["linearised"], r.get("empirical") or {}
         c = lin.get("command", {})
         if not c:
@@ -190,17 +194,22 @@ def report(res: dict) -> str:
                      f"{emp_dl} | {_lin(c['phase_margin_deg'], st)} | {_fmt(c['disk_alpha'], '.3f')} | "
                      f"{_fmt(lin.get('robust_mil_ratio'), '.3g')} | {_fmt(lin.get('robust_disk_ratio'), '.3g')} | "
                      f"{sens_txt} |")
-    lines += ["", "Where the paper stands: its Q = 0 laws on the reconstructed wing, loop at the command.", "",
+    return "\n".join(lines)
+
+
+def paper_table(paper_rows: list[dict]) -> str:
+    """Where the paper's Q = 0 laws stand (:func:`paper_laws`'s rows)."""
+    lines = ["", "Where the paper stands: its Q = 0 laws on the reconstructed wing, loop at the command.", "",
               "| law | Mach | q̄/q̄_F | GM up (dB) | GM down (dB) | PM (deg) | delay (ms) | disk α | meets 6 dB / 45° |",
               "|---|---|---|---|---|---|---|---|---|"]
-    for r in res["paper_laws"]:
+    for r in paper_rows:
         st = r["stable"]
         lines.append(f"| {r['controller']} | {r['mach']:g} | {r['qbar_ratio']:g} | "
                      f"{_lin(r['gain_margin_up_db'], st)} | "
                      f"{_lin(r['gain_margin_down_db'], st, '-')} | {_lin(r['phase_margin_deg'], st)} | "
                      f"{_lin(r['delay_margin_ms'], st)} | {_fmt(r['disk_alpha'], '.3f')} | "
                      f"{'yes' if r['meets_mil_spec'] else 'no'} |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines)
 
 
 def main(argv=None) -> dict:

@@ -211,12 +211,33 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
                  curriculum=job.get("curriculum"), _stop_at=job.get("_stop_at"))
 
 
-def evaluation_job(out: Path, name: str, kind: str, obs: str, split: dict, episodes, duration) -> dict:
+def evaluation_job(out: Path, name: str, kind: str, obs: str, split: dict, episodes, duration,
+                   law: str | None = None) -> dict:
     """The job of one law's split evaluation: ``kind`` 'run' (a sweep run's best/), 'policy' (a
-    registered learned law), 'classical' or 'oracle' (a classical law redesigned per condition)."""
+    registered learned law), 'classical', 'oracle' (a classical law redesigned per condition) or
+    'submission' (the controller name ``law``, shown as ``name``)."""
     slug = name.replace(ORACLE, ".oracle")
     return {"path": str(Path(out) / "evaluations" / f"{slug}.json"), "run": str(Path(out) / "runs" / name),
-            "name": name, "kind": kind, "obs": obs, "split": split, "episodes": episodes, "duration": duration}
+            "name": name, "kind": kind, "obs": obs, "split": split, "episodes": episodes, "duration": duration,
+            "law": law}
+
+
+def check_reusable(ev: dict, job: dict, path: Path) -> None:
+    """An evaluation found on disk is reused only where it was made with the job's settings
+    (observation, episodes, duration, the split's conditions and first seed); otherwise a
+    one-line error names the difference (never a silent reuse)."""
+    split = job["split"]
+    want = {"observation": job["obs"], "episodes": int(job["episodes"] or split["episodes"]),
+            "duration_s": float(job["duration"] or split["duration_s"]),
+            "conditions": [c["name"] for c in split["conditions"]], "seed": int(split["seed"])}
+    rows = ev.get("rows") or []
+    have = {"observation": ev.get("observation"), "episodes": ev.get("episodes"), "duration_s": ev.get("duration_s"),
+            "conditions": [r.get("condition") for r in rows],
+            "seed": (rows[0].get("episode_data") or {}).get("seed") if rows else None}
+    diff = [f"{k} {have[k]!r} (this run: {want[k]!r})" for k in want if have[k] != want[k]]
+    if diff:
+        raise FlutterInputError(f"{path} was made with other settings: {'; '.join(diff)}; use a new --out folder "
+                                "or remove the file")
 
 
 def _evaluate_one(job: dict) -> dict:
@@ -225,14 +246,16 @@ def _evaluate_one(job: dict) -> dict:
 
     path = Path(job["path"])
     if path.is_file():
-        return json.loads(path.read_text())
+        ev = json.loads(path.read_text())
+        check_reusable(ev, job, path)
+        return ev
     from benchmarks.executors import single_threaded
 
     with single_threaded():  # the same numbers whichever executor runs the job
         if job["kind"] == "run":
             policy = load_learned(Path(job["run"]) / "best", job["name"])
         else:
-            policy = job["name"].replace(ORACLE, "")
+            policy = job.get("law") or job["name"].replace(ORACLE, "")
         ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"],
                                oracle=job["kind"] == "oracle")
     write_text(path, json.dumps(ev, indent=2))
@@ -321,15 +344,15 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
     return agg
 
 
-def judge(out: Path, laws: list[tuple[str, str, str]], families: dict[str, list[str]], classical: Sequence[str],
+def judge(out: Path, laws: list[tuple], families: dict[str, list[str]], classical: Sequence[str],
           split: dict, split_path, episodes, duration, executor, n_resamples: int) -> dict:
-    """Evaluate the learned ``laws`` ((name, kind, observation)), the ``classical`` laws and their
+    """Evaluate the learned ``laws`` ((name, kind, observation[, controller name])), the ``classical`` laws and their
     oracle-redesign rows on the split (each written to ``out/evaluations/``, reused when
     present) and aggregate (:func:`benchmarks.verdict.aggregate`); the evaluations ride along
     under ``_evaluations``."""
     laws = list(laws) + [(c, "classical", LAW_OBSERVATION[c]) for c in classical]
     laws += [(c + ORACLE, "oracle", LAW_OBSERVATION[c]) for c in classical if c in ORACLE_LAWS]
-    ev_jobs = [evaluation_job(out, name, kind, obs, split, episodes, duration) for name, kind, obs in laws]
+    ev_jobs = [evaluation_job(out, *law[:3], split, episodes, duration, *law[3:]) for law in laws]
     evaluations: dict = {}
     if executor is None:
         for job in ev_jobs:

@@ -61,6 +61,14 @@ def _learned(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: st
     return load_learned(path if path is not None else Path(arg).expanduser(), name)
 
 
+def _statespace(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None) -> Controller:
+    """A law from a file (frozen: the same matrices at every Mach number; the front ends refuse
+    one whose loop is unstable at their design point, :func:`agents.controllers.statespace.check_stabilising`)."""
+    from agents.controllers.statespace import load_statespace
+
+    return load_statespace(arg or "")
+
+
 def _lqg(wing, mach: float, protocol: EvaluationProtocol) -> Controller:
     from agents.controllers.observer import design_lqg
 
@@ -123,6 +131,9 @@ register(Entry("sac-partial", "learned", _learned, POLICY_DIR / "sac-partial",
 register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
                "shipped RecurrentPPO (LSTM) policy on the accelerometers: the median seed of the study's family"))
 register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)
+register(Entry("statespace", "linear", _statespace,
+               help="any LTI law from a .npz or .mat file of A, B, C, D and its observation: statespace:PATH"),
+         prefix=True)
 
 
 def names() -> tuple[str, ...]:
@@ -157,8 +168,12 @@ def policy_path(name: str) -> Path | None:
 
 
 def check_controller(name: str) -> str:
-    """Validate a controller name before any work (missing policy files included)."""
+    """Validate a controller name before any work (missing or damaged policy and law files included)."""
     policy_path(name)
+    if name not in _ENTRIES and entry(name) is _PREFIXES.get("statespace"):
+        from agents.controllers.statespace import read_statespace
+
+        read_statespace(name.partition(":")[2])
     return name
 
 
@@ -167,4 +182,4 @@ def make_controller(name: str, wing, mach: float, protocol: EvaluationProtocol =
     e = entry(name)
     if e.kind == "learned":
         return _learned(wing, mach, protocol, path=policy_path(name), name=name)
-    return e.make(wing, mach, protocol, None)
+    return e.make(wing, mach, protocol, name.partition(":")[2] if name not in _ENTRIES else None)

@@ -1,0 +1,197 @@
+"""Bring your own law: any linear time-invariant system on the observation, from a file.
+
+The file (``.npz`` or MATLAB ``.mat``, data only: nothing in it runs) holds
+
+    A (n × n), B (n × m), C (1 × n), D (1 × m),  observation  ('full' | 'partial' | 'sensors'),
+    dt (s; optional: absent or 0 for a continuous law)
+
+on the observation o (its m entries in SI units, :class:`flutter_env.envs.dynamics.ObservationMap`)
+giving the commanded deflection δ_cmd (rad):
+
+    x_{k+1} = A x_k + B o_k,    δ_cmd,k = C x_k + D o_k,    a_k = clip(δ_cmd,k / δ_c, -1, 1)
+
+with δ_c the environment's command scale.  A continuous law (ẋ = A x + B o, δ_cmd = C x + D o)
+is discretised by Tustin's rule at the environment's step; a sampled one must have its step.
+Designed once, it is checked once: its small-signal loop with the wing at the protocol's design
+point (:func:`agents.certificate.certify`) must be stable, else the file is refused.
+``flutter_env.plant`` gives the plant such a law is designed on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from agents.certificate import certify
+from agents.controllers.interface import Controller, LinearizedController
+from flutter_env._validate import FlutterInputError
+from flutter_env.config import OBSERVATIONS
+from flutter_env.envs.core import FlutterCore
+
+#: the largest controller order a file may carry (the wing's sampled plant has about 30 states)
+MAX_ORDER = 400
+FILE_KINDS = (".npz", ".mat")
+
+
+def read_statespace(path: str | Path) -> dict:
+    """The arrays and observation of a law file (module docstring), checked: a one-line error
+    names the file and what is wrong."""
+    p = Path(path).expanduser()
+    if p.suffix not in FILE_KINDS:
+        raise FlutterInputError(f"statespace file {p}: must end in {' or '.join(FILE_KINDS)}")
+    if not p.is_file():
+        raise FlutterInputError(f"statespace file not found: {p}")
+    try:
+        if p.suffix == ".npz":
+            with np.load(p, allow_pickle=False) as f:
+                raw = {k: f[k] for k in f.files}
+        else:
+            import scipy.io
+
+            raw = {k: v for k, v in scipy.io.loadmat(p).items() if not k.startswith("__")}
+    except (OSError, ValueError, EOFError) as exc:
+        raise FlutterInputError(f"statespace file {p}: not a readable {p.suffix} file ({exc})") from None
+    missing = [k for k in ("A", "B", "C", "D", "observation") if k not in raw]
+    if missing:
+        raise FlutterInputError(f"statespace file {p}: missing {', '.join(missing)} (needs A, B, C, D, observation)")
+    obs = np.asarray(raw["observation"]).ravel()
+    obs = str(obs[0]).strip() if obs.size == 1 else ""
+    if obs not in OBSERVATIONS:
+        raise FlutterInputError(f"statespace file {p}: observation must be one of {', '.join(OBSERVATIONS)}, "
+                                f"got {raw['observation']!r}")
+    mats = {}
+    for k in "ABCD":
+        try:
+            M = np.atleast_2d(np.asarray(raw[k], dtype=np.float64))
+        except (TypeError, ValueError):
+            raise FlutterInputError(f"statespace file {p}: {k} is not a real matrix") from None
+        if M.ndim != 2 or not np.all(np.isfinite(M)):
+            raise FlutterInputError(f"statespace file {p}: {k} must be a finite 2-D matrix, got shape {M.shape}")
+        mats[k] = M
+    n, m = mats["A"].shape[0], mats["D"].shape[1]
+    if mats["A"].size == 0:  # a static law: MATLAB stores [] as 0 × 0
+        mats["A"], mats["B"], mats["C"] = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((1, 0))
+        n = 0
+    want = {"A": (n, n), "B": (n, m), "C": (1, n), "D": (1, m)}
+    bad = [f"{k} {mats[k].shape} (want {want[k]})" for k in "ABCD" if mats[k].shape != want[k]]
+    if bad:
+        raise FlutterInputError(f"statespace file {p}: inconsistent shapes: {', '.join(bad)}; one output, "
+                                f"{n} states from A, {m} observation entries from D")
+    if n > MAX_ORDER:
+        raise FlutterInputError(f"statespace file {p}: {n} states, more than the {MAX_ORDER} allowed")
+    dt = float(np.asarray(raw.get("dt", 0.0)).ravel()[0]) if np.asarray(raw.get("dt", 0.0)).size else 0.0
+    if not np.isfinite(dt) or dt < 0:
+        raise FlutterInputError(f"statespace file {p}: dt must be 0 (continuous) or a step > 0 s, got {dt!r}")
+    return {**mats, "observation": obs, "dt": dt, "path": str(p)}
+
+
+def tustin(A, B, C, D, dt):
+    """Tustin's discretisation of ẋ = A x + B o, y = C x + D o at step ``dt``."""
+    n = A.shape[0]
+    if n == 0:
+        return A, B, C, D
+    M = np.linalg.solve(np.eye(n) - 0.5 * dt * A, np.eye(n))
+    Ad = M @ (np.eye(n) + 0.5 * dt * A)
+    Bd = M @ B * dt
+    Cd = C @ M
+    Dd = D + 0.5 * dt * (C @ M @ B)
+    return Ad, Bd, Cd, Dd
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpaceLaw(Controller):
+    """The law of the module docstring; :meth:`for_env` discretises it at the environment's
+    step and reads its command scale and observation units."""
+
+    name: str
+    observation: str
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float = 0.0  # 0: continuous
+    source: str = ""
+    action_scale: float | None = None  # δ_c (bound)
+    obs_unit: np.ndarray | None = None  # raw value of one unit of each observation entry (bound)
+    #: a linear time-invariant law: its closed-loop flutter q̄ is the sampled loop's (controller fixed)
+    linear_time_invariant = True
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def bound(self) -> bool:
+        return self.action_scale is not None
+
+    def for_env(self, env) -> "StateSpaceLaw":
+        core = getattr(env, "core", env)
+        if core.obs_map.mode != self.observation:
+            raise FlutterInputError(f"law {self.name!r} reads the {self.observation!r} observation, "
+                                    f"the environment gives {core.obs_map.mode!r}")
+        if self.D.shape[1] != core.obs_dim:
+            raise FlutterInputError(f"law {self.name!r} ({self.source}): D has {self.D.shape[1]} columns, the "
+                                    f"{self.observation!r} observation of {core.wing.name!r} has {core.obs_dim} "
+                                    "entries")
+        mats = (self.A, self.B, self.C, self.D)
+        if self.dt == 0.0:
+            mats = tustin(*mats, core.dt)
+        elif abs(self.dt - core.dt) > 1e-12 * core.dt:
+            raise FlutterInputError(f"law {self.name!r} ({self.source}): sampled at dt = {self.dt:g} s, the "
+                                    f"environment steps {core.dt:g} s")
+        A, B, C, D = mats
+        return replace(self, A=A, B=B, C=C, D=D, dt=core.dt, action_scale=float(core.command_scale),
+                       obs_unit=core.obs_map.unit.copy())
+
+    def initial_state(self, n: int) -> np.ndarray:
+        return np.zeros((n, self.n_states))
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """stable-baselines3-style ``(action, state)``; ``state`` the law's x per row, reset to
+        0 where ``episode_start`` is set."""
+        if not self.bound:
+            raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
+        o = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+        single = np.ndim(observation) == 1
+        o = o * self.obs_unit
+        n = o.shape[0]
+        x = self.initial_state(n) if state is None else np.array(state, dtype=np.float64, copy=True).reshape(n, -1)
+        if episode_start is not None:
+            x[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        u = x @ self.C[0] + o @ self.D[0]
+        new = x @ self.A.T + o @ self.B.T
+        a = np.clip(u / self.action_scale, -1.0, 1.0)[:, None].astype(np.float32)
+        return (a[0] if single else a), (new[0] if single else new)
+
+    def linearize(self, obs_dim: int) -> LinearizedController:
+        """Exact (A_c, B_c, C_c, D_c) on the action and the environment's observation units."""
+        if not self.bound:
+            raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
+        return LinearizedController(A=self.A, B=self.B * self.obs_unit[None, :], C=self.C / self.action_scale,
+                                    D=self.D * self.obs_unit[None, :] / self.action_scale)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "observation": self.observation, "states": self.n_states, "dt_s": self.dt,
+                "source": self.source}
+
+
+def load_statespace(path: str | Path, name: str | None = None) -> StateSpaceLaw:
+    """The unbound law of a file (module docstring)."""
+    f = read_statespace(path)
+    return StateSpaceLaw(name=name or f"statespace:{path}", observation=f["observation"], A=f["A"], B=f["B"],
+                         C=f["C"], D=f["D"], dt=f["dt"], source=f["path"])
+
+
+def check_stabilising(law: StateSpaceLaw, wing, mach: float, qbar_ratio: float, env_kwargs: dict) -> float:
+    """max |μ| of the law's small-signal loop with the wing at (Mach, q̄ ratio); a loop that is not
+    stable (≥ 1) refuses the file in one line."""
+    core = FlutterCore(1, wing=wing, mach=mach, qbar_ratio=qbar_ratio, observation=law.observation, **env_kwargs)
+    bound = law.for_env(core)
+    cert = certify(bound, core, core.condition(mach, qbar_ratio))
+    if not cert.max_abs_eig < 1.0:
+        raise FlutterInputError(f"law {law.name!r} ({law.source}): its loop with {core.wing.name!r} at Mach "
+                                f"{mach:g}, {qbar_ratio:g} × q̄_F is unstable (max |μ| = {cert.max_abs_eig:.6g} "
+                                "≥ 1): not a stabilising design")
+    return cert.max_abs_eig
