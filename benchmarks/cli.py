@@ -174,8 +174,9 @@ def cmd_evaluate(args) -> int:
 
 def cmd_train(args) -> int:
     from agents.learners.train import train
+    from flutter_env.tasks import task
 
-    env_kw = _env_kwargs(args.env_kwarg)
+    env_kw = {**(task(args.task).kwargs if args.task else {}), **_env_kwargs(args.env_kwarg)}
     summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                     config=args.config, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}",
                     resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every,
@@ -235,6 +236,15 @@ def cmd_promote(args) -> int:
     from benchmarks.sweep import promote
 
     _print(promote(args.sweep, args.family, args.to), True)
+    return 0
+
+
+def cmd_tasks(args) -> int:
+    from benchmarks import tasks
+
+    res = tasks.run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes,
+                    tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]))
+    _print(res if args.json else {"tasks.md": str(Path(args.out) / "tasks.md")}, args.json)
     return 0
 
 
@@ -507,6 +517,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
     sp.add_argument("--resume", default=None,
                     help="run folder to continue from its checkpoint, with its recorded options")
+    sp.add_argument("--task", default=None, metavar="ID",
+                    help="a registered task id (flutter_env.tasks, e.g. FlutterGoland-v0): its environment "
+                         "arguments, under any --env-kwarg")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE",
                     help="environment argument, e.g. mach=0.7 or wing=goland")
     sp.add_argument("--eval-every", type=_int_at_least("eval_every", 1), default=200_000,
@@ -599,6 +612,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--family", required=True, help="ALGO-OBS, e.g. ppo-partial")
     sp.add_argument("--to", required=True, help="policy folder to write (e.g. agents/policies/ppo-partial)")
     sp.set_defaults(func=cmd_promote)
+
+    sp = sub.add_parser("tasks", help="reference scores of the registered task ids (random, open loop, the "
+                                      "classical laws, a learned law)")
+    from benchmarks.tasks import add_arguments as _task_arguments
+
+    _task_arguments(sp)
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.set_defaults(func=cmd_tasks)
 
     sp = sub.add_parser("submit", help="judge a law of your own (a .npz/.mat state-space file or a policy folder) "
                                        "on the reporting records beside the shipped laws; writes a results card")

@@ -83,6 +83,17 @@ TASKS: dict[str, Task] = {t.id: t for t in (
 ALIASES = {"FlutterSuppression-v0": "FlutterPaperWing-v0"}
 
 
+def design_condition(wing) -> dict:
+    """The condition a law on ``wing`` is designed and validated at: the task's (Mach, q̄ ratio)
+    for the easy and medium tiers' wings, {} (the environment's defaults: the paper's design
+    point, Mach 0.9, 1.5 × q̄_F) for every other wing."""
+    name = getattr(wing, "name", wing)
+    for t in TASKS.values():
+        if t.kwargs.get("wing") == name:
+            return {k: t.kwargs[k] for k in ("mach", "qbar_ratio")}
+    return {}
+
+
 def task(task_id: str) -> Task:
     """The task of an id (an alias resolves to its task); an unknown id names the valid ones."""
     tid = ALIASES.get(task_id, task_id)

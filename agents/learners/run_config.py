@@ -16,6 +16,7 @@ from agents.learners.algorithms import get_algorithm
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_positive, check_range
 from flutter_env.config import EnvConfig, json_env_kwargs
+from flutter_env.tasks import design_condition
 
 # rl-zoo keys that configure the run, not the algorithm's constructor
 ZOO_ONLY = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "frame_stack", "callback", "policy_kwargs",
@@ -193,7 +194,9 @@ def new_run_config(algo: str, obs: str, timesteps: int | None, seed: int, n_envs
 
 
 def evaluation_kwargs(env_kwargs: dict) -> dict:
-    """Training's periodic evaluation runs at the design condition (the environment's
-    defaults) on the training environment's definition: randomised or harsher training
-    conditions do not move the yardstick."""
-    return {k: v for k, v in env_kwargs.items() if k not in CONDITION_KWARGS}
+    """Training's periodic evaluation runs at the wing's design condition (the environment's
+    defaults, or a tier task's own condition: :func:`flutter_env.tasks.design_condition`) on
+    the training environment's definition: randomised or harsher training conditions do not
+    move the yardstick."""
+    kw = {k: v for k, v in env_kwargs.items() if k not in CONDITION_KWARGS}
+    return {**kw, **design_condition(kw.get("wing", "newsom"))}

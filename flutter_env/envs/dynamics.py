@@ -252,6 +252,9 @@ def observation_map(config, wing, n_modes: int) -> ObservationMap:
     """The :class:`ObservationMap` of a configuration on a wing (sensor points on its planform)."""
     if config.observation != "sensors":
         return ObservationMap(config.observation, n_modes, np.zeros((0, n_modes)))
+    if not hasattr(wing, "planform"):
+        raise FlutterInputError(f"wing {wing.name!r} has no planform to place accelerometers on; the 'sensors' "
+                                "observation needs one (valid here: full, partial)")
     pf = wing.planform
     pts = []
     for cf, sf in config.sensor_points:

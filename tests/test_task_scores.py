@@ -1,0 +1,39 @@
+"""Reference scores of the tasks (benchmarks.tasks)."""
+
+import pytest
+
+from agents.controllers.registry import make_controller
+from benchmarks.tasks import RandomLaw, score, task_scores
+from flutter_env.evaluation import run_episodes
+from flutter_env.wings import NEWSOM
+
+
+def test_task_score_is_the_engines_cell():
+    # Reference: the evaluation engine's cell on the same records (a second method): the same
+    # survivors, the same rms δ and the same return, to rounding
+    law = make_controller("lqr-partial", NEWSOM, 0.9)
+    a = score(law, "FlutterPaperWing-v0", "partial", episodes=6, seed=100000)
+    b = run_episodes(law, {"mach": 0.9, "qbar_ratio": 1.5}, episodes=6, duration=10.0, seed=100000)
+    assert a["survival_rate"] == b["survival_rate"]
+    assert a["rms_delta_deg_per_mps"] == pytest.approx(b["td_rms_delta_deg_per_mps"], rel=1e-12)
+    assert a["mean_return"] == pytest.approx(b["mean_return"], rel=1e-12)
+
+
+def test_easy_task_separates_open_loop_from_lqr():
+    # Reference: above its flutter q̄ the open-loop section diverges (an unstable pair), the
+    # partial-state LQR law stabilises it; sensors laws do not apply to a section
+    res = task_scores("FlutterSection-v0", laws=("random", "open-loop", "lqr-partial", "lqg-gust"), episodes=6)
+    rows = res["laws"]
+    assert rows["open-loop"]["survival_rate"] == 0.0 and rows["random"]["survival_rate"] == 0.0
+    assert rows["lqr-partial"]["survival_rate"] == 1.0
+    assert "no planform" in rows["lqg-gust"]["not_applicable"]
+    assert res["best_classical"] == "lqr-partial"
+    assert res["flutter"]["velocity_m_s"] == pytest.approx(64.18, rel=0.01)
+
+
+def test_random_law_is_seeded():
+    import numpy as np
+
+    a, b = RandomLaw(3).predict(np.zeros((4, 6)))[0], RandomLaw(3).predict(np.zeros((4, 6)))[0]
+    np.testing.assert_array_equal(a, b)
+    assert a.shape == (4, 1) and np.all(np.abs(a) <= 1)
