@@ -8,5 +8,11 @@
   and the training loop.
 - :mod:`agents.certificate`: the local stability certificate of any controller.
 
+``load_law(name, env)`` gives any registered law ready to act in an environment.
+
 This package imports ``flutter_env`` and never ``benchmarks``.
 """
+
+from agents.controllers.registry import load_law
+
+__all__ = ["load_law"]

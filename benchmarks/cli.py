@@ -201,7 +201,11 @@ def _floats(text: str | None, name: str) -> tuple[float, ...] | None:
 def cmd_run(args) -> int:
     from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite, validate_grid
 
-    ctrls = tuple(c.strip() for c in args.controllers.split(",")) if args.controllers else DEFAULT_CONTROLLERS
+    if args.controllers is not None and not args.controllers.replace(",", "").strip():
+        raise FlutterInputError(f"--controllers needs at least one name, got {args.controllers!r}; leave it out "
+                                "for the default laws")
+    ctrls = tuple(c.strip() for c in args.controllers.split(",") if c.strip()) if args.controllers else \
+        DEFAULT_CONTROLLERS
     ctrls = ctrls + tuple(args.add or ())
     over = {k: v for k, v in {"controllers": ctrls, "machs": _floats(args.machs, "machs"),
                               "ratios": _floats(args.ratios, "ratios"), "gusts": _floats(args.gusts, "gusts"),
@@ -246,6 +250,14 @@ def cmd_tasks(args) -> int:
                     tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]))
     _print(res if args.json else {"tasks.md": str(Path(args.out) / "tasks.md")}, args.json)
     return 0
+
+
+def cmd_reproduce(args) -> int:
+    from benchmarks.reproduce import reproduce
+
+    res = reproduce(args.quick, args.check, args.all)
+    _print(res, args.json)
+    return 1 if args.check and res["stale"] else 0
 
 
 def cmd_submit(args) -> int:
@@ -431,12 +443,13 @@ def build_parser() -> argparse.ArgumentParser:
     from agents.controllers.registry import names as controller_names
     from agents.learners.algorithms import ALGORITHMS
     from flutter_env.evaluation import PROTOCOL
+    from flutter_env.wings import WINGS
 
     p = _Parser(prog="flutter-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
     def wing_args(sp):
-        sp.add_argument("--wing", default="newsom", help="newsom (default), goland, typical-section")
+        sp.add_argument("--wing", default="newsom", help=f"one of {', '.join(WINGS)} (default newsom)")
         sp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a wing parameter")
         sp.add_argument("--json", action="store_true", help="machine-readable output")
 
@@ -482,7 +495,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("evaluate", help="metrics of a control law at a condition")
     wing_args(sp)
-    sp.add_argument("--controller", default="lqr-partial", help=f"{' | '.join(controller_names())} | ppo:PATH")
+    sp.add_argument("--controller", default="lqr-partial",
+                    help=f"{' | '.join(controller_names())} | ppo:PATH | statespace:PATH (default lqr-partial)")
     sp.add_argument("--mach", type=_mach(True), default=0.9, help="Mach number in (0, 1)")
     sp.add_argument("--qbar-ratio", type=_positive("qbar_ratio"), default=PROTOCOL.design_margin,
                     help="dynamic pressure / open-loop flutter q̄ (> 0)")
@@ -620,6 +634,14 @@ def build_parser() -> argparse.ArgumentParser:
     _task_arguments(sp)
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=cmd_tasks)
+
+    sp = sub.add_parser("reproduce", help="regenerate every generated table of README.md and docs/ (--quick: from "
+                                          "the shipped result files; --check: fail on a stale one)")
+    from benchmarks.reproduce import add_arguments as _reproduce_arguments
+
+    _reproduce_arguments(sp)
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.set_defaults(func=cmd_reproduce)
 
     sp = sub.add_parser("submit", help="judge a law of your own (a .npz/.mat state-space file or a policy folder) "
                                        "on the reporting records beside the shipped laws; writes a results card")

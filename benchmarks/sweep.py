@@ -253,7 +253,7 @@ def _evaluate_one(job: dict) -> dict:
 
     with single_threaded():  # the same numbers whichever executor runs the job
         if job["kind"] == "run":
-            policy = load_learned(Path(job["run"]) / "best", job["name"])
+            policy = load_learned(job["run"], job["name"])  # best/, else final/ (a curriculum that never widened)
         else:
             policy = job.get("law") or job["name"].replace(ORACLE, "")
         ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"],

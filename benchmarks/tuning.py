@@ -10,7 +10,9 @@ mounts, or a cloud URI, as Ray requires).  A trial whose worker dies is restarte
 bit for bit.  An interrupted sweep (Ctrl-C, a lost driver) is continued by running the same
 command again: the experiment is found by the sweep's content key and restored with
 ``Tuner.restore`` (finished trials are not rerun, unfinished and errored ones continue from
-their checkpoints).  When a trial finishes, the driver copies its final checkpoint into
+their checkpoints) — only when its ``tuner.pkl``, a pickle, carries this user's signature
+(:mod:`benchmarks.trust`), so that a sweep folder handed over runs no code.  When a trial
+finishes, the driver copies its final checkpoint into
 ``--out``/runs/<name> (to a temporary name, then renamed), so the evaluation and the report
 read the same layout as the local backend.
 """
@@ -94,6 +96,50 @@ class TuneTrainings:
     def _state(self) -> Path:
         return self.out / f"tune-{STATE_FILE}"
 
+    def restorable(self, previous: dict) -> bool:
+        """Whether the experiment a state record names may be restored: its ``tuner.pkl`` (a
+        pickle) exists and carries this user's signature (:mod:`benchmarks.trust`); one that
+        exists unsigned or signed otherwise is refused (never unpickled)."""
+        from benchmarks.trust import signed_by_user
+        from flutter_env._validate import FlutterInputError
+
+        if not str(previous.get("name", "")).startswith("sweep-") or "/" in previous["name"]:
+            raise FlutterInputError(f"{self._state()}: not an experiment record of this project")
+        pkl = Path(self.storage) / previous["name"] / "tuner.pkl"
+        if not pkl.exists():
+            return False
+        if not signed_by_user(pkl, previous.get("tuner_pkl_hmac")):
+            raise FlutterInputError(f"{pkl} was not written by a sweep of yours (no valid signature in "
+                                    f"{self._state().name}): restoring it would unpickle it, so it is refused; "
+                                    f"delete {pkl.parent} to start the experiment afresh")
+        return True
+
+    def _sign_while(self, state: Path, stop) -> None:
+        """Sign ``tuner.pkl`` as soon as Tune writes it and again whenever it changes, until
+        ``stop`` (a driver lost mid-sweep leaves a signed experiment to restore)."""
+        seen = None
+        while not stop.wait(0.5):
+            try:
+                pkl = Path(self.storage) / json.loads(state.read_text())["name"] / "tuner.pkl"
+                mark = pkl.stat().st_mtime_ns if pkl.is_file() else None
+            except (OSError, ValueError, KeyError):
+                continue
+            if mark is not None and mark != seen:
+                self._sign(state)
+                seen = mark
+
+    def _sign(self, state: Path) -> None:
+        """Record the signature of the experiment's ``tuner.pkl`` in the state record."""
+        from benchmarks.trust import sign
+
+        if not state.is_file():
+            return
+        rec = json.loads(state.read_text())
+        pkl = Path(self.storage) / rec["name"] / "tuner.pkl"
+        if pkl.is_file() and not pkl.is_symlink():
+            rec["tuner_pkl_hmac"] = sign(pkl)
+            write_text(state, json.dumps(rec, indent=2))
+
     def run(self, jobs: Sequence[dict]) -> list[tuple[str, str]]:
         """Train every job not yet finished in ``--out``; returns (run, error) for the trials
         that failed beyond their restarts."""
@@ -110,8 +156,7 @@ class TuneTrainings:
         state = self._state()
         previous = json.loads(state.read_text()) if state.is_file() else None
         trainable = tune.with_resources(_trial, {"cpu": self.cpus_per_trial})
-        if previous and set(names) <= set(previous["trials"]) and \
-                tune.Tuner.can_restore(f"{self.storage}/{previous['name']}"):
+        if previous and set(names) <= set(previous["trials"]) and self.restorable(previous):
             tuner = tune.Tuner.restore(f"{self.storage}/{previous['name']}", trainable,
                                        resume_unfinished=True, resume_errored=True)
         else:
@@ -127,7 +172,17 @@ class TuneTrainings:
                 run_config=tune.RunConfig(name=name, storage_path=self.storage, verbose=0,
                                           failure_config=tune.FailureConfig(max_failures=self.max_failures),
                                           checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
-        results = tuner.fit()
+        import threading
+
+        stop = threading.Event()
+        watcher = threading.Thread(target=self._sign_while, args=(state, stop), daemon=True)
+        watcher.start()
+        try:
+            results = tuner.fit()
+        finally:
+            stop.set()
+            watcher.join()
+            self._sign(state)
         errors = []
         unfinished = False
         for r in results:

@@ -12,11 +12,12 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+
+from flutter_env.files import atomic_write
 
 
 def cache_dir() -> Path | None:
@@ -54,16 +55,36 @@ def key_of(*parts: Any) -> str:
     return h.hexdigest()
 
 
+def _save(tmp: str, data: np.ndarray, key: str) -> None:
+    with open(tmp, "wb") as fh:
+        np.savez(fh, data=data, checksum=np.array(_checksum(data)), key=np.array(key))
+
+
 def _checksum(arr: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(arr).tobytes()).hexdigest()
 
 
+#: how entries are computed (part of every key: entries computed otherwise are not read)
+COMPUTED_ON = "one BLAS thread"
+
+
+def pinned(compute: Callable[[], np.ndarray]) -> np.ndarray:
+    """``compute()`` with the BLAS and OpenMP pools on one thread: a cached array does not
+    depend on the thread count of the process that happened to fill the cache (the
+    doublet-lattice tables differ by up to 1e-10 relative between 1 and 2 BLAS threads)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return compute()
+
+
 def cached_array(name: str, key: str, compute: Callable[[], np.ndarray]) -> np.ndarray:
-    """Return the array stored under (name, key), computing and storing it when absent or
-    corrupt."""
+    """Return the array stored under (name, key), computing it (:func:`pinned`) and storing it
+    when absent or corrupt."""
     folder = cache_dir()
     if folder is None:
-        return compute()
+        return pinned(compute)
+    key = hashlib.sha256(f"{key}|{COMPUTED_ON}".encode()).hexdigest()
     path = folder / f"{name}-{key[:32]}.npz"
     if path.exists():
         try:
@@ -80,23 +101,14 @@ def cached_array(name: str, key: str, compute: Callable[[], np.ndarray]) -> np.n
                 path.unlink()
         except OSError:
             pass
-    data = compute()
-    tmp = None
+    data = pinned(compute)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, data=data, checksum=np.array(_checksum(data)), key=np.array(key))
-        os.replace(tmp, path)
-        tmp = None
+        atomic_write(path, lambda tmp: _save(tmp, data, key))
     except OSError as exc:  # a read-only or full cache folder costs speed, not correctness
         import warnings
 
         # shown once per process for a given folder and reason (the warnings registry)
         warnings.warn(f"flutter_env: the cache {folder} cannot be written ({exc.strerror or exc}); "
                       "results are computed anew each run", RuntimeWarning, stacklevel=2)
-    finally:
-        if tmp is not None:
-            Path(tmp).unlink(missing_ok=True)
     return data
 

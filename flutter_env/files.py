@@ -1,23 +1,59 @@
-"""Files written so that a reader never sees one half-written."""
+"""Files written so that a reader never sees one half-written, with the user's permissions.
+
+One home for atomic writes: :func:`atomic_write` (a temporary file in the same folder, then a
+rename, removed again if the write fails), :func:`write_text` on it, and :func:`user_mode`,
+which gives a file made through a temporary (``mkstemp`` makes them 0600) the mode a plain
+``open`` would have under the process's umask (0644 under the usual 022).
+"""
 
 from __future__ import annotations
 
 import os
 import tempfile
 from pathlib import Path
+from typing import Callable
+
+from flutter_env._validate import FlutterInputError
 
 
-def write_text(path: str | Path, text: str) -> Path:
-    """Write text atomically: a temporary file in the same folder, then a rename (removed
-    again if the write fails)."""
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def user_mode(path: str | Path, directory: bool = False) -> None:
+    """chmod ``path`` to 0666 (0777 for a folder) less the process's umask."""
+    os.chmod(path, (0o777 if directory else 0o666) & ~_umask())
+
+
+def atomic_write(path: str | Path, write: Callable[[str], None], suffix: str = ".tmp") -> Path:
+    """Create ``path`` atomically: ``write(tmp)`` fills a temporary file beside it, which is
+    then given the user's mode and renamed into place."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        write(tmp)
+        user_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write text atomically (:func:`atomic_write`)."""
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def check_inside(folder: str | Path, *names: str) -> None:
+    """Refuse, in one line, any of ``names`` in ``folder`` that is a link leading out of it
+    (a handed folder must not make a reader read, or a writer append to, a file elsewhere)."""
+    root = Path(folder).resolve()
+    for name in names:
+        p = Path(folder) / name
+        if p.is_symlink() and not p.resolve().is_relative_to(root):
+            raise FlutterInputError(f"{p} is a link to {p.resolve()}, outside {root}: refused")

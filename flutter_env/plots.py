@@ -5,11 +5,11 @@ atomically and returns its path."""
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from flutter_env.files import atomic_write
 
 
 def pyplot():
@@ -23,14 +23,9 @@ def pyplot():
 
 def save_figure(fig, path: str | Path) -> Path:
     """Write a figure to ``path`` via a temporary file and rename (never half-written)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png.tmp")
-    os.close(fd)
-    fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png"), ".png.tmp")
     pyplot().close(fig)
-    return path
+    return Path(path)
 
 
 def plot_planform(wing, path: str | Path) -> Path:

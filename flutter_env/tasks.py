@@ -11,7 +11,8 @@ id                         tier    what
 FlutterSection-v0          easy    typical section with a trailing-edge flap (Theodorsen),
                                    1.2 × its flutter q̄, the paper's actuator limits
 FlutterGoland-v0           medium  Goland wing, outboard 20 % span flap at 80 % chord,
-                                   doublet lattice in sea-level air, 1.3 × its flutter q̄
+                                   doublet lattice at Mach 0.45 in sea-level air, 1.3 × its
+                                   flutter q̄, limits 2 deg and 200 deg/s
 FlutterPaperWing-v0        hard    the paper's wing at its design point (Mach 0.9, 1.5 × q̄_F);
                                    ``FlutterSuppression-v0`` is its alias
 FlutterPaperEnvelope-v0    hard    the paper's wing across the train split's envelope and faults:
@@ -19,8 +20,12 @@ FlutterPaperEnvelope-v0    hard    the paper's wing across the train split's env
                                    actuator lag 0:10 ms, accelerometer noise 0:0.05 m/s²
 =========================  ======  ==========================================================
 
-The easy and medium wings are incompressible (their tables are Mach 0): their ``mach`` only
-labels the flight (U / a at the flutter point, rounded) and is fixed at that value.
+The typical section is incompressible (Theodorsen): its ``mach`` (0.2) only labels the flight.
+The Goland wing's doublet-lattice tables are computed at the task's Mach number, 0.45 (U / a
+at 1.3 × q̄_F is 0.46; its flutter speed is found by an airspeed sweep at sea-level density).
+Its limits keep the paper wing's headroom: the partial-state LQR law's rms δ per m/s of gust is
+about 0.4 of the travel on both (the ``auto`` limits, scaled by control activity at the design
+margin, would give the Goland wing 1 deg, 0.8 of the travel at its task's condition).
 """
 
 from __future__ import annotations
@@ -68,9 +73,9 @@ TASKS: dict[str, Task] = {t.id: t for t in (
          "flutter q̄ in von Kármán gusts, the paper's actuator limits",
          {"wing": "typical-section-flap", "mach": 0.2, "qbar_ratio": 1.2, "limits": "paper"}),
     Task("FlutterGoland-v0", "medium",
-         "Goland wing with an outboard 20 % span trailing-edge surface at 80 % chord (doublet lattice, sea-level "
-         "air) at 1.3 × its flutter q̄ in von Kármán gusts",
-         {"wing": "goland-dlm", "mach": 0.5, "qbar_ratio": 1.3}),
+         "Goland wing with an outboard 20 % span trailing-edge surface at 80 % chord (doublet lattice at Mach "
+         "0.45, sea-level air) at 1.3 × its flutter q̄ in von Kármán gusts, limits 2 deg and 200 deg/s",
+         {"wing": "goland-dlm", "mach": 0.45, "qbar_ratio": 1.3, "limits": (2.0, 200.0)}),
     Task("FlutterPaperWing-v0", "hard",
          "the paper's wing at its design point (Mach 0.9, 1.5 × q̄_F), von Kármán gusts of 1 m/s; "
          "FlutterSuppression-v0 is its alias", {}),

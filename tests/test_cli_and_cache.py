@@ -74,6 +74,30 @@ def test_cache_detects_corrupt_entry(tmp_path, monkeypatch):
     assert key_of("x", np.ones(3)) != key_of("x", np.ones(4))
 
 
+def test_cache_is_filled_on_one_blas_thread_and_with_the_users_mode(tmp_path, monkeypatch):
+    # Reference: threadpoolctl's own report of the pools inside the computation; a cached table
+    # must not depend on the thread count of the process that filled the cache
+    import os
+    import stat
+
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    monkeypatch.setenv("FLUTTER_ENV_CACHE", str(tmp_path))
+    seen = []
+
+    def compute():
+        seen.extend(p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas")
+        return np.ones(3)
+
+    with threadpool_limits(limits=2):
+        cached_array("t", key_of("threads"), compute)
+    assert seen and set(seen) == {1}
+    (entry,) = list(tmp_path.glob("t-*.npz"))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(entry.stat().st_mode) == 0o666 & ~umask
+
+
 def test_describe_writes_card_and_figures(tmp_path, capsys):
     rc, out, _ = _run(capsys, "describe", "--wing", "newsom", "--out", str(tmp_path))
     assert rc == 0

@@ -10,6 +10,7 @@ from agents.certificate import certify, finite_difference_jacobian, observation_
 from agents.controllers.learned import load_learned
 from agents.controllers.registry import is_learned, names, policy_path
 from agents.learners.train import train
+from flutter_env._validate import FlutterInputError
 
 SHIPPED = tuple(n for n in names() if is_learned(n))
 
@@ -71,6 +72,20 @@ def test_resume_matches_uninterrupted_run(tiny_runs):
         assert ka == kb
         np.testing.assert_array_equal(va.numpy(), vb.numpy())
     np.testing.assert_array_equal(a.obs_mean, b.obs_mean)
+
+
+def test_a_finished_run_says_how_to_go_on_and_best_is_evaluated(tiny_runs, tmp_path):
+    # Reference: the run's own records: best/ is the policy of an evaluation row, the final
+    # step is evaluated, and the messages name what exists
+    root, full, _, _ = tiny_runs
+    rows = [json.loads(line) for line in (root / "full" / "evaluations.jsonl").read_text().splitlines()]
+    assert rows[-1]["timesteps"] == full["timesteps"]
+    best = json.loads((root / "full" / "best" / "config.json").read_text())
+    assert best["evaluation"] in rows
+    with pytest.raises(FlutterInputError, match=r"holds a finished run of 3072 steps.*--resume .* --timesteps N"):
+        train(out=root / "full", obs="partial", seed=3, config=root / "tiny.yml", progress=False)
+    again = train(resume=root / "full", progress=False)  # the checkpoint of the end: nothing left to do
+    assert again["timesteps"] == 3072 and not again["interrupted"]
 
 
 def test_reload_predicts_identically(tiny_runs):

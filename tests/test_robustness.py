@@ -124,6 +124,58 @@ def test_policy_kwargs_rl_zoo_form_and_mapping_agree():
     assert a == b
 
 
+def _copy_policy(tmp_path, name="ppo-partial"):
+    dst = tmp_path / name
+    shutil.copytree(ROOT / "agents" / "policies" / name, dst)
+    return dst
+
+
+def test_policy_folder_links_leaving_it_and_parent_config_are_not_read(tmp_path):
+    folder = _copy_policy(tmp_path)
+    outside = tmp_path / "secret.json"
+    outside.write_text(json.dumps({"env_kwargs": {"observation": "full"}}))
+    (folder / "config.json").unlink()
+    (folder / "config.json").symlink_to(outside)
+    with pytest.raises(FlutterInputError, match="outside .*: refused"):
+        load_learned(folder)
+    (folder / "config.json").unlink()
+    (tmp_path / "config.json").write_text(json.dumps({"env_kwargs": {"observation": "full"}}))  # the parent's
+    assert load_learned(folder).observation == "partial"  # never read: the default
+
+
+@pytest.mark.parametrize("edit, needle", [
+    ({"obs_dim": 3_000_000_000}, "obs_dim must be an integer in"),
+    ({"obs_dim": 12.5}, "obs_dim must be an integer in"),
+    ({"policy_kwargs": {"net_arch": [100_000, 100_000]}}, "declares a network of at least"),
+    ({"policy_kwargs": {"net_arch": [-4]}}, "net_arch must list positive integer widths"),
+])
+def test_policy_json_sizes_are_checked_against_the_weights_first(tmp_path, edit, needle):
+    # Reference: the weights file's own header; a 1 KB policy.json must not cost minutes or GiB
+    import time
+
+    folder = _copy_policy(tmp_path)
+    spec = json.loads((folder / "policy.json").read_text())
+    spec.update(edit)
+    (folder / "policy.json").write_text(json.dumps(spec))
+    t0 = time.perf_counter()
+    with pytest.raises(FlutterInputError, match=needle):
+        load_learned(folder)
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_resume_refuses_a_linked_evaluation_log(tiny_run, tmp_path):
+    root, _, _ = tiny_run
+    run = tmp_path / "run"
+    shutil.copytree(root / "full", run)
+    target = tmp_path / "elsewhere.jsonl"
+    target.write_text("")
+    (run / "evaluations.jsonl").unlink()
+    (run / "evaluations.jsonl").symlink_to(target)
+    with pytest.raises(FlutterInputError, match="outside .*: refused"):
+        train(resume=run, timesteps=4096, progress=False)
+    assert target.read_text() == ""
+
+
 def test_shipped_policies_are_data_only():
     for name in ("ppo-partial", "ppo-full"):
         files = sorted(p.name for p in (ROOT / "agents" / "policies" / name).iterdir())

@@ -31,6 +31,7 @@ import numpy as np
 from agents.controllers.interface import Controller, LinearizedController
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
+from flutter_env.files import check_inside
 
 POLICY_FORMAT = "flutter_env-policy/1"
 WEIGHTS = "policy.safetensors"
@@ -293,6 +294,36 @@ def policy_folder(path: str | Path) -> Path:
     return p
 
 
+#: the most parameters a policy file may declare (the shipped ones hold about 10 k)
+MAX_PARAMETERS = 50_000_000
+
+
+def check_sizes(spec: dict, weights: Path) -> None:
+    """Before any network is built: the spec's observation size and layer widths are whole
+    numbers in range, and the smallest network they describe (one chain obs_dim → widths →
+    1) has no more parameters than the weights file holds (read from its header only)."""
+    from safetensors import safe_open
+
+    obs_dim = spec.get("obs_dim")
+    if isinstance(obs_dim, bool) or not isinstance(obs_dim, int) or not 1 <= obs_dim <= 100_000:
+        raise FlutterInputError(f"obs_dim must be an integer in [1, 100000], got {obs_dim!r}")
+    with safe_open(str(weights), framework="pt") as f:
+        held = sum(math.prod(f.get_slice(k).get_shape()) for k in f.keys())
+    if held > MAX_PARAMETERS:
+        raise FlutterInputError(f"{weights} holds {held} parameters, more than the {MAX_PARAMETERS} allowed")
+    arch = (spec.get("policy_kwargs") or {}).get("net_arch", [64, 64])
+    chains = list(arch.values()) if isinstance(arch, dict) else [arch]
+    for chain in chains:
+        if not isinstance(chain, list) or not all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w
+                                                  for w in chain):
+            raise FlutterInputError(f"net_arch must list positive integer widths, got {arch!r}")
+        sizes = [obs_dim, *chain, 1]
+        need = sum(a * b for a, b in zip(sizes, sizes[1:]))
+        if need > held:
+            raise FlutterInputError(f"policy.json declares a network of at least {need} parameters (obs_dim "
+                                    f"{obs_dim}, net_arch {arch}); {weights.name} holds {held}: not this policy")
+
+
 def build_policy(spec: dict):
     """The policy network of a spec, freshly initialised (weights to be loaded)."""
     from gymnasium import spaces
@@ -316,6 +347,7 @@ def load_learned(path: str | Path, name: str | None = None) -> LearnedPolicy:
     from safetensors.torch import load_file
 
     p = policy_folder(path)
+    check_inside(p, SPEC, WEIGHTS, "config.json")
     if not (p / SPEC).is_file():
         if (p / "model.zip").is_file():
             raise FlutterInputError(
@@ -327,6 +359,7 @@ def load_learned(path: str | Path, name: str | None = None) -> LearnedPolicy:
         if not isinstance(spec, dict) or spec.get("format") != POLICY_FORMAT:
             raise ValueError(f"format is not {POLICY_FORMAT!r}")
         norm = spec["normalization"]
+        check_sizes(spec, p / WEIGHTS)
         policy = build_policy(spec)
         policy.load_state_dict(load_file(str(p / WEIGHTS)))
     except FlutterInputError:
@@ -334,7 +367,7 @@ def load_learned(path: str | Path, name: str | None = None) -> LearnedPolicy:
     except Exception as exc:  # noqa: BLE001 - any damage is reported by file
         raise FlutterInputError(f"policy folder {p} is damaged or not a policy: {type(exc).__name__}: {exc}") from None
     policy.set_training_mode(False)
-    cfg_path = p / "config.json" if (p / "config.json").is_file() else p.parent / "config.json"
+    cfg_path = p / "config.json"  # the folder's own, never its parent's
     try:
         config = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
     except (ValueError, UnicodeDecodeError) as exc:

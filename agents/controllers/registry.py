@@ -11,7 +11,7 @@ Adding a law is one new module under ``agents/controllers/`` and one :func:`regi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -42,6 +42,11 @@ _PREFIXES: dict[str, Entry] = {}
 
 
 def register(entry: Entry, prefix: bool = False) -> None:
+    """Add an entry; a learned entry with a folder makes its law from that folder."""
+    if entry.kind == "learned" and entry.path is not None and not prefix:
+        folder, name = entry.path, entry.name
+        entry = replace(entry, make=lambda wing, mach, protocol=PROTOCOL, arg=None: _learned(
+            wing, mach, protocol, path=folder, name=name))
     (_PREFIXES if prefix else _ENTRIES)[entry.name] = entry
 
 
@@ -175,6 +180,15 @@ def check_controller(name: str) -> str:
 
         read_statespace(name.partition(":")[2])
     return name
+
+
+def load_law(name: str, env, protocol: EvaluationProtocol = PROTOCOL) -> Controller:
+    """The law ``name`` ready to act in ``env`` (an environment, its batched twin, or a core):
+    designed for the environment's wing at its nominal Mach number (a model-based law) or
+    loaded (a learned one), and bound to it."""
+    core = getattr(getattr(env, "unwrapped", env), "core", env)
+    law = make_controller(name, core.wing, core.config.nominal_mach, protocol)
+    return law.for_env(core) if hasattr(law, "for_env") else law
 
 
 def make_controller(name: str, wing, mach: float, protocol: EvaluationProtocol = PROTOCOL) -> Controller:

@@ -134,6 +134,17 @@ class PeriodicEvaluation(BaseCallback):
         if n < self.next_eval:
             return
         self.next_eval = (n // self.every + 1) * self.every
+        self.evaluate(n)
+
+    def finish(self) -> None:
+        """The end of training: evaluate the final policy unless the last evaluation was of it
+        (best/ is only ever an evaluated policy)."""
+        n = self.model.num_timesteps
+        if self.last is None or self.last["timesteps"] != n:
+            self.evaluate(n)
+
+    def evaluate(self, n: int) -> None:
+        """One evaluation at step ``n``: a row in evaluations.jsonl, best/ if it scores best."""
         vn = self.vn
         pol = LearnedPolicy(self.model.policy, vn.obs_rms.mean.copy(), vn.obs_rms.var.copy(), vn.epsilon, vn.clip_obs,
                             self.config)

@@ -39,6 +39,7 @@ from stable_baselines3.common.save_util import recursive_getattr
 
 from agents.controllers.learned import normalization_dict, write_policy_folder
 from flutter_env._validate import FlutterInputError
+from flutter_env.files import check_inside
 
 FILES = ("policy.safetensors", "optimizer.pt", "state.npz", "state.json", "config.json")
 
@@ -294,6 +295,9 @@ def _read_generation(folder: Path) -> tuple[dict, dict]:
 
     def damaged(name: str, why: str) -> FlutterInputError:
         return FlutterInputError(f"checkpoint file {folder / name} is damaged ({why})")
+
+    check_inside(folder.parent, folder.name)
+    check_inside(folder, *FILES, "manifest.json")
 
     try:
         manifest = json.loads((folder / "manifest.json").read_text())

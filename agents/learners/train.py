@@ -51,7 +51,7 @@ from agents.learners.run_config import (
 )
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
-from flutter_env.files import write_text
+from flutter_env.files import check_inside, write_text
 
 
 @contextlib.contextmanager
@@ -122,12 +122,25 @@ def _build(cfg: dict, out: Path, snap: dict | None):
     return model, vn, mon, base
 
 
+def _finished_steps(out: Path) -> int | None:
+    """The steps of a finished run in ``out`` (its summary.json), None otherwise."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+        return None if summary.get("interrupted") else int(summary["timesteps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def _prepare_out(out: Path, force: bool) -> None:
     """A new run needs an empty (or absent) folder; ``force`` clears one."""
     if out.exists() and not out.is_dir():
         raise FlutterInputError(f"--out {out} is a file, not a folder")
     if out.is_dir() and any(out.iterdir()):
         if not force:
+            done = _finished_steps(out)
+            if done is not None:
+                raise FlutterInputError(f"--out {out} holds a finished run of {done} steps: pass --force to replace "
+                                        f"it, or train it further with --resume {out} --timesteps N (N > {done})")
             raise FlutterInputError(f"--out {out} is not empty: continue it with --resume {out}, or pass --force "
                                     "to replace it")
         shutil.rmtree(out)
@@ -159,6 +172,8 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
     snap0 = None
     if resume is not None:
         out = Path(resume)
+        check_inside(out, "config.json", "evaluations.jsonl", "best_score.json", "summary.json", "best", "final",
+                     "checkpoint", "checkpoint.prev")
         if not (out / "config.json").is_file():
             raise FlutterInputError(f"--resume {resume}: no config.json in that folder (not a run folder)")
         snap0, cfg = load_checkpoint(out)
@@ -209,8 +224,9 @@ def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_e
         if cur is not None:
             summary["curriculum_widened_at"] = stage.at
         if not interrupted:
+            if remaining:
+                evaluation.finish()
+                snap.save()  # a finished run resumes with a larger --timesteps
             save_policy(out / "final", model, vn, cfg)
-            if not (out / "best").exists():
-                save_policy(out / "best", model, vn, cfg)
     write_text(out / "summary.json", json.dumps(summary, indent=2))
     return summary

@@ -24,8 +24,8 @@ class FlutterSuppressionEnv(gym.Env):
 
     The wing is the project's representative wing ``newsom``: we do not have the paper's
     structural data, so the wing is built and calibrated by the project to the paper's
-    published facts (five modes 5.92–59.30 Hz, 119 doublet-lattice boxes, flutter points at
-    Mach 0.9 and 0.7).  Its dynamics are the paper's 15-state model X = [q, q̇, q̈] (five
+    published facts (five modes 5.92–59.30 Hz, 118 doublet-lattice boxes against the paper's
+    119, flutter points at Mach 0.9 and 0.7).  Its dynamics are the paper's 15-state model X = [q, q̇, q̈] (five
     modes, doublet-lattice aerodynamics, Roger fit with one lag), sampled exactly with
     the actuator and the gust forming filter (:mod:`flutter_env.envs.core`).
 

@@ -1,0 +1,229 @@
+"""``flutter-bench reproduce [--quick] [--check]``: regenerate every generated table of the README
+and ``docs/`` from the result files that produce them.
+
+A generated table sits between two markers naming its block,
+
+    <!-- begin: NAME -->
+    ...
+    <!-- end: NAME -->
+
+and :data:`BLOCKS` maps each name to its renderer (a function of the shipped result files) and
+the command that makes those files.  The full form reruns every command into
+``benchmarks/results/`` first (hours: the verdict trains three PPO seeds), then renders; ``--quick``
+renders from the shipped files only (seconds); ``--check`` writes nothing and fails, naming
+each stale block, where a page differs from what its files render (the CI runs
+``--quick --check``).  Prose that quotes a number is not generated: it cites the table above it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from benchmarks.stability import margins_table
+from benchmarks.statistics import kaplan_meier
+from benchmarks.tasks import report as tasks_report
+from flutter_env._validate import FlutterInputError
+from flutter_env.evaluation import wilson_interval
+from flutter_env.files import write_text
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "benchmarks" / "results"
+PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md")
+MARK = re.compile(r"(<!-- begin: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end: (?P=name) -->)", re.S)
+
+
+def _json(rel: str) -> dict:
+    p = RESULTS / rel
+    if not p.is_file():
+        raise FlutterInputError(f"reproduce: {p} is missing; run its command first (flutter-bench reproduce)")
+    return json.loads(p.read_text())
+
+
+def _pct(x) -> str:
+    return "–" if x is None else f"{x:.1%}"
+
+
+def _ci(v: dict, pct: bool = True) -> str:
+    f = _pct if pct else (lambda x: f"{x:.3f}")
+    return f"{f(v['value'])} [{f(v['ci95'][0])}, {f(v['ci95'][1])}]"
+
+
+def ladder_table() -> str:
+    """Survival and rms at each Mach number's design point (``ladder.json``)."""
+    lad = _json("ladder/ladder.json")
+    rows = {(r["controller"], r["mach"]): r for r in lad["rows"]}
+    laws = list(dict.fromkeys(r["controller"] for r in lad["rows"]))
+    lines = ["| law | survival, Mach 0.9 | rms δ | rms δ̇ | survival, Mach 0.7 | rms δ | rms δ̇ |",
+             "|---|---|---|---|---|---|---|"]
+    for law in laws:
+        cells = []
+        for mach in (0.9, 0.7):
+            r = rows.get((law, mach), {})
+            d, v = r.get("td_rms_delta_deg_per_mps"), r.get("td_rms_delta_rate_deg_s_per_mps")
+            cells += [_pct(r.get("survival_rate")), "–" if d is None else f"{d:.3f}", "–" if v is None else f"{v:.0f}"]
+        lines.append(f"| {law} | " + " | ".join(cells) + " |")
+    rec = lad["records"]
+    lines += ["", f"Records: seeds {rec['seed']} on ({rec['seed_range']} range), {rec['episodes']} × "
+                  f"{rec['duration_s']:g} s a law (`benchmarks/results/ladder/ladder.json`)."]
+    return "\n".join(lines)
+
+
+def verdict_table(rel: str = "verdict/aggregate.json") -> str:
+    """The aggregate over every test condition (a sweep's ``aggregate.json``)."""
+    agg = _json(rel)
+    lines = ["| law | kind | seeds | survival, mean over the conditions [95 % CI] | survival IQM [95 % CI] | "
+             "rms δ score, mean [95 % CI] |", "|---|---|---|---|---|---|"]
+    for name, e in sorted(agg["laws"].items(), key=lambda kv: -kv[1]["survival_mean"]["value"]):
+        label = name.replace("|oracle", " (oracle redesign)")
+        lines.append(f"| {label} | {e['kind']} | {e['seeds']} | {_ci(e['survival_mean'])} | "
+                     f"{_ci(e['survival_iqm'])} | {_ci(e['score_mean'], False)} |")
+    s = agg["split"]
+    lines += ["", f"Records: `{s['path']}` version {s['version']}, {len(agg['conditions'])} conditions × "
+                  f"{agg['episodes']} episodes, seeds from {s['seed']} ({s['seed_range']} range); "
+                  f"`benchmarks/results/{rel}`."]
+    return "\n".join(lines)
+
+
+def shipped_table() -> str:
+    """The shipped learned laws on the test split against ``lqg-gust``."""
+    agg = _json("verdict-shipped/aggregate.json")
+    lines = ["| shipped law (one seed) | survival, mean [95 % CI, records] | "
+             "P(survives more than `lqg-gust` at a condition) [95 % CI] |", "|---|---|---|"]
+    fams = sorted(agg["families"].items(), key=lambda kv: -kv[1]["survival_mean"]["value"])
+    for name, e in fams:
+        poi = e["probability_of_improvement"].get("lqg-gust")
+        lines.append(f"| {name} | {_ci(e['survival_mean'])} | {'–' if poi is None else _ci(poi, False)} |")
+    return "\n".join(lines)
+
+
+def stability_block() -> str:
+    """Linearised against empirical margins at Mach 0.9 (``stability.json``)."""
+    res = _json("stability/stability.json")
+    return margins_table([r for r in res["rows"] if r["mach"] == 0.9], res["protocol"])
+
+
+def tasks_block() -> str:
+    """The tasks' reference scores (``tasks/tasks.json``)."""
+    return tasks_report(_json("tasks/tasks.json")).split("\n", 2)[2].rstrip("\n")
+
+
+def _episode_rows(name: str, sets: list[tuple[str, dict]]) -> list[str]:
+    out = []
+    for label, ep in sets:
+        s = ep["survived"]
+        n, k = len(s), int(sum(s))
+        lo, hi = wilson_interval(k, n)
+        t = [ep["failure_time_s"][i] if not ok else ep["duration_s"] for i, ok in enumerate(s)]
+        med = kaplan_meier(t, [not ok for ok in s], ep["duration_s"])["median_time_to_failure_s"] if k < n else None
+        rms = [v for v in ep["rms_delta_deg_per_mps"] if v is not None]
+        q = (sum(v * v for v in rms) / len(rms)) ** 0.5 if rms else None
+        out.append(f"| {name} | {label} | {k}/{n} | [{lo:.0%}, {hi:.0%}] | "
+                   f"{'> ' + format(ep['duration_s'], 'g') if med is None else format(med, '.3g')} | "
+                   f"{'–' if q is None else format(q, '.3f')} |")
+    return out
+
+
+def reference_block() -> str:
+    """Per-episode reference results: a summary of every shipped law's records."""
+    lad = _json("ladder/ladder.json")
+    lines = ["| law | records | survived | Wilson 95 % | KM median time to failure (s) | rms δ (deg per m/s) |",
+             "|---|---|---|---|---|---|"]
+    by_law: dict[str, list] = {}
+    for key, ep in lad["episodes"].items():
+        law, mach = key.split("|")[:2]
+        by_law.setdefault(law, []).append((f"ladder {mach} design point", ep))
+    ev_dir = RESULTS / "verdict-shipped" / "evaluations"
+    for f in sorted(ev_dir.glob("*.json")):
+        if ".oracle" in f.name:
+            continue
+        ev = json.loads(f.read_text())
+        for r in ev["rows"]:
+            by_law.setdefault(f.stem, []).append((f"split: {r['condition']}", r["episode_data"]))
+    for law, sets in by_law.items():
+        lines += _episode_rows(law, sets)
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Block:
+    render: Callable[[], str]
+    #: the command (argv after the interpreter) that writes the block's result files
+    command: tuple[str, ...]
+    hours: bool = False  # the full form reruns it only with --all
+
+
+BLOCKS: dict[str, Block] = {
+    "ladder": Block(ladder_table, ("-m", "benchmarks.ladder", "--out", "benchmarks/results/ladder")),
+    "verdict": Block(verdict_table, ("-m", "benchmarks.cli", "sweep", "--families", "ppo:partial", "--seeds", "3",
+                                     "--timesteps", "ppo=6000000", "--out", "benchmarks/results/verdict"), hours=True),
+    "verdict-shipped": Block(shipped_table, ("-m", "benchmarks.cli", "sweep", "--policies",
+                                             "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors",
+                                             "--out", "benchmarks/results/verdict-shipped")),
+    "stability": Block(stability_block, ("-m", "benchmarks.stability", "--out", "benchmarks/results/stability")),
+    "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",
+                                 "--learned", "FlutterGoland-v0=ppo-goland", "--out", "benchmarks/results/tasks")),
+    "reference": Block(reference_block, ()),
+}
+
+
+def render_page(text: str) -> tuple[str, list[str]]:
+    """The page with every block re-rendered, and the names of the blocks that changed."""
+    changed = []
+
+    def sub(m: re.Match) -> str:
+        name = m.group("name")
+        if name not in BLOCKS:
+            raise FlutterInputError(f"reproduce: unknown block {name!r}; known: {', '.join(BLOCKS)}")
+        body = BLOCKS[name].render().rstrip("\n") + "\n"
+        if body != m.group("body"):
+            changed.append(name)
+        return m.group(1) + body + m.group(4)
+
+    return MARK.sub(sub, text), changed
+
+
+def reproduce(quick: bool = True, check: bool = False, everything: bool = False, pages=PAGES) -> dict:
+    """Rerun the commands (unless ``quick``; the hours-long ones only with ``everything``), then
+    render every page; ``check``: write nothing, report the stale blocks."""
+    ran = []
+    if not quick:
+        for b in BLOCKS.values():
+            if b.command and (everything or not b.hours):
+                subprocess.run([sys.executable, *b.command], cwd=ROOT, check=True)
+                ran.append("python " + shlex.join(b.command))
+    stale = {}
+    for rel in pages:
+        p = ROOT / rel
+        new, changed = render_page(p.read_text())
+        if changed:
+            stale[rel] = changed
+            if not check:
+                write_text(p, new)
+    return {"ran": ran, "stale" if check else "rewritten": stale}
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--quick", action="store_true", help="render from the shipped result files only (seconds)")
+    ap.add_argument("--all", action="store_true", help="also rerun the hours-long commands (the verdict's training)")
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 naming every stale block")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.reproduce", description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    res = reproduce(args.quick, args.check, args.all)
+    print(json.dumps(res, indent=1))
+    return 1 if args.check and res["stale"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

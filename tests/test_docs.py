@@ -1,0 +1,34 @@
+"""The README and docs: the snippet a newcomer runs first works, and every generated table is
+what its result files render."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.reproduce import PAGES, reproduce
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_readme_snippet_runs():
+    # Reference: the README's "Use it" snippet, executed as written
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"## Use it\n\n```python\n(.*?)```", text, re.S).group(1)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["action"].shape == (1,) and np.all(np.abs(scope["action"]) <= 1)
+
+
+def test_readme_is_short_and_names_both_commands():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 200
+    assert "flutter-bench run" in text and "python -m pytest -q" in text
+
+
+def test_generated_tables_are_current():
+    # Reference: the shipped result files (flutter-bench reproduce --quick --check)
+    res = reproduce(quick=True, check=True)
+    assert res["stale"] == {}, f"stale generated blocks (run flutter-bench reproduce --quick): {res['stale']}"
+    for rel in PAGES:
+        assert (ROOT / rel).is_file()
