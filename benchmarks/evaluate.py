@@ -26,7 +26,7 @@ from gymnasium.utils import seeding
 
 from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
-from agents.controllers.linear import LinearLaw, design_law
+from agents.controllers.linear import design_law
 from agents.margins import command_loop, margin_curve, margins
 from flutter_env.engine import Cell, run_batch, summarise
 from flutter_env.envs.core import FlutterCore
@@ -114,8 +114,9 @@ def law_core(law, mach: float, qbar_ratio: float = PROTOCOL.design_margin,
 
 
 def is_linear_law(controller) -> bool:
-    """A law given by its gains on the plant state (the LQR family): Eq. 17 applies to it."""
-    return isinstance(controller, LinearLaw)
+    """A law given by its gains on the plant state (the LQR family): Eq. 17 applies to it (the
+    law's own ``state_feedback``)."""
+    return bool(getattr(controller, "state_feedback", False))
 
 
 def analyse_cell(controller: Controller, name: str, model, bound, core: FlutterCore, qbar_ratio: float,

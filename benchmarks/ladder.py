@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.report.format import fmt as _fmt
 from benchmarks.suite import episode_key
-from benchmarks.suite_report import _fmt
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 

@@ -29,7 +29,7 @@ from typing import Callable
 
 from benchmarks.stability import margins_table
 from benchmarks.statistics import kaplan_meier
-from benchmarks.tasks import report as tasks_report
+from benchmarks.task_scores import report as tasks_report
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import wilson_interval
 from flutter_env.files import write_text

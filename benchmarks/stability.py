@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.suite_report import _fmt
+from benchmarks.report.format import fmt as _fmt
 from flutter_env.evaluation import PROTOCOL, wilson_interval
 from flutter_env.files import write_text
 

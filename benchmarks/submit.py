@@ -1,7 +1,7 @@
 """``flutter-bench submit PATH --name NAME``: a law from outside the project, judged as every
 shipped law is, beside them.
 
-PATH is a law file (``.npz`` / ``.mat``: :mod:`agents.controllers.statespace`) or a policy
+PATH is a law file (``.npz`` / ``.mat``: :mod:`agents.controllers.external`) or a policy
 folder (a training run's ``best/`` or any folder ``ppo:PATH`` loads).  The law is frozen as it
 comes; a file law must be stabilising at the design point (Mach 0.9, the protocol's design
 margin × q̄_F), else it is refused.  It is then evaluated on the reporting records of the test
@@ -25,8 +25,8 @@ import re
 import shutil
 from pathlib import Path
 
+from agents.controllers.external import FILE_KINDS, check_stabilising
 from agents.controllers.registry import check_controller, entry, make_controller, names
-from agents.controllers.statespace import FILE_KINDS, check_stabilising
 from benchmarks.stability import MACHS, empirical, linearised, margins_table
 from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, SPLIT_PATH, judge, load_split, sweep_report
 from flutter_env._validate import FlutterInputError

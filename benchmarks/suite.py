@@ -31,16 +31,18 @@ import math
 import os
 import shutil
 import sys
+import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks.suite_report import write_report
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.config import DEFAULT_DT
 from flutter_env.engine import CELL_COLUMNS
-from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
+from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol
 from flutter_env.files import write_text
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
@@ -49,7 +51,7 @@ DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "
 DEFAULT_MACHS = (0.7, 0.9)
 DEFAULT_RATIOS = (0.8, 1.0, 1.25, 1.5, 1.75, 2.0)
 DEFAULT_GUSTS = (1.0, 1.83)
-DESIGN = {"mach": 0.9, "qbar_ratio": published.DESIGN_MARGIN, "gust": 1.0}
+DESIGN = DESIGN_CONDITION
 SCHEMA_VERSION = 3
 MARGIN_COLUMNS = ("gain_margin_up_db", "gain_margin_down_db", "phase_margin_deg", "delay_margin_ms",
                   "disk_margin_alpha")
@@ -420,7 +422,6 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
     from tqdm.auto import tqdm
 
     from benchmarks.executors import local_executor
-    from benchmarks.suite_report import write_report
 
     validate_grid(g)
     jobs = _int("jobs", jobs, 1)
@@ -441,6 +442,10 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
                desc="benchmark (env steps)", unit="step", unit_scale=True, disable=not progress)
     ex = executor if executor is not None else local_executor(jobs)
     failed = []
+    started = time.perf_counter()
+    if progress:
+        tqdm.write(f"benchmark: {len(pending)} tasks to run ({len(done)} already in {cells_dir}); a task is one law "
+                   "at one Mach number: its grid cells, then its survival curve and margins")
     try:
         for t, r, err in ex.map(run_task, pending):
             if err is not None:
@@ -448,6 +453,9 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
             else:
                 write_cell(cells_dir / f"{t['id']}.json", r)
                 done[t["id"]] = r
+            if progress:
+                tqdm.write(f"  [{len(done) + len(failed)}/{len(todo)}] {t['controller']} at Mach {t['mach']:g}: "
+                           f"{'FAILED' if err else 'done'} ({time.perf_counter() - started:.0f} s into the run)")
             bar.set_postfix_str(f"{len(done)}/{len(todo)} tasks, last: {t['kind']} {t['controller']} M{t['mach']:g}")
             bar.update(task_work(t))
     except KeyboardInterrupt:
@@ -459,6 +467,9 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
         lines = [f"  {tid}: {err.splitlines()[0]}" for tid, err in failed]
         raise SuiteError(f"{len(failed)} of {len(todo)} tasks failed ({len(done)} finished cells kept in "
                          f"{cells_dir}; fix the cause and rerun to finish):\n" + "\n".join(lines))
+    if progress:
+        tqdm.write(f"benchmark: every task done in {time.perf_counter() - started:.0f} s; writing results.json, "
+                   "report.md and the figures")
     results = assemble(g, [done[t["id"]] for t in todo])
     _write_json(out / "results.json", results)
     write_text(out / "results.csv", to_csv(results["rows"]))

@@ -26,6 +26,8 @@ learned laws without training (:func:`judge_policies`).
 from __future__ import annotations
 
 import json
+import sys
+import time
 from pathlib import Path
 from typing import Sequence
 
@@ -354,13 +356,25 @@ def judge(out: Path, laws: list[tuple], families: dict[str, list[str]], classica
     laws += [(c + ORACLE, "oracle", LAW_OBSERVATION[c]) for c in classical if c in ORACLE_LAWS]
     ev_jobs = [evaluation_job(out, *law[:3], split, episodes, duration, *law[3:]) for law in laws]
     evaluations: dict = {}
+    n = len(ev_jobs)
+    started = time.perf_counter()
+
+    def said(k: int, name: str, what: str) -> None:
+        print(f"  evaluation [{k}/{n}] {name}: {what} ({time.perf_counter() - started:.0f} s)", file=sys.stderr,
+              flush=True)
+
+    print(f"judging {n} laws on the split ({len(split['conditions'])} conditions); each line is one law",
+          file=sys.stderr, flush=True)
     if executor is None:
-        for job in ev_jobs:
+        for k, job in enumerate(ev_jobs, 1):
+            reused = Path(job["path"]).is_file()
+            said(k, job["name"], "reusing its evaluation on disk" if reused else "running")
             evaluations[job["name"]] = _evaluate_one(job)
     else:
-        for item, ev, err in executor.map(_evaluate_one, ev_jobs):
+        for k, (item, ev, err) in enumerate(executor.map(_evaluate_one, ev_jobs), 1):
             if err is not None:
                 raise FlutterInputError(f"evaluation of {item['name']} failed: {err.splitlines()[0]}")
+            said(k, item["name"], "done")
             evaluations[item["name"]] = ev
         evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
     agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)

@@ -142,8 +142,11 @@ def detectable_difference(n: int, p: float = 0.5, alpha: float = 0.05, power: fl
 
 
 PROTOCOL = EvaluationProtocol()
+#: the design condition every report leads with: Mach 0.9, the design margin × q̄_F, σ_w = 1 m/s
+DESIGN_CONDITION = {"mach": 0.9, "qbar_ratio": published.DESIGN_MARGIN, "gust": 1.0}
 
-__all__ = ["PROTOCOL", "EvaluationProtocol", "bind_policy", "detectable_difference", "ladder_cells", "read_boundary",
+__all__ = ["DESIGN_CONDITION", "PROTOCOL", "EvaluationProtocol",
+           "bind_policy", "detectable_difference", "ladder_cells", "read_boundary",
            "run_episodes", "survival_curve", "wilson_interval", "bisect_boundary"]
 
 

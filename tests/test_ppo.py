@@ -154,6 +154,19 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
 
     pol = load_policy(name)
     info = _promoted(name)
+    task_id = (pol.config.get("trained_on") or {}).get("task")
+    if task_id is not None:
+        # Reference: the task's recorded reference score of this policy
+        # (benchmarks/results/tasks/tasks.json, the same records)
+        from benchmarks.task_scores import score
+
+        res = json.loads((Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "tasks" /
+                          "tasks.json").read_text())
+        want = next(t for t in res["tasks"] if t["id"] == task_id)["laws"][name]
+        got = score(pol, task_id, pol.observation, want["episodes"], want["seed"])
+        assert got["survived"] == want["survived"]
+        assert got["mean_return"] == pytest.approx(want["mean_return"], rel=1e-6)
+        return
     if info is None:
         res = run_episodes(pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
         assert res["survival_rate"] == 1.0

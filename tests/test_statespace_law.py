@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import scipy.io
 
+from agents.controllers.external import check_stabilising
 from agents.controllers.linear import design_law
 from agents.controllers.registry import check_controller, make_controller
-from agents.controllers.statespace import check_stabilising
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import run_episodes
 from flutter_env.wings import NEWSOM

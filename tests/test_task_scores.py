@@ -1,9 +1,9 @@
-"""Reference scores of the tasks (benchmarks.tasks)."""
+"""Reference scores of the tasks (benchmarks.task_scores)."""
 
 import pytest
 
 from agents.controllers.registry import make_controller
-from benchmarks.tasks import RandomLaw, score, task_scores
+from benchmarks.task_scores import RandomLaw, score, task_scores
 from flutter_env.evaluation import run_episodes
 from flutter_env.wings import NEWSOM
 

@@ -59,7 +59,15 @@ def finite_difference_jacobian(f, o: np.ndarray, step: np.ndarray | None = None)
 
 class Controller:
     """Base of every law (module docstring).  Subclasses provide ``name`` and ``observation``
-    (attributes or properties) and ``predict``."""
+    (attributes or properties) and ``predict``.
+
+    Two properties of a law decide how it is analysed (one predicate each, set by the law):
+    ``linear_time_invariant`` (its linearisation is the law itself: the sampled loop's
+    closed-loop flutter q̄ is exact) and ``state_feedback`` (constant gains on the plant state
+    at the design point: the paper's Eq. 17 continuous loop applies)."""
+
+    linear_time_invariant = False
+    state_feedback = False
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         raise NotImplementedError

@@ -45,6 +45,9 @@ class LinearLaw(Controller):
     'dlqr' (designed on the sampled plant); ``eigenvalues`` are the closed loop's at the
     design condition (continuous, or discrete z-plane for a sampled law)."""
 
+    linear_time_invariant = True
+    state_feedback = True
+
     name: str
     gains: np.ndarray
     reads: tuple[int, ...]

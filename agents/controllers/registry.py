@@ -68,8 +68,8 @@ def _learned(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: st
 
 def _statespace(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None) -> Controller:
     """A law from a file (frozen: the same matrices at every Mach number; the front ends refuse
-    one whose loop is unstable at their design point, :func:`agents.controllers.statespace.check_stabilising`)."""
-    from agents.controllers.statespace import load_statespace
+    one whose loop is unstable at their design point, :func:`agents.controllers.external.check_stabilising`)."""
+    from agents.controllers.external import load_statespace
 
     return load_statespace(arg or "")
 
@@ -135,6 +135,12 @@ register(Entry("sac-partial", "learned", _learned, POLICY_DIR / "sac-partial",
                "shipped SAC policy, partial state: the median seed of the study's sac-partial family"))
 register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
                "shipped RecurrentPPO (LSTM) policy on the accelerometers: the median seed of the study's family"))
+register(Entry("ppo-section", "learned", _learned, POLICY_DIR / "ppo-section",
+               "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; one seed, the "
+               "project's default budget of 6 M steps)"))
+register(Entry("ppo-goland", "learned", _learned, POLICY_DIR / "ppo-goland",
+               "shipped PPO policy of the medium task FlutterGoland-v0 (partial state; one seed, 6 M steps: it does "
+               "not stabilise the wing)"))
 register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)
 register(Entry("statespace", "linear", _statespace,
                help="any LTI law from a .npz or .mat file of A, B, C, D and its observation: statespace:PATH"),
@@ -176,7 +182,7 @@ def check_controller(name: str) -> str:
     """Validate a controller name before any work (missing or damaged policy and law files included)."""
     policy_path(name)
     if name not in _ENTRIES and entry(name) is _PREFIXES.get("statespace"):
-        from agents.controllers.statespace import read_statespace
+        from agents.controllers.external import read_statespace
 
         read_statespace(name.partition(":")[2])
     return name

@@ -1,4 +1,4 @@
-"""Reference scores of the registered tasks (``flutter-bench tasks``; ``python -m benchmarks.tasks``).
+"""Reference scores of the registered tasks (``flutter-bench tasks``; ``python -m benchmarks.task_scores``).
 
 Each task (:mod:`flutter_env.tasks`) is run as registered — its time limit (10 s), its draws per
 episode (the envelope task's Mach number, q̄ ratio and faults) — by ``episodes`` copies of its
@@ -191,12 +191,12 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 def main(argv=None) -> dict:
     import sys
 
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.tasks", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.task_scores", description=__doc__.splitlines()[0])
     add_arguments(ap)
     argv = sys.argv[1:] if argv is None else list(argv)
     args = ap.parse_args(argv)
     res = run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes, parse_learned(args.learned),
-              args.out, "python -m benchmarks.tasks " + " ".join(argv))
+              args.out, "python -m benchmarks.task_scores " + " ".join(argv))
     print(report(res))
     return res
 

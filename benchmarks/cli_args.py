@@ -1,0 +1,135 @@
+"""The command line's value parsers and checks: each a one-line error naming the option, the
+value and the valid range (argparse ``type=`` callables, and the NAME=VALUE items)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Sequence
+
+from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
+
+
+def parse_sets(items: Sequence[str] | None) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item or not item.split("=", 1)[0].strip():
+            raise FlutterInputError(f"--set expects NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def env_kwargs_arg(items: Sequence[str] | None) -> dict:
+    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as (low, high) (drawn uniformly),
+    'a|b|c' as a list (one picked per episode), anything else as text; validated as a whole
+    by :class:`flutter_env.config.EnvConfig` before any work."""
+    out = {}
+    for item in items or []:
+        if "=" not in item or not item.split("=", 1)[0].strip():
+            raise FlutterInputError(f"--env-kwarg needs NAME=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        if "|" in v:
+            try:
+                out[k.strip()] = [float(p) for p in v.split("|")]
+                continue
+            except ValueError:
+                raise FlutterInputError(f"--env-kwarg {k.strip()}: 'a|b|...' must list numbers, got {v!r}") from None
+        parts = v.split(",")
+        try:
+            vals = [float(p) for p in parts]
+            out[k.strip()] = vals[0] if len(vals) == 1 else tuple(vals)
+        except ValueError:
+            out[k.strip()] = v
+    return out
+
+
+def check_env(**kw) -> None:
+    from flutter_env.config import EnvConfig
+
+    EnvConfig.from_kwargs(**kw)
+
+
+def floats_arg(text: str | None, name: str) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise FlutterInputError(f"--{name} needs comma-separated numbers, got {text!r}") from None
+
+
+def typed(kind: str, check):
+    def parse(text: str):
+        try:
+            return check(text)
+        except FlutterInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    parse.__name__ = kind
+    return parse
+
+
+def int_at_least(name: str, low: int):
+    def check(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise FlutterInputError(f"{name} must be an integer >= {low}, got {text!r}") from None
+        if v < low:
+            raise FlutterInputError(f"{name} must be an integer >= {low}, got {v}")
+        return v
+    return typed(f"integer >= {low}", check)
+
+
+def range_arg(name: str):
+    def check(text: str) -> tuple[float, float]:
+        try:
+            lo, hi = (float(v) for v in text.split(","))
+        except ValueError:
+            raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}") from None
+        if not 0 < lo < hi:
+            raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}")
+        return lo, hi
+    return typed("LOW,HIGH", check)
+
+
+def curriculum_arg(text: str | None) -> dict | None:
+    """``--curriculum Q:S``: the q̄ ratio to start at and the survival share that widens it."""
+    if not text:
+        return None
+    try:
+        q, s = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise FlutterInputError(f"--curriculum must be QBAR_RATIO:SURVIVAL (e.g. 1.5:0.5), got {text!r}") from None
+    return {"qbar_ratio": q, "survival": s}
+
+
+def randomise_arg(text: str | None) -> dict | None:
+    """``--randomise authority,lag=0:0.02,noise``: names, each with an optional LOW:HIGH."""
+    if not text:
+        return None
+    out = {}
+    for item in text.split(","):
+        name, sep, rng = item.strip().partition("=")
+        if not sep:
+            out[name] = None
+            continue
+        try:
+            lo, hi = (float(v) for v in rng.split(":"))
+        except ValueError:
+            raise FlutterInputError(f"--randomise {name}: the range must be LOW:HIGH, got {rng!r}") from None
+        out[name] = (lo, hi)
+    return out
+
+
+def positive(name: str, unit: str = ""):
+    return typed("positive number", lambda t: check_positive(name, t, unit))
+
+
+def nonnegative(name: str, unit: str = ""):
+    return typed("non-negative number", lambda t: check_nonnegative(name, t, unit))
+
+
+def mach_arg(low_open: bool):
+    return typed("Mach number", lambda t: check_range("mach", t, 0.0, 1.0, low_open=low_open, high_open=True))
+
+

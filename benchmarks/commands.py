@@ -1,0 +1,300 @@
+"""What each ``flutter-bench`` command does (``cmd_NAME(args) -> exit code``), and how results
+are printed: a table for a person, JSON with ``--json``."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.cli_args import check_env, curriculum_arg, env_kwargs_arg, floats_arg, parse_sets, randomise_arg
+from flutter_env._validate import FlutterInputError
+
+#: the sweep's curriculum: the design margin's q̄ ratio until half the design-point
+#: evaluation episodes survive (measured: without it no agent learns on the train split)
+SWEEP_CURRICULUM = "1.5:0.5"
+
+
+def wing_of(args):
+    from flutter_env.wings import get_wing
+
+    return get_wing(args.wing, **parse_sets(getattr(args, "set", None)))
+
+
+def jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def show(obj: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(jsonable(obj), indent=2))
+        return
+    width = max(len(k) for k in obj)
+    for k, v in obj.items():
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], float):
+            v = ", ".join(f"{x:.4g}" for x in v)
+        print(f"{k:<{width}}  {v}")
+
+
+def cmd_modes(args) -> int:
+    wing = wing_of(args)
+    st = wing.structure()
+    freqs = st.natural_frequencies / (2 * math.pi)
+    show({"wing": wing.name, "frequencies_hz": [float(f) for f in freqs], "labels": list(st.labels)}, args.json)
+    return 0
+
+
+def cmd_flutter(args) -> int:
+    from flutter_env.summaries import flutter_summary
+
+    wing = wing_of(args)
+    out = flutter_summary(wing, args.mach, args.aero, args.method, args.sweep, args.density, args.velocity)
+    show(out, args.json)
+    return 0
+
+
+def cmd_describe(args) -> int:
+    from flutter_env.card import describe_wing
+
+    wing = wing_of(args)
+    card = describe_wing(wing, args.out)
+    if args.json:
+        show(card, True)
+    else:
+        print(card["markdown"])
+    return 0
+
+
+def cmd_gust(args) -> int:
+    from flutter_env.summaries import gust_summary
+
+    wing = wing_of(args)
+    out = gust_summary(wing, args.mach, args.sigma, args.scale, args.band_factor, args.out)
+    show(out, args.json)
+    return 0
+
+
+def cmd_paper(args) -> int:
+    from benchmarks.paper_report import build_report
+
+    wing = wing_of(args)
+    data = build_report(wing, args.out, progress=not args.no_progress)
+    if args.json:
+        show({k: v for k, v in data.items() if k != "markdown"}, True)
+    else:
+        print(data["markdown"])
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from agents.controllers.external import check_stabilising
+    from agents.controllers.registry import check_controller, is_learned, make_controller
+    from benchmarks.evaluate import evaluate_cell
+    from flutter_env.evaluation import PROTOCOL
+
+    name = check_controller(args.controller)
+    wing = wing_of(args)
+    env_kw = {"actuator": args.actuator, "gust_intensity": args.gust_intensity, **env_kwargs_arg(args.env_kwarg)}
+    if args.episodes < (1 if is_learned(name) else 0):
+        raise FlutterInputError(f"--episodes must be >= 1 for a learned policy, got {args.episodes}")
+    ctrl = make_controller(name, wing, args.mach)
+    if name.startswith("statespace:"):
+        check_stabilising(ctrl, wing, args.mach, PROTOCOL.design_margin, PROTOCOL.observation_kwargs(ctrl.observation))
+    check_env(**{"wing": wing, "mach": args.mach, "qbar_ratio": args.qbar_ratio, "observation": ctrl.observation,
+                  **env_kw})
+    out = evaluate_cell(ctrl, name, wing, args.mach, args.qbar_ratio, env_kw, args.episodes, args.duration,
+                        args.seed, boundary=args.boundary)
+    show(out if args.json else {k: v for k, v in out.items() if k not in ("episode_data", "engine", "boundaries")},
+           args.json)
+    return 0
+
+
+def cmd_train(args) -> int:
+    from agents.learners.train import train
+    from flutter_env.tasks import task
+
+    env_kw = {**(task(args.task).kwargs if args.task else {}), **env_kwargs_arg(args.env_kwarg)}
+    summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
+                    config=args.config, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}",
+                    resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every,
+                    eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
+                    checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds,
+                    force=args.force, progress=not args.no_progress, curriculum=curriculum_arg(args.curriculum))
+    show(summary, args.json)
+    if summary.get("signal"):
+        return 143 if summary["signal"] == "SIGTERM" else 130
+    return 0
+
+
+def cmd_run(args) -> int:
+    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite, validate_grid
+
+    if args.controllers is not None and not args.controllers.replace(",", "").strip():
+        raise FlutterInputError(f"--controllers needs at least one name, got {args.controllers!r}; leave it out "
+                                "for the default laws")
+    ctrls = tuple(c.strip() for c in args.controllers.split(",") if c.strip()) if args.controllers else \
+        DEFAULT_CONTROLLERS
+    ctrls = ctrls + tuple(args.add or ())
+    over = {k: v for k, v in {"controllers": ctrls, "machs": floats_arg(args.machs, "machs"),
+                              "ratios": floats_arg(args.ratios, "ratios"), "gusts": floats_arg(args.gusts, "gusts"),
+                              "actuator": args.actuator, "episodes": args.episodes, "duration": args.duration,
+                              "seed": args.seed}.items() if v is not None}
+    grid = validate_grid(Grid.quick(**over) if args.quick else Grid(**over))
+    executor = None
+    if args.backend == "ray":
+        from benchmarks.executors import RayExecutor
+
+        executor = RayExecutor(address=args.address)
+        executor._init()  # fail now, naming the extra, if Ray is missing
+    elif args.address:
+        raise FlutterInputError("--address needs --backend ray")
+    try:
+        res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress,
+                        executor=executor)
+    except SuiteError as exc:
+        print(f"flutter-bench: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        show({k: res[k] for k in ("rows", "boundaries")}, True)
+    else:
+        print(res["headline"])
+        print(f"\nwrote {args.out}/results.json, results.csv, report.md")
+    return 0
+
+
+# -- argument types: each names the option, the value and the valid range -------------------------
+
+def cmd_promote(args) -> int:
+    from benchmarks.sweep import promote
+
+    show(promote(args.sweep, args.family, args.to), True)
+    return 0
+
+
+def cmd_tasks(args) -> int:
+    from benchmarks import task_scores as tasks
+
+    res = tasks.run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes,
+                    tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]))
+    show(res if args.json else {"tasks.md": str(Path(args.out) / "tasks.md")}, args.json)
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from benchmarks.reproduce import reproduce
+
+    res = reproduce(args.quick, args.check, args.all)
+    show(res, args.json)
+    return 1 if args.check and res["stale"] else 0
+
+
+def cmd_submit(args) -> int:
+    from benchmarks.submit import submit
+
+    card = submit(args.path, args.name, args.out, args.episodes, args.duration,
+                  empirical_margins=not args.no_empirical)
+    law = card["verdict"]["laws"][card["name"]]
+    summary = {"card": str(Path(args.out or Path("submissions") / args.name) / "card.md"),
+               "survival_mean": law["survival_mean"], "score_mean": law["score_mean"]}
+    show(card if args.json else summary, args.json)
+    return 0
+
+
+def _judge_policies(args) -> int:
+    """``sweep --policies``: the verdict for registered learned laws, no training."""
+    from pathlib import Path
+
+    from benchmarks.executors import ProcessExecutor
+    from benchmarks.sweep import SPLIT_PATH, judge_policies
+
+    names = [p.strip() for p in args.policies.split(",") if p.strip()]
+    executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
+    agg = judge_policies(names, args.out, split_path=args.split or SPLIT_PATH, episodes=args.episodes,
+                         duration=args.duration, executor=executor)
+    if args.json:
+        show(agg, True)
+    else:
+        print((Path(args.out) / "report.md").read_text())
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from pathlib import Path
+
+    from benchmarks.executors import ProcessExecutor, RayExecutor
+    from benchmarks.sweep import SPLIT_PATH, run_sweep
+
+    if args.policies:
+        return _judge_policies(args)
+    algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
+    obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
+    pairs = None
+    if args.families:
+        pairs = []
+        for f in args.families.split(","):
+            a, sep, o = f.strip().partition(":")
+            if not sep or not a or not o:
+                raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS (e.g. sac:partial)")
+            pairs.append((a, o))
+    timesteps = args.timesteps
+    if timesteps is not None and "=" in timesteps:
+        budget = {}
+        for part in timesteps.split(","):
+            a, _, n = part.partition("=")
+            try:
+                budget[a.strip()] = int(float(n))
+            except ValueError:
+                raise FlutterInputError(f"--timesteps entry {part!r}: expected ALGO=STEPS with STEPS an integer "
+                                        ">= 1") from None
+        timesteps = budget
+    elif timesteps is not None:
+        try:
+            timesteps = int(timesteps)
+        except ValueError:
+            raise FlutterInputError(f"--timesteps must be an integer >= 1 or ALGO=STEPS,..., got {timesteps!r}") \
+                from None
+        if timesteps < 1:
+            raise FlutterInputError(f"--timesteps must be an integer >= 1, got {timesteps}")
+    executor = trainer = None
+    if args.backend == "ray":
+        executor = RayExecutor(address=args.address)
+        executor._init()
+        if not args.ray_tasks:
+            from benchmarks.tuning import TuneTrainings
+
+            trainer = TuneTrainings(args.out, storage=args.storage, address=args.address)
+    elif args.address or args.storage or args.ray_tasks:
+        raise FlutterInputError("--address, --storage and --ray-tasks need --backend ray")
+    elif args.jobs and args.jobs > 1:
+        executor = ProcessExecutor(args.jobs)
+    train_env = None
+    if args.train_qbar is not None or args.randomise:
+        from benchmarks.sweep import train_split
+
+        train_env = train_split(args.train_qbar, randomise_arg(args.randomise))
+    agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,
+                    train_env=train_env, curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum),
+                    split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
+                    progress=not args.no_progress, executor=executor, trainer=trainer)
+    if args.json:
+        show(agg, True)
+    else:
+        print((Path(args.out) / "report.md").read_text())
+    return 0
+
+
