@@ -7,6 +7,7 @@ import argparse
 from typing import Sequence
 
 from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
+from flutter_env.config import EnvConfig
 
 
 def parse_sets(items: Sequence[str] | None) -> dict:
@@ -44,7 +45,6 @@ def env_kwargs_arg(items: Sequence[str] | None) -> dict:
 
 
 def check_env(**kw) -> None:
-    from flutter_env.config import EnvConfig
 
     EnvConfig.from_kwargs(**kw)
 

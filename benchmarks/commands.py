@@ -10,8 +10,25 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.controllers.external import check_stabilising
+from agents.controllers.registry import check_controller, is_learned, make_controller
+from agents.learners.train import train
+from benchmarks import task_scores as tasks
 from benchmarks.cli_args import check_env, curriculum_arg, env_kwargs_arg, floats_arg, parse_sets, randomise_arg
+from benchmarks.evaluate import evaluate_cell
+from benchmarks.executors import ProcessExecutor, RayExecutor
+from benchmarks.paper_report import build_report
+from benchmarks.reproduce import reproduce
+from benchmarks.submit import submit
+from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite, validate_grid
+from benchmarks.sweep import SPLIT_PATH, judge_policies, promote, run_sweep, train_split
+from benchmarks.tuning import TuneTrainings
 from flutter_env._validate import FlutterInputError
+from flutter_env.card import describe_wing
+from flutter_env.evaluation import PROTOCOL
+from flutter_env.summaries import flutter_summary, gust_summary
+from flutter_env.tasks import task
+from flutter_env.wings import get_wing
 
 #: the sweep's curriculum: the design margin's q̄ ratio until half the design-point
 #: evaluation episodes survive (measured: without it no agent learns on the train split)
@@ -19,7 +36,6 @@ SWEEP_CURRICULUM = "1.5:0.5"
 
 
 def wing_of(args):
-    from flutter_env.wings import get_wing
 
     return get_wing(args.wing, **parse_sets(getattr(args, "set", None)))
 
@@ -60,7 +76,6 @@ def cmd_modes(args) -> int:
 
 
 def cmd_flutter(args) -> int:
-    from flutter_env.summaries import flutter_summary
 
     wing = wing_of(args)
     out = flutter_summary(wing, args.mach, args.aero, args.method, args.sweep, args.density, args.velocity)
@@ -69,7 +84,6 @@ def cmd_flutter(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from flutter_env.card import describe_wing
 
     wing = wing_of(args)
     card = describe_wing(wing, args.out)
@@ -81,7 +95,6 @@ def cmd_describe(args) -> int:
 
 
 def cmd_gust(args) -> int:
-    from flutter_env.summaries import gust_summary
 
     wing = wing_of(args)
     out = gust_summary(wing, args.mach, args.sigma, args.scale, args.band_factor, args.out)
@@ -90,7 +103,6 @@ def cmd_gust(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from benchmarks.paper_report import build_report
 
     wing = wing_of(args)
     data = build_report(wing, args.out, progress=not args.no_progress)
@@ -102,10 +114,6 @@ def cmd_paper(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from agents.controllers.external import check_stabilising
-    from agents.controllers.registry import check_controller, is_learned, make_controller
-    from benchmarks.evaluate import evaluate_cell
-    from flutter_env.evaluation import PROTOCOL
 
     name = check_controller(args.controller)
     wing = wing_of(args)
@@ -125,8 +133,6 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from agents.learners.train import train
-    from flutter_env.tasks import task
 
     env_kw = {**(task(args.task).kwargs if args.task else {}), **env_kwargs_arg(args.env_kwarg)}
     summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
@@ -142,7 +148,6 @@ def cmd_train(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite, validate_grid
 
     if args.controllers is not None and not args.controllers.replace(",", "").strip():
         raise FlutterInputError(f"--controllers needs at least one name, got {args.controllers!r}; leave it out "
@@ -157,7 +162,6 @@ def cmd_run(args) -> int:
     grid = validate_grid(Grid.quick(**over) if args.quick else Grid(**over))
     executor = None
     if args.backend == "ray":
-        from benchmarks.executors import RayExecutor
 
         executor = RayExecutor(address=args.address)
         executor._init()  # fail now, naming the extra, if Ray is missing
@@ -180,14 +184,12 @@ def cmd_run(args) -> int:
 # -- argument types: each names the option, the value and the valid range -------------------------
 
 def cmd_promote(args) -> int:
-    from benchmarks.sweep import promote
 
     show(promote(args.sweep, args.family, args.to), True)
     return 0
 
 
 def cmd_tasks(args) -> int:
-    from benchmarks import task_scores as tasks
 
     res = tasks.run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes,
                     tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]))
@@ -196,7 +198,6 @@ def cmd_tasks(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from benchmarks.reproduce import reproduce
 
     res = reproduce(args.quick, args.check, args.all)
     show(res, args.json)
@@ -204,7 +205,6 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_submit(args) -> int:
-    from benchmarks.submit import submit
 
     card = submit(args.path, args.name, args.out, args.episodes, args.duration,
                   empirical_margins=not args.no_empirical)
@@ -219,8 +219,6 @@ def _judge_policies(args) -> int:
     """``sweep --policies``: the verdict for registered learned laws, no training."""
     from pathlib import Path
 
-    from benchmarks.executors import ProcessExecutor
-    from benchmarks.sweep import SPLIT_PATH, judge_policies
 
     names = [p.strip() for p in args.policies.split(",") if p.strip()]
     executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
@@ -236,8 +234,6 @@ def _judge_policies(args) -> int:
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
-    from benchmarks.executors import ProcessExecutor, RayExecutor
-    from benchmarks.sweep import SPLIT_PATH, run_sweep
 
     if args.policies:
         return _judge_policies(args)
@@ -275,7 +271,6 @@ def cmd_sweep(args) -> int:
         executor = RayExecutor(address=args.address)
         executor._init()
         if not args.ray_tasks:
-            from benchmarks.tuning import TuneTrainings
 
             trainer = TuneTrainings(args.out, storage=args.storage, address=args.address)
     elif args.address or args.storage or args.ray_tasks:
@@ -284,7 +279,6 @@ def cmd_sweep(args) -> int:
         executor = ProcessExecutor(args.jobs)
     train_env = None
     if args.train_qbar is not None or args.randomise:
-        from benchmarks.sweep import train_split
 
         train_env = train_split(args.train_qbar, randomise_arg(args.randomise))
     agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,

@@ -26,9 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.certificate import certify, linearize
+from agents.controllers.h2 import design_h2
+from agents.controllers.hinf import design_hinf
+from benchmarks.evaluate import law_core
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL, run_episodes
 from flutter_env.files import write_text
+from flutter_env.wings import get_wing
 
 OUT = Path(__file__).resolve().parent / "results" / "design_choice.json"
 MACHS = (0.7, 0.9)
@@ -49,8 +54,6 @@ def candidates(name: str) -> tuple[dict, ...]:
 
 def candidate_law(name: str, model, params: dict):
     """The unbound law ``name`` with design parameters ``params`` at the design point."""
-    from agents.controllers.h2 import design_h2
-    from agents.controllers.hinf import design_hinf
 
     if name == "hinf-sensors":
         return design_hinf(model, PROTOCOL.design_margin, **params)
@@ -63,8 +66,6 @@ STABLE_RANGE = tuple(float(v) for v in np.round(np.arange(1.0, 1.5 + 1e-9, 0.05)
 def stable_over_range(law, mach: float) -> bool:
     """Whether the law's linearised loop, designed and bound at the design point, is stable at
     every q̄ ratio of :data:`STABLE_RANGE`."""
-    from agents.certificate import certify, linearize
-    from benchmarks.evaluate import law_core
 
     core = law_core(law, mach)
     bound = law.for_env(core)
@@ -93,7 +94,6 @@ def rank_key(s: dict) -> tuple:
 
 def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
     """Every candidate of ``name`` scored at each Mach number, and the choice per Mach number."""
-    from flutter_env.wings import get_wing
 
     w = get_wing(wing)
     out: dict = {}

@@ -20,6 +20,8 @@ from __future__ import annotations
 import traceback
 from typing import Any, Callable, Iterable, Iterator
 
+from flutter_env._validate import FlutterInputError
+
 
 def _blas_single_thread():
     """Limit the BLAS and OpenMP pools of this process to one thread (returns the limiter:
@@ -153,7 +155,6 @@ def _require_ray():
     try:
         import ray
     except ImportError:
-        from flutter_env._validate import FlutterInputError
 
         raise FlutterInputError("--backend ray needs Ray: pip install -e \".[ray]\" (the 'ray' extra)") from None
     return ray

@@ -23,10 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.controllers.registry import check_controller, make_controller
+from benchmarks.evaluate import evaluate_cell
+from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
-from benchmarks.suite import episode_key
+from benchmarks.statistics import holm, mcnemar_exact, paired_difference
+from benchmarks.suite_report import paired_table
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
+from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
         "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
@@ -37,9 +42,6 @@ REFERENCE = "lqg-gust"
 def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
                duration: float = PROTOCOL.ladder_duration_s, seed: int = PROTOCOL.reporting_seed, bar=None) -> dict:
     """Every law at every Mach number's design point (module docstring)."""
-    from agents.controllers.registry import make_controller
-    from benchmarks.evaluate import evaluate_cell
-    from flutter_env.wings import get_wing
 
     wing = get_wing("newsom")
     rows, eps = [], {}
@@ -69,7 +71,6 @@ def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
 def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> str:
     """Markdown: ``reference`` against every other law at ``mach`` on the same records (exact
     McNemar, Holm over the laws; paired bootstrap interval of the rms δ difference)."""
-    from benchmarks.statistics import holm, mcnemar_exact, paired_difference
 
     eps = ladder["episodes"]
     ref = eps.get(episode_key(reference, mach, PROTOCOL.design_margin, 1.0))
@@ -99,7 +100,6 @@ def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> 
 
 def ladder_report(ladder: dict) -> str:
     """Markdown of the module docstring."""
-    from benchmarks.suite_report import paired_table
 
     rec = ladder["records"]
     lines = ["# The ladder at the design point", "",
@@ -158,7 +158,6 @@ def main(argv=None) -> dict:
     if args.episodes < 2 or not args.duration > 0:
         raise SystemExit(f"--episodes must be >= 2 and --duration > 0, got {args.episodes}, {args.duration}")
     laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
-    from agents.controllers.registry import check_controller
 
     for n in laws:
         check_controller(n)

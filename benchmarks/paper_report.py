@@ -26,6 +26,7 @@ from flutter_env.calibration import published_roots, root_table
 from flutter_env.files import write_text
 from flutter_env.flutter import root_locus
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.plots import plot_fit, plot_output_psd, plot_planform, plot_root_locus, plot_sweeps
 from flutter_env.regulator import ActivityScale, activity_scale, closed_loop_locus
 from flutter_env.spectral import default_band, output_psd
 
@@ -50,7 +51,6 @@ def _eig_table(title: str, eigs: list[list[float]]) -> list[str]:
 def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), progress: bool = True) -> dict:
     from tqdm.auto import tqdm
 
-    from flutter_env.plots import plot_fit, plot_output_psd, plot_planform, plot_root_locus, plot_sweeps
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 
 from benchmarks._timing import print_results
+from benchmarks.executors import ProcessExecutor, RayExecutor
+from benchmarks.suite import Grid, run_suite
 
 
 class _Timed:
@@ -37,7 +39,6 @@ class _Timed:
 
 
 def _one(name: str, make, grid, root: Path, cpus: int) -> dict:
-    from benchmarks.suite import run_suite
 
     t0 = time.perf_counter()
     ex = _Timed(make())
@@ -55,8 +56,6 @@ def main() -> None:
     ap.add_argument("--cpus", type=int, default=2)
     ap.add_argument("--full", action="store_true", help="the full grid instead of --quick's")
     args = ap.parse_args()
-    from benchmarks.executors import ProcessExecutor, RayExecutor
-    from benchmarks.suite import Grid
 
     grid = Grid() if args.full else Grid.quick()
     res = {"cpus": args.cpus, "grid": "full" if args.full else "quick"}

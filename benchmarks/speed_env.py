@@ -24,6 +24,8 @@ import gymnasium as gym
 import numpy as np
 
 import flutter_env  # noqa: F401
+from flutter_env.envs import FlutterSuppressionEnv
+from flutter_env.envs.sb3 import flutter_vec_env
 
 
 def _rate(step, n_steps: int, per_call: int) -> float:
@@ -39,8 +41,6 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--steps", type=int, default=20000)
     args = ap.parse_args()
-    from flutter_env.envs import FlutterSuppressionEnv
-    from flutter_env.envs.sb3 import flutter_vec_env
 
     res = {}
     a1 = np.zeros(1, dtype=np.float32)

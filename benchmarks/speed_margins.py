@@ -10,15 +10,16 @@ import time
 
 import numpy as np
 
+from agents.certificate import linearize
+from agents.controllers.registry import make_controller
+from agents.margins import command_loop, margins
+from benchmarks.evaluate import law_core
+from flutter_env.wings import get_wing
+
 LAWS = ("lqr-partial", "lqg-gust", "hinf-sensors", "ppo-partial", "rppo-sensors")
 
 
 def main(argv=None) -> dict:
-    from agents.certificate import linearize
-    from agents.controllers.registry import make_controller
-    from agents.margins import command_loop, margins
-    from benchmarks.evaluate import law_core
-    from flutter_env.wings import get_wing
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=20, help="timed calls per law (>= 1)")

@@ -20,6 +20,8 @@ import time
 import numpy as np
 
 from benchmarks._timing import best_of
+from flutter_env.flutter import flutter_rfa, root_locus
+from flutter_env.wings import NEWSOM
 
 
 def main() -> None:
@@ -28,8 +30,6 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FLUTTER_ENV_CACHE"] = tmp
-        from flutter_env.flutter import flutter_rfa, root_locus
-        from flutter_env.wings import NEWSOM
 
         def build():
             w = NEWSOM.with_overrides()  # a fresh object: no in-memory cached properties

@@ -17,6 +17,10 @@ import argparse
 import json
 import time
 
+from agents.controllers.mpc import design_mpc
+from flutter_env.envs.sb3 import FlutterVecEnv
+from flutter_env.wings import NEWSOM
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
@@ -27,9 +31,6 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(1)
-    from agents.controllers.mpc import design_mpc
-    from flutter_env.envs.sb3 import FlutterVecEnv
-    from flutter_env.wings import NEWSOM
 
     m = NEWSOM.model(0.9)
     out = {}

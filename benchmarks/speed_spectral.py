@@ -16,15 +16,15 @@ import numpy as np
 import scipy.linalg
 
 from benchmarks._timing import best_of, print_results
+from flutter_env.gust import GustSpec, fit_von_karman_normalised
+from flutter_env.spectral import default_band, frequency_response, rms_eq17, rms_lyapunov
+from flutter_env.wings import NEWSOM
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    from flutter_env.gust import GustSpec, fit_von_karman_normalised
-    from flutter_env.spectral import default_band, frequency_response, rms_eq17, rms_lyapunov
-    from flutter_env.wings import NEWSOM
 
     m = NEWSOM.model(0.9)
     ss = m.state_space(1.5 * m.flutter().qbar)

@@ -32,16 +32,22 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.controllers.registry import make_controller
 from benchmarks._timing import print_results
+from benchmarks.suite import Grid, default_jobs, run_suite
+from benchmarks.sweep import condition_kwargs, evaluate_on_split, load_split
+from flutter_env.config import DEFAULT_DT
+from flutter_env.engine import bind_policy
+from flutter_env.envs.core import FlutterCore
+from flutter_env.envs.sb3 import FlutterVecEnv
+from flutter_env.evaluation import PROTOCOL, bisect_boundary, run_episodes, wilson_interval
+from flutter_env.wings import get_wing
 
 
 def reference_cell(policy, env_kwargs: dict, episodes: int, duration: float, seed: int) -> dict:
     """The per-cell path: ``episodes`` copies of the stable-baselines3 twin seeded ``seed + i``,
     stepped with ``predict`` until ``duration``; survival and the rms of the survivors' rms δ, δ̇
     per m/s of gust (deg, deg/s), as the evaluation ran before the engine."""
-    from flutter_env.config import DEFAULT_DT
-    from flutter_env.engine import bind_policy
-    from flutter_env.envs.sb3 import FlutterVecEnv
 
     n = int(episodes)
     steps = int(round(duration / float(env_kwargs.get("dt", DEFAULT_DT))))
@@ -73,7 +79,6 @@ def reference_cell(policy, env_kwargs: dict, episodes: int, duration: float, see
 def reference_boundary(policy, env_kwargs: dict, episodes: int, duration: float, seed: int, lo: float = 0.5,
                        hi: float = 3.0, tol: float = 0.02, level: float = 0.5) -> float | None:
     """The old survival boundary: bisection in q̄ ratio, one :func:`reference_cell` per probe."""
-    from flutter_env.evaluation import bisect_boundary, wilson_interval
 
     def ok(r):
         s = reference_cell(policy, {**env_kwargs, "qbar_ratio": r}, episodes, duration, seed)["survival_rate"]
@@ -86,7 +91,6 @@ def twin_throughput(n: int = 256, steps: int = 4000) -> float:
     """Env steps per second of ``FlutterCore.step`` alone, N copies, zero action, 0.8 × q̄_F."""
     from gymnasium.utils import seeding
 
-    from flutter_env.envs.core import FlutterCore
 
     core = FlutterCore(n, qbar_ratio=0.8)
     for i in range(n):
@@ -105,7 +109,6 @@ def _suite_env_steps(out: Path) -> int:
 
 
 def time_suite(grid, jobs: int) -> dict:
-    from benchmarks.suite import run_suite
 
     with tempfile.TemporaryDirectory() as d:
         t = time.perf_counter()
@@ -117,9 +120,6 @@ def time_suite(grid, jobs: int) -> dict:
 
 def time_old_path(grid) -> dict:
     """The per-cell path over a grid, serially (cells and bisected boundaries)."""
-    from agents.controllers.registry import make_controller
-    from flutter_env.evaluation import PROTOCOL
-    from flutter_env.wings import get_wing
 
     wing = get_wing(grid.wing)
     t = time.perf_counter()
@@ -140,10 +140,6 @@ def time_old_path(grid) -> dict:
 
 def time_small_evaluations() -> dict:
     """Training's periodic evaluation and a sweep's test-split evaluation, engine vs per-cell."""
-    from agents.controllers.registry import make_controller
-    from benchmarks.sweep import condition_kwargs, evaluate_on_split, load_split
-    from flutter_env.evaluation import PROTOCOL, run_episodes
-    from flutter_env.wings import get_wing
 
     p = PROTOCOL
     law = make_controller("ppo-partial-design", get_wing("newsom"), 0.9)
@@ -175,7 +171,6 @@ def main() -> None:
     import torch
     from threadpoolctl import threadpool_limits
 
-    from benchmarks.suite import Grid, default_jobs
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="the quick grid (default: the default grid)")

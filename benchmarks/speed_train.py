@@ -18,15 +18,16 @@ import time
 
 import numpy as np
 
+from agents.learners.algorithms import HYPERPARAMS_DIR, get_algorithm
+from agents.learners.run_config import algorithm_kwargs, load_hyperparams, resolve_hyperparams
 from benchmarks._timing import print_results
+from flutter_env.envs.sb3 import flutter_vec_env
 
 
 def _rate(make_env, steps: int, hp: dict, algo: str = "ppo") -> float:
     import torch
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.learners.algorithms import get_algorithm
-    from agents.learners.run_config import algorithm_kwargs
 
     torch.set_num_threads(1)
     vn = VecNormalize(VecMonitor(make_env()), gamma=hp.get("gamma", 0.99), **hp["normalize"])
@@ -43,9 +44,6 @@ def _offpolicy_rate(algo: str, steps: int, yaml=None) -> float:
     import torch
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.learners.algorithms import get_algorithm
-    from agents.learners.run_config import algorithm_kwargs, load_hyperparams, resolve_hyperparams
-    from flutter_env.envs.sb3 import flutter_vec_env
 
     torch.set_num_threads(1)
     a = get_algorithm(algo)
@@ -71,8 +69,6 @@ def main() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import flutter_env  # noqa: F401
-    from agents.learners.run_config import load_hyperparams
-    from flutter_env.envs.sb3 import flutter_vec_env
 
     hp = load_hyperparams()
     n = int(hp["n_envs"])
@@ -83,8 +79,6 @@ def main() -> None:
     res["speedup"] = res["batched_twin_steps_per_s"] / res["dummy_vec_env_steps_per_s"]
     earlier = dict(hp, n_envs=16, n_steps=256, batch_size=512, n_epochs=10)
     res["earlier_shape_16x256_b512_e10_steps_per_s"] = _rate(lambda: flutter_vec_env(16, seed=0), args.steps, earlier)
-    from agents.learners.algorithms import get_algorithm
-    from agents.learners.run_config import resolve_hyperparams
 
     rhp = resolve_hyperparams(load_hyperparams(get_algorithm("recurrent-ppo").hyperparams, algo="recurrent-ppo"))
     res["recurrent_ppo_steps_per_s"] = _rate(
@@ -92,7 +86,6 @@ def main() -> None:
         "recurrent-ppo")
     for algo in ("sac", "td3"):
         res[f"{algo}_batched_twin_steps_per_s"] = _offpolicy_rate(algo, max(2000, args.steps // 16))
-    from agents.learners.algorithms import HYPERPARAMS_DIR
 
     res["sac_fast_yml_steps_per_s"] = _offpolicy_rate("sac", max(2000, args.steps // 16),
                                                       HYPERPARAMS_DIR / "sac_fast.yml")

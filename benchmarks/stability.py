@@ -30,9 +30,15 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.controllers.registry import check_controller, make_controller
+from agents.margins import law_margins, margin_curve
+from benchmarks.evaluate import law_core
 from benchmarks.report.format import fmt as _fmt
+from flutter_env.config import EnvConfig
+from flutter_env.engine import Cell, run_batch
 from flutter_env.evaluation import PROTOCOL, wilson_interval
 from flutter_env.files import write_text
+from flutter_env.wings import get_wing
 
 LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",
         "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
@@ -44,14 +50,12 @@ PAPER_RATIOS = (1.5, 2.25)
 
 
 def _core(law, mach: float, ratio: float):
-    from benchmarks.evaluate import law_core
 
     return law_core(law, mach, ratio)
 
 
 def linearised(name: str, law, mach: float) -> dict:
     """Margins at the design point (command, and each accelerometer) and the robust boundaries."""
-    from agents.margins import law_margins, margin_curve
 
     core = _core(law, mach, PROTOCOL.design_margin)
     bound = law.for_env(core)
@@ -75,8 +79,6 @@ def _last_passing(values, passes) -> tuple[float | None, bool]:
 def empirical(law, mach: float, episodes: int = PROTOCOL.boundary_episodes,
               duration: float = PROTOCOL.boundary_duration_s) -> dict:
     """The empirical margins of the module docstring (one engine batch)."""
-    from flutter_env.config import EnvConfig
-    from flutter_env.engine import Cell, run_batch
 
     r = PROTOCOL.design_margin
     cells = [Cell(r)] + [Cell(r, loop_gain=10 ** (db / 20)) for db in GAIN_DB]
@@ -103,9 +105,6 @@ def empirical(law, mach: float, episodes: int = PROTOCOL.boundary_episodes,
 
 def paper_laws() -> list[dict]:
     """The paper's Q = 0 laws' margins at the design point and at +50 % (module docstring)."""
-    from agents.controllers.registry import make_controller
-    from agents.margins import law_margins
-    from flutter_env.wings import get_wing
 
     rows = []
     for mach in MACHS:
@@ -119,8 +118,6 @@ def paper_laws() -> list[dict]:
 
 
 def run(laws=LAWS, machs=MACHS, empirical_too: bool = True, bar=None) -> dict:
-    from agents.controllers.registry import make_controller
-    from flutter_env.wings import get_wing
 
     rows = []
     for mach in machs:
@@ -220,7 +217,6 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-empirical", action="store_true", help="the linearised margins only (seconds)")
     ap.add_argument("--out", default="out/stability", help="folder for stability.json and stability.md")
     args = ap.parse_args(argv)
-    from agents.controllers.registry import check_controller
 
     laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
     for n in laws:

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from agents.controllers.external import FILE_KINDS, check_stabilising
 from agents.controllers.registry import check_controller, entry, make_controller, names
+from benchmarks.evaluate import law_core
 from benchmarks.stability import MACHS, empirical, linearised, margins_table
 from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, SPLIT_PATH, judge, load_split, sweep_report
 from flutter_env._validate import FlutterInputError
@@ -93,7 +94,6 @@ def margins(law, name: str, empirical_too: bool = True) -> list[dict]:
 
 
 def _design_core(law, mach: float):
-    from benchmarks.evaluate import law_core
 
     return law_core(law, mach, PROTOCOL.design_margin)
 

@@ -37,13 +37,21 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.certificate import certify
+from agents.controllers.registry import check_controller, is_learned, make_controller, policy_path
+from agents.margins import command_loop, frequency_grid
+from benchmarks.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
+from benchmarks.executors import local_executor, single_threaded
+from benchmarks.report.format import episode_key
 from benchmarks.suite_report import write_report
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.config import DEFAULT_DT
-from flutter_env.engine import CELL_COLUMNS
-from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol
+from flutter_env.cache import key_of
+from flutter_env.config import DEFAULT_DT, check_flight_mach, check_qbar_ratio
+from flutter_env.engine import CELL_COLUMNS, Cell, run_batch, summarise
+from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol, ladder_cells
 from flutter_env.files import write_text
+from flutter_env.wings import get_wing
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
                        "lqg-gust", "h2-gust", "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial",
@@ -138,9 +146,6 @@ def validate_grid(g: Grid) -> Grid:
     """Fail at once, before any cell runs: unknown controller, a policy file that is missing
     or does not load, Mach outside (0, 1), ratios outside (0, 50], non-positive intensities
     or durations."""
-    from agents.controllers.registry import check_controller, is_learned, make_controller
-    from flutter_env.config import check_flight_mach, check_qbar_ratio
-    from flutter_env.wings import get_wing
 
     if not g.controllers or not g.machs or not g.ratios or not g.gusts:
         raise FlutterInputError("the grid needs at least one controller, Mach number, q̄ ratio and gust intensity")
@@ -176,9 +181,6 @@ METRIC_VERSION = 4  # bump when a metric's code changes: every cell is then reco
 def content_digest(g: Grid, controller: str) -> str:
     """What a task's result depends on besides its grid values: the controller's policy files
     (learned laws), the wing's parameters and the metrics' code version."""
-    from agents.controllers.registry import policy_path
-    from flutter_env.cache import key_of
-    from flutter_env.wings import get_wing
 
     h = hashlib.sha256(f"metric {METRIC_VERSION}; wing {key_of(get_wing(g.wing).parameters())}".encode())
     p = policy_path(controller)
@@ -228,8 +230,6 @@ def tasks(g: Grid) -> list[dict]:
 def _controller(name: str, mach: float, wing: str):
     """The controller of a task, made once per worker process (an lqr-weighted design or a
     policy load is worth keeping between the tasks of one controller)."""
-    from agents.controllers.registry import make_controller
-    from flutter_env.wings import get_wing
 
     return make_controller(name, get_wing(wing), mach, PROTOCOL)
 
@@ -240,22 +240,12 @@ def _grid_of(t: dict) -> Grid:
                 boundary_step=t["boundary_step"], wing=t["wing"])
 
 
-def episode_key(controller: str, mach: float, ratio: float, gust: float) -> str:
-    """The key of a cell's per-episode data in ``results.json`` → ``episodes``."""
-    return f"{controller}|M{mach:g}|q{ratio:g}|g{gust:g}"
-
-
 def run_law(t: dict) -> dict:
     """One controller at one Mach number, one engine batch: every cell of the grid and the
     coarse survival curve side by side, then the curve's refinement and the small-signal
     boundary (:func:`benchmarks.evaluate.closed_loop_boundary`), the analytic keys of each cell
     (:func:`benchmarks.evaluate.analyse_cell`), and at the design condition the first episode's
     time history and the linearised loop's continuous-equivalent eigenvalues."""
-    from agents.certificate import certify
-    from benchmarks.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
-    from flutter_env.engine import Cell, run_batch, summarise
-    from flutter_env.evaluation import ladder_cells
-    from flutter_env.wings import get_wing
 
     ctrl = _controller(t["controller"], t["mach"], t["wing"])
     wing = get_wing(t["wing"])
@@ -298,7 +288,6 @@ def run_law(t: dict) -> dict:
 def nyquist(core, cond, lin) -> dict:
     """The loop at the command L(e^{iω dt}) on the margins' frequency grid (ω rad/s, Re, Im), for
     the report's Nyquist plot."""
-    from agents.margins import command_loop, frequency_grid
 
     loop = command_loop(core, cond, lin)
     w = frequency_grid(loop, 400)
@@ -351,7 +340,6 @@ def run_task(t: dict) -> dict:
     """Run one task (a controller at a Mach number) and return its JSON-able result."""
     if t["kind"] not in TASK_KINDS:
         raise FlutterInputError(f"unknown task kind {t['kind']!r}; valid: {', '.join(TASK_KINDS)}")
-    from benchmarks.executors import single_threaded
 
     with single_threaded():  # a result does not depend on the executor's threads
         return TASK_KINDS[t["kind"]](t)
@@ -421,7 +409,6 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
     once and keeps every finished cell (rerun the same command to resume)."""
     from tqdm.auto import tqdm
 
-    from benchmarks.executors import local_executor
 
     validate_grid(g)
     jobs = _int("jobs", jobs, 1)

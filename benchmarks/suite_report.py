@@ -8,8 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.report.figures import all_figures
+from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.format import margin as _margin
+from benchmarks.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
 from flutter_env import published
 from flutter_env.evaluation import DESIGN_CONDITION as DESIGN
 from flutter_env.files import write_text
@@ -82,8 +84,6 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
     next in the ranking: exact McNemar on the common records (Holm-corrected over the pairs),
     the paired bootstrap interval of the rms δ difference over episodes both survive, and each
     law's Kaplan–Meier median time to failure."""
-    from benchmarks.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
-    from benchmarks.suite import episode_key
 
     eps = results.get("episodes", {})
     data = {}

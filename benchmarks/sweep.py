@@ -31,10 +31,21 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from benchmarks.verdict import ORACLE, aggregate, profile_figure
+from agents.controllers.learned import load_learned
+from agents.controllers.registry import check_controller, is_learned, make_controller
+from agents.learners.algorithms import get_algorithm
+from agents.learners.callbacks import read_best
+from agents.learners.checkpoint import atomic_dir, has_checkpoint
+from agents.learners.train import train
+from benchmarks.executors import single_threaded
+from benchmarks.verdict import ORACLE, aggregate, profile_figure, verdict_report
 from flutter_env._validate import FlutterInputError
+from flutter_env.config import ACTUATOR_DRAWS, OBSERVATIONS, EnvConfig
+from flutter_env.engine import Cell, run_batch, summarise
+from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 from flutter_env.tasks import ENVELOPE, FAULT_ARGS, FAULTS
+from flutter_env.wings import get_wing
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
 SPLIT_VERSIONS = (1, 2, 3)
@@ -67,7 +78,6 @@ def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Seque
             raise FlutterInputError(f"randomise: unknown name {name!r}; valid: {', '.join(RANDOMISE)}")
         lo, hi = RANDOMISE[name] if rng is None else rng
         env[RANDOMISE_ARGS[name]] = {"uniform": [float(lo), float(hi)]}
-    from flutter_env.config import EnvConfig
 
     EnvConfig.from_kwargs(**{k: v for k, v in env.items()})  # fail now on a bad range
     return env
@@ -130,10 +140,6 @@ def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom
     batch a condition: the "oracle redesign" row."""
     if oracle:
         return _oracle_on_split(policy, observation, split, wing, episodes, duration)
-    from agents.controllers.registry import make_controller
-    from flutter_env.config import ACTUATOR_DRAWS, EnvConfig
-    from flutter_env.engine import Cell, run_batch
-    from flutter_env.wings import get_wing
 
     E = int(episodes or split["episodes"])
     D = float(duration or split["duration_s"])
@@ -160,7 +166,6 @@ def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom
 
 
 def _split_row(c: dict, ep) -> dict:
-    from flutter_env.engine import summarise
 
     r = summarise(ep)
     return {"condition": c["name"], "survival_rate": r.survival_rate,
@@ -172,10 +177,6 @@ def _split_row(c: dict, ep) -> dict:
 def _oracle_on_split(name: str, observation: str, split: dict, wing: str, episodes, duration) -> dict:
     """:func:`evaluate_on_split` with the classical law ``name`` redesigned on each condition's
     own environment (its actuator and sensors as nominal), one batch a condition."""
-    from agents.controllers.registry import make_controller
-    from flutter_env.config import EnvConfig
-    from flutter_env.engine import Cell, run_batch
-    from flutter_env.wings import get_wing
 
     E = int(episodes or split["episodes"])
     D = float(duration or split["duration_s"])
@@ -199,8 +200,6 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
     """One training run of the sweep (a task for an executor, or a Ray Tune trial's body):
     resume it where it has a checkpoint, skip it where it has finished.  ``on_checkpoint(step)``
     is called after each checkpoint is on disk."""
-    from agents.learners.checkpoint import has_checkpoint
-    from agents.learners.train import train
 
     run = Path(job["run"])
     if run_finished(run):
@@ -244,14 +243,12 @@ def check_reusable(ev: dict, job: dict, path: Path) -> None:
 
 def _evaluate_one(job: dict) -> dict:
     """One law's evaluation on the split (a task for an executor), written atomically."""
-    from agents.controllers.learned import load_learned
 
     path = Path(job["path"])
     if path.is_file():
         ev = json.loads(path.read_text())
         check_reusable(ev, job, path)
         return ev
-    from benchmarks.executors import single_threaded
 
     with single_threaded():  # the same numbers whichever executor runs the job
         if job["kind"] == "run":
@@ -301,8 +298,6 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
     ``trainer``: where the trainings run instead, when given (an object whose ``run(jobs)``
     returns the failed (run, error) pairs: :class:`benchmarks.tuning.TuneTrainings`, Ray Tune
     trials)."""
-    from agents.learners.algorithms import get_algorithm
-    from flutter_env.config import OBSERVATIONS
 
     if pairs is not None:
         pairs = [(str(a), str(o)) for a, o in pairs]
@@ -379,7 +374,6 @@ def judge(out: Path, laws: list[tuple], families: dict[str, list[str]], classica
         evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
     agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
     shown = "benchmarks/test_split.json" if Path(split_path).resolve() == SPLIT_PATH else str(split_path)
-    from flutter_env.evaluation import PROTOCOL
 
     agg["split"] = {"path": shown, "version": split["version"], "seed": split["seed"],
                     "seed_range": PROTOCOL.seed_range(split["seed"], int(episodes or split["episodes"]))}
@@ -393,8 +387,6 @@ def judge_policies(policies: Sequence[str], out: str | Path, split_path: str | P
     """The verdict for registered learned laws (each a family of one seed: intervals over records
     only) against every classical law of their observations, no training
     (``flutter-bench sweep --policies``)."""
-    from agents.controllers.registry import check_controller, is_learned, make_controller
-    from flutter_env.wings import get_wing
 
     for p in policies:
         check_controller(p)
@@ -419,7 +411,6 @@ def validation_score(run: str | Path) -> tuple:
     the test split plays no part."""
     import math
 
-    from agents.learners.callbacks import read_best
 
     path = Path(run) / "best_score.json"
     sc = read_best(path)
@@ -447,7 +438,6 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     under a temporary name, then renamed), its config.json carrying where it came from."""
     import shutil
 
-    from agents.learners.checkpoint import atomic_dir
 
     out = Path(out)
     agg_path = out / "aggregate.json"
@@ -476,7 +466,6 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
 
 def sweep_report(agg: dict, evaluations: dict) -> str:
     """Markdown: the verdict (:func:`benchmarks.verdict.verdict_report`) and each family's median seed."""
-    from benchmarks.verdict import verdict_report
 
     lines = [verdict_report(agg, evaluations).rstrip("\n")]
     if agg.get("median_seed"):

@@ -26,6 +26,11 @@ import shutil
 from pathlib import Path
 from typing import Sequence
 
+from agents.learners.checkpoint import atomic_dir
+from benchmarks.executors import RayExecutor, _blas_single_thread, _require_ray
+from benchmarks.sweep import _train_one, run_finished
+from benchmarks.trust import sign, signed_by_user
+from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
 
 #: the experiment being run, by content key (so that a rerun restores it)
@@ -40,8 +45,6 @@ def _trial(config: dict) -> None:
     import torch
     from ray import tune
 
-    from benchmarks.executors import _blas_single_thread
-    from benchmarks.sweep import _train_one
 
     job = dict(config["job"])
     run = Path(tempfile.mkdtemp(prefix="flutter-trial-")) / "run"
@@ -77,13 +80,11 @@ class TuneTrainings:
 
     def __init__(self, out: str | Path, storage: str | None = None, address: str | None = None,
                  num_cpus: int | None = None, cpus_per_trial: float = 1, max_failures: int = 3):
-        from benchmarks.executors import RayExecutor, _require_ray
 
         _require_ray()
         try:
             import ray.tune  # noqa: F401
         except ImportError:
-            from flutter_env._validate import FlutterInputError
 
             raise FlutterInputError("--backend ray trains with Ray Tune: pip install -e \".[ray]\" (the 'ray' extra "
                                     "installs ray[tune])") from None
@@ -100,8 +101,6 @@ class TuneTrainings:
         """Whether the experiment a state record names may be restored: its ``tuner.pkl`` (a
         pickle) exists and carries this user's signature (:mod:`benchmarks.trust`); one that
         exists unsigned or signed otherwise is refused (never unpickled)."""
-        from benchmarks.trust import signed_by_user
-        from flutter_env._validate import FlutterInputError
 
         if not str(previous.get("name", "")).startswith("sweep-") or "/" in previous["name"]:
             raise FlutterInputError(f"{self._state()}: not an experiment record of this project")
@@ -130,7 +129,6 @@ class TuneTrainings:
 
     def _sign(self, state: Path) -> None:
         """Record the signature of the experiment's ``tuner.pkl`` in the state record."""
-        from benchmarks.trust import sign
 
         if not state.is_file():
             return
@@ -146,8 +144,6 @@ class TuneTrainings:
         self._ray._init()
         from ray import tune
 
-        from agents.learners.checkpoint import atomic_dir
-        from benchmarks.sweep import run_finished
 
         todo = [dict(j) for j in jobs if not run_finished(j["run"])]
         if not todo:

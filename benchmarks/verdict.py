@@ -31,7 +31,9 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
+from benchmarks.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
 from flutter_env._validate import FlutterInputError
+from flutter_env.plots import pyplot, save_figure
 
 ORACLE = " (oracle redesign)"
 ALPHA = 0.05
@@ -109,7 +111,6 @@ def statistic(families: list[str], classical: list[str]):
 
 def condition_tests(laws: dict, families: list[str], classical: list[str], names: list[str]) -> list[dict]:
     """Per condition, each family against each classical law (module docstring), Holm-corrected."""
-    from benchmarks.statistics import holm, paired_sign_test
 
     tests = []
     for j, cname in enumerate(names):
@@ -128,7 +129,6 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical, spli
               n_resamples: int = 2000) -> dict:
     """The verdict of the module docstring.  ``evaluations`` maps a law (run, classical or
     oracle name) to its split evaluation; ``families`` a family to its runs."""
-    from benchmarks.statistics import hierarchical_bootstrap, performance_profile
 
     names = [c["name"] for c in split["conditions"]]
     classical = [c for c in classical if c in evaluations]
@@ -210,7 +210,6 @@ def verdict_report(agg: dict, evaluations: dict) -> str:
 
 def profile_figure(agg: dict, path) -> None:
     """The performance profile of each family's rms δ scores, the classical laws' mean scores marked."""
-    from flutter_env.plots import pyplot, save_figure
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.2))

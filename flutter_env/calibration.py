@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from flutter_env import published
+from flutter_env.regulator import flutter_mode, q0_design
+from flutter_env.spectral import rms_eq17
 
 #: (kind, tolerance): kind 'rel' compares value/paper - 1, 'abs' value - paper
 TOLERANCES = {"frequency": ("rel", 0.01), "flutter_qbar": ("rel", 0.02), "flutter_omega": ("rel", 0.03),
@@ -103,8 +105,6 @@ class DesignPoint:
 
 def design_point(wing, mach: float) -> DesignPoint:
     """Flutter point, open-loop and partial-state eigenvalues and Eq. 17 rms of both Q = 0 laws."""
-    from flutter_env.regulator import q0_design
-    from flutter_env.spectral import rms_eq17
 
     model = wing.model(mach)
     fp = model.flutter()
@@ -123,7 +123,6 @@ def design_point(wing, mach: float) -> DesignPoint:
 def partial_flutter_root(point: DesignPoint) -> complex:
     """The partial-state loop's flutter-mode root: the one nearest the open-loop flutter root
     mirrored into the left half plane (where the full-state Q = 0 law puts it)."""
-    from flutter_env.regulator import flutter_mode
 
     return flutter_mode(point.open_loop, point.partial_loop)[1]
 

@@ -9,13 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
+from flutter_env import published
+from flutter_env.calibration import compare_with_paper, design_point, published_roots, residual_table
 from flutter_env.files import write_text
+from flutter_env.flutter import root_locus
+from flutter_env.plots import plot_fit, plot_paper_roots, plot_planform, plot_root_locus
+from flutter_env.regulator import ActivityScale, activity_scale, q0_design
+from flutter_env.spectral import rms_eq17, rms_tabulated_inputs
 
 
 def describe_wing(wing, out: str | Path | None = None) -> dict:
     """Card (dict with a ``markdown`` entry) of a wing; with ``out``, also card.md,
     card.json, planform.png and one root-locus PNG per Mach number."""
-    from flutter_env.flutter import root_locus
 
     lines = [f"# Wing `{wing.name}`", ""]
     desc = getattr(wing, "description", "")
@@ -89,8 +94,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
     if wing.n_lags == 1 and wing.modal_outputs():
         lines += _input_sensitivity(models)
     if wing.n_lags == 1 and wing.modal_outputs():
-        from flutter_env import published
-        from flutter_env.regulator import ActivityScale, activity_scale
 
         lo, hi = ActivityScale.PAPER_BAND
         lines += ["## Control activity against the paper's (the environment's default limits)", "",
@@ -114,7 +117,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
         lines.append("")
     points = {}
     if getattr(wing, "paper_targets", False):
-        from flutter_env.calibration import compare_with_paper, design_point, residual_table
 
         points = {mach: design_point(wing, mach) for mach in (0.9, 0.7)}
         rows = compare_with_paper(wing, points=points)
@@ -126,7 +128,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
                   "real roots sorted). Design point 1.5 × the wing's own root-locus flutter q̄.", ""]
         lines += residual_table(rows) + [""]
     if out is not None:
-        from flutter_env.plots import plot_fit, plot_paper_roots, plot_planform, plot_root_locus
 
         out = Path(out)
         figs = []
@@ -141,7 +142,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             figs.append(plot_root_locus(e, qs, out / f"root_locus_M{mach:g}.png",
                                         f"{wing.name}, open loop, Mach {mach:g}", fp.qbar).name)
         if points:
-            from flutter_env.calibration import published_roots
 
             panels = {}
             for mach, p in points.items():
@@ -170,9 +170,6 @@ def _strip_counts(mesh) -> str:
 def _input_sensitivity(models: dict) -> list[str]:
     """Rows: rms δ, δ̇ per m/s of both Q = 0 laws at 1.5 × q̄_F, the paper's input form
     against the tabulated control and gust columns."""
-    from flutter_env import published
-    from flutter_env.regulator import q0_design
-    from flutter_env.spectral import rms_eq17, rms_tabulated_inputs
 
     lines = ["| Mach | law | rms δ, paper's form | tabulated columns | rms δ̇, paper's form | tabulated columns |",
              "|---|---|---|---|---|---|"]

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from flutter_env._validate import check_choice, check_nonnegative, check_positive
+from flutter_env.discrete import discretize, psd_factor, stationary_covariance
 
 VON_KARMAN_SCALE = 762.0  # m, the paper's characteristic gust length
 _A = 1.339
@@ -243,7 +244,6 @@ class GustProcess:
 
     @classmethod
     def build(cls, f: RationalFilter, dt: float) -> "GustProcess":
-        from flutter_env.discrete import discretize, psd_factor, stationary_covariance
 
         A, B, C, _ = f.state_space()
         d = discretize(A, np.zeros((A.shape[0], 0)), B, dt)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from flutter_env.files import atomic_write
+from flutter_env.gust import dryden_psd
 
 
 def pyplot():
@@ -110,7 +111,6 @@ def plot_fit(tables, fit, path: str | Path, row: int = 0, col: int = 1) -> Path:
 def plot_gust_filter(spec, f, path: str | Path) -> Path:
     """Exact von Kármán PSD against the fitted forming filter's |H|² (and Dryden), with the
     ratio over the rms band."""
-    from flutter_env.gust import dryden_psd
 
     plt = pyplot()
     om = np.logspace(-3, math.log10(spec.band * 3), 800)

@@ -21,7 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.spectral import default_band, rms_eq17
 from flutter_env.statespace import StateSpace
 
 
@@ -195,13 +198,11 @@ class ActivityScale:
 
     @property
     def allowable_delta_deg(self) -> float:
-        from flutter_env import published
 
         return published.ALLOWABLE_RMS_DELTA_DEG * self.applied[0]
 
     @property
     def allowable_rate_deg_s(self) -> float:
-        from flutter_env import published
 
         return published.ALLOWABLE_RMS_RATE_DEG_S * self.applied[1]
 
@@ -221,8 +222,6 @@ class Q0Design:
 
 def q0_design(model, qbar_ratio: float = 1.5, scale: float | None = None) -> Q0Design:
     """:class:`Q0Design` of a model (gust scale length ``scale``, default 762 m)."""
-    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-    from flutter_env.spectral import default_band
 
     ss = model.state_space(check_positive("qbar_ratio", qbar_ratio) * model.flutter().qbar)
     K = lqr_gain(ss.A, ss.B, None, 1.0)
@@ -233,8 +232,6 @@ def q0_design(model, qbar_ratio: float = 1.5, scale: float | None = None) -> Q0D
 
 def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -> ActivityScale:
     """:class:`ActivityScale` of a model (von Kármán, rms band 1.5 × highest mode)."""
-    from flutter_env import published
-    from flutter_env.spectral import rms_eq17
 
     d = q0_design(model, qbar_ratio, scale)
     r = rms_eq17(d.ss, d.partial, ["delta", "delta_dot"], d.gust, d.band)

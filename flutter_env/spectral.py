@@ -37,6 +37,7 @@ import numpy as np
 import scipy.linalg
 
 from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env.discrete import discretize
 from flutter_env.gust import GustSpec, RationalFilter
 from flutter_env.statespace import StateSpace
 
@@ -280,7 +281,6 @@ def rms_sampled(ss: StateSpace, K: np.ndarray, gust: GustSpec, dt: float) -> flo
     zero-order hold at step ``dt`` (δ_k = K X_k held over the step), in the filtered gust:
     the plant and filter are sampled exactly (:func:`flutter_env.discrete.discretize`) and
     the stationary covariance solves P = A_d P A_dᵀ + Q_d."""
-    from flutter_env.discrete import discretize
 
     f = gust.filter()
     if f is None:

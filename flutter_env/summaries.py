@@ -6,6 +6,10 @@ import math
 
 from flutter_env._validate import FlutterInputError, check_mach, check_positive
 from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
+from flutter_env.flutter import flutter_pk, flutter_rfa
+from flutter_env.gust import VON_KARMAN_SCALE, GustSpec, filter_variance, max_band_error
+from flutter_env.plots import plot_gust_filter
+from flutter_env.spectral import default_band
 
 
 def flutter_summary(wing, mach: float | None = None, aero: str | None = None, method: str = "rfa",
@@ -14,7 +18,6 @@ def flutter_summary(wing, mach: float | None = None, aero: str | None = None, me
     weights and lags its card uses) or the p-k method (``pk``), swept in density at fixed
     airspeed or in airspeed at fixed density (defaults: the wing's own sweep; the other's
     fixed value from the wing, else sea level)."""
-    from flutter_env.flutter import flutter_pk, flutter_rfa
 
     mach = wing.machs[-1] if mach is None else check_mach(mach)
     aero = wing.check_aero(aero)
@@ -50,8 +53,6 @@ def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | No
     """The von Kármán forming filter at the wing's airspeed (at its flutter point where the
     wing sweeps airspeed): order, band error, variance fraction, zeros, poles and the unit
     filter's transfer function; with ``out``, its PSD against the exact one as a PNG."""
-    from flutter_env.gust import VON_KARMAN_SCALE, GustSpec, filter_variance, max_band_error
-    from flutter_env.spectral import default_band
 
     model = wing.model(mach)
     velocity = model.velocity if model.sweep == "density" else model.flutter().velocity
@@ -68,7 +69,6 @@ def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | No
               "zeros_rad_s": [float(z) for z in unit.zeros], "poles_rad_s": [float(p) for p in unit.poles],
               "num": [float(c) for c in num], "den": [float(c) for c in den]}
     if out:
-        from flutter_env.plots import plot_gust_filter
 
         path = plot_gust_filter(spec, f, f"{out}/gust_psd_mach{model.mach:g}.png")
         result["plot"] = str(path)

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from flutter_env._validate import FlutterInputError
+from flutter_env.config import MAX_EPISODE_STEPS
 
 ENTRY_POINT = "flutter_env.envs.flutter_suppression:FlutterSuppressionEnv"
 VECTOR_ENTRY_POINT = "flutter_env.envs.vector:_vector_entry_point"
@@ -111,7 +112,6 @@ def register_tasks() -> None:
     """Register every task id and alias with Gymnasium (once)."""
     from gymnasium.envs.registration import register, registry
 
-    from flutter_env.config import MAX_EPISODE_STEPS
 
     for tid, t in {**TASKS, **{a: TASKS[b] for a, b in ALIASES.items()}}.items():
         if tid not in registry:

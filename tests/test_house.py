@@ -254,3 +254,78 @@ def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
     cv = dict(zip(res["curve"]["qbar_ratio"], res["curve"]["survived"]))
     assert wilson_interval(cv[a], 8)[0] >= 0.5 > wilson_interval(cv[b], 8)[0]
     assert cv[0.6] == 8 and cv[1.6] == 0 and res["non_monotone"] == []
+
+
+# -- the import graph ---------------------------------------------------------------------------
+
+#: the only function-local imports of the project's own modules, each with the cycle it breaks
+LOCAL_IMPORTS = {
+    "agents/controllers/registry.py": "plug-ins: a law's module (torch, OSQP, SLICOT) loads when the law is made",
+    "agents/controllers/h2.py": "agents.controllers.observer imports h2 (the H2 gains inside the Kalman law)",
+    "flutter_env/config.py": "flutter_env.wings imports flutter_env.config (the wings' argument checks)",
+}
+
+
+def _project_imports(path: Path, local: bool) -> set[str]:
+    """Project modules imported by a file: at module level (``local`` False) or in functions."""
+    tree = ast.parse(path.read_text())
+    funcs = [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]
+    inner = {id(s) for f in funcs for s in ast.walk(f)}
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0 and \
+                node.module.split(".")[0] in ("flutter_env", "agents", "benchmarks") and (id(node) in inner) == local:
+            out.add(node.module)
+    return out
+
+
+def test_function_local_imports_only_where_a_cycle_forces_one():
+    # Reference: the listed cycles (LOCAL_IMPORTS); every other import is at module level, so the
+    # import graph is the one the reader sees
+    bad = []
+    for pkg in ("flutter_env", "agents", "benchmarks"):
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            rel = str(f.relative_to(ROOT))
+            if _project_imports(f, local=True) and rel not in LOCAL_IMPORTS:
+                bad.append(rel)
+    assert not bad, f"function-local imports of project modules in {bad}; hoist them or list the cycle"
+
+
+def test_no_circle_between_suite_and_report_or_learned_and_learners():
+    # Reference: the module-level import graph, closed transitively
+    graph: dict[str, set[str]] = {}
+    for pkg in ("flutter_env", "agents", "benchmarks"):
+        for f in (ROOT / pkg).rglob("*.py"):
+            mod = ".".join(f.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+            graph[mod] = _project_imports(f, local=False) | _project_imports(f, local=True)
+
+    def reach(a: str) -> set[str]:
+        seen, todo = set(), [a]
+        while todo:
+            for b in graph.get(todo.pop(), ()):
+                if b not in seen:
+                    seen.add(b)
+                    todo.append(b)
+        return seen
+
+    assert "benchmarks.suite" not in reach("benchmarks.suite_report")
+    learners = [m for m in graph if m.startswith("agents.learners")]
+    assert not any(m in reach("agents.controllers.learned") for m in learners if m != "agents.learners.algorithms")
+
+
+def test_no_function_over_60_lines_in_the_new_rooms():
+    # the rooms built or rebuilt under the upper floors' redesign; the older long functions
+    # (build_report, describe_wing, the engine's step chunk, the core's constructor) are listed
+    # in docs/decisions.md as what is left
+    rooms = ["benchmarks/cli.py", "benchmarks/commands.py", "benchmarks/cli_args.py", "benchmarks/report",
+             "benchmarks/suite_report.py", "benchmarks/submit.py", "benchmarks/task_scores.py",
+             "benchmarks/reproduce.py", "flutter_env/plant.py", "flutter_env/tasks.py", "flutter_env/files.py",
+             "agents/controllers/external.py"]
+    long = []
+    for room in rooms:
+        for f in ([ROOT / room] if room.endswith(".py") else sorted((ROOT / room).rglob("*.py"))):
+            for node in ast.walk(ast.parse(f.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and \
+                        node.end_lineno - node.lineno + 1 > 60:
+                    long.append(f"{f.relative_to(ROOT)}:{node.name}")
+    assert not long, long

@@ -42,8 +42,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from agents.controllers.interface import LinearizedController
-from agents.controllers.observer import SensorsLaw
+from agents.controllers.observer import SensorsLaw, sensors_design_condition
 from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env.envs.dynamics import observation_on_loop, observation_scale
 
 #: (ρ, ρ_r, γ factor) per Mach number, chosen on the validation records
 #: (``python -m benchmarks.design_choice``, ``benchmarks/results/design_choice.json``)
@@ -74,7 +75,6 @@ def _require_slycot():
 def generalized_plant(core, cond, reference: np.ndarray, sensor_noise: float, rho: float, rho_rate: float) -> dict:
     """The matrices of the module docstring on ξ = [z, δ, δ_prev] for the environment core
     ``core`` at the sampled condition ``cond``."""
-    from flutter_env.envs.dynamics import observation_on_loop
 
     N = cond.Phi.shape[0]
     S_d, S_u, R_d, R_u, A_d, A_u = core.actuator.small_signal()
@@ -187,8 +187,6 @@ class HinfLaw(SensorsLaw):
     def plant(self, env) -> dict:
         """The generalized plant of the module docstring on the environment ``env`` (a core or
         an environment with one) at the design point."""
-        from agents.controllers.observer import sensors_design_condition
-        from flutter_env.envs.dynamics import observation_scale
 
         core, cond = sensors_design_condition(self.name, env, self.mach, self.qbar)
         if isinstance(self.gamma_factor, bool) or not float(self.gamma_factor) >= 1.0:

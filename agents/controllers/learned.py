@@ -28,9 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.certificate import observation_jacobian
 from agents.controllers.interface import Controller, LinearizedController
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
+from flutter_env.envs.dynamics import OBS_BOUND
 from flutter_env.files import check_inside
 
 POLICY_FORMAT = "flutter_env-policy/1"
@@ -212,7 +214,6 @@ class LearnedPolicy(Controller):
     def linearize(self, obs_dim: int) -> LinearizedController:
         """D_c = ∂a/∂o at o = 0 by autograd through the frozen normalisation; for an LSTM
         policy the full (A_c, B_c, C_c, D_c) at its trim memory (below)."""
-        from agents.certificate import observation_jacobian
 
         if self.recurrent:
             return self._linearize_recurrent(obs_dim)
@@ -328,7 +329,6 @@ def build_policy(spec: dict):
     """The policy network of a spec, freshly initialised (weights to be loaded)."""
     from gymnasium import spaces
 
-    from flutter_env.envs.dynamics import OBS_BOUND
 
     algo = get_algorithm(spec.get("algo", "ppo"))
     cls = algo.load_class()

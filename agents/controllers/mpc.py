@@ -50,8 +50,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from agents.controllers.h2 import design_h2
 from agents.controllers.interface import Controller, LinearizedController
+from agents.controllers.linear import design_law
+from agents.controllers.observer import design_lqg, sensors_design_condition
 from flutter_env._validate import FlutterInputError
+from flutter_env.envs.dynamics import sample_condition
 
 DEFAULT_HORIZON = 10
 OBJECTIVES = ("track", "lqr")
@@ -115,7 +119,6 @@ class MPCLaw(Controller):
     def for_env(self, env) -> "MPCLaw":
         import scipy.linalg
 
-        from flutter_env.envs.dynamics import sample_condition
 
         _require_osqp()
         core = getattr(env, "core", env)
@@ -125,7 +128,6 @@ class MPCLaw(Controller):
         est = self.estimator.for_env(core) if self.estimator is not None else None
         track, track_delta = self.track, 0.0
         if self.gust:
-            from agents.controllers.observer import sensors_design_condition
 
             _, cond = sensors_design_condition(self.name, core, self.mach, self.qbar, self.reads)
             N = core.nz
@@ -356,9 +358,6 @@ def design_mpc(model, qbar_ratio: float, sensors: bool = False, horizon: int = D
     ``lqr-partial`` law within the limits (the default), 'lqr' minimises the ``lqr-weighted``
     law's cost; ``gust`` (accelerometers): ``mpc-gust``, following ``lqg-gust`` with the gust
     in the prediction (module docstring)."""
-    from agents.controllers.h2 import design_h2
-    from agents.controllers.linear import design_law
-    from agents.controllers.observer import design_lqg
 
     if objective not in OBJECTIVES:
         raise FlutterInputError(f"objective must be one of {OBJECTIVES}, got {objective!r}")

@@ -31,8 +31,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from agents.controllers.h2 import h2_gains
 from agents.controllers.interface import Controller, LinearizedController
+from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env.envs.dynamics import observation_scale, sample_condition
 
 SIGMA_FLOOR = 0.01  # m/s²
 #: of each entry's reference rms: the partial state's (exact) q̇, q̈ in R.  Measured on newsom at
@@ -60,7 +63,6 @@ def sensors_design_condition(name: str, env, mach: float, qbar: float, observati
     environment ``env`` (a core or an environment with one): its own sampled wing + von Kármán
     gust filter (σ_w = 1 m/s) + actuator at (Mach, q̄ in Pa), padded to the environment's state
     size."""
-    from flutter_env.envs.dynamics import sample_condition
 
     core = getattr(env, "core", env)
     if core.obs_map.mode != observation:
@@ -133,7 +135,6 @@ class KalmanLaw(SensorsLaw):
         if self.rate_weight is None:
             K[:N] = self.gains[0]
         else:
-            from agents.controllers.h2 import h2_gains
 
             g = h2_gains(cond.Phi, cond.Gamma, cond.Gamma_r, core.actuator, self.rate_weight).K
             K, kd = g[:nz], float(g[nz])
@@ -150,7 +151,6 @@ class KalmanLaw(SensorsLaw):
         if self.observation == "sensors":
             noise = core.config.nominal_sensor_noise if self.design_noise is None else self.design_noise
             return max(noise, floor) ** 2 * np.eye(k)
-        from flutter_env.envs.dynamics import observation_scale
 
         model = core.model(self.mach)
         ref = observation_scale(core.obs_map, core.wing, model, self.qbar / model.flutter().qbar)[:k]
@@ -234,7 +234,6 @@ class KalmanLaw(SensorsLaw):
 
 def design_lqg(model, qbar_ratio: float, name: str = "lqg-sensors") -> KalmanLaw:
     """The unbound LQG law: ``lqr-partial`` gains at ``qbar_ratio`` × the open-loop flutter q̄."""
-    from agents.controllers.linear import design_law
 
     law = design_law("lqr-partial", model, qbar_ratio)
     return KalmanLaw(name=name, gains=law.gains, mach=model.mach, qbar=law.qbar)

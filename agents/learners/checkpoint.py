@@ -38,6 +38,7 @@ import numpy as np
 from stable_baselines3.common.save_util import recursive_getattr
 
 from agents.controllers.learned import normalization_dict, write_policy_folder
+from agents.learners.run_config import policy_kwargs_data
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import check_inside
 
@@ -259,7 +260,6 @@ def atomic_dir(target: Path, write, keep_previous: bool = False) -> None:
 
 def save_policy(folder: Path, model, vn, config: dict, extra: dict | None = None) -> None:
     """A policy folder (:mod:`agents.controllers.learned`), atomically."""
-    from agents.learners.run_config import policy_kwargs_data
 
     def write(tmp: Path) -> None:
         write_policy_folder(tmp, model.policy, config.get("algo", "ppo"), config.get("hyperparams", {}).get(

@@ -15,7 +15,7 @@ from agents.controllers.learned import policy_kwargs_from_data, policy_kwargs_to
 from agents.learners.algorithms import get_algorithm
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_positive, check_range
-from flutter_env.config import EnvConfig, json_env_kwargs
+from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
 from flutter_env.tasks import design_condition
 
 # rl-zoo keys that configure the run, not the algorithm's constructor
@@ -153,7 +153,6 @@ def check_curriculum(curriculum: dict | None, env_kwargs: dict) -> dict | None:
         return None
     if not isinstance(curriculum, dict) or set(curriculum) != {"qbar_ratio", "survival"}:
         raise FlutterInputError(f"curriculum must be {{'qbar_ratio': q, 'survival': s}}, got {curriculum!r}")
-    from flutter_env.config import check_qbar_ratio
 
     q = check_qbar_ratio(curriculum["qbar_ratio"])
     s = check_range("curriculum survival", curriculum["survival"], 0.0, 1.0, low_open=True)

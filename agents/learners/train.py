@@ -50,6 +50,7 @@ from agents.learners.run_config import (
     recorded_hyperparams,
 )
 from flutter_env._validate import FlutterInputError
+from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import check_inside, write_text
 
@@ -100,7 +101,6 @@ def _build(cfg: dict, out: Path, snap: dict | None):
     the model is rebuilt from the recorded hyperparameters, then its state loaded)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from flutter_env.envs.sb3 import FlutterVecEnv
 
     algo = get_algorithm(cfg.get("algo", "ppo"))
     hp = recorded_hyperparams(cfg)

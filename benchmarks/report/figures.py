@@ -7,7 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from flutter_env.config import EnvConfig
+from flutter_env.envs.dynamics import actuator_limits
 from flutter_env.evaluation import DESIGN_CONDITION as DESIGN
+from flutter_env.plots import pyplot, save_figure
 
 
 def _by_law(results: dict, mach: float, bounds: list[dict]):
@@ -112,7 +115,6 @@ def _nyquist_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
 
 def all_figures(results: dict, out: Path) -> list[str]:
     """Every figure of the report (one function each), their file names."""
-    from flutter_env.plots import pyplot, save_figure
 
     plt = pyplot()
     names = _curve_plot(results, out, plt, save_figure)
@@ -242,8 +244,6 @@ def _eigenvalue_plot(results: dict, out: Path, plt, save_figure) -> list[str]:
 
 def _position_limit_deg(grid: dict) -> float:
     """The environment's position limit (deg) for the grid's wing and actuator at its nominal Mach."""
-    from flutter_env.config import EnvConfig
-    from flutter_env.envs.dynamics import actuator_limits
 
     cfg = EnvConfig(wing=grid["wing"], actuator=grid.get("actuator") or "limited", mach=DESIGN["mach"])
     return math.degrees(actuator_limits(cfg, cfg.wing.model(DESIGN["mach"]))[0])

@@ -18,3 +18,8 @@ def margin(x, stable: bool, sign: str = "") -> str:
     if x is None:
         return f"{sign}∞" if stable else "–"
     return fmt(x, ".3g")
+
+
+def episode_key(controller: str, mach: float, ratio: float, gust: float) -> str:
+    """The key of a cell's per-episode data in ``results.json`` → ``episodes`` (and the ladder's)."""
+    return f"{controller}|M{mach:g}|q{ratio:g}|g{gust:g}"

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from flutter_env import published
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
 from flutter_env.discrete import factor_rank
@@ -38,8 +39,11 @@ from flutter_env.envs.dynamics import (
     advance_actuator,
     make_reward,
     observation_map,
+    observation_scale,
     sample_condition,
 )
+from flutter_env.published import DESIGN_MARGIN
+from flutter_env.regulator import activity_scale
 
 NOISE_BLOCK = 256
 
@@ -93,8 +97,6 @@ class FlutterCore:
         if cfg.obs_scale == "unit":
             from dataclasses import replace as _replace
 
-            from flutter_env.envs.dynamics import observation_scale
-            from flutter_env.published import DESIGN_MARGIN
 
             self.obs_map = _replace(self.obs_map, scale=observation_scale(self.obs_map, self.wing, nominal,
                                                                           DESIGN_MARGIN))
@@ -194,8 +196,6 @@ class FlutterCore:
         """The wing's partial-state LQR activity relative to the paper's, at the nominal
         Mach number and the design margin (:func:`flutter_env.regulator.activity_scale`)."""
         if self._scale is None:
-            from flutter_env import published
-            from flutter_env.regulator import activity_scale
 
             self._scale = activity_scale(self.model(self.config.nominal_mach), published.DESIGN_MARGIN,
                                          self.config.gust_scale)

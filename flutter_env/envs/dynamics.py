@@ -32,9 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_finite
 from flutter_env.discrete import check_step, factor_rank, psd_factor, ramp_hold, stationary_covariance, van_loan
 from flutter_env.gust import GustSpec
+from flutter_env.regulator import activity_scale, q0_design
+from flutter_env.spectral import default_band, rms_lyapunov
 
 OBS_BOUND = 1e9
 
@@ -140,8 +143,6 @@ def actuator_limits(config, model) -> tuple[float, float, object | None]:
     ('scaled', :func:`flutter_env.regulator.activity_scale` at the nominal Mach and the
     design margin), 'auto' (the default: the paper's own where both of the wing's ratios
     lie in [0.8, 1.25], as on ``newsom``, else scaled), or (deg, deg/s) given."""
-    from flutter_env import published
-    from flutter_env.regulator import activity_scale
 
     kind = config.limits_kind
     if isinstance(kind, tuple):
@@ -353,7 +354,6 @@ def augmented_plant(model, config, mach: float, q: float) -> AugmentedPlant:
     """:class:`AugmentedPlant` of ``model`` at (Mach, q) (q a ratio to the open-loop flutter q̄,
     or Pa where the configuration fixes ``qbar``); the step ``config.dt`` is checked against
     the fastest root."""
-    from flutter_env.spectral import default_band
 
     qf = model.flutter().qbar
     qbar = q if config.q_absolute else q * qf
@@ -441,8 +441,6 @@ def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -
     ``qbar_ratio`` × q̄_F, by the Lyapunov solve of the filter-augmented loop over the rms band
     (:func:`flutter_env.spectral.rms_lyapunov`); for q_i, q̇_i, q̈_i, each sensor's
     acceleration, δ and δ̇ as the observation holds them."""
-    from flutter_env.regulator import q0_design
-    from flutter_env.spectral import rms_lyapunov
 
     d = q0_design(model, qbar_ratio)
     n = obs_map.n_modes

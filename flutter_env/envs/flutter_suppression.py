@@ -11,6 +11,7 @@ from gymnasium import spaces
 from flutter_env.config import EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_actions
+from flutter_env.envs.render import FrameRenderer, show
 
 
 class FlutterSuppressionEnv(gym.Env):
@@ -221,7 +222,6 @@ class FlutterSuppressionEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        from flutter_env.envs.render import FrameRenderer
 
         key = self.core.cond[0].key if self.core.cond[0] is not None else None
         if self._renderer is None or self._renderer_key != key:  # the title names the condition
@@ -230,7 +230,6 @@ class FlutterSuppressionEnv(gym.Env):
         frame = self._renderer.frame(0, self._history)
         if self.render_mode == "rgb_array":
             return frame
-        from flutter_env.envs.render import show
 
         self._fig = show(frame, self._fig)
         return None

@@ -16,6 +16,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from flutter_env._validate import FlutterInputError
 from flutter_env.config import MAX_EPISODE_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_actions
@@ -124,12 +125,10 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         mode = autoreset_mode
         if isinstance(mode, str):
             if mode.lower() not in AUTORESET_MODES:
-                from flutter_env._validate import FlutterInputError
 
                 raise FlutterInputError(f"autoreset_mode must be one of {', '.join(AUTORESET_MODES)}, got {mode!r}")
             mode = AUTORESET_MODES[mode.lower()]
         elif mode not in AUTORESET_MODES.values():
-            from flutter_env._validate import FlutterInputError
 
             raise FlutterInputError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         self._init_batch(num_envs, kwargs)

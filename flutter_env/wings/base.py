@@ -10,7 +10,9 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_mach
 from flutter_env.aero.tables import AeroTables
+from flutter_env.cache import cached_array, key_of
 from flutter_env.model import AeroelasticModel, fit_at_flutter
+from flutter_env.rfa import fit_roger
 from flutter_env.statespace import StructuralModel
 
 
@@ -99,7 +101,6 @@ class Wing(ABC):
         weights = self.fit_weights(tb.k_reduced)
         ref = float(self.lag_mach or 0.0)
         if ref > 0.0 and abs(ref - float(tb.mach)) > 1e-12:
-            from flutter_env.rfa import fit_roger
 
             tr = self.tables(ref, tb.method)
             betas = _fit_cached(st, tr, self.sweep_at(ref), self.n_lags, self.fit_weights(tr.k_reduced)).betas
@@ -128,8 +129,6 @@ class Wing(ABC):
 def _fit_cached(st: StructuralModel, tb: AeroTables, sw: dict, n_lags: int, weights: np.ndarray | None):
     """The β iteration is the costly part of a warm build: its result (the lag roots) is
     cached on disk under a key of every input."""
-    from flutter_env.cache import cached_array, key_of
-    from flutter_env.rfa import fit_roger
 
     key = key_of("roger-betas-v1", st.M, st.K, tb.Q_hh, tb.Q_hd, tb.Q_hg, tb.k_reduced, tb.b_ref, tb.mach,
                  sorted(sw.items()), n_lags, weights)
