@@ -305,7 +305,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt as exc:
         print(f"\nflutter-bench: {exc or 'interrupted'}", file=sys.stderr)
-        return 130
+        return 143 if getattr(exc, "signal", None) == "SIGTERM" else 130
     except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as Unix tools do
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141

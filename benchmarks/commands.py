@@ -254,9 +254,11 @@ def cmd_sweep(args) -> int:
             a, _, n = part.partition("=")
             try:
                 budget[a.strip()] = int(float(n))
-            except ValueError:
+            except (ValueError, OverflowError):
                 raise FlutterInputError(f"--timesteps entry {part!r}: expected ALGO=STEPS with STEPS an integer "
                                         ">= 1") from None
+            if budget[a.strip()] < 1:
+                raise FlutterInputError(f"--timesteps entry {part!r}: STEPS must be an integer >= 1")
         timesteps = budget
     elif timesteps is not None:
         try:

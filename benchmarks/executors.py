@@ -17,6 +17,7 @@ parent dies, so that no worker outlives a killed run.
 
 from __future__ import annotations
 
+import sys
 import traceback
 from typing import Any, Callable, Iterable, Iterator
 
@@ -119,8 +120,33 @@ def _kill_pool(pool) -> None:
     pool._state = mp_pool.TERMINATE
 
 
+class _Indexed:
+    """(index, guarded result) of an (index, item) pair: the driver knows which tasks are done."""
+
+    def __init__(self, guarded: Guarded):
+        self.guarded = guarded
+
+    def __call__(self, pair):
+        i, item = pair
+        return i, self.guarded(item)
+
+
+#: times the pool is rebuilt after a worker dies mid-task before the unfinished tasks fail
+WORKER_RESTARTS = 2
+
+
+def _lost_worker(pool, known: set[int]) -> int | None:
+    """The pid of a worker that has gone (its task lost: workers never exit on their own), else None."""
+    alive = {p.pid for p in getattr(pool, "_pool", [])}
+    gone = known - alive
+    known |= alive
+    return min(gone) if gone else None
+
+
 class ProcessExecutor:
-    """Run tasks in ``jobs`` spawned local processes."""
+    """Run tasks in ``jobs`` spawned local processes.  A worker that dies mid-task (killed, out of
+    memory) loses its task: the pool is rebuilt and the unfinished tasks run again (up to
+    :data:`WORKER_RESTARTS` times), then each is reported as failed — never a hang."""
 
     def __init__(self, jobs: int):
         self.jobs = int(jobs)
@@ -129,26 +155,44 @@ class ProcessExecutor:
         import multiprocessing as mp
 
         items = list(items)
-        if not items:
-            return
-        pool = mp.get_context("spawn").Pool(self.jobs, initializer=init_worker)
-        try:
-            results = pool.imap_unordered(Guarded(fn), items)
-            while True:
-                # wait in short slices: a Ctrl-C delivered to another thread of this process
-                # (torch's, the pool's) only wakes the main thread when it next checks signals
-                try:
-                    res = results.next(timeout=0.2)
-                except StopIteration:
-                    break
-                except mp.TimeoutError:
-                    continue
-                yield res
-        except BaseException:  # Ctrl-C, or the caller stopped early: stop the workers now
+        pending = set(range(len(items)))
+        restarts = 0
+        while pending:
+            pool = mp.get_context("spawn").Pool(self.jobs, initializer=init_worker)
+            known = {p.pid for p in pool._pool}
+            lost = None
+            try:
+                results = pool.imap_unordered(_Indexed(Guarded(fn)), [(i, items[i]) for i in sorted(pending)])
+                while True:
+                    # wait in short slices: a Ctrl-C delivered to another thread of this process
+                    # (torch's, the pool's) only wakes the main thread when it next checks signals
+                    try:
+                        i, res = results.next(timeout=0.2)
+                    except StopIteration:
+                        break
+                    except mp.TimeoutError:
+                        lost = _lost_worker(pool, known)
+                        if lost is not None:
+                            break
+                        continue
+                    pending.discard(i)
+                    yield res
+            except BaseException:  # Ctrl-C, or the caller stopped early: stop the workers now
+                _kill_pool(pool)
+                raise
+            if lost is None:
+                pool.close()
+                pool.join()
+                return
             _kill_pool(pool)
-            raise
-        pool.close()
-        pool.join()
+            restarts += 1
+            if restarts > WORKER_RESTARTS:
+                for i in sorted(pending):
+                    yield items[i], None, (f"WorkerLost: a worker process died {restarts} times while this task "
+                                           "was unfinished (killed or out of memory)")
+                return
+            print(f"warning: worker {lost} died mid-task; rerunning the {len(pending)} unfinished task(s)",
+                  file=sys.stderr, flush=True)
 
 
 def _require_ray():

@@ -180,9 +180,12 @@ METRIC_VERSION = 4  # bump when a metric's code changes: every cell is then reco
 
 def content_digest(g: Grid, controller: str) -> str:
     """What a task's result depends on besides its grid values: the controller's policy files
-    (learned laws), the wing's parameters and the metrics' code version."""
+    (learned laws) or law file (``statespace:``), the wing's parameters and the metrics' code
+    version."""
 
     h = hashlib.sha256(f"metric {METRIC_VERSION}; wing {key_of(get_wing(g.wing).parameters())}".encode())
+    if controller.startswith("statespace:"):  # a law file: its bytes
+        h.update(Path(controller.partition(":")[2]).expanduser().read_bytes())
     p = policy_path(controller)
     if p is not None:
         folder = p if p.is_file() or (p / "policy.json").is_file() else next(
@@ -413,6 +416,8 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
     validate_grid(g)
     jobs = _int("jobs", jobs, 1)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FlutterInputError(f"--out {out} is a file, not a folder")
     cells_dir = out / "cells"
     cells_dir.mkdir(parents=True, exist_ok=True)
     todo = tasks(g)

@@ -65,6 +65,14 @@ RANDOMISE = FAULTS
 RANDOMISE_ARGS = FAULT_ARGS
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """A signal stopped a training of the sweep: the sweep stops too (``signal``: its name)."""
+
+    def __init__(self, signal: str, message: str):
+        super().__init__(message)
+        self.signal = signal
+
+
 def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Sequence[str] | None = None) -> dict:
     """The train split's environment arguments: :data:`TRAIN_SPLIT`, its q̄ ratio range
     replaced by ``qbar``, and domain randomisation of each name in ``randomise``
@@ -325,7 +333,10 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
             raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
     elif executor is None:
         for job in jobs:
-            _train_one(job, progress)
+            summary = _train_one(job, progress)
+            if summary.get("signal"):  # Ctrl-C or SIGTERM stops the sweep, not just this training
+                raise SweepInterrupted(summary["signal"], f"interrupted ({summary['signal']}) in {job['run']}: its "
+                                       "checkpoint is kept; rerun the same command to resume the sweep")
     else:
         errors = [(item["run"], err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
         if errors:

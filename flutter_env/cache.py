@@ -68,6 +68,12 @@ def _checksum(arr: np.ndarray) -> str:
 COMPUTED_ON = "one BLAS thread"
 
 
+def entry_key(key: str) -> str:
+    """The stored key of an entry: the caller's key and :data:`COMPUTED_ON` (its file is
+    ``NAME-<first 32 hex digits>.npz``)."""
+    return hashlib.sha256(f"{key}|{COMPUTED_ON}".encode()).hexdigest()
+
+
 def pinned(compute: Callable[[], np.ndarray]) -> np.ndarray:
     """``compute()`` with the BLAS and OpenMP pools on one thread: a cached array does not
     depend on the thread count of the process that happened to fill the cache (the
@@ -84,7 +90,7 @@ def cached_array(name: str, key: str, compute: Callable[[], np.ndarray]) -> np.n
     folder = cache_dir()
     if folder is None:
         return pinned(compute)
-    key = hashlib.sha256(f"{key}|{COMPUTED_ON}".encode()).hexdigest()
+    key = entry_key(key)
     path = folder / f"{name}-{key[:32]}.npz"
     if path.exists():
         try:

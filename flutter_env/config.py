@@ -249,9 +249,12 @@ class EnvConfig:
     max_steps: int = MAX_EPISODE_STEPS
 
     def __post_init__(self) -> None:
-        from flutter_env.wings import get_wing
+        from flutter_env.wings import WINGS, Wing, get_wing
 
         s = object.__setattr__
+        if not isinstance(self.wing, (str, Wing)):
+            raise FlutterInputError(f"wing must be a wing name ({', '.join(WINGS)}) or a Wing object, "
+                                    f"got {self.wing!r}")
         s(self, "wing", get_wing(self.wing) if isinstance(self.wing, str) else self.wing)
         s(self, "mach", distribution("mach", self.mach, check_flight_mach))
         if self.qbar is not None:

@@ -168,7 +168,8 @@ def test_curriculum_widens_after_survival_and_resumes_exactly(tmp_path):
     full = train(out=tmp_path / "full", **kw)
     assert full["curriculum_widened_at"] == 1024
     rows = [json.loads(x) for x in (tmp_path / "full" / "evaluations.jsonl").read_text().splitlines()]
-    assert [r["stage"] for r in rows] == ["fixed", "wide"]
+    # the periodic ones (1024: fixed, 2048: wide) and the end's (best/ only ever an evaluated policy)
+    assert [r["stage"] for r in rows] == ["fixed", "wide", "wide"] and rows[-1]["timesteps"] == full["timesteps"]
     best = json.loads((tmp_path / "full" / "best_score.json").read_text())
     assert best["evaluation"]["timesteps"] > 1024
     train(out=tmp_path / "part", _stop_at=2048, **kw)

@@ -192,8 +192,9 @@ def test_training_refuses_a_non_empty_folder_unless_forced(tiny_run, tmp_path):
     with pytest.raises(FlutterInputError, match="not empty.*--resume.*--force"):
         train(out=out, **kw)
     res = train(out=out, force=True, **{**kw, "timesteps": 1024})
-    # the old run's evaluations are gone with it (this run evaluates first at 1024 steps: never)
-    assert res["timesteps"] == 1024 and not (out / "evaluations.jsonl").exists()
+    # the old run's evaluations are gone with it: the file holds this run's one, of its end
+    rows = [json.loads(x) for x in (out / "evaluations.jsonl").read_text().splitlines()]
+    assert res["timesteps"] == 1024 and [r["timesteps"] for r in rows] == [1024]
 
 
 def test_best_score_is_strict_json(tiny_run):
@@ -368,8 +369,10 @@ def test_ctrl_c_stops_the_pool_at_once_and_kill_leaves_no_worker(tmp_path):
 
 def test_cache_entry_that_is_a_directory_is_replaced_and_no_tmp_is_left(tmp_path, monkeypatch):
     monkeypatch.setenv("FLUTTER_ENV_CACHE", str(tmp_path))
+    from flutter_env.cache import entry_key
+
     key = key_of("dir", 1)
-    (tmp_path / f"t-{key[:32]}.npz").mkdir()
+    (tmp_path / f"t-{entry_key(key)[:32]}.npz").mkdir()
     calls = []
     cached_array("t", key, lambda: calls.append(1) or np.ones(3))
     cached_array("t", key, lambda: calls.append(1) or np.ones(3))
@@ -389,6 +392,13 @@ def test_cache_write_failure_warns_and_leaves_no_tmp(tmp_path, monkeypatch):
 
 
 # -- bad input ---------------------------------------------------------------------------------------
+
+def test_out_that_is_a_file_is_one_line(capsys, tmp_path):
+    f = tmp_path / "file"
+    f.write_text("")
+    assert main(["run", "--quick", "--out", str(f)]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+
 
 @pytest.mark.parametrize("kwargs, needle", [
     ({"lqr_Q": np.full((15, 15), np.nan), "reward": "lqr"}, "lqr_Q must be a finite square matrix"),
@@ -431,6 +441,15 @@ def test_bad_episode_limit_reset_option_and_actions():
     (["evaluate", "--env-kwarg", "bogus=1", "--episodes", "1"], "unknown environment argument"),
     (["evaluate", "--mach", "0"], "mach must lie in (0, 1)"),
     (["flutter", "--wing", "newsom-air", "--mach", "0.3"], "no flutter exists in the searched range"),
+    (["evaluate", "--env-kwarg", "wing=5", "--episodes", "1"], "wing must be a wing name"),
+    (["sweep", "--timesteps", "ppo=inf", "--seeds", "1"], "STEPS an integer >= 1"),
+    (["sweep", "--timesteps", "ppo=0", "--seeds", "1"], "STEPS must be an integer >= 1"),
+    (["run", "--controllers", ""], "--controllers needs at least one name"),
+    (["run", "--controllers", ",", "--quick"], "--controllers needs at least one name"),
+    (["tasks", "--tasks", "FlutterNope-v0"], "unknown task 'FlutterNope-v0'"),
+    (["train", "--task", "FlutterNope-v0"], "unknown task 'FlutterNope-v0'"),
+    (["evaluate", "--controller", "statespace:/nonexistent/k.mat"], "statespace file not found"),
+    (["submit", "/nonexistent/k.npz", "--name", "x"], "statespace file not found"),
 ])
 def test_cli_bad_options_one_line_exit_2(capsys, argv, needle):
     assert main(argv) == 2
@@ -487,3 +506,27 @@ def test_fuzz_environment_arguments_clear_errors():
             assert name.split("_")[0] in str(exc) or "max_episode_steps" in str(exc), (name, val, exc)
         except Exception as exc:  # noqa: BLE001
             pytest.fail(f"{name}={val!r}: {type(exc).__name__}: {exc}")
+
+
+def _die_once(item):
+    """A task that kills its own worker the first time it runs (a marker file remembers)."""
+    import os
+    import signal as sig
+    from pathlib import Path as P
+
+    marker, value = item
+    if marker and not P(marker).exists():
+        P(marker).write_text("died")
+        os.kill(os.getpid(), sig.SIGKILL)
+    return value * 2
+
+
+def test_a_killed_worker_is_rerun_not_a_hang(tmp_path):
+    # Reference: the same tasks run serially; a worker SIGKILLed mid-task loses its task, which
+    # the executor reruns in a rebuilt pool
+    from benchmarks.executors import ProcessExecutor
+
+    items = [(None, 1), (str(tmp_path / "m"), 2), (None, 3)]
+    got = sorted((it[1], res, err) for it, res, err in ProcessExecutor(2).map(_die_once, items))
+    assert got == [(1, 2, None), (2, 4, None), (3, 6, None)]
+    assert (tmp_path / "m").exists()

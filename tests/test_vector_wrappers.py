@@ -157,3 +157,33 @@ def test_vector_env_checks():
     np.testing.assert_array_equal(again.step(a)[0], o1)
     venv.close()
     again.close()
+
+
+def test_the_twin_renders_copy_frames_for_video_recorders():
+    # Reference: Gymnasium's vector convention (render() a sequence of num_envs frames, what its
+    # RecordVideo reads) and stable-baselines3's get_images (VecVideoRecorder); the frame of
+    # copy 0 equals the single environment's on the same seed
+    from collections.abc import Sequence
+
+    import gymnasium as gym
+
+    from flutter_env.envs.sb3 import flutter_vec_env
+
+    v = gym.make_vec("FlutterSuppression-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                     render_mode="rgb_array")
+    single = gym.make("FlutterSuppression-v0", render_mode="rgb_array")
+    v.reset(seed=4)
+    single.reset(seed=4)
+    for _ in range(20):
+        v.step(np.zeros((3, 1), np.float32))
+        single.step(np.zeros(1, np.float32))
+    frames = v.render()
+    assert isinstance(frames, Sequence) and len(frames) == 3
+    assert frames[0].shape == (400, 640, 3) and frames[0].dtype == np.uint8
+    np.testing.assert_array_equal(frames[0], single.render())
+    assert v.metadata["render_fps"] == single.metadata["render_fps"] == 50
+    sv = flutter_vec_env(2, seed=0, render_mode="rgb_array")
+    sv.reset()
+    assert sv.render_mode == "rgb_array" and sv.get_images()[0].shape == (400, 640, 3)
+    with pytest.raises(ValueError, match="render_mode of the batched twin"):
+        flutter_vec_env(2, render_mode="human")

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from flutter_env.config import EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_actions
-from flutter_env.envs.render import FrameRenderer, show
+from flutter_env.envs.render import HUMAN_EVERY, RENDER_FPS, FrameRenderer, show
 
 
 class FlutterSuppressionEnv(gym.Env):
@@ -152,7 +152,7 @@ class FlutterSuppressionEnv(gym.Env):
     * v0: first release.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": RENDER_FPS}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -172,8 +172,6 @@ class FlutterSuppressionEnv(gym.Env):
         self._history: list[tuple[float, float]] = []
         self._renderer = None
         self._renderer_key = None
-        # a recorded video plays in real time: one frame a simulation step
-        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / self.core.dt))}
         self._fig = None
 
     @property
@@ -212,7 +210,7 @@ class FlutterSuppressionEnv(gym.Env):
         info["clipped_actions"] = self.clipped_actions
         if self.render_mode is not None:
             self._history.append((tip, info["delta"]))
-            if self.render_mode == "human":
+            if self.render_mode == "human" and len(self._history) % HUMAN_EVERY == 0:
                 self.render()
         return core.observe1(), reward, terminated, truncated, info
 

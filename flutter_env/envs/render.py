@@ -14,6 +14,12 @@ import math
 import numpy as np
 
 HISTORY_STEPS = 500
+#: frames a second of a video (the environments' ``render_fps``): every step is a frame, so a
+#: video at 50 fps plays the 2-ms steps ten times slower than real time (a 10 Hz flutter mode
+#: at 1 Hz); the ``human`` window draws every :data:`HUMAN_EVERY`-th step, 50 frames a second of
+#: flight
+RENDER_FPS = 50
+HUMAN_EVERY = 10
 
 
 class FrameRenderer:
@@ -27,7 +33,16 @@ class FrameRenderer:
         self.core = core
         self.w, self.h = int(width), int(height)
         wing = core.wing
-        pf = wing.planform
+        if not hasattr(wing, "planform"):  # a typical section: a strip of its chord
+            from types import SimpleNamespace
+
+            chord = 2.0 * getattr(wing, "semichord", 0.5)
+            pf = SimpleNamespace(semispan=chord, x_at=lambda y, f: f * chord,
+                                 chord=lambda y: np.full(np.shape(y), chord))
+            self._section = True
+        else:
+            pf = wing.planform
+            self._section = False
         n_modes = core.n_plant // 3
         self.tip_lim = core.divergence_tip
         self.d_lim = core.position_limit
@@ -58,7 +73,8 @@ class FrameRenderer:
             a.tick_params(labelsize=7)
         a2.set_xlabel("time (s)", fontsize=8)
         c = core.cond[0]
-        fig.text(0.56, 0.94, f"Mach {c.mach:g}, q̄ = {c.qbar_ratio:.2f} q̄_F, red: limits", fontsize=8)
+        fig.text(0.56, 0.94, "not reset yet" if c is None else
+                 f"Mach {c.mach:g}, q̄ = {c.qbar_ratio:.2f} q̄_F, red: limits", fontsize=8)
         canvas.draw()
         self.background = np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
         self._ax_px = {name: self._pixels(a) for name, a in (("wing", ax), ("tip", a1), ("delta", a2))}
@@ -75,8 +91,13 @@ class FrameRenderer:
                      -1.0)
         inside &= (f >= 0) & (f <= 1)
         self._rows, self._cols = rows[inside], cols[inside]
-        z, _ = wing.modes.evaluate(xx[inside], yy[inside])
-        self._shapes = np.asarray(z)[:n_modes]  # (n_modes, pixels)
+        if self._section:  # plunge h (down positive) and pitch α about the elastic axis, z up
+            b = chord / 2.0
+            x_ea = b * (1.0 + getattr(wing, "a", 0.0))
+            self._shapes = np.vstack([-np.ones(self._rows.size), -(xx[inside] - x_ea)])[:n_modes]
+        else:
+            z, _ = wing.modes.evaluate(xx[inside], yy[inside])
+            self._shapes = np.asarray(z)[:n_modes]  # (n_modes, pixels)
         self._lut = (np.asarray(colormaps["RdBu_r"](np.linspace(0, 1, 256)))[:, :3] * 255).astype(np.uint8)
 
     def _pixels(self, ax) -> tuple[int, int, int, int]:

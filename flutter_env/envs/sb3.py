@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from flutter_env.envs.render import RENDER_FPS
 from flutter_env.envs.vector import _Batch
 
 
@@ -15,9 +16,9 @@ class FlutterVecEnv(_Batch, VecEnv):
     ``TimeLimit.truncated``); wrap in ``VecMonitor`` for episode statistics."""
 
     def __init__(self, num_envs: int = 8, seed: int | None = None, **kwargs: Any):
-        self.render_mode = None
-        self._init_batch(num_envs, kwargs)
+        self._init_batch(num_envs, kwargs)  # render_mode None or "rgb_array"
         VecEnv.__init__(self, num_envs, self.single_observation_space, self.single_action_space)
+        self.metadata = {**getattr(self, "metadata", {}), "render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
         self._seed_next = seed
         self._actions = np.zeros(num_envs)
 
@@ -53,6 +54,16 @@ class FlutterVecEnv(_Batch, VecEnv):
 
     def close(self) -> None:
         pass
+
+    def get_images(self):
+        """stable-baselines3's frames (``VecVideoRecorder``): copy 0's only, with its traces."""
+        frames = _Batch.render(self)
+        return [] if frames is None else [frames[0]]
+
+    def render(self, mode: str | None = None):
+        """Copy 0's frame (stable-baselines3's ``render`` tiles one image)."""
+        frames = _Batch.render(self)
+        return None if frames is None else frames[0]
 
     def get_attr(self, attr_name: str, indices=None):
         return [getattr(self, attr_name) for _ in self._get_indices(indices)]

@@ -8,6 +8,7 @@ seeds it reproduces N single environments exactly.
 
 from __future__ import annotations
 
+from collections import abc
 from typing import Any, Sequence
 
 import numpy as np
@@ -20,6 +21,25 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.config import MAX_EPISODE_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_actions
+from flutter_env.envs.render import RENDER_FPS, FrameRenderer
+
+
+class _Frames(abc.Sequence):
+    """The twin's frames, each drawn when read (a video recorder of the first copy draws one)."""
+
+    def __init__(self, renderer, n: int, history0: list):
+        self._r, self._n, self._h = renderer, n, history0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self._n))]
+        if not -self._n <= i < self._n:
+            raise IndexError(i)
+        i %= self._n
+        return self._r.frame(i, self._h if i == 0 else [])
 
 
 class _Batch:
@@ -29,6 +49,12 @@ class _Batch:
     def _init_batch(self, num_envs: int, kwargs: dict) -> None:
         kwargs = dict(kwargs)
         self.full_info = bool(kwargs.pop("full_info", False))
+        mode = kwargs.pop("render_mode", None)
+        if mode not in (None, "rgb_array"):
+            raise FlutterInputError(f"render_mode of the batched twin must be None or 'rgb_array', got {mode!r}")
+        self.render_mode = mode
+        self._history0: list[tuple[float, float]] = []  # copy 0's (tip, δ) for its frames' traces
+        self._renderer = None
         limit = kwargs.pop("max_episode_steps", None)
         config = kwargs.pop("config", None)
         if config is not None:
@@ -61,6 +87,7 @@ class _Batch:
         self.episode_returns[i] = 0.0
 
     def _reset_all(self, seed: int | Sequence[int | None] | None) -> np.ndarray:
+        self._history0 = []
         n = self.core.n
         if seed is None:
             seeds: list[int | None] = [None] * n
@@ -72,8 +99,28 @@ class _Batch:
             self._reset_copy(i, s)
         return self.core.observe()
 
+    def _record0(self, out: dict) -> None:
+        """Copy 0's history for its frames (rgb_array only); a new episode starts a new one."""
+        if self.render_mode is not None:
+            if out["terminated"][0] or out["truncated"][0]:
+                self._history0 = []
+            else:
+                self._history0.append((float(out["tip"][0]), float(self.core.delta[0])))
+
+    def render(self):
+        """A sequence of ``num_envs`` RGB frames, each drawn when read (Gymnasium's vector
+        convention): copy i's planform and δ gauge, copy 0's with the traces of its episode
+        (:class:`flutter_env.envs.render.FrameRenderer`, about 1 ms a frame)."""
+        if self.render_mode is None:
+            return None
+        key = self.core.cond[0].key if self.core.cond[0] is not None else None
+        if self._renderer is None or self._renderer[0] != key:
+            self._renderer = (key, FrameRenderer(self.core))
+        return _Frames(self._renderer[1], self.core.n, self._history0)
+
     def _step_batch(self, actions: np.ndarray, dict_infos: bool = True):
         out = self.core.step(check_actions(actions, self.core.n))
+        self._record0(out)
         self.clipped_actions += out["clipped"]
         self.episode_returns += out["reward"]
         obs = self.core.observe()
@@ -118,10 +165,9 @@ class FlutterVectorEnv(_Batch, VectorEnv):
     the copies and ``infos["_" + key]`` its mask; every step carries :data:`INFO_KEYS`, and
     ``divergence`` (a message) where a copy diverged."""
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, num_envs: int = 8, autoreset_mode: str | AutoresetMode = "next_step", **kwargs: Any):
-        kwargs.pop("render_mode", None)
         mode = autoreset_mode
         if isinstance(mode, str):
             if mode.lower() not in AUTORESET_MODES:
@@ -163,6 +209,7 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         # they were (the batched step below must not advance them)
         saved = {int(i): self.core.rng_states(int(i)) for i in pending}
         out = self.core.step(check_actions(actions, self.core.n))
+        self._record0(out)
         for i, st in saved.items():
             self.core.restore_rng_states(i, st)
             self._reset_copy(i, None)
