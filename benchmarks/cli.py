@@ -17,6 +17,7 @@ from typing import Sequence
 
 from agents.controllers.registry import names as controller_names
 from agents.learners.algorithms import ALGORITHMS
+from agents.learners.checkpoint import CHECKPOINT_EVERY
 from benchmarks.cli_args import int_at_least, mach_arg, nonnegative, positive, range_arg
 from benchmarks.commands import (
     SWEEP_CURRICULUM,
@@ -151,13 +152,13 @@ def _add_train(sub) -> None:
                          "arguments, under any --env-kwarg")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE",
                     help="environment argument, e.g. mach=0.7 or wing=goland")
-    sp.add_argument("--eval-every", type=int_at_least("eval_every", 1), default=200_000,
+    sp.add_argument("--eval-every", type=int_at_least("eval_every", 1), default=PROTOCOL.training_eval_every,
                     help="steps between evaluations (>= 1)")
     sp.add_argument("--eval-episodes", type=int_at_least("eval_episodes", 1), default=PROTOCOL.training_eval_episodes,
                     help="episodes of each evaluation (fixed seeds, >= 1)")
     sp.add_argument("--eval-duration", type=positive("eval_duration", "s"), default=PROTOCOL.training_eval_duration_s,
                     help="length of an evaluation episode (s, > 0)")
-    sp.add_argument("--checkpoint-every", type=int_at_least("checkpoint_every", 1), default=200_000,
+    sp.add_argument("--checkpoint-every", type=int_at_least("checkpoint_every", 1), default=CHECKPOINT_EVERY,
                     help="steps between checkpoints (>= 1)")
     sp.add_argument("--checkpoint-seconds", type=positive("checkpoint_seconds", "s"), default=60.0,
                     help="wall time between checkpoints (s, > 0; taken at the next rollout boundary)")

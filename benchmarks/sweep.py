@@ -35,7 +35,7 @@ from agents.controllers.learned import load_learned
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import read_best
-from agents.learners.checkpoint import atomic_dir, has_checkpoint
+from agents.learners.checkpoint import CHECKPOINT_EVERY, atomic_dir, has_checkpoint
 from agents.learners.train import train
 from benchmarks.executors import single_threaded
 from benchmarks.verdict import ORACLE, aggregate, profile_figure, verdict_report
@@ -216,7 +216,7 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
         return train(resume=run, progress=progress, on_checkpoint=on_checkpoint)
     return train(algo=job["algo"], obs=job["obs"], timesteps=job["timesteps"], seed=job["seed"], n_envs=job["n_envs"],
                  out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=progress, force=run.exists(),
-                 checkpoint_every=job.get("checkpoint_every", 200_000), on_checkpoint=on_checkpoint,
+                 checkpoint_every=job.get("checkpoint_every", CHECKPOINT_EVERY), on_checkpoint=on_checkpoint,
                  curriculum=job.get("curriculum"), _stop_at=job.get("_stop_at"))
 
 
@@ -271,7 +271,7 @@ def _evaluate_one(job: dict) -> dict:
 
 def training_jobs(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
                   timesteps: int | dict | None = None, n_envs: int | None = None, train_env: dict | None = None,
-                  eval_every: int = 200_000, checkpoint_every: int = 200_000,
+                  eval_every: int = PROTOCOL.training_eval_every, checkpoint_every: int = CHECKPOINT_EVERY,
                   pairs: Sequence[tuple[str, str]] | None = None,
                   curriculum: dict | None = None) -> tuple[dict[str, list[str]], list[dict]]:
     """The sweep's families (name -> run names) and one job a training run: every algorithm ×
@@ -296,9 +296,10 @@ def training_jobs(algos: Sequence[str], observations: Sequence[str], seeds: int,
 
 def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
               timesteps: int | dict | None = None, n_envs: int | None = None, split_path: str | Path = SPLIT_PATH,
-              episodes: int | None = None, duration: float | None = None, eval_every: int = 200_000,
-              progress: bool = True, n_resamples: int = 2000, train_env: dict | None = None,
-              executor=None, trainer=None, checkpoint_every: int = 200_000,
+              episodes: int | None = None, duration: float | None = None,
+              eval_every: int = PROTOCOL.training_eval_every, progress: bool = True, n_resamples: int = 2000,
+              train_env: dict | None = None,
+              executor=None, trainer=None, checkpoint_every: int = CHECKPOINT_EVERY,
               pairs: Sequence[tuple[str, str]] | None = None, curriculum: dict | None = None) -> dict:
     """The whole sweep (module docstring); returns the aggregate.  ``executor``: where the
     trainings and evaluations run (:mod:`benchmarks.executors`: local processes, or Ray tasks

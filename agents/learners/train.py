@@ -41,7 +41,7 @@ from agents.learners.callbacks import (
     StopTraining,
     widened_at,
 )
-from agents.learners.checkpoint import apply_snapshot, load_checkpoint, save_policy
+from agents.learners.checkpoint import CHECKPOINT_EVERY, apply_snapshot, load_checkpoint, save_policy
 from agents.learners.run_config import (
     algorithm_kwargs,
     count_arg,
@@ -149,9 +149,9 @@ def _prepare_out(out: Path, force: bool) -> None:
 
 def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
           config: str | Path | None = None, out: str | Path = "runs/ppo", resume: str | Path | None = None,
-          env_kwargs: dict | None = None, eval_every: int = 200_000,
+          env_kwargs: dict | None = None, eval_every: int = PROTOCOL.training_eval_every,
           eval_episodes: int = PROTOCOL.training_eval_episodes,
-          eval_duration: float = PROTOCOL.training_eval_duration_s, checkpoint_every: int = 200_000,
+          eval_duration: float = PROTOCOL.training_eval_duration_s, checkpoint_every: int = CHECKPOINT_EVERY,
           progress: bool = True, algo: str = "ppo", threads: int | None = 1, force: bool = False,
           checkpoint_seconds: float = 60.0, on_checkpoint: Callable[[int], None] | None = None,
           curriculum: dict | None = None, _stop_at: int | None = None) -> dict:
