@@ -36,6 +36,7 @@ from benchmarks.commands import (
     cmd_train,
 )
 from benchmarks.reproduce import add_arguments as reproduce_arguments
+from benchmarks.suite import DEFAULT_CONTROLLERS
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
@@ -171,13 +172,16 @@ def _add_train(sub) -> None:
 
 def _add_run(sub) -> None:
     sp = sub.add_parser("run", help="the benchmark suite: every controller across the envelope, one report")
-    sp.add_argument("--out", default="out/bench", help="folder for results.json, results.csv, report.md")
-    sp.add_argument("--quick", action="store_true", help="reduced grid that still covers every controller")
+    sp.add_argument("--out", default="out/bench",
+                    help="folder for results.json, results.csv, report.md and the figures (default out/bench)")
+    sp.add_argument("--quick", action="store_true",
+                    help="reduced grid: Mach 0.9, q̄ ratios 1, 1.5, 2, 20 × 10 s a cell (about a minute on two cores)")
     sp.add_argument("--jobs", type=int_at_least("jobs", 1), default=None,
                     help="local processes (integer >= 1; default: up to 2)")
     sp.add_argument("--controllers", default=None,
-                    help="comma-separated (default: open-loop, the LQR laws, lqg-sensors and the shipped PPO policies)")
-    sp.add_argument("--add", action="append", metavar="ppo:PATH", help="add a learned controller")
+                    help=f"comma-separated (default: {', '.join(DEFAULT_CONTROLLERS)})")
+    sp.add_argument("--add", action="append", metavar="NAME",
+                    help="add a law to the default ones: a registered name, ppo:PATH or statespace:PATH")
     sp.add_argument("--backend", default="local", choices=["local", "ray"],
                     help="local processes (default) | ray (tasks on a Ray cluster: the 'ray' extra)")
     sp.add_argument("--address", default=None, help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
@@ -187,8 +191,9 @@ def _add_run(sub) -> None:
     sp.add_argument("--actuator", default=None, choices=["limited", "ideal"],
                     help="actuator of every cell: limited (default, the paper's limits) | ideal (linear, ±90 deg)")
     sp.add_argument("--episodes", type=int_at_least("episodes", 2), default=None,
-                    help="episodes a cell (integer >= 2)")
-    sp.add_argument("--duration", type=positive("duration", "s"), default=None, help="episode length (s, > 0)")
+                    help=f"episodes a cell (integer >= 2; default {PROTOCOL.cell_episodes}, --quick 20)")
+    sp.add_argument("--duration", type=positive("duration", "s"), default=None,
+                    help=f"episode length (s, > 0; default {PROTOCOL.cell_duration_s:g}, --quick 10)")
     sp.add_argument("--seed", type=int_at_least("seed", 0), default=None,
                     help=f"first episode seed (integer >= 0; default {PROTOCOL.reporting_seed}, the reporting records)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")

@@ -72,6 +72,14 @@ def test_resume_matches_uninterrupted_run(tiny_runs):
         assert ka == kb
         np.testing.assert_array_equal(va.numpy(), vb.numpy())
     np.testing.assert_array_equal(a.obs_mean, b.obs_mean)
+    # the evaluation an interruption at its checkpoint lost is redone on resume: the same rows
+    # and the same best/ as uninterrupted (issue: results lost or silently changed)
+    rows = [[{k: v for k, v in json.loads(x).items() if k != "wall_s"} for x in
+             (root / run / "evaluations.jsonl").read_text().splitlines()] for run in ("full", "part")]
+    assert rows[0] == rows[1]
+    ba, bb = load_learned(root / "full" / "best"), load_learned(root / "part" / "best")
+    for va, vb in zip(ba.policy.state_dict().values(), bb.policy.state_dict().values()):
+        np.testing.assert_array_equal(va.numpy(), vb.numpy())
 
 
 def test_a_finished_run_says_how_to_go_on_and_best_is_evaluated(tiny_runs, tmp_path):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -127,7 +128,21 @@ class PeriodicEvaluation(BaseCallback):
         self.next_eval: int | None = None
 
     def _on_training_start(self) -> None:
-        self.next_eval = _next(self.model.num_timesteps, self.every)
+        """Where to evaluate next.  A resume drops the rows an interruption left beyond its
+        checkpoint (they are redone, not duplicated) and redoes, first, an evaluation that was
+        due by the checkpoint's step but not recorded (an interruption during it): the policy is
+        the checkpoint's, so the row, best/ and the curriculum come out as uninterrupted."""
+        n = self.model.num_timesteps
+        path = self.out / "evaluations.jsonl"
+        rows = [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
+        kept = [r for r in rows if r["timesteps"] <= n]
+        if len(kept) < len(rows):
+            print(f"warning: {len(rows) - len(kept)} evaluation(s) after the checkpoint's step {n} were lost with "
+                  "their training; they are redone", file=sys.stderr)
+            write_text(path, "".join(json.dumps(r) + "\n" for r in kept))
+        last = kept[-1]["timesteps"] if kept else 0
+        due = (n // self.every) * self.every
+        self.next_eval = n if n and due > last else _next(n, self.every)
 
     def _on_rollout_start(self) -> None:
         n = self.model.num_timesteps
