@@ -204,12 +204,42 @@ def run_finished(run: str | Path) -> bool:
     return summary.is_file() and not json.loads(summary.read_text()).get("interrupted")
 
 
+def check_run_matches(run: Path, job: dict) -> None:
+    """A run folder found on disk is finished or resumed only where its recorded configuration
+    is the job's (algorithm, observation, seed, budget, copies, environment, evaluation cadence,
+    curriculum); otherwise a one-line error names the difference (never a silent reuse)."""
+    try:
+        cfg = json.loads((run / "config.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise FlutterInputError(f"{run}/config.json is unreadable ({exc}); remove the run folder") from None
+
+    def canon(v):
+        return json.loads(json.dumps(v, default=str))
+
+    want = {"algo": job["algo"], "obs": job["obs"], "seed": job["seed"],
+            "env": canon({**job["env"], "observation": job["obs"]}), "eval every": job["eval_every"],
+            "curriculum": canon(job.get("curriculum"))}
+    have = {"algo": cfg.get("algo"), "obs": cfg.get("obs"), "seed": cfg.get("seed"),
+            "env": canon(cfg.get("env_kwargs")), "eval every": (cfg.get("eval") or {}).get("every"),
+            "curriculum": canon(cfg.get("curriculum"))}
+    if job.get("timesteps") is not None:
+        want["timesteps"], have["timesteps"] = int(job["timesteps"]), cfg.get("timesteps")
+    if job.get("n_envs") is not None:
+        want["n_envs"], have["n_envs"] = int(job["n_envs"]), cfg.get("n_envs")
+    diff = [f"{k} {have[k]!r} (this sweep: {want[k]!r})" for k in want if have[k] != want[k]]
+    if diff:
+        raise FlutterInputError(f"{run} was trained with other settings: {'; '.join(diff)}; use a new --out "
+                                "folder or remove the run")
+
+
 def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
     """One training run of the sweep (a task for an executor, or a Ray Tune trial's body):
     resume it where it has a checkpoint, skip it where it has finished.  ``on_checkpoint(step)``
     is called after each checkpoint is on disk."""
 
     run = Path(job["run"])
+    if run_finished(run) or has_checkpoint(run):
+        check_run_matches(run, job)
     if run_finished(run):
         return {"run": str(run), "skipped": True}
     if has_checkpoint(run):

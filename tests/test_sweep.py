@@ -41,6 +41,11 @@ def test_tiny_sweep_and_resume(tmp_path):
                       n_resamples=200)
     assert again["families"] == agg["families"]
     assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # nothing retrained or re-evaluated
+    # a rerun with other settings is refused, never a silent reuse of the old runs or evaluations
+    with pytest.raises(FlutterInputError, match=r"trained with other settings: timesteps 512 \(this sweep: 1024\)"):
+        run_sweep(["ppo"], ["partial"], 2, out, timesteps=1024, n_envs=2, split_path=sp, progress=False)
+    with pytest.raises(FlutterInputError, match=r"made with other settings: episodes 2 \(this run: 3\)"):
+        run_sweep(["ppo"], ["partial"], 2, out, timesteps=512, n_envs=2, split_path=sp, progress=False, episodes=3)
     # the family's median seed by validation score, promoted to a policy folder that loads as a law
     from agents.controllers.learned import load_learned
     from benchmarks.sweep import promote
