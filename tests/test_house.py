@@ -329,3 +329,23 @@ def test_no_function_over_60_lines_in_the_new_rooms():
                         node.end_lineno - node.lineno + 1 > 60:
                     long.append(f"{f.relative_to(ROOT)}:{node.name}")
     assert not long, long
+
+
+def test_classical_laws_bind_through_the_law_view():
+    # Reference: flutter_env.envs.view (one frozen object a law reads); no law module reaches
+    # for an environment's core
+    import re
+
+    bad = [f"{f.name}:{i + 1}" for f in sorted((ROOT / "agents" / "controllers").glob("*.py"))
+           for i, line in enumerate(f.read_text().splitlines())
+           if re.search(r'\.core\b|"core"', line) and not line.startswith("from ")]
+    assert not bad, bad
+    from flutter_env.envs.view import law_view
+
+    env = gym.make("FlutterSuppression-v0")
+    v = law_view(env)
+    assert law_view(v) is v and v.obs_dim == 12 and v.layout[:5] == (None,) * 5
+    law = design_law("lqr-partial", NEWSOM.model(0.9))
+    venv = gym.make_vec("FlutterSuppression-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    np.testing.assert_array_equal(law.for_env(env).predict(np.ones(12, np.float32))[0],
+                                  law.for_env(venv).predict(np.ones(12, np.float32))[0])

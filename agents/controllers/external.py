@@ -29,6 +29,7 @@ from agents.controllers.interface import Controller, LinearizedController
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import OBSERVATIONS
 from flutter_env.envs.core import FlutterCore
+from flutter_env.envs.view import law_view
 
 #: the largest controller order a file may carry (the wing's sampled plant has about 30 states)
 MAX_ORDER = 400
@@ -127,23 +128,23 @@ class StateSpaceLaw(Controller):
         return self.action_scale is not None
 
     def for_env(self, env) -> "StateSpaceLaw":
-        core = getattr(env, "core", env)
-        if core.obs_map.mode != self.observation:
+        view = law_view(env)
+        if view.obs_map.mode != self.observation:
             raise FlutterInputError(f"law {self.name!r} reads the {self.observation!r} observation, "
-                                    f"the environment gives {core.obs_map.mode!r}")
-        if self.D.shape[1] != core.obs_dim:
+                                    f"the environment gives {view.obs_map.mode!r}")
+        if self.D.shape[1] != view.obs_dim:
             raise FlutterInputError(f"law {self.name!r} ({self.source}): D has {self.D.shape[1]} columns, the "
-                                    f"{self.observation!r} observation of {core.wing.name!r} has {core.obs_dim} "
+                                    f"{self.observation!r} observation of {view.wing.name!r} has {view.obs_dim} "
                                     "entries")
         mats = (self.A, self.B, self.C, self.D)
         if self.dt == 0.0:
-            mats = tustin(*mats, core.dt)
-        elif abs(self.dt - core.dt) > 1e-12 * core.dt:
+            mats = tustin(*mats, view.dt)
+        elif abs(self.dt - view.dt) > 1e-12 * view.dt:
             raise FlutterInputError(f"law {self.name!r} ({self.source}): sampled at dt = {self.dt:g} s, the "
-                                    f"environment steps {core.dt:g} s")
+                                    f"environment steps {view.dt:g} s")
         A, B, C, D = mats
-        return replace(self, A=A, B=B, C=C, D=D, dt=core.dt, action_scale=float(core.command_scale),
-                       obs_unit=core.obs_map.unit.copy())
+        return replace(self, A=A, B=B, C=C, D=D, dt=view.dt, action_scale=float(view.command_scale),
+                       obs_unit=view.obs_map.unit.copy())
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros((n, self.n_states))

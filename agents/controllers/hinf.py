@@ -45,6 +45,7 @@ from agents.controllers.interface import LinearizedController
 from agents.controllers.observer import SensorsLaw, sensors_design_condition
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.envs.dynamics import observation_on_loop, observation_scale
+from flutter_env.envs.view import law_view
 
 #: (ρ, ρ_r, γ factor) per Mach number, chosen on the validation records
 #: (``python -m benchmarks.design_choice``, ``benchmarks/results/design_choice.json``)
@@ -72,12 +73,12 @@ def _require_slycot():
     return slycot
 
 
-def generalized_plant(core, cond, reference: np.ndarray, sensor_noise: float, rho: float, rho_rate: float) -> dict:
-    """The matrices of the module docstring on ξ = [z, δ, δ_prev] for the environment core
-    ``core`` at the sampled condition ``cond``."""
+def generalized_plant(view, cond, reference: np.ndarray, sensor_noise: float, rho: float, rho_rate: float) -> dict:
+    """The matrices of the module docstring on ξ = [z, δ, δ_prev] for the environment view
+    ``view`` at the sampled condition ``cond``."""
 
     N = cond.Phi.shape[0]
-    S_d, S_u, R_d, R_u, A_d, A_u = core.actuator.small_signal()
+    S_d, S_u, R_d, R_u, A_d, A_u = view.actuator.small_signal()
     G, Gr = cond.Gamma[:N], cond.Gamma_r[:N]
     n = N + 2
     A = np.zeros((n, n))
@@ -88,7 +89,7 @@ def generalized_plant(core, cond, reference: np.ndarray, sensor_noise: float, rh
     Bu = np.zeros((n, 1))
     Bu[:N, 0] = G * S_u + Gr * R_u
     Bu[N, 0] = A_u
-    Co = observation_on_loop(core.obs_map, core.dt, N) * core.obs_map.unit[:, None]  # raw units
+    Co = observation_on_loop(view.obs_map, view.dt, N) * view.obs_map.unit[:, None]  # raw units
     ny = Co.shape[0]
     ns = ny - 2
     nw = cond.L.shape[1]
@@ -98,11 +99,11 @@ def generalized_plant(core, cond, reference: np.ndarray, sensor_noise: float, rh
     Dow = np.zeros((ny, nw + ny))
     Dow[:, nw:] = np.diag(sig)
     rate = np.zeros((1, n))
-    rate[0, N] = -rho_rate / (core.dt * reference[ns + 1])
+    rate[0, N] = -rho_rate / (view.dt * reference[ns + 1])
     Ce = np.vstack([Co[:ns] / reference[:ns, None], np.zeros((1, n)), rate])
     Deu = np.zeros((ns + 2, 1))
     Deu[ns, 0] = rho / reference[ns]
-    Deu[ns + 1, 0] = rho_rate / (core.dt * reference[ns + 1])
+    Deu[ns + 1, 0] = rho_rate / (view.dt * reference[ns + 1])
     return {"A": A, "Bw": Bw, "Bu": Bu, "Ce": Ce, "Deu": Deu, "Co": Co, "Dow": Dow}
 
 
@@ -185,25 +186,25 @@ class HinfLaw(SensorsLaw):
         return 0 if self.Ak is None else self.Ak.shape[0]
 
     def plant(self, env) -> dict:
-        """The generalized plant of the module docstring on the environment ``env`` (a core or
+        """The generalized plant of the module docstring on the environment ``env`` (a view or
         an environment with one) at the design point."""
 
-        core, cond = sensors_design_condition(self.name, env, self.mach, self.qbar)
+        view, cond = sensors_design_condition(self.name, env, self.mach, self.qbar)
         if isinstance(self.gamma_factor, bool) or not float(self.gamma_factor) >= 1.0:
             raise FlutterInputError(f"gamma_factor must be >= 1 (a multiple of γ_min), got {self.gamma_factor!r}")
-        ref = observation_scale(core.obs_map, core.wing, core.model(self.mach), self.qbar_ratio)
-        noise = max(core.config.nominal_sensor_noise, DESIGN_NOISE)
-        return generalized_plant(core, cond, ref, noise, check_positive("rho", self.rho),
+        ref = observation_scale(view.obs_map, view.wing, view.model(self.mach), self.qbar_ratio)
+        noise = max(view.config.nominal_sensor_noise, DESIGN_NOISE)
+        return generalized_plant(view, cond, ref, noise, check_positive("rho", self.rho),
                                  check_positive("rho_rate", self.rho_rate))
 
     def for_env(self, env) -> "HinfLaw":
-        """Design the controller on the environment ``env`` (a core or an environment with one)."""
+        """Design the controller on the environment ``env`` (a view or an environment with one)."""
         _require_slycot()
-        core = getattr(env, "core", env)
-        K = synthesize(self.plant(core), self.gamma_factor)
+        view = law_view(env)
+        K = synthesize(self.plant(view), self.gamma_factor)
         return replace(self, Ak=K["A"], Bk=K["B"], Ck=K["C"], Dk=K["D"], gamma_min=K["gamma_min"],
-                       gamma=K["gamma"], action_scale=core.command_scale, obs_unit=core.obs_map.unit.copy(),
-                       sensor_noise=core.config.nominal_sensor_noise)
+                       gamma=K["gamma"], action_scale=view.command_scale, obs_unit=view.obs_map.unit.copy(),
+                       sensor_noise=view.config.nominal_sensor_noise)
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros((n, self.n_states))

@@ -32,6 +32,7 @@ from agents.controllers.interface import Controller, LinearizedController
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.discrete import zoh
+from flutter_env.envs.view import law_view
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
 from flutter_env.regulator import dlqr_gain, lqr_gain, mode_weight, partial_state
 from flutter_env.spectral import default_band, rms_eq17
@@ -92,9 +93,8 @@ class LinearLaw(Controller):
 
     def for_env(self, env) -> "LinearLaw":
         """Bound to an environment's observation layout and position limit (:meth:`bind`)."""
-        core = getattr(env, "core", env)
-        unit = core.obs_map.unit if hasattr(core, "obs_map") else None
-        return self.bind(env.observation_layout(), env.command_scale, unit)
+        view = law_view(env)
+        return self.bind(list(view.layout), view.command_scale, view.obs_map.unit)
 
     def command(self, x: np.ndarray) -> np.ndarray:
         """δ (rad) for plant state(s) x of shape (N,) or (B, N)."""

@@ -56,6 +56,7 @@ from agents.controllers.linear import design_law
 from agents.controllers.observer import design_lqg, sensors_design_condition
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.dynamics import sample_condition
+from flutter_env.envs.view import law_view
 
 DEFAULT_HORIZON = 10
 OBJECTIVES = ("track", "lqr")
@@ -121,23 +122,23 @@ class MPCLaw(Controller):
 
 
         _require_osqp()
-        core = getattr(env, "core", env)
-        if core.obs_map.mode != self.reads:
+        view = law_view(env)
+        if view.obs_map.mode != self.reads:
             raise FlutterInputError(f"law {self.name!r} reads the {self.reads!r} observation, "
-                                    f"the environment gives {core.obs_map.mode!r}")
-        est = self.estimator.for_env(core) if self.estimator is not None else None
+                                    f"the environment gives {view.obs_map.mode!r}")
+        est = self.estimator.for_env(view) if self.estimator is not None else None
         track, track_delta = self.track, 0.0
         if self.gust:
 
-            _, cond = sensors_design_condition(self.name, core, self.mach, self.qbar, self.reads)
-            N = core.nz
+            _, cond = sensors_design_condition(self.name, view, self.mach, self.qbar, self.reads)
+            N = view.nz
             track, track_delta = est.K, est.delta_gain
         else:
-            cfg = core.config.replace(gust="none", gust_intensity=0.0, qbar=float(self.qbar))
-            cond = sample_condition(core.model(self.mach), cfg, self.mach, float(self.qbar))
-            N = core.n_plant
+            cfg = view.config.replace(gust="none", gust_intensity=0.0, qbar=float(self.qbar))
+            cond = sample_condition(view.model(self.mach), cfg, self.mach, float(self.qbar))
+            N = view.n_plant
         Phi, Gam, Gr = cond.Phi[:N, :N], cond.Gamma[:N], cond.Gamma_r[:N]
-        limited = core.actuator.kind == "limited"
+        limited = view.actuator.kind == "limited"
         G0, G1 = (Gam - Gr, Gr) if limited else (np.zeros(N), Gam)
         A = np.zeros((N + 1, N + 1))
         A[:N, :N] = Phi
@@ -145,12 +146,12 @@ class MPCLaw(Controller):
         B = np.zeros((N + 1, 1))
         B[:N, 0] = G1
         B[N, 0] = 1.0
-        dt = core.dt
+        dt = view.dt
         Hn = int(self.horizon)
         Sx, Sv = condensed_prediction(A, B, Hn)
         if track is not None:
             Hm, F, K, P = self._tracking_qp(A, B, Sx, Sv, np.concatenate([np.ravel(track), [track_delta]]), dt)
-            return self._bound(core, A, B, Hm, F, K, P, limited, est, N)
+            return self._bound(view, A, B, Hm, F, K, P, limited, est, N)
         Qx = np.zeros((N + 1, N + 1))
         Qx[:N, :N] = self.Q * dt
         # the rate term S ((v - δ)/dt)² dt = (S/dt) (v² - 2 δ v + δ²)
@@ -171,7 +172,7 @@ class MPCLaw(Controller):
         e0[0, N] = 1.0
         Hm = 2.0 * (Sv.T @ Qbar @ Sv + self.R * dt * np.eye(Hn) + Sr * D.T @ D)
         F = 2.0 * (Sv.T @ Qbar @ Sx - Sr * D.T @ e0)
-        return self._bound(core, A, B, Hm, F, K, P, limited, est, N)
+        return self._bound(view, A, B, Hm, F, K, P, limited, est, N)
 
     def _tracking_qp(self, A, B, Sx, Sv, Kt: np.ndarray, dt: float):
         """Objective 'track': J = Σ_{j<H} (v_j - K_t ξ_j)² dt with K_t the followed law's gains
@@ -190,14 +191,14 @@ class MPCLaw(Controller):
         F = -2.0 * dt * IK.T @ Kx
         return Hm, F, Kt, np.zeros((n, n))
 
-    def _bound(self, core, A, B, Hm, F, K, P, limited: bool, est, N: int) -> "MPCLaw":
-        dt = core.dt
+    def _bound(self, view, A, B, Hm, F, K, P, limited: bool, est, N: int) -> "MPCLaw":
+        dt = view.dt
         Hm = 0.5 * (Hm + Hm.T)
-        layout = tuple(int(v) for v in core.observation_layout()[:N]) if self.reads == "full" else ()
+        layout = tuple(int(v) for v in view.layout[:N]) if self.reads == "full" else ()
         return replace(self, A=A, B=B, H=Hm, F=F, K=K, V=-np.linalg.solve(Hm, F), P=P,
-                       position_limit=core.position_limit, command_scale=core.command_scale,
-                       rate_step=core.rate_limit * dt if limited else math.inf, layout=layout, n_plant=N,
-                       obs_unit=core.obs_map.unit.copy(),
+                       position_limit=view.position_limit, command_scale=view.command_scale,
+                       rate_step=view.rate_limit * dt if limited else math.inf, layout=layout, n_plant=N,
+                       obs_unit=view.obs_map.unit.copy(),
                        estimator=est, stats={"solves": 0, "fallbacks": 0, "solve_s": []})
 
     def _solver(self):

@@ -36,6 +36,7 @@ from agents.controllers.interface import Controller, LinearizedController
 from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.envs.dynamics import observation_scale, sample_condition
+from flutter_env.envs.view import law_view
 
 SIGMA_FLOOR = 0.01  # m/s²
 #: of each entry's reference rms: the partial state's (exact) q̇, q̈ in R.  Measured on newsom at
@@ -59,17 +60,17 @@ class SensorsLaw(Controller):
 
 
 def sensors_design_condition(name: str, env, mach: float, qbar: float, observation: str = "sensors"):
-    """(core, condition) for a law on the ``observation`` (default ``sensors``) designed on the
-    environment ``env`` (a core or an environment with one): its own sampled wing + von Kármán
+    """(view, condition) for a law on the ``observation`` (default ``sensors``) designed on the
+    environment ``env`` (a view or an environment with one): its own sampled wing + von Kármán
     gust filter (σ_w = 1 m/s) + actuator at (Mach, q̄ in Pa), padded to the environment's state
     size."""
 
-    core = getattr(env, "core", env)
-    if core.obs_map.mode != observation:
+    view = law_view(env)
+    if view.obs_map.mode != observation:
         raise FlutterInputError(f"law {name!r} reads the {observation!r} observation, "
-                                f"the environment gives {core.obs_map.mode!r}")
-    cfg = core.config.replace(gust="von_karman", gust_intensity=1.0, qbar=float(qbar))
-    return core, sample_condition(core.model(mach), cfg, mach, float(qbar), pad_to=core.nz)
+                                f"the environment gives {view.obs_map.mode!r}")
+    cfg = view.config.replace(gust="von_karman", gust_intensity=1.0, qbar=float(qbar))
+    return view, sample_condition(view.model(mach), cfg, mach, float(qbar), pad_to=view.nz)
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,17 +114,17 @@ class KalmanLaw(SensorsLaw):
         return 0 if self.Phi is None else self.Phi.shape[0] + 1
 
     def for_env(self, env) -> "KalmanLaw":
-        """Design the filter on the environment ``env`` (a core or an environment with one)."""
+        """Design the filter on the environment ``env`` (a view or an environment with one)."""
         import scipy.linalg
 
-        core, cond = sensors_design_condition(self.name, env, self.mach, self.qbar, self.observation)
+        view, cond = sensors_design_condition(self.name, env, self.mach, self.qbar, self.observation)
         nz = cond.Phi.shape[0]
-        N = core.n_plant
-        ns = core.obs_map.C.shape[0]
+        N = view.n_plant
+        ns = view.obs_map.C.shape[0]
         C = np.zeros((ns, nz))
-        C[:, :N] = core.obs_map.C
+        C[:, :N] = view.obs_map.C
         Qd = cond.L @ cond.L.T
-        R = self._measurement_covariance(core)
+        R = self._measurement_covariance(view)
         try:
             P = scipy.linalg.solve_discrete_are(cond.Phi.T, C.T, Qd, R)
         except (np.linalg.LinAlgError, ValueError) as exc:
@@ -136,24 +137,24 @@ class KalmanLaw(SensorsLaw):
             K[:N] = self.gains[0]
         else:
 
-            g = h2_gains(cond.Phi, cond.Gamma, cond.Gamma_r, core.actuator, self.rate_weight).K
+            g = h2_gains(cond.Phi, cond.Gamma, cond.Gamma_r, view.actuator, self.rate_weight).K
             K, kd = g[:nz], float(g[nz])
         return replace(self, Phi=cond.Phi, Gamma=cond.Gamma, Gamma_r=cond.Gamma_r, C=C, M=M, K=K, delta_gain=kd,
-                       ramp=core.actuator.kind == "limited", action_scale=core.command_scale, n_sensors=ns,
+                       ramp=view.actuator.kind == "limited", action_scale=view.command_scale, n_sensors=ns,
                        sensor_noise=float(np.sqrt(R[0, 0])) if self.observation == "sensors" else 0.0, P=P,
-                       obs_unit=core.obs_map.unit.copy())
+                       obs_unit=view.obs_map.unit.copy())
 
-    def _measurement_covariance(self, core) -> np.ndarray:
+    def _measurement_covariance(self, view) -> np.ndarray:
         """R: accelerometers σ² I with σ = max(design noise or the environment's, σ_floor); the
         partial state's exact q̇, q̈ as PARTIAL_NOISE × their reference rms (a regular R)."""
         floor = check_positive("sigma_floor", self.sigma_floor, "m/s²")
-        k = core.obs_map.C.shape[0]
+        k = view.obs_map.C.shape[0]
         if self.observation == "sensors":
-            noise = core.config.nominal_sensor_noise if self.design_noise is None else self.design_noise
+            noise = view.config.nominal_sensor_noise if self.design_noise is None else self.design_noise
             return max(noise, floor) ** 2 * np.eye(k)
 
-        model = core.model(self.mach)
-        ref = observation_scale(core.obs_map, core.wing, model, self.qbar / model.flutter().qbar)[:k]
+        model = view.model(self.mach)
+        ref = observation_scale(view.obs_map, view.wing, model, self.qbar / model.flutter().qbar)[:k]
         return np.diag((PARTIAL_NOISE * ref) ** 2)
 
     # -- the filter -------------------------------------------------------------------

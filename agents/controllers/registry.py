@@ -192,9 +192,11 @@ def load_law(name: str, env, protocol: EvaluationProtocol = PROTOCOL) -> Control
     """The law ``name`` ready to act in ``env`` (an environment, its batched twin, or a core):
     designed for the environment's wing at its nominal Mach number (a model-based law) or
     loaded (a learned one), and bound to it."""
-    core = getattr(getattr(env, "unwrapped", env), "core", env)
-    law = make_controller(name, core.wing, core.config.nominal_mach, protocol)
-    return law.for_env(core) if hasattr(law, "for_env") else law
+    from flutter_env.envs.view import law_view
+
+    view = law_view(env)
+    law = make_controller(name, view.wing, view.config.nominal_mach, protocol)
+    return law.for_env(view) if hasattr(law, "for_env") else law
 
 
 def make_controller(name: str, wing, mach: float, protocol: EvaluationProtocol = PROTOCOL) -> Controller:
