@@ -133,3 +133,27 @@ def mach_arg(low_open: bool):
     return typed("Mach number", lambda t: check_range("mach", t, 0.0, 1.0, low_open=low_open, high_open=True))
 
 
+def budget_arg(text: str | None) -> int | dict | None:
+    """``--timesteps N`` or ``ALGO=N,...``: one budget, or one an algorithm."""
+    timesteps = text
+    if timesteps is not None and "=" in timesteps:
+        budget = {}
+        for part in timesteps.split(","):
+            a, _, n = part.partition("=")
+            try:
+                budget[a.strip()] = int(float(n))
+            except (ValueError, OverflowError):
+                raise FlutterInputError(f"--timesteps entry {part!r}: expected ALGO=STEPS with STEPS an integer "
+                                        ">= 1") from None
+            if budget[a.strip()] < 1:
+                raise FlutterInputError(f"--timesteps entry {part!r}: STEPS must be an integer >= 1")
+        timesteps = budget
+    elif timesteps is not None:
+        try:
+            timesteps = int(timesteps)
+        except ValueError:
+            raise FlutterInputError(f"--timesteps must be an integer >= 1 or ALGO=STEPS,..., got {timesteps!r}") \
+                from None
+        if timesteps < 1:
+            raise FlutterInputError(f"--timesteps must be an integer >= 1, got {timesteps}")
+    return timesteps

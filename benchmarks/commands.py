@@ -14,7 +14,15 @@ from agents.controllers.external import check_stabilising
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from agents.learners.train import train
 from benchmarks import task_scores as tasks
-from benchmarks.cli_args import check_env, curriculum_arg, env_kwargs_arg, floats_arg, parse_sets, randomise_arg
+from benchmarks.cli_args import (
+    budget_arg,
+    check_env,
+    curriculum_arg,
+    env_kwargs_arg,
+    floats_arg,
+    parse_sets,
+    randomise_arg,
+)
 from benchmarks.evaluate import evaluate_cell
 from benchmarks.executors import ProcessExecutor, RayExecutor
 from benchmarks.paper_report import build_report
@@ -247,27 +255,7 @@ def cmd_sweep(args) -> int:
             if not sep or not a or not o:
                 raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS (e.g. sac:partial)")
             pairs.append((a, o))
-    timesteps = args.timesteps
-    if timesteps is not None and "=" in timesteps:
-        budget = {}
-        for part in timesteps.split(","):
-            a, _, n = part.partition("=")
-            try:
-                budget[a.strip()] = int(float(n))
-            except (ValueError, OverflowError):
-                raise FlutterInputError(f"--timesteps entry {part!r}: expected ALGO=STEPS with STEPS an integer "
-                                        ">= 1") from None
-            if budget[a.strip()] < 1:
-                raise FlutterInputError(f"--timesteps entry {part!r}: STEPS must be an integer >= 1")
-        timesteps = budget
-    elif timesteps is not None:
-        try:
-            timesteps = int(timesteps)
-        except ValueError:
-            raise FlutterInputError(f"--timesteps must be an integer >= 1 or ALGO=STEPS,..., got {timesteps!r}") \
-                from None
-        if timesteps < 1:
-            raise FlutterInputError(f"--timesteps must be an integer >= 1, got {timesteps}")
+    timesteps = budget_arg(args.timesteps)
     executor = trainer = None
     if args.backend == "ray":
         executor = RayExecutor(address=args.address)
