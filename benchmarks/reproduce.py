@@ -27,8 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from benchmarks.report.format import episode_key
 from benchmarks.stability import margins_table
 from benchmarks.statistics import kaplan_meier
+from benchmarks.suite_report import design_ranking, design_rows, headline
 from benchmarks.task_scores import report as tasks_report
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import wilson_interval
@@ -152,6 +154,45 @@ def reference_block() -> str:
     return "\n".join(lines)
 
 
+SUITE_EXTRACT = "suite/design.json"
+
+
+def suite_extract(results: dict) -> dict:
+    """What the README's and docs' tables of a ``flutter-bench run`` read from its
+    ``results.json``: the grid, the protocol, the records, every row, and the per-episode data
+    of the design condition's cells only (the whole file is tens of MB)."""
+    rows, _ = design_rows(results)
+    keys = {episode_key(r["controller"], r["mach"], r["qbar_ratio"], r["gust_m_s"]) for r in rows}
+    return {k: results[k] for k in ("schema_version", "grid", "protocol", "records", "rows", "env_steps")
+            if k in results} | {"episodes": {k: v for k, v in results.get("episodes", {}).items() if k in keys}}
+
+
+def _suite() -> dict:
+    return _json(SUITE_EXTRACT)
+
+
+def suite_headline() -> str:
+    """The design condition's table of the default run (README)."""
+    return headline(_suite()).split("\n\nStability at the same condition")[0]
+
+
+def suite_stability() -> str:
+    """The design condition's margins and boundaries of the default run."""
+    text = headline(_suite())
+    return "Stability at the same condition" + text.split("\n\nStability at the same condition", 1)[1]
+
+
+def suite_ranking() -> str:
+    """The paired ranking at the design condition of the default run."""
+    return design_ranking(_suite())
+
+
+def save_suite_extract(results_json: str | Path = "out/bench/results.json") -> Path:
+    """Write :func:`suite_extract` of a run's results.json into ``benchmarks/results/``."""
+    return write_text(RESULTS / SUITE_EXTRACT, json.dumps(suite_extract(json.loads(Path(results_json).read_text())),
+                                                          indent=1, sort_keys=True) + "\n")
+
+
 @dataclass(frozen=True)
 class Block:
     render: Callable[[], str]
@@ -161,6 +202,9 @@ class Block:
 
 
 BLOCKS: dict[str, Block] = {
+    "suite-headline": Block(suite_headline, ("-m", "benchmarks.cli", "run", "--out", "out/bench"), hours=False),
+    "suite-stability": Block(suite_stability, ()),
+    "suite-ranking": Block(suite_ranking, ()),
     "ladder": Block(ladder_table, ("-m", "benchmarks.ladder", "--out", "benchmarks/results/ladder")),
     "verdict": Block(verdict_table, ("-m", "benchmarks.cli", "sweep", "--families", "ppo:partial", "--seeds", "3",
                                      "--timesteps", "ppo=6000000", "--out", "benchmarks/results/verdict"), hours=True),
@@ -199,6 +243,7 @@ def reproduce(quick: bool = True, check: bool = False, everything: bool = False,
             if b.command and (everything or not b.hours):
                 subprocess.run([sys.executable, *b.command], cwd=ROOT, check=True)
                 ran.append("python " + shlex.join(b.command))
+        save_suite_extract(ROOT / "out" / "bench" / "results.json")
     stale = {}
     for rel in pages:
         p = ROOT / rel
