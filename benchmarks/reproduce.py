@@ -38,7 +38,7 @@ from flutter_env.files import write_text
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
-PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md")
+PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md", "docs/model.md")
 MARK = re.compile(r"(<!-- begin: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end: (?P=name) -->)", re.S)
 
 
@@ -193,6 +193,18 @@ def save_suite_extract(results_json: str | Path = "out/bench/results.json") -> P
                                                           indent=1, sort_keys=True) + "\n")
 
 
+def calibration_block() -> str:
+    """The default wing against every published target (computed: the wing's own model)."""
+    from flutter_env.calibration import compare_with_paper, residual_table
+    from flutter_env.wings import NEWSOM
+
+    rows = compare_with_paper(NEWSOM)
+    scored = [r for r in rows if r.met is not None]
+    return "\n".join([f"{sum(r.met for r in scored)} of {len(scored)} calibration targets are met "
+                       "(`flutter-bench describe --wing newsom`; rows without a tolerance are shown, not scored):",
+                       "", *residual_table(rows)])
+
+
 @dataclass(frozen=True)
 class Block:
     render: Callable[[], str]
@@ -215,6 +227,7 @@ BLOCKS: dict[str, Block] = {
     "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",
                                  "--learned", "FlutterGoland-v0=ppo-goland", "--out", "benchmarks/results/tasks")),
     "reference": Block(reference_block, ()),
+    "calibration": Block(calibration_block, ()),
 }
 
 
