@@ -62,17 +62,51 @@ def jsonable(obj):
     return obj
 
 
+#: the sections of a printed result: a key goes under the first whose test it passes
+SECTIONS = (("time domain (engine episodes)", lambda k: k.startswith(("td_", "episodes", "duration_s", "survival",
+                                                                    "failures", "peak_", "limit_fraction",
+                                                                    "mean_return", "seed", "gust_intensity",
+                                                                    "actuator", "position_limit", "rate_limit"))),
+            ("loop margins (linearised, at the command)", lambda k: k.startswith(("gain_margin", "phase_margin",
+                                                                                 "delay_margin", "disk_",
+                                                                                 "unstable_open", "margins_"))),
+            ("frequency domain and the linear loop", lambda k: k.startswith(("rms_", "white_noise", "psd_", "lin_",
+                                                                             "closed_loop", "sampled_", "flutter_",
+                                                                             "within", "allowable", "paper_",
+                                                                             "activity", "effective", "lqr_",
+                                                                             "law_design", "open_loop_eig"))),
+            ("condition", lambda k: True))
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)) and v and all(isinstance(x, (list, tuple)) and len(x) == 2 for x in v):
+        return ", ".join(f"{a:.4g}{b:+.4g}i" for a, b in v)  # eigenvalues as (re, im) pairs
+    if isinstance(v, (list, tuple)) and v and isinstance(v[0], float):
+        return ", ".join(f"{x:.4g}" for x in v)
+    return "–" if v is None else str(v)
+
+
 def show(obj: dict, as_json: bool) -> None:
+    """JSON, or for a person the same fields as a table in sections (the long lists wrapped)."""
     if as_json:
         print(json.dumps(jsonable(obj), indent=2))
         return
-    width = max(len(k) for k in obj)
+    groups: dict[str, list] = {name: [] for name, _ in SECTIONS}
     for k, v in obj.items():
-        if isinstance(v, float):
-            v = f"{v:.6g}"
-        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], float):
-            v = ", ".join(f"{x:.4g}" for x in v)
-        print(f"{k:<{width}}  {v}")
+        groups[next(name for name, test in SECTIONS if test(k))].append((k, v))
+    width = max(len(k) for k in obj)
+    for name, _ in reversed(SECTIONS):  # the condition first
+        if not groups[name]:
+            continue
+        if len(groups) > 1 and any(groups[n] for n, _ in SECTIONS if n != name):
+            print(f"\n[{name}]")
+        for k, v in groups[name]:
+            text = _cell(v)
+            if len(text) > 100:
+                text = text[:97] + "..."
+            print(f"  {k:<{width}}  {text}")
 
 
 def cmd_modes(args) -> int:

@@ -137,3 +137,15 @@ def test_gust_command_json_and_plot(tmp_path, capsys):
     assert 0.99 < out["variance_fraction"] < 1.01
     assert len(out["den"]) == out["order"] + 1 and len(out["num"]) == out["order"]
     assert (tmp_path / "gust_psd_mach0.7.png").stat().st_size > 10_000
+
+
+def test_evaluate_prints_a_table_of_the_same_fields(capsys):
+    # Reference: the --json output of the same command: every field, under its section
+    args = ["evaluate", "--episodes", "2", "--duration", "0.5"]
+    assert main(args + ["--json"]) == 0
+    keys = set(json.loads(capsys.readouterr().out)) - {"episode_data", "engine", "boundaries"}
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "[time domain (engine episodes)]" in text and "[loop margins (linearised, at the command)]" in text
+    printed = {line.split()[0] for line in text.splitlines() if line.startswith("  ")}
+    assert printed == keys
