@@ -33,8 +33,10 @@ from benchmarks.statistics import kaplan_meier
 from benchmarks.suite_report import design_ranking, design_rows, headline
 from benchmarks.task_scores import report as tasks_report
 from flutter_env._validate import FlutterInputError
+from flutter_env.calibration import compare_with_paper, residual_table
 from flutter_env.evaluation import wilson_interval
 from flutter_env.files import write_text
+from flutter_env.wings import NEWSOM
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
@@ -195,9 +197,6 @@ def save_suite_extract(results_json: str | Path = "out/bench/results.json") -> P
 
 def calibration_block() -> str:
     """The default wing against every published target (computed: the wing's own model)."""
-    from flutter_env.calibration import compare_with_paper, residual_table
-    from flutter_env.wings import NEWSOM
-
     rows = compare_with_paper(NEWSOM)
     scored = [r for r in rows if r.met is not None]
     return "\n".join([f"{sum(r.met for r in scored)} of {len(scored)} calibration targets are met "

@@ -20,17 +20,16 @@ environment, and N copies reproduce N single environments seeded alike.
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import math
 from typing import Any
 
 import numpy as np
 
-from flutter_env import published
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
 from flutter_env.discrete import factor_rank
+from flutter_env.envs.conditions import Conditions
+from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
 from flutter_env.envs.dynamics import (
     OBS_BOUND,
     Actuator,
@@ -40,31 +39,14 @@ from flutter_env.envs.dynamics import (
     make_reward,
     observation_map,
     observation_scale,
-    sample_condition,
 )
+from flutter_env.envs.readout import Readout
 from flutter_env.published import DESIGN_MARGIN
-from flutter_env.regulator import activity_scale
-
-NOISE_BLOCK = 256
 
 __all__ = ["OBS_BOUND", "Condition", "FlutterCore"]
 
 
-@functools.lru_cache(maxsize=32)
-def shared_model(wing, mach: float):
-    """``wing.model(mach)``, one per process for a (hashable, frozen) wing, with its flutter
-    point (kept on the model), computed once however many cores are built (the evaluation engine
-    builds one per batch) and on one BLAS thread, so that a result does not depend on which
-    caller, threaded or not, built the shared model first."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1):
-        model = wing.model(mach)
-        model.flutter()
-    return model
-
-
-class FlutterCore:
+class FlutterCore(Conditions, Draws, Readout):
     """Batched wing simulation (module docstring) of one :class:`flutter_env.config.EnvConfig`
     (``config``, or the environment's keyword arguments)."""
 
@@ -186,59 +168,13 @@ class FlutterCore:
     def observation(self) -> str:
         return self.obs_map.mode
 
-    # -- conditions -------------------------------------------------------------------
-    def model(self, mach: float):
-        if mach not in self._models:
-            self._models[mach] = shared_model(self.wing, mach)
-        return self._models[mach]
-
-    def activity_scale(self):
-        """The wing's partial-state LQR activity relative to the paper's, at the nominal
-        Mach number and the design margin (:func:`flutter_env.regulator.activity_scale`)."""
-        if self._scale is None:
-
-            self._scale = activity_scale(self.model(self.config.nominal_mach), published.DESIGN_MARGIN,
-                                         self.config.gust_scale)
-        return self._scale
-
-    def condition(self, mach: float, q: float, gust_intensity: float | None = None) -> Condition:
-        """The sampled matrices at (Mach, q) (:func:`flutter_env.envs.dynamics.sample_condition`),
-        cached; ``gust_intensity`` (m/s) other than the configuration's gives a condition of its
-        own (its key then carries it: (Mach, q, σ_w))."""
-        sigma = self.config.gust_intensity if gust_intensity is None else float(gust_intensity)
-        key = (float(mach), float(q)) if sigma == self.config.gust_intensity else (float(mach), float(q), sigma)
-        if key not in self._conditions:
-            cfg = self.config if len(key) == 2 else self.config.replace(gust_intensity=sigma)
-            c = sample_condition(self.model(mach), cfg, mach, q, self.nz)
-            if len(key) == 3:
-                c = dataclasses.replace(c, key=key)
-            self._conditions[key] = c
-        return self._conditions[key]
-
-    def redraw(self, **changes: Any) -> None:
-        """Draw the conditions of later episodes from changed ``mach`` / ``qbar_ratio``
-        distributions (a training curriculum); episodes under way keep theirs.  Every new
-        corner must fit the state size and noise directions sized at construction."""
-        bad = sorted(set(changes) - {"mach", "qbar_ratio"})
-        if bad:
-            raise FlutterInputError(f"redraw changes only mach and qbar_ratio, got {', '.join(bad)}")
-        new = self.config.replace(**changes)
-        for m, q in new.corner_conditions():
-            c = self.condition(m, q)
-            if factor_rank(c.L) > self.nr:
-                raise FlutterInputError(f"redraw: Mach {m:g}, q {q:g} needs {factor_rank(c.L)} noise directions, "
-                                        f"more than the {self.nr} sized at construction")
-        self.config = new
-
-    def _draw_condition(self, rng: np.random.Generator, options: dict | None) -> Condition:
-        return self.condition(*self.config.draw(rng, options))
 
     # -- reset and step ---------------------------------------------------------------
     def reset_one(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         """Start copy ``i``'s episode: draws, in this order, the condition (where randomised),
         the stationary gust state, the release displacement, then the first noise block."""
         if self._ns:
-            self.srngs[i] = _derived_rng(rng)
+            self.srngs[i] = derived_rng(rng)
         c = self._draw_condition(rng, options)
         if self._dr:
             self.set_actuator(i, *self.config.draw_actuator(rng))
@@ -259,7 +195,7 @@ class FlutterCore:
             raise FlutterInputError("reset_copies: per-copy actuators need a core built with per_copy_actuators=True")
         for i, (rng, c) in enumerate(zip(rngs, conditions)):
             if self._ns:
-                self.srngs[i] = _derived_rng(rng)
+                self.srngs[i] = derived_rng(rng)
             if actuators is not None:
                 self.set_actuator(i, *actuators[i])
             self._begin(i, rng, c)
@@ -348,17 +284,6 @@ class FlutterCore:
                         if not self._uniform and bounds.size - 1 <= max(1, self.n // 8) else None)
         self._layout_dirty = False
 
-    def at_limits(self, tol: float = 1e-9) -> np.ndarray:
-        """Whether each copy's deflection sits at its position limit or (limited actuator) its
-        rate at its rate limit, to relative ``tol`` (each copy's own actuator)."""
-        lim = np.abs(self.delta) >= self._pos * (1 - tol)
-        if self.actuator.kind == "limited":
-            lim |= np.abs(self.delta_rate) >= self._rate * (1 - tol)
-        return lim
-
-    def bytes_per_copy(self) -> int:
-        """Bytes one copy holds in the per-copy arrays."""
-        return int(sum(getattr(self, n).nbytes // max(self.n, 1) for n in self._PER_COPY))
 
     #: the per-copy arrays and lists, in the order :meth:`select` keeps them
     _PER_COPY = ("_v", "_WT", "delta", "delta_rate", "w_white", "steps", "draws", "_pos", "_rlim", "_rate", "_alpha",
@@ -399,11 +324,6 @@ class FlutterCore:
         self._abuf[rows, self.steps % m] = a * self._lgain
         return self._abuf[rows, (self.steps - self._ldelay) % m]
 
-    def _refill(self, i: int) -> None:
-        self._blocks[i] = self.rngs[i].standard_normal((NOISE_BLOCK, self.nr + self._nw))
-        if self._ns:
-            self._sblocks[i] = self.srngs[i].standard_normal((NOISE_BLOCK, self._ns))
-        self._ptr[i] = 0
 
     def step(self, actions: np.ndarray) -> dict:
         """The one transition: advance every copy one step with actions in [-1, 1] (shape
@@ -521,137 +441,4 @@ class FlutterCore:
         truncated = (not diverged) and int(self.steps[0]) >= self.max_steps
         return reward, diverged, truncated, clipped, pos_sat, rate_sat, tip
 
-    # -- observations -----------------------------------------------------------------
-    @property
-    def obs_dim(self) -> int:
-        return self.obs_map.dim
 
-    def observation_layout(self) -> list[int | None]:
-        """Position of each plant state in the observation (None where absent)."""
-        return self.obs_map.layout()
-
-    def observe(self) -> np.ndarray:
-        """Observations of every copy; with ``sensor_noise`` the accelerometers read
-        q̈-derived accelerations plus white noise of that rms, drawn once a step."""
-        if self._ns:
-            return self.obs_map.observe(self.z, self.delta, self.delta_rate, self.meas_noise)
-        return self.obs_map.observe(self.z, self.delta, self.delta_rate)
-
-    def observe1(self) -> np.ndarray:
-        """Observation of copy 0 as float32 (the single environment's path)."""
-        if self._ns:
-            return self.obs_map.observe_one(self._v[0], self.delta[0], self.delta_rate[0], self.meas_noise[0])
-        return self.obs_map.observe_one(self._v[0], self.delta[0], self.delta_rate[0])
-
-    def gust_at(self, i: int) -> float:
-        """w_g (m/s) of copy ``i``."""
-        return float(self.w_white[i]) if self.gust == "white" else float(self._Cw[i] @ self._v[i, :self.nz])
-
-    def gusts(self) -> np.ndarray:
-        """w_g (m/s) of every copy."""
-        if self.gust == "white":
-            return self.w_white.copy()
-        return np.einsum("ij,ij->i", self._Cw, self._v[:, :self.nz])
-
-    def tip_deflections(self) -> np.ndarray:
-        """Tip deflection (m) of every copy."""
-        return self._v[:, :self.n_plant // 3] @ self.tip_row
-
-    def tip_deflection(self, i: int) -> float:
-        """Tip deflection (m) of copy ``i``."""
-        return float(self._v[i, :self.n_plant // 3] @ self.tip_row)
-
-    def info(self, i: int, flags: tuple | None = None) -> dict:
-        """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate
-        saturated, terminated) of the step just taken."""
-        c = self.cond[i]
-        tip = self.tip_deflection(i)
-        d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]), "w_g": self.gust_at(i),
-             "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip,
-             "mach": c.mach, "qbar": c.qbar, "qbar_ratio": c.qbar_ratio}
-        if self._dr:
-            d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, self.draws[i])))
-        if flags is not None:
-            clipped, pos_sat, rate_sat, terminated = flags
-            d.update({"action_clipped": bool(clipped), "position_saturated": bool(pos_sat),
-                      "rate_saturated": bool(rate_sat)})
-            if terminated:
-                d["divergence"] = ("state not finite" if not np.isfinite(tip) else
-                                   f"|tip deflection| {abs(tip):.4g} m > {self.divergence_tip:g} m")
-        return d
-
-    def step_flags(self, out: dict, i: int) -> tuple:
-        """:meth:`info`'s ``flags`` of copy ``i`` from a :meth:`step` result."""
-        return (out["clipped"][i], out["position_saturated"][i], out["rate_saturated"][i], out["terminated"][i])
-
-    def rng_states(self, i: int) -> tuple:
-        """Copy ``i``'s generators' states (to undo a step's draws: next-step autoreset)."""
-        r, sr = self.rngs[i], self.srngs[i]
-        return (None if r is None else r.bit_generator.state, None if sr is None else sr.bit_generator.state)
-
-    def restore_rng_states(self, i: int, states: tuple) -> None:
-        for r, st in zip((self.rngs[i], self.srngs[i]), states):
-            if r is not None and st is not None:
-                r.bit_generator.state = st
-
-    # -- state, for checkpoints ---------------------------------------------------------
-    def get_state(self) -> dict:
-        """Everything the next step depends on, as plain arrays and JSON-able values (the
-        generators' states as numpy's dicts; conditions by their (Mach, q) keys)."""
-        return {"v": self._v.copy(), "delta": self.delta.copy(), "delta_rate": self.delta_rate.copy(),
-                "w_white": self.w_white.copy(), "steps": self.steps.copy(), "ptr": self._ptr.copy(),
-                "meas_noise": self.meas_noise.copy(), "sblocks": self._sblocks.copy(),
-                "srngs": [None if r is None else _rng_state(r) for r in self.srngs],
-                "blocks": self._blocks.copy(),
-                "rngs": [None if r is None else _rng_state(r) for r in self.rngs],
-                "conditions": [None if c is None else list(c.key) for c in self.cond],
-                "actuator_draws": self.draws.copy(), "loop_buffer": self._abuf.copy(),
-                "loop": [self._lgain.tolist(), self._ldelay.tolist()]}
-
-    def set_state(self, state: dict) -> None:
-        """Restore a :meth:`get_state` result (same configuration and number of copies)."""
-        if len(state["conditions"]) != self.n:
-            raise FlutterInputError(f"state holds {len(state['conditions'])} copies, this core {self.n}")
-        self._v[:] = state["v"]
-        self.delta[:] = state["delta"]
-        self.delta_rate[:] = state["delta_rate"]
-        self.w_white[:] = state["w_white"]
-        self.steps[:] = state["steps"]
-        self._ptr[:] = state["ptr"]
-        if "meas_noise" in state:
-            self.meas_noise[:] = state["meas_noise"]
-            self._sblocks[:] = state["sblocks"]
-            self.srngs = [None if r is None else _rng_from_state(r) for r in state["srngs"]]
-        self._blocks[:] = state["blocks"]
-        if "loop_buffer" in state and np.shape(state["loop_buffer"]) == self._abuf.shape:
-            self._abuf[:] = state["loop_buffer"]
-            self._lgain[:], self._ldelay[:] = state["loop"][0], state["loop"][1]
-        if self._dr:
-            for i, d in enumerate(np.asarray(state["actuator_draws"], dtype=float)):
-                self.set_actuator(i, *d)
-        for i, (key, rs) in enumerate(zip(state["conditions"], state["rngs"])):
-            self.rngs[i] = None if rs is None else _rng_from_state(rs)
-            if key is not None:
-                self.set_condition(i, self.condition(*key))
-        self._sync = bool(np.all(self._ptr == self._ptr[0]))
-
-
-def _derived_rng(rng: np.random.Generator) -> np.random.Generator:
-    """A generator seeded from ``rng``'s state (SHA-256 of it), without drawing from ``rng``."""
-    import hashlib
-    import json
-
-    digest = hashlib.sha256(json.dumps(rng.bit_generator.state, sort_keys=True, default=str).encode()).digest()
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int.from_bytes(digest, "little"))))
-
-
-def _rng_state(rng: np.random.Generator) -> dict:
-    import copy
-
-    return copy.deepcopy(rng.bit_generator.state)
-
-
-def _rng_from_state(state: dict) -> np.random.Generator:
-    bg = getattr(np.random, state["bit_generator"])()
-    bg.state = state
-    return np.random.Generator(bg)
