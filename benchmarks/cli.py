@@ -17,7 +17,7 @@ from typing import Sequence
 
 from agents.controllers.registry import names as controller_names
 from agents.learners.algorithms import ALGORITHMS
-from agents.learners.checkpoint import CHECKPOINT_EVERY
+from agents.learners.run_config import CHECKPOINT_EVERY
 from benchmarks.cli_args import int_at_least, mach_arg, nonnegative, positive, range_arg
 from benchmarks.commands import (
     SWEEP_CURRICULUM,

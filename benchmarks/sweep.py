@@ -35,7 +35,8 @@ from agents.controllers.learned import load_learned
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import read_best
-from agents.learners.checkpoint import CHECKPOINT_EVERY, atomic_dir, has_checkpoint
+from agents.learners.checkpoint import atomic_dir, has_checkpoint
+from agents.learners.run_config import CHECKPOINT_EVERY
 from agents.learners.train import train
 from benchmarks.executors import single_threaded
 from benchmarks.verdict import ORACLE, aggregate, profile_figure, verdict_report

@@ -42,8 +42,6 @@ from agents.learners.run_config import policy_kwargs_data
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import check_inside
 
-#: steps between a run's checkpoints (its wall-time cadence: ``checkpoint_seconds``)
-CHECKPOINT_EVERY = 200_000
 FILES = ("policy.safetensors", "optimizer.pt", "state.npz", "state.json", "config.json")
 
 

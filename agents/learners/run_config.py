@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ from agents.learners.algorithms import get_algorithm
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
+from flutter_env.evaluation import PROTOCOL
 from flutter_env.tasks import design_condition
 
 # rl-zoo keys that configure the run, not the algorithm's constructor
@@ -161,35 +163,78 @@ def check_curriculum(curriculum: dict | None, env_kwargs: dict) -> dict | None:
     return {"qbar_ratio": q, "survival": s}
 
 
+#: steps between a run's checkpoints (its wall-time cadence: ``checkpoint_seconds``)
+CHECKPOINT_EVERY = 200_000
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run's options (every field's unit and range below), validated once, here;
+    :meth:`run_config` is the ``config.json`` of the run folder, which a resume follows (never
+    the YAML file again).
+
+    - ``algo``: ppo | sac | td3 | recurrent-ppo; ``obs``: full | partial | sensors
+    - ``timesteps``: environment steps in all (≥ 1; None: the YAML's ``n_timesteps``)
+    - ``seed`` (≥ 0), ``n_envs`` copies of the twin (≥ 1; None: the YAML's)
+    - ``config``: an rl-zoo YAML (None: ``agents/hyperparams/ALGO.yml``)
+    - ``env_kwargs``: environment arguments (checked by :class:`flutter_env.config.EnvConfig`)
+    - ``eval_every`` steps (≥ 1), ``eval_episodes`` (≥ 1) × ``eval_duration`` s (> 0): the
+      periodic evaluation on the validation records
+    - ``checkpoint_every`` steps (≥ 1) and ``checkpoint_seconds`` of wall time (> 0)
+    - ``curriculum``: ``{"qbar_ratio": q, "survival": s}`` or None"""
+
+    algo: str = "ppo"
+    obs: str = "partial"
+    timesteps: int | None = None
+    seed: int = 0
+    n_envs: int | None = None
+    config: str | Path | None = None
+    env_kwargs: dict = field(default_factory=dict)
+    eval_every: int = PROTOCOL.training_eval_every
+    eval_episodes: int = PROTOCOL.training_eval_episodes
+    eval_duration: float = PROTOCOL.training_eval_duration_s
+    checkpoint_every: int = CHECKPOINT_EVERY
+    checkpoint_seconds: float = 60.0
+    curriculum: dict | None = None
+
+    def __post_init__(self) -> None:
+        get_algorithm(self.algo)
+        count_arg("seed", self.seed, 0)
+        if self.n_envs is not None:
+            count_arg("n_envs", self.n_envs)
+        if self.timesteps is not None:
+            count_arg("timesteps", self.timesteps)
+        count_arg("eval_every", self.eval_every)
+        count_arg("eval_episodes", self.eval_episodes)
+        check_positive("eval_duration", self.eval_duration, "s")
+        count_arg("checkpoint_every", self.checkpoint_every)
+        check_positive("checkpoint_seconds", self.checkpoint_seconds, "s")
+        kw = json_env_kwargs({"observation": self.obs, **(self.env_kwargs or {})})
+        EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument
+        object.__setattr__(self, "curriculum", check_curriculum(self.curriculum, kw))
+        object.__setattr__(self, "env_kwargs", kw)
+
+    def run_config(self) -> dict:
+        """The run folder's ``config.json`` (the YAML read once, into it)."""
+        hp = load_hyperparams(self.config, algo=self.algo)
+        return {"env_id": ENV_ID, "algo": self.algo, "obs": self.obs, "seed": int(self.seed),
+                "n_envs": int(self.n_envs or hp["n_envs"]),
+                "timesteps": int(self.timesteps if self.timesteps is not None else hp["n_timesteps"]),
+                "hyperparams": {k: v for k, v in hp.items() if k not in ("policy_kwargs",)},
+                "policy_kwargs": policy_kwargs_to_data(hp["policy_kwargs"]), "env_kwargs": self.env_kwargs,
+                "config_file": None if self.config is None else str(self.config), "command": command_line(),
+                "eval": {"every": self.eval_every, "episodes": self.eval_episodes, "duration_s": self.eval_duration},
+                "checkpoint_every": self.checkpoint_every, "checkpoint_seconds": float(self.checkpoint_seconds),
+                "curriculum": self.curriculum}
+
+
 def new_run_config(algo: str, obs: str, timesteps: int | None, seed: int, n_envs: int | None,
                    config: str | Path | None, env_kwargs: dict | None, eval_every: int, eval_episodes: int,
                    eval_duration: float, checkpoint_every: int, checkpoint_seconds: float = 60.0,
                    curriculum: dict | None = None) -> dict:
-    """The ``config.json`` of a new run: every option, validated here, before any training
-    (a resume follows this record, never the YAML file again)."""
-    get_algorithm(algo)
-    count_arg("seed", seed, 0)
-    if n_envs is not None:
-        count_arg("n_envs", n_envs)
-    if timesteps is not None:
-        count_arg("timesteps", timesteps)
-    count_arg("eval_every", eval_every)
-    count_arg("eval_episodes", eval_episodes)
-    check_positive("eval_duration", eval_duration, "s")
-    count_arg("checkpoint_every", checkpoint_every)
-    check_positive("checkpoint_seconds", checkpoint_seconds, "s")
-    hp = load_hyperparams(config, algo=algo)
-    kw = json_env_kwargs({"observation": obs, **(env_kwargs or {})})
-    EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument
-    curriculum = check_curriculum(curriculum, kw)
-    return {"env_id": ENV_ID, "algo": algo, "obs": obs, "seed": int(seed), "n_envs": int(n_envs or hp["n_envs"]),
-            "timesteps": int(timesteps if timesteps is not None else hp["n_timesteps"]),
-            "hyperparams": {k: v for k, v in hp.items() if k not in ("policy_kwargs",)},
-            "policy_kwargs": policy_kwargs_to_data(hp["policy_kwargs"]), "env_kwargs": kw,
-            "config_file": None if config is None else str(config), "command": command_line(),
-            "eval": {"every": eval_every, "episodes": eval_episodes, "duration_s": eval_duration},
-            "checkpoint_every": checkpoint_every, "checkpoint_seconds": float(checkpoint_seconds),
-            "curriculum": curriculum}
+    """The ``config.json`` of a new run (:class:`TrainConfig`, positionally)."""
+    return TrainConfig(algo, obs, timesteps, seed, n_envs, config, dict(env_kwargs or {}), eval_every, eval_episodes,
+                       eval_duration, checkpoint_every, checkpoint_seconds, curriculum).run_config()
 
 
 def evaluation_kwargs(env_kwargs: dict) -> dict:

@@ -31,6 +31,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import (
@@ -41,12 +42,13 @@ from agents.learners.callbacks import (
     StopTraining,
     widened_at,
 )
-from agents.learners.checkpoint import CHECKPOINT_EVERY, apply_snapshot, load_checkpoint, save_policy
+from agents.learners.checkpoint import apply_snapshot, load_checkpoint, save_policy
 from agents.learners.run_config import (
+    CHECKPOINT_EVERY,
+    TrainConfig,
     algorithm_kwargs,
     count_arg,
     evaluation_kwargs,
-    new_run_config,
     recorded_hyperparams,
 )
 from flutter_env._validate import FlutterInputError
@@ -147,86 +149,92 @@ def _prepare_out(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def train(obs: str = "partial", timesteps: int | None = None, seed: int = 0, n_envs: int | None = None,
-          config: str | Path | None = None, out: str | Path = "runs/ppo", resume: str | Path | None = None,
-          env_kwargs: dict | None = None, eval_every: int = PROTOCOL.training_eval_every,
-          eval_episodes: int = PROTOCOL.training_eval_episodes,
-          eval_duration: float = PROTOCOL.training_eval_duration_s, checkpoint_every: int = CHECKPOINT_EVERY,
-          progress: bool = True, algo: str = "ppo", threads: int | None = 1, force: bool = False,
-          checkpoint_seconds: float = 60.0, on_checkpoint: Callable[[int], None] | None = None,
-          curriculum: dict | None = None, _stop_at: int | None = None) -> dict:
+def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", resume: str | Path | None = None,
+          force: bool = False, progress: bool = True, threads: int | None = 1,
+          on_checkpoint: Callable[[int], None] | None = None, _stop_at: int | None = None, **fields: Any) -> dict:
     """Train (module docstring).  Returns a summary dict (also written to summary.json).
 
-    ``resume``: a run folder with a checkpoint; the run continues to the total ``timesteps``
-    recorded in its config (or the one given), with its recorded evaluation and checkpoint
-    settings.  ``threads``: torch threads for the run (restored afterwards).  ``_stop_at``
+    ``options``: a :class:`agents.learners.run_config.TrainConfig`, or its fields by keyword
+    (``algo=``, ``obs=``, ``timesteps=`` …), validated once.  ``resume``: a run folder with a
+    checkpoint; the run continues with its recorded options (to the total ``timesteps`` given,
+    if one is).  ``threads``: torch threads for the run (restored afterwards).  ``_stop_at``
     (tests) stops after the first checkpoint at or beyond that many steps, as an interruption
     would.  ``on_checkpoint(step)`` is called after each checkpoint is on disk (the Ray Tune
-    backend reports the run folder to Tune there).  ``curriculum`` ``{"qbar_ratio": q,
-    "survival": s}``: train at q̄ ratio q until a periodic evaluation survives a share >= s,
+    backend reports the run folder to Tune there).  A curriculum (``{"qbar_ratio": q,
+    "survival": s}``) trains at q̄ ratio q until a periodic evaluation survives a share >= s,
     then on the run's own q̄ distribution (:class:`agents.learners.callbacks.Curriculum`);
     only evaluations after that may make best/."""
-    from stable_baselines3.common.callbacks import CallbackList
-
     started = time.time()
     snap0 = None
     if resume is not None:
-        out = Path(resume)
-        check_inside(out, "config.json", "evaluations.jsonl", "best_score.json", "summary.json", "best", "final",
-                     "checkpoint", "checkpoint.prev")
-        if not (out / "config.json").is_file():
-            raise FlutterInputError(f"--resume {resume}: no config.json in that folder (not a run folder)")
-        snap0, cfg = load_checkpoint(out)
-        if timesteps is not None:
-            cfg["timesteps"] = count_arg("timesteps", timesteps)
+        out, snap0, cfg = _resume(Path(resume), fields.get("timesteps"))
     else:
         out = Path(out)
-        cfg = new_run_config(algo, obs, timesteps, seed, n_envs, config, env_kwargs, eval_every, eval_episodes,
-                             eval_duration, checkpoint_every, checkpoint_seconds, curriculum)
+        cfg = (options if options is not None else TrainConfig(**fields)).run_config()
         _prepare_out(out, force)
         write_text(out / "config.json", json.dumps(cfg, indent=2, default=str))
     with torch_threads(threads):
-        model, vn, mon, base = _build(cfg, out, snap0)
-        total = int(cfg["timesteps"])
-        ev = cfg["eval"]
-        bar = ProgressBar(total, f"{cfg.get('algo', 'ppo').upper()} {cfg['obs']}", progress)
-        snap = SnapshotCallback(out / "checkpoint", vn, mon, base, cfg, cfg.get("checkpoint_every", checkpoint_every),
-                                _stop_at, cfg.get("checkpoint_seconds", checkpoint_seconds), on_checkpoint)
-        cur = cfg.get("curriculum")
-        evaluation = PeriodicEvaluation(out, vn, cfg, evaluation_kwargs(cfg["env_kwargs"]), ev["every"],
-                                        ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar)
-        callbacks = [snap, evaluation]
-        if cur is not None:
-            wide = {"mach": base.core.config.mach, "qbar_ratio": base.core.config.qbar_ratio}
-            stage = Curriculum(base, cur, wide, evaluation, widened_at(out, cur, model.num_timesteps))
-            evaluation.eligible = lambda: stage.widened
-            callbacks.append(stage)
-        interrupted = signal_name = None
-        try:
-            remaining = max(total - model.num_timesteps, 0)
-            if remaining:
-                with _sigterm_stops():
-                    model.learn(remaining, callback=CallbackList([*callbacks, bar]),
-                                reset_num_timesteps=resume is None and model.num_timesteps == 0,
-                                tb_log_name=cfg.get("algo", "ppo"))
-        except StopTraining:
-            interrupted = True
-        except (KeyboardInterrupt, Interrupted) as exc:
-            interrupted = True
-            signal_name = "SIGTERM" if isinstance(exc, Interrupted) else "SIGINT"
-            snap.save()
-            step = snap.snap["num_timesteps"] if snap.snap else 0
-            print(f"\ninterrupted ({signal_name}): checkpoint of step {step} in {out / 'checkpoint'}; continue "
-                  f"with --resume {out}", file=sys.stderr)
-        summary = {"out": str(out), "timesteps": model.num_timesteps, "target_timesteps": total,
-                   "interrupted": bool(interrupted), "signal": signal_name,
-                   "wall_s_this_session": time.time() - started}
-        if cur is not None:
-            summary["curriculum_widened_at"] = stage.at
-        if not interrupted:
-            if remaining:
-                evaluation.finish()
-                snap.save()  # a finished run resumes with a larger --timesteps
-            save_policy(out / "final", model, vn, cfg)
+        summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=resume is None)
     write_text(out / "summary.json", json.dumps(summary, indent=2))
+    return summary
+
+
+def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
+    """(folder, snapshot, recorded config) of a run to continue (its links checked)."""
+    check_inside(out, "config.json", "evaluations.jsonl", "best_score.json", "summary.json", "best", "final",
+                 "checkpoint", "checkpoint.prev")
+    if not (out / "config.json").is_file():
+        raise FlutterInputError(f"--resume {out}: no config.json in that folder (not a run folder)")
+    snap0, cfg = load_checkpoint(out)
+    if timesteps is not None:
+        cfg["timesteps"] = count_arg("timesteps", timesteps)
+    return out, snap0, cfg
+
+
+def _learn(cfg: dict, out: Path, snap0, started: float, progress: bool, on_checkpoint, _stop_at,
+           fresh: bool) -> dict:
+    """Build the model (from ``snap0`` where resuming), learn to the recorded total with the
+    checkpoint, evaluation (and curriculum) callbacks, and end as the module docstring says."""
+    from stable_baselines3.common.callbacks import CallbackList
+
+    model, vn, mon, base = _build(cfg, out, snap0)
+    total = int(cfg["timesteps"])
+    ev = cfg["eval"]
+    bar = ProgressBar(total, f"{cfg.get('algo', 'ppo').upper()} {cfg['obs']}", progress)
+    snap = SnapshotCallback(out / "checkpoint", vn, mon, base, cfg, cfg.get("checkpoint_every", CHECKPOINT_EVERY),
+                            _stop_at, cfg.get("checkpoint_seconds", 60.0), on_checkpoint)
+    cur = cfg.get("curriculum")
+    evaluation = PeriodicEvaluation(out, vn, cfg, evaluation_kwargs(cfg["env_kwargs"]), ev["every"],
+                                    ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar)
+    callbacks = [snap, evaluation]
+    if cur is not None:
+        wide = {"mach": base.core.config.mach, "qbar_ratio": base.core.config.qbar_ratio}
+        stage = Curriculum(base, cur, wide, evaluation, widened_at(out, cur, model.num_timesteps))
+        evaluation.eligible = lambda: stage.widened
+        callbacks.append(stage)
+    interrupted = signal_name = None
+    remaining = max(total - model.num_timesteps, 0)
+    try:
+        if remaining:
+            with _sigterm_stops():
+                model.learn(remaining, callback=CallbackList([*callbacks, bar]),
+                            reset_num_timesteps=fresh and model.num_timesteps == 0, tb_log_name=cfg.get("algo", "ppo"))
+    except StopTraining:
+        interrupted = True
+    except (KeyboardInterrupt, Interrupted) as exc:
+        interrupted = True
+        signal_name = "SIGTERM" if isinstance(exc, Interrupted) else "SIGINT"
+        snap.save()
+        step = snap.snap["num_timesteps"] if snap.snap else 0
+        print(f"\ninterrupted ({signal_name}): checkpoint of step {step} in {out / 'checkpoint'}; continue "
+              f"with --resume {out}", file=sys.stderr)
+    summary = {"out": str(out), "timesteps": model.num_timesteps, "target_timesteps": total,
+               "interrupted": bool(interrupted), "signal": signal_name, "wall_s_this_session": time.time() - started}
+    if cur is not None:
+        summary["curriculum_widened_at"] = stage.at
+    if not interrupted:
+        if remaining:
+            evaluation.finish()
+            snap.save()  # a finished run resumes with a larger --timesteps
+        save_policy(out / "final", model, vn, cfg)
     return summary
