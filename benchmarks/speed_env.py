@@ -76,6 +76,18 @@ def main() -> None:
         env_r.step(a1)
         env_r.render()
     res["render_ms_per_frame"] = (time.perf_counter() - t) / 200 * 1e3
+    import matplotlib
+
+    matplotlib.use("Agg")  # the human window's drawing, without a display
+    env_h = FlutterSuppressionEnv(render_mode="human", qbar_ratio=0.8)
+    env_h.reset(seed=0)
+    for _ in range(20):
+        env_h.step(a1)
+    t = time.perf_counter()
+    for _ in range(500):
+        env_h.step(a1)
+    res["human_ms_per_step"] = (time.perf_counter() - t) / 500 * 1e3  # a window frame every HUMAN_EVERY steps
+    env_h.close()
     sync = gym.vector.SyncVectorEnv([lambda: gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)
                                      for _ in range(8)])
     sync.reset(seed=0)
@@ -90,7 +102,7 @@ def main() -> None:
         print(json.dumps(res, indent=2))
     else:
         for k, v in res.items():
-            print(f"{k:<36} {v:,.0f}")
+            print(f"{k:<36} {v:,.3g}" if abs(v) < 100 else f"{k:<36} {v:,.0f}")
 
 
 if __name__ == "__main__":

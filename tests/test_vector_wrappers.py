@@ -187,3 +187,20 @@ def test_the_twin_renders_copy_frames_for_video_recorders():
     assert sv.render_mode == "rgb_array" and sv.get_images()[0].shape == (400, 640, 3)
     with pytest.raises(ValueError, match="render_mode of the batched twin"):
         flutter_vec_env(2, render_mode="human")
+
+
+def test_human_render_keeps_one_window():
+    # Reference: matplotlib's own figure registry; the window is made once and updated in place
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+    env = gym.make("FlutterSuppression-v0", render_mode="human")
+    env.reset(seed=0)
+    for _ in range(35):
+        env.step(np.zeros(1, np.float32))
+    assert len(plt.get_fignums()) == 1
+    env.close()
+    assert not plt.get_fignums()
