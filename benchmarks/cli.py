@@ -16,9 +16,8 @@ import sys
 from typing import Sequence
 
 from agents.controllers.registry import names as controller_names
-from agents.learners.algorithms import ALGORITHMS
-from agents.learners.run_config import CHECKPOINT_EVERY
-from benchmarks.cli_args import int_at_least, mach_arg, nonnegative, positive, range_arg
+from agents.learners.run_config import TrainConfig
+from benchmarks.cli_args import dataclass_options, int_at_least, mach_arg, nonnegative, positive, range_arg
 from benchmarks.commands import (
     SWEEP_CURRICULUM,
     cmd_describe,
@@ -136,14 +135,7 @@ def _add_evaluate(sub) -> None:
 def _add_train(sub) -> None:
     sp = sub.add_parser("train", help="train an agent on the batched twin")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
-    sp.add_argument("--algo", default="ppo", choices=sorted(ALGORITHMS), help="learning algorithm")
-    sp.add_argument("--obs", default="partial", choices=["full", "partial", "sensors"], help="observation mode")
-    sp.add_argument("--timesteps", type=int_at_least("timesteps", 1), default=None,
-                    help="environment steps in all (integer >= 1; default: the config's n_timesteps)")
-    sp.add_argument("--seed", type=int_at_least("seed", 0), default=0, help="integer >= 0")
-    sp.add_argument("--n-envs", type=int_at_least("n_envs", 1), default=None,
-                    help="copies of the environment (integer >= 1; default: the config's n_envs)")
-    sp.add_argument("--config", default=None, help="rl-zoo YAML (default agents/hyperparams/ALGO.yml)")
+    dataclass_options(sp, TrainConfig)  # --algo, --obs, --timesteps, --seed, --n-envs, --config, --eval-*, ...
     sp.add_argument("--out", default=None, help="run folder (default runs/ALGO-OBS-seedS); must be new or empty")
     sp.add_argument("--force", action="store_true", help="replace a non-empty --out folder")
     sp.add_argument("--resume", default=None,
@@ -153,16 +145,6 @@ def _add_train(sub) -> None:
                          "arguments, under any --env-kwarg")
     sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE",
                     help="environment argument, e.g. mach=0.7 or wing=goland")
-    sp.add_argument("--eval-every", type=int_at_least("eval_every", 1), default=PROTOCOL.training_eval_every,
-                    help="steps between evaluations (>= 1)")
-    sp.add_argument("--eval-episodes", type=int_at_least("eval_episodes", 1), default=PROTOCOL.training_eval_episodes,
-                    help="episodes of each evaluation (fixed seeds, >= 1)")
-    sp.add_argument("--eval-duration", type=positive("eval_duration", "s"), default=PROTOCOL.training_eval_duration_s,
-                    help="length of an evaluation episode (s, > 0)")
-    sp.add_argument("--checkpoint-every", type=int_at_least("checkpoint_every", 1), default=CHECKPOINT_EVERY,
-                    help="steps between checkpoints (>= 1)")
-    sp.add_argument("--checkpoint-seconds", type=positive("checkpoint_seconds", "s"), default=60.0,
-                    help="wall time between checkpoints (s, > 0; taken at the next rollout boundary)")
     sp.add_argument("--curriculum", default=None, metavar="Q:S",
                     help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
                          "q̄ distribution of --env-kwarg qbar_ratio=LOW,HIGH (the sweep's default: 1.5:0.5)")

@@ -157,3 +157,39 @@ def budget_arg(text: str | None) -> int | dict | None:
         if timesteps < 1:
             raise FlutterInputError(f"--timesteps must be an integer >= 1, got {timesteps}")
     return timesteps
+
+
+def dataclass_options(sp, cls) -> None:
+    """argparse options from a frozen dataclass's fields (their metadata: ``help``, ``choices``,
+    ``low`` for a count, ``unit`` for a positive number, ``none``: what a None default means;
+    ``cli`` False: not an option): ``--field-name``, with the unit, range and default in --help."""
+    import dataclasses
+
+    for f in dataclasses.fields(cls):
+        m = f.metadata
+        if not m or m.get("cli") is False:
+            continue
+        default = f.default
+        shown = m.get("none") if default is None else default
+        kw: dict = {"default": default}
+        if "choices" in m:
+            kw["choices"] = list(m["choices"])
+            text = f"{m['help']} (default {shown})"
+        elif "low" in m:
+            kw["type"] = int_at_least(f.name, m["low"])
+            text = f"{m['help']} (integer >= {m['low']}; default {shown})"
+        elif "unit" in m:
+            kw["type"] = positive(f.name, m["unit"])
+            text = f"{m['help']} ({m['unit']}, > 0; default {shown:g})" if isinstance(shown, float) else \
+                f"{m['help']} ({m['unit']}, > 0; default {shown})"
+        else:
+            text = f"{m['help']} (default {shown})"
+        sp.add_argument("--" + f.name.replace("_", "-"), help=text, **kw)
+
+
+def dataclass_values(args, cls) -> dict:
+    """The parsed values of :func:`dataclass_options`'s fields."""
+    import dataclasses
+
+    return {f.name: getattr(args, f.name) for f in dataclasses.fields(cls)
+            if f.metadata and f.metadata.get("cli") is not False}

@@ -12,12 +12,14 @@ import numpy as np
 
 from agents.controllers.external import check_stabilising
 from agents.controllers.registry import check_controller, is_learned, make_controller
+from agents.learners.run_config import TrainConfig
 from agents.learners.train import train
 from benchmarks import task_scores as tasks
 from benchmarks.cli_args import (
     budget_arg,
     check_env,
     curriculum_arg,
+    dataclass_values,
     env_kwargs_arg,
     floats_arg,
     parse_sets,
@@ -177,12 +179,13 @@ def cmd_evaluate(args) -> int:
 def cmd_train(args) -> int:
 
     env_kw = {**(task(args.task).kwargs if args.task else {}), **env_kwargs_arg(args.env_kwarg)}
-    summary = train(algo=args.algo, obs=args.obs, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
-                    config=args.config, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}",
-                    resume=args.resume, env_kwargs=env_kw, eval_every=args.eval_every,
-                    eval_episodes=args.eval_episodes, eval_duration=args.eval_duration,
-                    checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds,
-                    force=args.force, progress=not args.no_progress, curriculum=curriculum_arg(args.curriculum))
+    values = dataclass_values(args, TrainConfig)
+    if args.resume:  # the run's recorded options; only a larger budget may be given
+        summary = train(resume=args.resume, timesteps=args.timesteps, progress=not args.no_progress)
+    else:
+        options = TrainConfig(**values, env_kwargs=env_kw, curriculum=curriculum_arg(args.curriculum))
+        summary = train(options, out=args.out or f"runs/{args.algo}-{args.obs}-seed{args.seed}", force=args.force,
+                        progress=not args.no_progress)
     show(summary, args.json)
     if summary.get("signal"):
         return 143 if summary["signal"] == "SIGTERM" else 130

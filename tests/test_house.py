@@ -349,3 +349,19 @@ def test_classical_laws_bind_through_the_law_view():
     venv = gym.make_vec("FlutterSuppression-v0", num_envs=2, vectorization_mode="vector_entry_point")
     np.testing.assert_array_equal(law.for_env(env).predict(np.ones(12, np.float32))[0],
                                   law.for_env(venv).predict(np.ones(12, np.float32))[0])
+
+
+def test_train_options_are_generated_from_train_config():
+    # Reference: the dataclass itself (one place for each option's help, unit, range, default)
+    import dataclasses
+
+    from agents.learners.run_config import TrainConfig
+    from benchmarks.cli import build_parser
+
+    train_parser = build_parser()._subparsers._group_actions[0].choices["train"]
+    dests = {a.dest: a for a in train_parser._actions}
+    for f in dataclasses.fields(TrainConfig):
+        if f.metadata.get("cli") is False:
+            continue
+        a = dests[f.name]
+        assert a.default == f.default and f.metadata["help"] in a.help, f.name

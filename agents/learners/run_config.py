@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from agents.controllers.learned import policy_kwargs_from_data, policy_kwargs_to_data
-from agents.learners.algorithms import get_algorithm
+from agents.learners.algorithms import ALGORITHMS, get_algorithm
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
@@ -183,19 +183,27 @@ class TrainConfig:
     - ``checkpoint_every`` steps (≥ 1) and ``checkpoint_seconds`` of wall time (> 0)
     - ``curriculum``: ``{"qbar_ratio": q, "survival": s}`` or None"""
 
-    algo: str = "ppo"
-    obs: str = "partial"
-    timesteps: int | None = None
-    seed: int = 0
-    n_envs: int | None = None
-    config: str | Path | None = None
-    env_kwargs: dict = field(default_factory=dict)
-    eval_every: int = PROTOCOL.training_eval_every
-    eval_episodes: int = PROTOCOL.training_eval_episodes
-    eval_duration: float = PROTOCOL.training_eval_duration_s
-    checkpoint_every: int = CHECKPOINT_EVERY
-    checkpoint_seconds: float = 60.0
-    curriculum: dict | None = None
+    algo: str = field(default="ppo", metadata={"help": "learning algorithm", "choices": tuple(sorted(ALGORITHMS))})
+    obs: str = field(default="partial", metadata={"help": "observation mode", "choices": ("full", "partial",
+                                                                                       "sensors")})
+    timesteps: int | None = field(default=None, metadata={"help": "environment steps in all", "low": 1,
+                                                           "none": "the config's n_timesteps"})
+    seed: int = field(default=0, metadata={"help": "the run's seed", "low": 0})
+    n_envs: int | None = field(default=None, metadata={"help": "copies of the environment", "low": 1,
+                                                        "none": "the config's n_envs"})
+    config: str | Path | None = field(default=None, metadata={"help": "rl-zoo YAML",
+                                                               "none": "agents/hyperparams/ALGO.yml"})
+    env_kwargs: dict = field(default_factory=dict, metadata={"cli": False})
+    eval_every: int = field(default=PROTOCOL.training_eval_every,
+                            metadata={"help": "steps between evaluations", "low": 1})
+    eval_episodes: int = field(default=PROTOCOL.training_eval_episodes,
+                               metadata={"help": "episodes of each evaluation (fixed validation seeds)", "low": 1})
+    eval_duration: float = field(default=PROTOCOL.training_eval_duration_s,
+                                 metadata={"help": "length of an evaluation episode", "unit": "s"})
+    checkpoint_every: int = field(default=CHECKPOINT_EVERY, metadata={"help": "steps between checkpoints", "low": 1})
+    checkpoint_seconds: float = field(default=60.0, metadata={"help": "wall time between checkpoints (taken at the "
+                                                                      "next rollout boundary)", "unit": "s"})
+    curriculum: dict | None = field(default=None, metadata={"cli": False})
 
     def __post_init__(self) -> None:
         get_algorithm(self.algo)
