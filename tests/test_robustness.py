@@ -530,3 +530,30 @@ def test_a_killed_worker_is_rerun_not_a_hang(tmp_path):
     got = sorted((it[1], res, err) for it, res, err in ProcessExecutor(2).map(_die_once, items))
     assert got == [(1, 2, None), (2, 4, None), (3, 6, None)]
     assert (tmp_path / "m").exists()
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda c: c["eval"].update(every=0), "eval_every must be an integer >= 1, got 0"),
+    (lambda c: c.update(seed="x"), "seed must be an integer"),
+    (lambda c: c.pop("eval"), "recorded options .* are damaged"),
+])
+def test_resume_validates_the_recorded_options(tiny_run, tmp_path, edit, needle):
+    # Reference: the same checks a new run's options get (TrainConfig); the manifest updated as
+    # an editor of the folder would
+    import hashlib
+
+    root, _, _ = tiny_run
+    run = tmp_path / "run"
+    shutil.copytree(root / "full", run)
+    for gen in ("checkpoint", "checkpoint.prev"):
+        if not (run / gen).exists():
+            continue
+        p = run / gen / "config.json"
+        cfg = json.loads(p.read_text())
+        edit(cfg)
+        p.write_text(json.dumps(cfg))
+        man = json.loads((run / gen / "manifest.json").read_text())
+        man["config.json"] = hashlib.sha256(p.read_bytes()).hexdigest()
+        (run / gen / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(FlutterInputError, match=needle):
+        train(resume=run, timesteps=4096, progress=False)
