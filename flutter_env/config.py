@@ -14,7 +14,7 @@ JSON records always carry the explicit form (``{"uniform": [low, high]}``,
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +26,18 @@ from flutter_env._validate import (
     check_nonnegative,
     check_positive,
     check_range,
+)
+from flutter_env.distributions import (
+    Choice,
+    Distribution,
+    Uniform,
+    corners_of,
+    describe,
+    distribution,
+    json_of,
+    mean_of,
+    nominal_of,
+    sample_of,
 )
 from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
 
@@ -66,105 +78,6 @@ RATE_LIMIT_MAX_DEG_S = 1e5
 IDEAL_TRAVEL_DEG = POSITION_LIMIT_MAX_DEG
 
 
-@dataclass(frozen=True)
-class Uniform:
-    """A value drawn uniformly from [low, high] at each reset (``rng.uniform(low, high)``)."""
-
-    low: float
-    high: float
-
-    def sample(self, rng: np.random.Generator) -> float:
-        return float(rng.uniform(self.low, self.high))
-
-    @property
-    def corners(self) -> tuple[float, ...]:
-        return (self.low, self.high)
-
-    @property
-    def nominal(self) -> float:
-        """The harsher end (the highest Mach or q̄ ratio): the one limits are sized at."""
-        return self.high
-
-    @property
-    def mean(self) -> float:
-        return 0.5 * (self.low + self.high)
-
-    def to_json(self) -> dict:
-        return {"uniform": [self.low, self.high]}
-
-
-@dataclass(frozen=True)
-class Choice:
-    """One of ``values``, picked uniformly at each reset (``rng.choice(values)``)."""
-
-    values: tuple[float, ...]
-
-    def __init__(self, *values: float):
-        if len(values) == 1 and isinstance(values[0], (list, tuple)):
-            values = tuple(values[0])
-        object.__setattr__(self, "values", tuple(values))
-
-    def sample(self, rng: np.random.Generator) -> float:
-        return float(rng.choice(list(self.values)))
-
-    @property
-    def corners(self) -> tuple[float, ...]:
-        return self.values
-
-    @property
-    def nominal(self) -> float:
-        return self.values[0]
-
-    @property
-    def mean(self) -> float:
-        return float(np.mean(self.values))
-
-    def to_json(self) -> dict:
-        return {"choice": list(self.values)}
-
-
-Distribution = float | Uniform | Choice
-
-
-def distribution(name: str, value: Any, check: Callable[[Any], float]) -> Distribution:
-    """A fixed value, :class:`Uniform` or :class:`Choice`, every value validated by ``check``.
-
-    Accepted spellings: a number; ``Uniform``/``Choice``; ``{"uniform": [lo, hi]}`` /
-    ``{"choice": [...]}`` (JSON records); a tuple (lo, hi) (uniform) or a list (choice)."""
-    if isinstance(value, dict):
-        if set(value) == {"uniform"}:
-            value = tuple(value["uniform"])
-        elif set(value) == {"choice"}:
-            value = list(value["choice"])
-        else:
-            raise FlutterInputError(f"{name} as a mapping must be {{'uniform': [low, high]}} or "
-                                    f"{{'choice': [...]}}, got {value!r}")
-    if isinstance(value, Uniform):
-        value = (value.low, value.high)
-    elif isinstance(value, Choice):
-        value = list(value.values)
-    if isinstance(value, tuple):
-        if len(value) != 2:
-            raise FlutterInputError(f"{name} range must be (low, high), got {value!r}")
-        lo, hi = check(value[0]), check(value[1])
-        if not lo <= hi:
-            raise FlutterInputError(f"{name} range needs low <= high, got {value!r}")
-        return Uniform(lo, hi)
-    if isinstance(value, list):
-        if not value:
-            raise FlutterInputError(f"{name} list must not be empty")
-        return Choice(*[check(v) for v in value])
-    return check(value)
-
-
-def _describe(d: Distribution) -> str:
-    if isinstance(d, float):
-        return f"{d:g}"
-    if isinstance(d, Choice):
-        return "choice " + ", ".join(f"{v:g}" for v in d.values)
-    return f"range [{d.low:g}, {d.high:g}]"
-
-
 def check_qbar_ratio(value: Any) -> float:
     """q̄ / open-loop flutter q̄: > 0 and at most 50 (beyond, the fitted aerodynamics are far
     outside their calibration)."""
@@ -194,26 +107,6 @@ def check_sensors(points: Any) -> tuple[tuple[float, float], ...]:
         out.append((check_range(f"sensors[{i}] chord fraction", p[0], 0.0, 1.0),
                     check_range(f"sensors[{i}] span fraction", p[1], 0.0, 1.0)))
     return tuple(out)
-
-
-def _corners(d: Distribution) -> tuple[float, ...]:
-    return (d,) if isinstance(d, float) else d.corners
-
-
-def _nominal(d: Distribution) -> float:
-    return d if isinstance(d, float) else d.nominal
-
-
-def _mean(d: Distribution) -> float:
-    return d if isinstance(d, float) else d.mean
-
-
-def _sample(d: Distribution, rng: np.random.Generator) -> float:
-    return d if isinstance(d, float) else d.sample(rng)
-
-
-def _json(d: Any) -> Any:
-    return d.to_json() if isinstance(d, (Uniform, Choice)) else d
 
 
 @dataclass(frozen=True, eq=False)
@@ -342,27 +235,27 @@ class EnvConfig:
     def nominal_authority(self) -> float:
         """The factor on both actuator limits the laws are designed for and the reward is
         scaled by: the value, or the mean of its distribution."""
-        return _mean(self.authority)
+        return mean_of(self.authority)
 
     @property
     def nominal_lag(self) -> float:
         """The actuator lag (s) the laws are designed for: the value, or its distribution's mean."""
-        return _mean(self.actuator_lag)
+        return mean_of(self.actuator_lag)
 
     @property
     def nominal_sensor_noise(self) -> float:
         """The accelerometers' noise (m/s² rms) the observers are designed for: the value, or
         its distribution's mean."""
-        return _mean(self.sensor_noise)
+        return mean_of(self.sensor_noise)
 
     @property
     def max_sensor_noise(self) -> float:
-        return max(_corners(self.sensor_noise))
+        return max(corners_of(self.sensor_noise))
 
     def draw_actuator(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """(authority, lag s, sensor noise m/s²) of one episode; draws in this order, only
         those that are randomised (a configuration without any draws nothing)."""
-        return tuple(_sample(getattr(self, n), rng) for n in ACTUATOR_DRAWS)
+        return tuple(sample_of(getattr(self, n), rng) for n in ACTUATOR_DRAWS)
 
     @property
     def sensor_points(self) -> tuple[tuple[float, float], ...]:
@@ -394,7 +287,7 @@ class EnvConfig:
     # -- conditions ----------------------------------------------------------------------
     @property
     def nominal_mach(self) -> float:
-        return _nominal(self.mach)
+        return nominal_of(self.mach)
 
     @property
     def q_absolute(self) -> bool:
@@ -402,8 +295,8 @@ class EnvConfig:
 
     def corner_conditions(self) -> list[tuple[float, float]]:
         """(Mach, q) at every corner of the randomisation (q: Pa or ratio, as configured)."""
-        qs = (self.qbar,) if self.q_absolute else _corners(self.qbar_ratio)
-        return [(m, q) for m in _corners(self.mach) for q in qs]
+        qs = (self.qbar,) if self.q_absolute else corners_of(self.qbar_ratio)
+        return [(m, q) for m in corners_of(self.mach) for q in qs]
 
     def draw(self, rng: np.random.Generator, options: dict | None = None) -> tuple[float, float]:
         """(Mach, q) of one episode; draws in this order: Mach, then q̄ (only where randomised).
@@ -412,13 +305,13 @@ class EnvConfig:
         bad = sorted(set(opts) - {"mach", "qbar_ratio"})
         if bad:
             raise FlutterInputError(f"unknown reset option(s) {', '.join(bad)}; valid: mach, qbar_ratio")
-        mach = self._option_mach(opts["mach"]) if "mach" in opts else _sample(self.mach, rng)
+        mach = self._option_mach(opts["mach"]) if "mach" in opts else sample_of(self.mach, rng)
         if "qbar_ratio" in opts:
             if self.q_absolute:
                 raise FlutterInputError("options['qbar_ratio'] needs the environment built with qbar_ratio, not qbar")
             q = check_qbar_ratio(opts["qbar_ratio"])
         else:
-            q = self.qbar if self.q_absolute else _sample(self.qbar_ratio, rng)
+            q = self.qbar if self.q_absolute else sample_of(self.qbar_ratio, rng)
         return mach, q
 
     def _option_mach(self, value: Any) -> float:
@@ -428,7 +321,7 @@ class EnvConfig:
         d = self.mach
         ok = (m == d) if isinstance(d, float) else (m in d.values if isinstance(d, Choice) else d.low <= m <= d.high)
         if not ok:
-            raise FlutterInputError(f"options['mach'] = {m:g} lies outside this environment's Mach {_describe(d)}; "
+            raise FlutterInputError(f"options['mach'] = {m:g} lies outside this environment's Mach {describe(d)}; "
                                     f"build it with mach=Choice(...) or Uniform(...) covering {m:g}")
         return m
 
@@ -446,7 +339,7 @@ class EnvConfig:
                 v = [list(p) for p in v]
             elif n == "limits" and isinstance(v, tuple):
                 v = list(v)
-            out[n] = _json(v)
+            out[n] = json_of(v)
         return out
 
 
@@ -465,7 +358,7 @@ def json_env_kwargs(kwargs: dict) -> dict:
     out = {}
     for k, v in kwargs.items():
         if k in ("mach", "qbar_ratio") + ACTUATOR_DRAWS:
-            v = _json(distribution(k, v, float)) if not isinstance(v, (int, float)) else v
+            v = json_of(distribution(k, v, float)) if not isinstance(v, (int, float)) else v
         elif isinstance(v, tuple):
             v = list(v)
         elif hasattr(v, "name") and k == "wing":
@@ -473,3 +366,7 @@ def json_env_kwargs(kwargs: dict) -> dict:
         out[k] = v
     return out
 
+
+#: the public names (the distributions re-exported: ``from flutter_env.config import Uniform``)
+__all__ = ["ACTUATORS", "Choice", "DEFAULT_DT", "Distribution", "EnvConfig", "MAX_EPISODE_STEPS", "OBSERVATIONS",
+           "Uniform", "env_config", "json_env_kwargs"]

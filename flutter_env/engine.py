@@ -37,7 +37,8 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
-from flutter_env.config import LOOP_GAIN_RANGE, EnvConfig, Uniform, check_loop_delay, check_qbar_ratio
+from flutter_env.config import LOOP_GAIN_RANGE, EnvConfig, check_loop_delay, check_qbar_ratio
+from flutter_env.distributions import Uniform
 from flutter_env.envs.core import FlutterCore
 
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes

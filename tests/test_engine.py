@@ -120,7 +120,7 @@ def test_bad_batches_are_refused_before_any_step():
     with pytest.raises(FlutterInputError, match="at least one cell"):
         run_batch(law, cfg, [], 2, 1.0)
     with pytest.raises(FlutterInputError, match="Mach number must be fixed"):
-        from flutter_env.config import Choice
+        from flutter_env.distributions import Choice
 
         run_batch(law, EnvConfig.from_kwargs(mach=Choice(0.7, 0.9)), [Cell(1.5)], 2, 1.0)
 

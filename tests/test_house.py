@@ -15,7 +15,8 @@ from agents.controllers.linear import design_law
 from agents.controllers.registry import check_controller, entry, make_controller, names
 from agents.learners.run_config import new_run_config
 from flutter_env._validate import FlutterInputError
-from flutter_env.config import Choice, EnvConfig, Uniform
+from flutter_env.config import EnvConfig
+from flutter_env.distributions import Choice, Uniform
 from flutter_env.envs.core import FlutterCore
 from flutter_env.envs.dynamics import OBS_BOUND
 from flutter_env.wings import NEWSOM

@@ -9,7 +9,8 @@ import pytest
 
 import flutter_env  # noqa: F401  (registers FlutterSuppression-v0)
 from flutter_env._validate import FlutterInputError
-from flutter_env.config import EnvConfig, Uniform
+from flutter_env.config import EnvConfig
+from flutter_env.distributions import Uniform
 from flutter_env.envs.core import FlutterCore
 from flutter_env.envs.sb3 import flutter_vec_env
 
