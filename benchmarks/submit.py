@@ -28,8 +28,9 @@ from pathlib import Path
 from agents.controllers.external import FILE_KINDS, check_stabilising
 from agents.controllers.registry import check_controller, entry, make_controller, names
 from benchmarks.evaluate import law_core
+from benchmarks.split import SPLIT_PATH, load_split
 from benchmarks.stability import MACHS, empirical, linearised, margins_table
-from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, SPLIT_PATH, judge, load_split, sweep_report
+from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge, sweep_report
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text

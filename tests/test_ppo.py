@@ -179,7 +179,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
         res = run_episodes(pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
         assert res["survival_rate"] == 1.0
         return
-    from benchmarks.sweep import evaluate_on_split, load_split
+    from benchmarks.split import evaluate_on_split, load_split
 
     root = Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "study"
     recorded = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())

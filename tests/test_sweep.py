@@ -9,7 +9,8 @@ import json
 
 import pytest
 
-from benchmarks.sweep import SPLIT_PATH, load_split, run_sweep
+from benchmarks.split import SPLIT_PATH, load_split
+from benchmarks.sweep import run_sweep
 from flutter_env._validate import FlutterInputError
 
 SMALL = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
