@@ -29,8 +29,6 @@ import io
 import json
 import math
 import os
-import shutil
-import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -40,6 +38,7 @@ import numpy as np
 from agents.certificate import certify
 from agents.controllers.registry import check_controller, is_learned, make_controller, policy_path
 from agents.margins import command_loop, frequency_grid
+from benchmarks.cells import read_cell, write_cell
 from benchmarks.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
 from benchmarks.executors import local_executor, single_threaded
 from benchmarks.report.format import episode_key
@@ -50,7 +49,7 @@ from flutter_env.cache import key_of
 from flutter_env.config import DEFAULT_DT, check_flight_mach, check_qbar_ratio
 from flutter_env.engine import CELL_COLUMNS, Cell, run_batch, summarise
 from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol, ladder_cells
-from flutter_env.files import write_text
+from flutter_env.files import write_json, write_text
 from flutter_env.wings import get_wing
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
@@ -350,55 +349,6 @@ def run_task(t: dict) -> dict:
 
 # -- the run ------------------------------------------------------------------------------
 
-def finite_or_null(obj):
-    """A copy of a JSON-able structure with non-finite floats as None (JSON has no NaN)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: finite_or_null(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [finite_or_null(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer)):
-        return finite_or_null(obj.item())
-    return obj
-
-
-def _write_json(path: Path, obj) -> None:
-    write_text(path, json.dumps(finite_or_null(obj), indent=2, sort_keys=True, allow_nan=False))
-
-
-def _checksum(result: dict) -> str:
-    return hashlib.sha256(json.dumps(result, sort_keys=True, allow_nan=False).encode()).hexdigest()
-
-
-def write_cell(path: Path, result: dict) -> None:
-    """A task's result with the checksum of its canonical JSON."""
-    r = finite_or_null(result)
-    _write_json(path, {"checksum": _checksum(r), "result": r})
-
-
-def read_cell(path: Path, task_id: str) -> dict | None:
-    """A stored result, or None where the file is unreadable, altered or another task's; a bad
-    file is moved aside to ``cells/.damaged/`` (the task is then run again)."""
-    try:
-        data = json.loads(path.read_text())
-        r = data["result"]
-        if data["checksum"] != _checksum(r) or r.get("id") != task_id:
-            raise ValueError("checksum or task id differs")
-        return r
-    except (OSError, ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
-        bad = path.parent / ".damaged"
-        bad.mkdir(exist_ok=True)
-        target = bad / f"{path.name}.{os.getpid()}.{len(list(bad.iterdir()))}"
-        try:
-            os.replace(path, target)
-        except OSError:
-            shutil.rmtree(path, ignore_errors=True)
-        print(f"warning: cell {path.name} unreadable ({type(exc).__name__}); moved to {target}, recomputing",
-              file=sys.stderr)
-        return None
-
-
 class SuiteError(RuntimeError):
     """Some tasks failed; the others' cells are on disk."""
 
@@ -463,7 +413,7 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
         tqdm.write(f"benchmark: every task done in {time.perf_counter() - started:.0f} s; writing results.json, "
                    "report.md and the figures")
     results = assemble(g, [done[t["id"]] for t in todo])
-    _write_json(out / "results.json", results)
+    write_json(out / "results.json", results)
     write_text(out / "results.csv", to_csv(results["rows"]))
     results["headline"] = write_report(results, out)
     return results

@@ -8,10 +8,14 @@ which gives a file made through a temporary (``mkstemp`` makes them 0600) the mo
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import tempfile
 from pathlib import Path
 from typing import Callable
+
+import numpy as np
 
 from flutter_env._validate import FlutterInputError
 
@@ -57,3 +61,22 @@ def check_inside(folder: str | Path, *names: str) -> None:
         p = Path(folder) / name
         if p.is_symlink() and not p.resolve().is_relative_to(root):
             raise FlutterInputError(f"{p} is a link to {p.resolve()}, outside {root}: refused")
+
+
+def finite_or_null(obj):
+    """A copy of a JSON-able structure with non-finite floats as None (JSON has no NaN), numpy
+    scalars as Python numbers."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_null(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        return finite_or_null(obj.item())
+    return obj
+
+
+def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:
+    """Strict JSON (non-finite values as null, keys sorted), atomically (:func:`atomic_write`)."""
+    return write_text(path, json.dumps(finite_or_null(obj), indent=indent, sort_keys=True, allow_nan=False))

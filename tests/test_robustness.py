@@ -23,7 +23,7 @@ from agents.learners.checkpoint import load_checkpoint
 from agents.learners.run_config import policy_kwargs_data
 from agents.learners.train import train
 from benchmarks.cli import main
-from benchmarks.suite import TASK_KINDS, Grid, SuiteError, finite_or_null, run_suite, tasks
+from benchmarks.suite import TASK_KINDS, Grid, SuiteError, run_suite, tasks
 from flutter_env._validate import FlutterInputError
 from flutter_env.cache import cached_array, key_of
 from flutter_env.envs.sb3 import flutter_vec_env
@@ -305,6 +305,8 @@ def test_cells_are_keyed_by_policy_content(tmp_path):
 
 
 def test_results_json_has_no_nan_tokens():
+    from flutter_env.files import finite_or_null
+
     assert finite_or_null({"a": [1.0, float("nan"), float("inf")], "b": np.float64("nan")}) == {
         "a": [1.0, None, None], "b": None}
 

@@ -30,7 +30,7 @@ from agents.controllers.learned import LearnedPolicy
 from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import run_episodes
-from flutter_env.files import write_text
+from flutter_env.files import finite_or_null, write_text
 
 
 class StopTraining(Exception):
@@ -185,8 +185,8 @@ class PeriodicEvaluation(BaseCallback):
         if self.best is None or sc > self.best:
             self.best = sc
             save_policy(self.out / "best", self.model, vn, self.config, {"evaluation": row})
-            write_text(self.best_path, json.dumps({"score": [s if math.isfinite(s) else None for s in sc],
-                                                   "evaluation": row}, allow_nan=False))
+            write_text(self.best_path, json.dumps(finite_or_null({"score": list(sc), "evaluation": row}),
+                                                  allow_nan=False))
 
     def _on_step(self) -> bool:
         return True
