@@ -66,7 +66,7 @@ def test_policy_folder_with_pickled_model_zip_is_refused_without_running_it(tmp_
     with pytest.raises(FlutterInputError, match="pickles and are not loaded"):
         load_learned(folder)
     # the converter reads only JSON and a weights-only state dict: the payload is refused too
-    from agents.controllers.learned import convert_sb3_zip
+    from agents.controllers.policy_files import convert_sb3_zip
 
     (folder / "normalization.json").write_text("{}")
     with pytest.raises(FlutterInputError, match="weights only"):

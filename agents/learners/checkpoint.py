@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.save_util import recursive_getattr
 
-from agents.controllers.learned import normalization_dict, write_policy_folder
+from agents.controllers.policy_files import normalization_dict, write_policy_folder
 from agents.learners.run_config import policy_kwargs_data
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import check_inside

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.controllers.learned import policy_kwargs_from_data, policy_kwargs_to_data
+from agents.controllers.policy_files import policy_kwargs_from_data, policy_kwargs_to_data
 from agents.learners.algorithms import ALGORITHMS, get_algorithm
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_positive, check_range
