@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.controllers.interface import LinearizedController, finite_difference_jacobian
-from flutter_env.envs.dynamics import loop_matrix, observation_on_loop
+from flutter_env.envs.dynamics import loop_matrix
+from flutter_env.envs.observation import observation_on_loop
 from flutter_env.evaluation import bisect_boundary
 from flutter_env.regulator import damping_ratio, flutter_mode
 

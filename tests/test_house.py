@@ -18,7 +18,7 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.distributions import Choice, Uniform
 from flutter_env.envs.core import FlutterCore
-from flutter_env.envs.dynamics import OBS_BOUND
+from flutter_env.envs.observation import OBS_BOUND
 from flutter_env.wings import NEWSOM
 
 ROOT = Path(__file__).resolve().parent.parent

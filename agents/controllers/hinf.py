@@ -44,7 +44,7 @@ import numpy as np
 from agents.controllers.interface import LinearizedController
 from agents.controllers.observer import SensorsLaw, sensors_design_condition
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.envs.dynamics import observation_on_loop, observation_scale
+from flutter_env.envs.observation import observation_on_loop, observation_scale
 from flutter_env.envs.view import law_view
 
 #: (ρ, ρ_r, γ factor) per Mach number, chosen on the validation records

@@ -35,7 +35,8 @@ from agents.controllers.h2 import h2_gains
 from agents.controllers.interface import Controller, LinearizedController
 from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.envs.dynamics import observation_scale, sample_condition
+from flutter_env.envs.dynamics import sample_condition
+from flutter_env.envs.observation import observation_scale
 from flutter_env.envs.view import law_view
 
 SIGMA_FLOOR = 0.01  # m/s²

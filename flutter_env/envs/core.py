@@ -30,16 +30,8 @@ from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
 from flutter_env.discrete import factor_rank
 from flutter_env.envs.conditions import Conditions
 from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
-from flutter_env.envs.dynamics import (
-    OBS_BOUND,
-    Actuator,
-    Condition,
-    actuator_limits,
-    advance_actuator,
-    make_reward,
-    observation_map,
-    observation_scale,
-)
+from flutter_env.envs.dynamics import Actuator, Condition, actuator_limits, advance_actuator, make_reward
+from flutter_env.envs.observation import OBS_BOUND, observation_map, observation_scale
 from flutter_env.envs.readout import Readout
 from flutter_env.published import DESIGN_MARGIN
 

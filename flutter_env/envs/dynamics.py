@@ -33,13 +33,11 @@ from typing import Any
 import numpy as np
 
 from flutter_env import published
-from flutter_env._validate import FlutterInputError, check_finite
+from flutter_env._validate import FlutterInputError
 from flutter_env.discrete import check_step, factor_rank, psd_factor, ramp_hold, stationary_covariance, van_loan
 from flutter_env.gust import GustSpec
-from flutter_env.regulator import activity_scale, q0_design
-from flutter_env.spectral import default_band, rms_lyapunov
-
-OBS_BOUND = 1e9
+from flutter_env.regulator import activity_scale
+from flutter_env.spectral import default_band
 
 
 def check_actions(actions, n: int) -> np.ndarray:
@@ -155,114 +153,6 @@ def actuator_limits(config, model) -> tuple[float, float, object | None]:
 
 
 # -- the observation ------------------------------------------------------------------------
-
-@dataclass(frozen=True, eq=False)
-class ObservationMap:
-    """o = [C_o X, δ, δ̇] (module docstring).  ``mode`` full: C_o = I (q, q̇, q̈); partial:
-    q̇, q̈; sensors: the vertical accelerations at the sensor points, rows ``sensor_rows``
-    (n_sensors × n_modes) applied to q̈."""
-
-    mode: str
-    n_modes: int
-    sensor_rows: np.ndarray
-    #: reference scale of each entry (``obs_scale="unit"``: o = raw / scale); None: SI units
-    scale: np.ndarray | None = None
-
-    @property
-    def n_plant(self) -> int:
-        return 3 * self.n_modes
-
-    @property
-    def unit(self) -> np.ndarray:
-        """The scale of each entry (ones in SI units): raw value = o × unit."""
-        return np.ones(self.dim) if self.scale is None else self.scale
-
-    @property
-    def dim(self) -> int:
-        n = self.n_modes
-        return {"full": 3 * n, "partial": 2 * n, "sensors": self.sensor_rows.shape[0]}[self.mode] + 2
-
-    @property
-    def C(self) -> np.ndarray:
-        """C_o: the observation's plant part as a matrix on X."""
-        n, N = self.n_modes, self.n_plant
-        if self.mode == "full":
-            return np.eye(N)
-        if self.mode == "partial":
-            return np.eye(N)[n:]
-        C = np.zeros((self.sensor_rows.shape[0], N))
-        C[:, 2 * n:] = self.sensor_rows
-        return C
-
-    def layout(self) -> list[int | None]:
-        """Position of each plant state in the observation (None where absent)."""
-        n = self.n_modes
-        if self.mode == "full":
-            return list(range(3 * n))
-        if self.mode == "partial":
-            return [None] * n + list(range(2 * n))
-        return [None] * (3 * n)
-
-    def observe(self, z: np.ndarray, delta: np.ndarray, rate: np.ndarray,
-                noise: np.ndarray | None = None) -> np.ndarray:
-        """Observations (n × dim, float32) of states ``z`` (n × ≥ N), plus measurement
-        ``noise`` (n × dim) where given, clamped to ±OBS_BOUND."""
-        n_modes = self.n_modes
-        if self.mode == "sensors":
-            core = z[:, 2 * n_modes:3 * n_modes] @ self.sensor_rows.T
-        else:
-            core = z[:, (0 if self.mode == "full" else n_modes):3 * n_modes]
-        k = core.shape[1]
-        obs = np.empty((z.shape[0], k + 2), dtype=np.float32)
-        obs[:, :k] = core
-        obs[:, k] = delta
-        obs[:, k + 1] = rate
-        if noise is not None:
-            obs += noise
-        if self.scale is not None:
-            obs /= self.scale
-        np.minimum(obs, OBS_BOUND, out=obs)
-        np.maximum(obs, -OBS_BOUND, out=obs)
-        if np.isnan(obs.sum()):
-            np.nan_to_num(obs, copy=False, nan=OBS_BOUND)
-        return obs
-
-    def observe_one(self, z: np.ndarray, delta: float, rate: float, noise: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`observe` of one state vector (the single environment's path)."""
-        n_modes = self.n_modes
-        if self.mode == "sensors":
-            core = self.sensor_rows @ z[2 * n_modes:3 * n_modes]
-        else:
-            core = z[(0 if self.mode == "full" else n_modes):3 * n_modes]
-        k = core.shape[0]
-        obs = np.empty(k + 2, dtype=np.float32)
-        obs[:k] = core
-        obs[k] = delta
-        obs[k + 1] = rate
-        if noise is not None:
-            obs += noise
-        if self.scale is not None:
-            obs /= self.scale
-        if not -OBS_BOUND <= float(np.abs(obs).max()) <= OBS_BOUND:
-            np.nan_to_num(obs, copy=False, nan=OBS_BOUND, posinf=OBS_BOUND, neginf=-OBS_BOUND)
-            np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
-        return obs
-
-
-def observation_map(config, wing, n_modes: int) -> ObservationMap:
-    """The :class:`ObservationMap` of a configuration on a wing (sensor points on its planform)."""
-    if config.observation != "sensors":
-        return ObservationMap(config.observation, n_modes, np.zeros((0, n_modes)))
-    if not hasattr(wing, "planform"):
-        raise FlutterInputError(f"wing {wing.name!r} has no planform to place accelerometers on; the 'sensors' "
-                                "observation needs one (valid here: full, partial)")
-    pf = wing.planform
-    pts = []
-    for cf, sf in config.sensor_points:
-        y = check_finite("sensor span fraction", sf) * pf.semispan
-        pts.append((float(pf.x_at(np.array([y]), cf)[0]), y))
-    z, _ = wing.modes.evaluate(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
-    return ObservationMap("sensors", n_modes, np.asarray(z).T)
 
 
 # -- the reward -----------------------------------------------------------------------------
@@ -421,41 +311,6 @@ def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> C
 
 
 # -- a linear controller closed around the sampled wing -------------------------------------------
-
-def observation_on_loop(obs_map: ObservationMap, dt: float, N: int) -> np.ndarray:
-    """O with o_k = O [X_k, δ_k, δ_{k-1}] (X padded to N states with zeros on the extra ones;
-    rows divided by the observation's scale)."""
-    C = obs_map.C
-    k = C.shape[0]
-    O = np.zeros((k + 2, N + 2))
-    O[:k, :C.shape[1]] = C
-    O[k, N] = 1.0
-    O[k + 1, N] = 1.0 / dt
-    O[k + 1, N + 1] = -1.0 / dt
-    return O / obs_map.unit[:, None]
-
-
-def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -> np.ndarray:
-    """Reference scale of each observation entry: its stationary rms per m/s of von Kármán gust
-    (L = 762 m) with the ``lqr-partial`` law (Q = 0 LQR, displacement gains zeroed) at
-    ``qbar_ratio`` × q̄_F, by the Lyapunov solve of the filter-augmented loop over the rms band
-    (:func:`flutter_env.spectral.rms_lyapunov`); for q_i, q̇_i, q̈_i, each sensor's
-    acceleration, δ and δ̇ as the observation holds them."""
-
-    d = q0_design(model, qbar_ratio)
-    n = obs_map.n_modes
-    modal = None
-    if obs_map.mode == "sensors":
-        modal = {f"sensor{j + 1}": obs_map.sensor_rows[j] for j in range(obs_map.sensor_rows.shape[0])}
-        names = [f"{m}_ddot" for m in modal]
-    else:
-        qs = [f"q{i + 1}" for i in range(n)]
-        names = ([] if obs_map.mode == "partial" else qs) + [f"{q}_dot" for q in qs] + [f"{q}_ddot" for q in qs]
-    r = rms_lyapunov(d.ss, d.partial, names + ["delta", "delta_dot"], d.gust, d.band, modal)
-    scale = np.asarray(r.rms, dtype=float)
-    if np.any(~np.isfinite(scale)) or np.any(scale <= 0):
-        raise FlutterInputError(f"obs_scale='unit': a reference rms is not positive ({scale.tolist()})")
-    return scale
 
 
 def loop_matrix(cond: Condition, actuator: Actuator, gx: np.ndarray, gd: float, gp: float, N: int,

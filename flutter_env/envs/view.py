@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from flutter_env.config import EnvConfig
-from flutter_env.envs.dynamics import Actuator, Condition, ObservationMap
+from flutter_env.envs.dynamics import Actuator, Condition
+from flutter_env.envs.observation import ObservationMap
 
 
 @dataclass(frozen=True, eq=False)
