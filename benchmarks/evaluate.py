@@ -28,8 +28,9 @@ from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
 from agents.controllers.linear import design_law
 from agents.margins import command_loop, margin_curve, margins
-from flutter_env.engine import Cell, run_batch, summarise
+from flutter_env.engine import run_batch
 from flutter_env.envs.core import FlutterCore
+from flutter_env.episodes import Cell, summarise
 from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, survival_curve
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
 from flutter_env.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval

@@ -10,7 +10,8 @@ from pathlib import Path
 from agents.controllers.registry import make_controller
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import ACTUATOR_DRAWS, EnvConfig
-from flutter_env.engine import Cell, run_batch, summarise
+from flutter_env.engine import run_batch
+from flutter_env.episodes import Cell, summarise
 from flutter_env.wings import get_wing
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"

@@ -35,7 +35,8 @@ from agents.margins import law_margins, margin_curve
 from benchmarks.evaluate import law_core
 from benchmarks.report.format import fmt as _fmt
 from flutter_env.config import EnvConfig
-from flutter_env.engine import Cell, run_batch
+from flutter_env.engine import run_batch
+from flutter_env.episodes import Cell
 from flutter_env.evaluation import PROTOCOL, wilson_interval
 from flutter_env.files import write_text
 from flutter_env.wings import get_wing

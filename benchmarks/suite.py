@@ -47,7 +47,8 @@ from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.cache import key_of
 from flutter_env.config import DEFAULT_DT, check_flight_mach, check_qbar_ratio
-from flutter_env.engine import CELL_COLUMNS, Cell, run_batch, summarise
+from flutter_env.engine import run_batch
+from flutter_env.episodes import CELL_COLUMNS, Cell, summarise
 from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol, ladder_cells
 from flutter_env.files import write_json, write_text
 from flutter_env.wings import get_wing

@@ -23,7 +23,8 @@ import numpy as np
 from flutter_env import published
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import REALISTIC_SENSOR_NOISE, EnvConfig
-from flutter_env.engine import Cell, bind_policy, run_batch, summarise
+from flutter_env.engine import bind_policy, run_batch
+from flutter_env.episodes import Cell, summarise
 
 
 @dataclass(frozen=True)
@@ -162,7 +163,7 @@ def _config(env_kwargs: dict | EnvConfig) -> EnvConfig:
 
 def run_episodes(policy: Any, env_kwargs: dict, episodes: int = 10, duration: float = 10.0, seed: int = 0,
                  record: int = 0) -> dict:
-    """Time-domain metrics (:data:`flutter_env.engine.CELL_COLUMNS`) of a policy over
+    """Time-domain metrics (:data:`flutter_env.episodes.CELL_COLUMNS`) of a policy over
     ``episodes`` episodes of ``duration`` s at the condition of ``env_kwargs`` (episode e
     seeded ``seed + e``), one cell of the engine; ``record`` > 0 keeps the first episode's δ,
     tip deflection and gust histories (up to that many steps) for plots."""

@@ -15,7 +15,8 @@ from agents.controllers.registry import make_controller
 from benchmarks.speed_suite import reference_cell
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.engine import FAIL_ACTION, FAIL_DIVERGED, Cell, run_batch, summarise
+from flutter_env.engine import run_batch
+from flutter_env.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, summarise
 from flutter_env.evaluation import read_boundary
 from flutter_env.wings import NEWSOM
 

@@ -191,7 +191,7 @@ def test_loop_perturbation_arguments_recover_the_linearised_margins(newsom_model
 def test_loop_perturbation_arguments_are_checked():
     from flutter_env._validate import FlutterInputError
     from flutter_env.config import EnvConfig
-    from flutter_env.engine import Cell
+    from flutter_env.episodes import Cell
 
     for kw, match in (({"loop_gain": 0.0}, "loop_gain"), ({"loop_delay": 2.5}, "loop_delay"),
                       ({"loop_delay": 101}, "loop_delay")):
