@@ -1,0 +1,95 @@
+"""Per-copy settings of a core (part of :class:`flutter_env.envs.core.FlutterCore`): each copy's
+actuator and sensor noise (domain randomisation, the engine's test conditions), its sampled
+condition, the known loop perturbation between command and actuator (gain, delay), and the
+selection of the copies still running."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flutter_env._validate import FlutterInputError
+from flutter_env.config import LOOP_DELAY_MAX
+from flutter_env.envs.dynamics import Actuator, Condition
+
+
+class Copies:
+    """The per-copy setters of the core's arrays."""
+
+    def set_actuator(self, i: int, authority: float, lag: float, noise: float) -> None:
+        """Copy ``i``'s actuator for its episode: both limits × ``authority``, first-order
+        ``lag`` (s), and the accelerometers' noise rms ``noise`` (m/s²)."""
+        pos, rate = self._limits
+        a = Actuator(self.config.actuator, pos * authority, rate * authority, lag, self.dt, command_scale=pos)
+        self.actuators[i] = a
+        self.draws[i] = (authority, lag, noise)
+        self._pos[i], self._rlim[i], self._alpha[i] = a.position_limit, a.rate_limit * self.dt, a.alpha
+        self._rate[i] = a.rate_limit
+        self._lagged[i] = a.lag > 0
+        self._noise[i, 0] = noise
+
+    def set_condition(self, i: int, c: Condition) -> None:
+        """Install the sampled matrices of condition ``c`` for copy ``i``."""
+        self._install(np.array([i]), c)
+        self._sync = bool(np.all(self._ptr == self._ptr[0]))
+
+    def _install(self, idx: np.ndarray, c: Condition) -> None:
+        """Write condition ``c``'s transition into the copies ``idx``."""
+        if c.noise_rank > self.nr:
+            raise FlutterInputError(f"the noise of Mach {c.mach:g}, q̄ ratio {c.qbar_ratio:.4g} needs "
+                                    f"{c.noise_rank} directions, more than the {self.nr} sized at construction")
+        self.cond_mach[idx], self.cond_qbar[idx], self.cond_qbar_ratio[idx] = c.mach, c.qbar, c.qbar_ratio
+        self._sigma[idx] = c.gust_intensity
+        for i in idx:
+            self.cond[int(i)] = c
+        W = np.hstack([c.Phi, c.Gamma[:, None], c.Gamma_r[:, None], c.Gamma_w[:, None], c.L[:, :self.nr]])
+        WT = np.empty((W.shape[1], self.nz + 1))
+        WT[:, :self.nz] = W.T
+        WT[:, self.nz] = self.tip_row @ W[:self.n_plant // 3]
+        self._WT[idx] = WT
+        self._Cw[idx] = c.C_w
+        self._layout_dirty = True
+
+    def _refresh_layout(self) -> None:
+        """Which product the step takes: one matrix for all copies (one condition), one per run
+        of copies that share a condition (few runs: the evaluation engine orders its copies so),
+        or a batched product over copies."""
+        ids = np.fromiter((id(c) for c in self.cond), dtype=np.int64, count=self.n)
+        starts = np.flatnonzero(np.diff(ids)) + 1
+        self._uniform = starts.size == 0
+        bounds = np.concatenate([[0], starts, [self.n]])
+        self._groups = ([(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+                        if not self._uniform and bounds.size - 1 <= max(1, self.n // 8) else None)
+        self._layout_dirty = False
+
+    def select(self, keep: np.ndarray) -> None:
+        """Keep only the copies ``keep`` (indices, in order): the others' episodes are dropped,
+        the kept copies go on exactly as they would have (the evaluation engine drops the
+        copies whose episodes have ended)."""
+        keep = np.asarray(keep, dtype=np.int64)
+        for name in self._PER_COPY:
+            setattr(self, name, getattr(self, name)[keep])
+        for name in self._PER_COPY_LISTS:
+            old = getattr(self, name)
+            setattr(self, name, [old[int(i)] for i in keep])
+        self.n = int(keep.size)
+        self._layout_dirty = True
+        self._sync = bool(self.n == 0 or np.all(self._ptr == self._ptr[0]))
+
+    def set_loops(self, gains: np.ndarray, delays: np.ndarray) -> None:
+        """Each copy's loop perturbation (a core built with ``per_copy_loops``): the action times
+        ``gains[i]``, ``delays[i]`` steps late."""
+        if not self._perturbed:
+            raise FlutterInputError("set_loops needs a core built with per_copy_loops=True")
+        g = np.asarray(gains, dtype=float).reshape(self.n)
+        d = np.asarray(delays).reshape(self.n)
+        if np.any(~(g > 0)) or np.any(d < 0) or np.any(d > LOOP_DELAY_MAX) or np.any(d != np.round(d)):
+            raise FlutterInputError(f"loop gains must be > 0 and delays integers in [0, {LOOP_DELAY_MAX}] steps")
+        self._lgain[:] = g
+        self._ldelay[:] = d.astype(np.int64)
+
+    def _perturb(self, a: np.ndarray) -> np.ndarray:
+        """a_k → gain × a_(k - delay), each copy's own (an action before its episode: 0)."""
+        m = self._abuf.shape[1]
+        rows = np.arange(self.n)
+        self._abuf[rows, self.steps % m] = a * self._lgain
+        return self._abuf[rows, (self.steps - self._ldelay) % m]
