@@ -34,8 +34,8 @@ from benchmarks.commands import (
     cmd_tasks,
     cmd_train,
 )
+from benchmarks.grid import DEFAULT_CONTROLLERS
 from benchmarks.reproduce import add_arguments as reproduce_arguments
-from benchmarks.suite import DEFAULT_CONTROLLERS
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL

@@ -27,11 +27,12 @@ from benchmarks.cli_args import (
 )
 from benchmarks.evaluate import evaluate_cell
 from benchmarks.executors import ProcessExecutor, RayExecutor
+from benchmarks.grid import DEFAULT_CONTROLLERS, Grid, validate_grid
 from benchmarks.paper_report import build_report
 from benchmarks.reproduce import reproduce
 from benchmarks.split import SPLIT_PATH
 from benchmarks.submit import submit
-from benchmarks.suite import DEFAULT_CONTROLLERS, Grid, SuiteError, default_jobs, run_suite, validate_grid
+from benchmarks.suite import SuiteError, default_jobs, run_suite
 from benchmarks.sweep import judge_policies, promote, run_sweep, train_split
 from benchmarks.tuning import TuneTrainings
 from flutter_env._validate import FlutterInputError

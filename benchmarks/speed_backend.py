@@ -20,7 +20,8 @@ from pathlib import Path
 
 from benchmarks._timing import print_results
 from benchmarks.executors import ProcessExecutor, RayExecutor
-from benchmarks.suite import Grid, run_suite
+from benchmarks.grid import Grid
+from benchmarks.suite import run_suite
 
 
 class _Timed:

@@ -34,8 +34,9 @@ import numpy as np
 
 from agents.controllers.registry import make_controller
 from benchmarks._timing import print_results
+from benchmarks.grid import Grid
 from benchmarks.split import condition_kwargs, evaluate_on_split, load_split
-from benchmarks.suite import Grid, default_jobs, run_suite
+from benchmarks.suite import default_jobs, run_suite
 from flutter_env.config import DEFAULT_DT
 from flutter_env.engine import bind_policy
 from flutter_env.envs.core import FlutterCore

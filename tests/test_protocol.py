@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_seed_ranges_are_disjoint_and_each_default_is_in_its_range():
+    from benchmarks.grid import Grid
     from benchmarks.split import load_split
-    from benchmarks.suite import Grid
 
     p = PROTOCOL
     assert p.training_seeds[1] <= p.validation_seeds[0] and p.validation_seeds[1] <= p.reporting_seeds[0]

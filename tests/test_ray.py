@@ -9,7 +9,8 @@ import sys
 
 import pytest
 
-from benchmarks.suite import Grid, run_suite
+from benchmarks.grid import Grid
+from benchmarks.suite import run_suite
 from flutter_env._validate import FlutterInputError
 
 ray = pytest.importorskip("ray")

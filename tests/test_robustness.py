@@ -23,7 +23,8 @@ from agents.learners.checkpoint import load_checkpoint
 from agents.learners.run_config import policy_kwargs_data
 from agents.learners.train import train
 from benchmarks.cli import main
-from benchmarks.suite import TASK_KINDS, Grid, SuiteError, run_suite, tasks
+from benchmarks.grid import Grid
+from benchmarks.suite import TASK_KINDS, SuiteError, run_suite, tasks
 from flutter_env._validate import FlutterInputError
 from flutter_env.cache import cached_array, key_of
 from flutter_env.envs.sb3 import flutter_vec_env

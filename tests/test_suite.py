@@ -5,7 +5,8 @@ import json
 
 import pytest
 
-from benchmarks.suite import COLUMNS, Grid, run_suite, tasks
+from benchmarks.grid import COLUMNS, Grid
+from benchmarks.suite import run_suite, tasks
 from flutter_env._validate import FlutterInputError
 
 
