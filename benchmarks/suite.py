@@ -242,38 +242,14 @@ class SuiteError(RuntimeError):
     """Some tasks failed; the others' cells are on disk."""
 
 
-def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True,
-              executor=None) -> dict:
-    """Run (or resume) a grid; write cells, results.json, results.csv, report.md and figures.
-    ``executor``: where the tasks run (:mod:`benchmarks.executors`; default: ``jobs`` local
-    processes).  A task that fails does not stop the others: their cells are written, the
-    failures are reported by task and :class:`SuiteError` is raised at the end; Ctrl-C stops at
-    once and keeps every finished cell (rerun the same command to resume)."""
-    from tqdm.auto import tqdm
-
-
-    validate_grid(g)
-    jobs = int_option("jobs", jobs, 1)
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise FlutterInputError(f"--out {out} is a file, not a folder")
-    cells_dir = out / "cells"
-    cells_dir.mkdir(parents=True, exist_ok=True)
-    todo = tasks(g)
-    done = {}
-    for t in todo:
-        p = cells_dir / f"{t['id']}.json"
-        if p.exists():
-            r = read_cell(p, t["id"])
-            if r is not None:
-                done[t["id"]] = r
+def _run_tasks(todo: list[dict], done: dict, cells_dir: Path, ex, progress: bool, started: float, tqdm) -> list:
+    """Run the tasks not in ``done`` (filling it, writing each cell as it finishes) under one
+    progress bar of env steps and a line per task; the failures as (task id, error)."""
     pending = [t for t in todo if t["id"] not in done]
     # the bar counts env steps of full-length episodes (a diverged episode finishes its share early)
     bar = tqdm(total=sum(map(task_work, todo)), initial=sum(task_work(t) for t in todo if t["id"] in done),
                desc="benchmark (env steps)", unit="step", unit_scale=True, disable=not progress)
-    ex = executor if executor is not None else local_executor(jobs)
     failed = []
-    started = time.perf_counter()
     if progress:
         tqdm.write(f"benchmark: {len(pending)} tasks to run ({len(done)} already in {cells_dir}); a task is one law "
                    "at one Mach number: its grid cells, then its survival curve and margins")
@@ -294,6 +270,31 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
         raise KeyboardInterrupt(f"interrupted: {len(done)} of {len(todo)} tasks are kept in {cells_dir}; "
                                 "rerun the same command to resume") from None
     bar.close()
+    return failed
+
+
+def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True,
+              executor=None) -> dict:
+    """Run (or resume) a grid; write cells, results.json, results.csv, report.md and figures.
+    ``executor``: where the tasks run (:mod:`benchmarks.executors`; default: ``jobs`` local
+    processes).  A task that fails does not stop the others: their cells are written, the
+    failures are reported by task and :class:`SuiteError` is raised at the end; Ctrl-C stops at
+    once and keeps every finished cell (rerun the same command to resume)."""
+    from tqdm.auto import tqdm
+
+    validate_grid(g)
+    jobs = int_option("jobs", jobs, 1)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FlutterInputError(f"--out {out} is a file, not a folder")
+    cells_dir = out / "cells"
+    cells_dir.mkdir(parents=True, exist_ok=True)
+    todo = tasks(g)
+    done = {t["id"]: r for t in todo if (cells_dir / f"{t['id']}.json").exists()
+            for r in [read_cell(cells_dir / f"{t['id']}.json", t["id"])] if r is not None}
+    started = time.perf_counter()
+    failed = _run_tasks(todo, done, cells_dir, executor if executor is not None else local_executor(jobs), progress,
+                        started, tqdm)
     if failed:
         lines = [f"  {tid}: {err.splitlines()[0]}" for tid, err in failed]
         raise SuiteError(f"{len(failed)} of {len(todo)} tasks failed ({len(done)} finished cells kept in "

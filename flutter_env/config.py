@@ -92,6 +92,20 @@ def check_flight_mach(mach: Any) -> float:
     return check_range("mach", mach, 0.0, 1.0, low_open=True, high_open=True)
 
 
+def check_limits(limits: Any) -> str | tuple[float, float] | None:
+    """``limits``: None (the actuator's default), 'auto', 'scaled', 'paper' or (deg, deg/s)."""
+    if limits is None:
+        return None
+    if isinstance(limits, (tuple, list)):
+        if len(limits) != 2:
+            raise FlutterInputError(f"limits must be 'auto', 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
+        return (check_range("position limit", limits[0], 0.0, POSITION_LIMIT_MAX_DEG, low_open=True, unit="deg"),
+                check_range("rate limit", limits[1], 0.0, RATE_LIMIT_MAX_DEG_S, low_open=True, unit="deg/s"))
+    if limits not in LIMITS:
+        raise FlutterInputError(f"limits must be 'auto', 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
+    return limits
+
+
 def check_sensors(points: Any) -> tuple[tuple[float, float], ...]:
     """Accelerometer points (chord fraction, span fraction), each in [0, 1]: at least one."""
     try:
@@ -176,17 +190,7 @@ class EnvConfig:
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
             raise FlutterInputError(f"max_episode_steps must be an integer >= 1, got {self.max_steps!r}")
         s(self, "max_steps", int(self.max_steps))
-        limits = self.limits
-        if limits is None:
-            pass
-        elif isinstance(limits, (tuple, list)):
-            if len(limits) != 2:
-                raise FlutterInputError(f"limits must be 'auto', 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
-            limits = (check_range("position limit", limits[0], 0.0, POSITION_LIMIT_MAX_DEG, low_open=True, unit="deg"),
-                      check_range("rate limit", limits[1], 0.0, RATE_LIMIT_MAX_DEG_S, low_open=True, unit="deg/s"))
-        elif limits not in LIMITS:
-            raise FlutterInputError(f"limits must be 'auto', 'scaled', 'paper' or (deg, deg/s), got {limits!r}")
-        s(self, "limits", limits)
+        s(self, "limits", check_limits(self.limits))
         if self.sensors is not None:
             s(self, "sensors", check_sensors(self.sensors))
         s(self, "sensor_noise", distribution("sensor_noise", self.sensor_noise,

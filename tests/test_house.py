@@ -314,22 +314,28 @@ def test_no_circle_between_suite_and_report_or_learned_and_learners():
     assert not any(m in reach("agents.controllers.learned") for m in learners if m != "agents.learners.algorithms")
 
 
-def test_no_function_over_60_lines_in_the_new_rooms():
-    # the rooms built or rebuilt under the upper floors' redesign; the older long functions
-    # (build_report, describe_wing, the engine's step chunk, the core's constructor) are listed
-    # in docs/decisions.md as what is left
-    rooms = ["benchmarks/cli.py", "benchmarks/commands.py", "benchmarks/cli_args.py", "benchmarks/report",
-             "benchmarks/suite_report.py", "benchmarks/submit.py", "benchmarks/task_scores.py",
-             "benchmarks/reproduce.py", "flutter_env/plant.py", "flutter_env/tasks.py", "flutter_env/files.py",
-             "agents/controllers/external.py"]
-    long = []
-    for room in rooms:
-        for f in ([ROOT / room] if room.endswith(".py") else sorted((ROOT / room).rglob("*.py"))):
-            for node in ast.walk(ast.parse(f.read_text())):
+#: the functions over 60 lines that are left (docs/decisions.md, "What the upper floors' redesign left")
+LONG_FUNCTIONS = {"flutter_env/engine.py:_step_chunk", "flutter_env/card.py:describe_wing",
+                  "flutter_env/envs/render.py:__init__", "flutter_env/envs/core.py:__init__",
+                  "flutter_env/envs/core.py:step", "benchmarks/paper_report.py:build_report",
+                  "benchmarks/speed_env.py:main"}
+
+
+def test_no_file_over_400_lines_and_no_new_long_function():
+    # Reference: the upper floors' figures (no function over 60 lines, no file over 400) with
+    # the long functions still left listed
+    big, long = [], []
+    for pkg in ("flutter_env", "agents", "benchmarks"):
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            text = f.read_text()
+            rel = str(f.relative_to(ROOT))
+            if len(text.splitlines()) > 400:
+                big.append(rel)
+            for node in ast.walk(ast.parse(text)):
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and \
-                        node.end_lineno - node.lineno + 1 > 60:
-                    long.append(f"{f.relative_to(ROOT)}:{node.name}")
-    assert not long, long
+                        node.end_lineno - node.lineno + 1 > 60 and f"{rel}:{node.name}" not in LONG_FUNCTIONS:
+                    long.append(f"{rel}:{node.name}")
+    assert not big and not long, (big, long)
 
 
 def test_classical_laws_bind_through_the_law_view():
