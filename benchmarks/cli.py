@@ -147,7 +147,7 @@ def _add_train(sub) -> None:
                     help="environment argument, e.g. mach=0.7 or wing=goland")
     sp.add_argument("--curriculum", default=None, metavar="Q:S",
                     help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
-                         "q̄ distribution of --env-kwarg qbar_ratio=LOW,HIGH (the sweep's default: 1.5:0.5)")
+                         "q̄ distribution of --env-kwarg qbar_ratio=LOW:HIGH (the sweep's default: 1.5:0.5)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_train)
 
@@ -197,7 +197,7 @@ def _add_sweep(sub) -> None:
                          "(default: the algorithm's YAML)")
     sp.add_argument("--n-envs", type=int_at_least("n_envs", 1), default=None, help="copies a run (integer >= 1)")
     sp.add_argument("--train-qbar", type=range_arg("train_qbar"), default=None,
-                    help="the train split's q̄ ratio range LOW,HIGH (default 1.0,2.0)")
+                    help="the train split's q̄ ratio range LOW:HIGH (default 1.0:2.0)")
     sp.add_argument("--curriculum", default=SWEEP_CURRICULUM, metavar="Q:S",
                     help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
                          f"train split's q̄ range (default {SWEEP_CURRICULUM})")

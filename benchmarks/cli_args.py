@@ -21,9 +21,10 @@ def parse_sets(items: Sequence[str] | None) -> dict:
 
 
 def env_kwargs_arg(items: Sequence[str] | None) -> dict:
-    """``--env-kwarg NAME=VALUE``: numbers, 'a,b' ranges as (low, high) (drawn uniformly),
-    'a|b|c' as a list (one picked per episode), anything else as text; validated as a whole
-    by :class:`flutter_env.config.EnvConfig` before any work."""
+    """``--env-kwarg NAME=VALUE``: numbers, 'LOW:HIGH' a range (drawn uniformly per episode:
+    the range syntax of every option), 'a|b|c' a choice (one picked per episode), 'a,b' a pair
+    (``limits=12,1200``; for a drawable argument the same as 'a:b'), anything else as text;
+    validated as a whole by :class:`flutter_env.config.EnvConfig` before any work."""
     out = {}
     for item in items or []:
         if "=" not in item or not item.split("=", 1)[0].strip():
@@ -35,6 +36,13 @@ def env_kwargs_arg(items: Sequence[str] | None) -> dict:
                 continue
             except ValueError:
                 raise FlutterInputError(f"--env-kwarg {k.strip()}: 'a|b|...' must list numbers, got {v!r}") from None
+        if v.count(":") == 1:
+            try:
+                lo, hi = (float(p) for p in v.split(":"))
+                out[k.strip()] = {"uniform": [lo, hi]}
+                continue
+            except ValueError:
+                pass
         parts = v.split(",")
         try:
             vals = [float(p) for p in parts]
@@ -81,15 +89,16 @@ def int_at_least(name: str, low: int):
 
 
 def range_arg(name: str):
+    """``LOW:HIGH`` (``LOW,HIGH`` accepted too) with 0 < LOW < HIGH."""
     def check(text: str) -> tuple[float, float]:
         try:
-            lo, hi = (float(v) for v in text.split(","))
+            lo, hi = (float(v) for v in text.replace(":", ",").split(","))
         except ValueError:
-            raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}") from None
+            raise FlutterInputError(f"{name} must be LOW:HIGH with 0 < LOW < HIGH, got {text!r}") from None
         if not 0 < lo < hi:
-            raise FlutterInputError(f"{name} must be LOW,HIGH with 0 < LOW < HIGH, got {text!r}")
+            raise FlutterInputError(f"{name} must be LOW:HIGH with 0 < LOW < HIGH, got {text!r}")
         return lo, hi
-    return typed("LOW,HIGH", check)
+    return typed("LOW:HIGH", check)
 
 
 def curriculum_arg(text: str | None) -> dict | None:

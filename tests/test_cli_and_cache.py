@@ -149,3 +149,15 @@ def test_evaluate_prints_a_table_of_the_same_fields(capsys):
     assert "[time domain (engine episodes)]" in text and "[loop margins (linearised, at the command)]" in text
     printed = {line.split()[0] for line in text.splitlines() if line.startswith("  ")}
     assert printed == keys
+
+
+def test_one_range_syntax():
+    # LOW:HIGH is a range everywhere (--env-kwarg, --train-qbar, --randomise, --curriculum);
+    # a,b stays a pair (limits) and, for a drawable argument, the same range
+    from benchmarks.cli_args import env_kwargs_arg, range_arg
+    from flutter_env.config import EnvConfig, Uniform
+
+    kw = env_kwargs_arg(["qbar_ratio=1.0:2.0", "authority=0.8,1.2", "limits=12,1200"])
+    cfg = EnvConfig.from_kwargs(**kw)
+    assert cfg.qbar_ratio == Uniform(1.0, 2.0) and cfg.authority == Uniform(0.8, 1.2) and cfg.limits == (12.0, 1200.0)
+    assert range_arg("train_qbar")("1.0:2.0") == range_arg("train_qbar")("1.0,2.0") == (1.0, 2.0)
