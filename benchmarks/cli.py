@@ -34,7 +34,7 @@ from benchmarks.commands import (
     cmd_tasks,
     cmd_train,
 )
-from benchmarks.grid import DEFAULT_CONTROLLERS
+from benchmarks.grid import DEFAULT_CONTROLLERS, Grid
 from benchmarks.reproduce import add_arguments as reproduce_arguments
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
@@ -167,17 +167,7 @@ def _add_run(sub) -> None:
     sp.add_argument("--backend", default="local", choices=["local", "ray"],
                     help="local processes (default) | ray (tasks on a Ray cluster: the 'ray' extra)")
     sp.add_argument("--address", default=None, help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
-    sp.add_argument("--machs", default=None, help="Mach numbers in (0, 1), e.g. 0.7,0.9")
-    sp.add_argument("--ratios", default=None, help="q̄ ratios (> 0), e.g. 0.8,1,1.25,1.5,1.75,2")
-    sp.add_argument("--gusts", default=None, help="rms gust intensities (m/s, > 0), e.g. 1,1.83")
-    sp.add_argument("--actuator", default=None, choices=["limited", "ideal"],
-                    help="actuator of every cell: limited (default, the paper's limits) | ideal (linear, ±90 deg)")
-    sp.add_argument("--episodes", type=int_at_least("episodes", 2), default=None,
-                    help=f"episodes a cell (integer >= 2; default {PROTOCOL.cell_episodes}, --quick 20)")
-    sp.add_argument("--duration", type=positive("duration", "s"), default=None,
-                    help=f"episode length (s, > 0; default {PROTOCOL.cell_duration_s:g}, --quick 10)")
-    sp.add_argument("--seed", type=int_at_least("seed", 0), default=None,
-                    help=f"first episode seed (integer >= 0; default {PROTOCOL.reporting_seed}, the reporting records)")
+    dataclass_options(sp, Grid, quick=Grid.QUICK)  # --machs, --ratios, --gusts, --actuator, --episodes, ...
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     sp.set_defaults(func=cmd_run)

@@ -168,10 +168,12 @@ def budget_arg(text: str | None) -> int | dict | None:
     return timesteps
 
 
-def dataclass_options(sp, cls) -> None:
+def dataclass_options(sp, cls, quick: dict | None = None) -> None:
     """argparse options from a frozen dataclass's fields (their metadata: ``help``, ``choices``,
-    ``low`` for a count, ``unit`` for a positive number, ``none``: what a None default means;
-    ``cli`` False: not an option): ``--field-name``, with the unit, range and default in --help."""
+    ``low`` for a count, ``unit`` for a positive number, ``floats`` for a comma-separated list,
+    ``none``: what a None default means; ``cli`` False or no metadata: not an option):
+    ``--field-name``, with the unit, range and default in --help.  ``quick``: the values of a
+    reduced form (the option's default is then None, so that either default applies)."""
     import dataclasses
 
     for f in dataclasses.fields(cls):
@@ -180,17 +182,26 @@ def dataclass_options(sp, cls) -> None:
             continue
         default = f.default
         shown = m.get("none") if default is None else default
-        kw: dict = {"default": default}
+        if isinstance(shown, tuple):
+            shown = ",".join(f"{v:g}" for v in shown)
+        elif isinstance(shown, float):
+            shown = f"{shown:g}"
+        if quick is not None and f.name in quick:
+            q = quick[f.name]
+            shown = f"{shown}; --quick {','.join(f'{v:g}' for v in q) if isinstance(q, tuple) else format(q, 'g')}"
+        kw: dict = {"default": None if quick is not None else default}
         if "choices" in m:
             kw["choices"] = list(m["choices"])
             text = f"{m['help']} (default {shown})"
+        elif m.get("floats"):
+            kw["type"] = typed("comma-separated numbers", lambda t, n=f.name: floats_arg(t, n))
+            text = f"{m['help']}, comma-separated (default {shown})"
         elif "low" in m:
             kw["type"] = int_at_least(f.name, m["low"])
             text = f"{m['help']} (integer >= {m['low']}; default {shown})"
         elif "unit" in m:
             kw["type"] = positive(f.name, m["unit"])
-            text = f"{m['help']} ({m['unit']}, > 0; default {shown:g})" if isinstance(shown, float) else \
-                f"{m['help']} ({m['unit']}, > 0; default {shown})"
+            text = f"{m['help']} ({m['unit']}, > 0; default {shown})"
         else:
             text = f"{m['help']} (default {shown})"
         sp.add_argument("--" + f.name.replace("_", "-"), help=text, **kw)

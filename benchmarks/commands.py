@@ -21,7 +21,6 @@ from benchmarks.cli_args import (
     curriculum_arg,
     dataclass_values,
     env_kwargs_arg,
-    floats_arg,
     parse_sets,
     randomise_arg,
 )
@@ -202,10 +201,7 @@ def cmd_run(args) -> int:
     ctrls = tuple(c.strip() for c in args.controllers.split(",") if c.strip()) if args.controllers else \
         DEFAULT_CONTROLLERS
     ctrls = ctrls + tuple(args.add or ())
-    over = {k: v for k, v in {"controllers": ctrls, "machs": floats_arg(args.machs, "machs"),
-                              "ratios": floats_arg(args.ratios, "ratios"), "gusts": floats_arg(args.gusts, "gusts"),
-                              "actuator": args.actuator, "episodes": args.episodes, "duration": args.duration,
-                              "seed": args.seed}.items() if v is not None}
+    over = {"controllers": ctrls, **{k: v for k, v in dataclass_values(args, Grid).items() if v is not None}}
     grid = validate_grid(Grid.quick(**over) if args.quick else Grid(**over))
     executor = None
     if args.backend == "ray":

@@ -4,7 +4,7 @@ every row of ``results.json`` (one name per quantity)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -80,25 +80,35 @@ COLUMNS = {
 
 @dataclass(frozen=True)
 class Grid:
+    """The suite's grid (module docstring); the field metadata generate ``flutter-bench run``'s
+    options (:func:`benchmarks.cli_args.dataclass_options`)."""
+
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
-    machs: tuple[float, ...] = DEFAULT_MACHS
-    ratios: tuple[float, ...] = DEFAULT_RATIOS
-    gusts: tuple[float, ...] = DEFAULT_GUSTS
-    actuator: str = "limited"
-    episodes: int = PROTOCOL.cell_episodes
-    duration: float = PROTOCOL.cell_duration_s
-    seed: int = PROTOCOL.reporting_seed
+    machs: tuple[float, ...] = field(default=DEFAULT_MACHS, metadata={"help": "Mach numbers in (0, 1)",
+                                                                      "floats": True})
+    ratios: tuple[float, ...] = field(default=DEFAULT_RATIOS, metadata={"help": "q̄ / open-loop flutter q̄ (> 0)",
+                                                                        "floats": True})
+    gusts: tuple[float, ...] = field(default=DEFAULT_GUSTS, metadata={"help": "rms gust intensities (m/s, > 0)",
+                                                                      "floats": True})
+    actuator: str = field(default="limited", metadata={"help": "actuator of every cell: limited (the paper's "
+                                                               "limits) | ideal (linear, ±90 deg)",
+                                                       "choices": ("limited", "ideal")})
+    episodes: int = field(default=PROTOCOL.cell_episodes, metadata={"help": "episodes a cell", "low": 2})
+    duration: float = field(default=PROTOCOL.cell_duration_s, metadata={"help": "episode length", "unit": "s"})
+    seed: int = field(default=PROTOCOL.reporting_seed, metadata={"help": "first episode seed (the reporting "
+                                                                         "records)", "low": 0})
     boundary_episodes: int = PROTOCOL.boundary_episodes
     boundary_duration: float = PROTOCOL.boundary_duration_s
     boundary_step: float = PROTOCOL.boundary_ladder[2]
     wing: str = "newsom"
 
+    #: ``--quick``: every law on a small grid (about a minute on two cores)
+    QUICK = {"machs": (0.9,), "ratios": (1.0, 1.5, 2.0), "gusts": (1.0,), "episodes": 20, "duration": 10.0,
+             "boundary_episodes": 16, "boundary_duration": 5.0, "boundary_step": 0.1}
+
     @classmethod
     def quick(cls, **kw) -> "Grid":
-        base = dict(machs=(0.9,), ratios=(1.0, 1.5, 2.0), gusts=(1.0,), episodes=20, duration=10.0,
-                    boundary_episodes=16, boundary_duration=5.0, boundary_step=0.1)
-        base.update(kw)
-        return cls(**base)
+        return cls(**{**cls.QUICK, **kw})
 
     @property
     def protocol(self) -> EvaluationProtocol:

@@ -358,17 +358,20 @@ def test_classical_laws_bind_through_the_law_view():
                                   law.for_env(venv).predict(np.ones(12, np.float32))[0])
 
 
-def test_train_options_are_generated_from_train_config():
+def test_train_and_run_options_are_generated_from_their_dataclasses():
     # Reference: the dataclass itself (one place for each option's help, unit, range, default)
     import dataclasses
 
     from agents.learners.run_config import TrainConfig
     from benchmarks.cli import build_parser
+    from benchmarks.grid import Grid
 
-    train_parser = build_parser()._subparsers._group_actions[0].choices["train"]
-    dests = {a.dest: a for a in train_parser._actions}
-    for f in dataclasses.fields(TrainConfig):
-        if f.metadata.get("cli") is False:
-            continue
-        a = dests[f.name]
-        assert a.default == f.default and f.metadata["help"] in a.help, f.name
+    parsers = build_parser()._subparsers._group_actions[0].choices
+    for command, cls in (("train", TrainConfig), ("run", Grid)):
+        dests = {a.dest: a for a in parsers[command]._actions}
+        for f in dataclasses.fields(cls):
+            if not f.metadata or f.metadata.get("cli") is False:
+                continue
+            a = dests[f.name]
+            assert f.metadata["help"] in a.help, (command, f.name)
+            assert a.default == (f.default if cls is TrainConfig else None), (command, f.name)  # run: --quick's too
