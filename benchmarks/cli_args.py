@@ -53,7 +53,6 @@ def env_kwargs_arg(items: Sequence[str] | None) -> dict:
 
 
 def check_env(**kw) -> None:
-
     EnvConfig.from_kwargs(**kw)
 
 

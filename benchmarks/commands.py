@@ -47,7 +47,6 @@ SWEEP_CURRICULUM = "1.5:0.5"
 
 
 def wing_of(args):
-
     return get_wing(args.wing, **parse_sets(getattr(args, "set", None)))
 
 
@@ -121,7 +120,6 @@ def cmd_modes(args) -> int:
 
 
 def cmd_flutter(args) -> int:
-
     wing = wing_of(args)
     out = flutter_summary(wing, args.mach, args.aero, args.method, args.sweep, args.density, args.velocity)
     show(out, args.json)
@@ -129,7 +127,6 @@ def cmd_flutter(args) -> int:
 
 
 def cmd_describe(args) -> int:
-
     wing = wing_of(args)
     card = describe_wing(wing, args.out)
     if args.json:
@@ -140,7 +137,6 @@ def cmd_describe(args) -> int:
 
 
 def cmd_gust(args) -> int:
-
     wing = wing_of(args)
     out = gust_summary(wing, args.mach, args.sigma, args.scale, args.band_factor, args.out)
     show(out, args.json)
@@ -148,7 +144,6 @@ def cmd_gust(args) -> int:
 
 
 def cmd_paper(args) -> int:
-
     wing = wing_of(args)
     data = build_report(wing, args.out, progress=not args.no_progress)
     if args.json:
@@ -159,7 +154,6 @@ def cmd_paper(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-
     name = check_controller(args.controller)
     wing = wing_of(args)
     env_kw = {"actuator": args.actuator, "gust_intensity": args.gust_intensity, **env_kwargs_arg(args.env_kwarg)}
@@ -178,7 +172,6 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_train(args) -> int:
-
     env_kw = {**(task(args.task).kwargs if args.task else {}), **env_kwargs_arg(args.env_kwarg)}
     values = dataclass_values(args, TrainConfig)
     if args.resume:  # the run's recorded options; only a larger budget may be given
@@ -194,7 +187,6 @@ def cmd_train(args) -> int:
 
 
 def cmd_run(args) -> int:
-
     if args.controllers is not None and not args.controllers.replace(",", "").strip():
         raise FlutterInputError(f"--controllers needs at least one name, got {args.controllers!r}; leave it out "
                                 "for the default laws")
@@ -205,7 +197,6 @@ def cmd_run(args) -> int:
     grid = validate_grid(Grid.quick(**over) if args.quick else Grid(**over))
     executor = None
     if args.backend == "ray":
-
         executor = RayExecutor(address=args.address)
         executor._init()  # fail now, naming the extra, if Ray is missing
     elif args.address:
@@ -227,13 +218,11 @@ def cmd_run(args) -> int:
 # -- argument types: each names the option, the value and the valid range -------------------------
 
 def cmd_promote(args) -> int:
-
     show(promote(args.sweep, args.family, args.to), True)
     return 0
 
 
 def cmd_tasks(args) -> int:
-
     res = tasks.run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes,
                     tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]))
     show(res if args.json else {"tasks.md": str(Path(args.out) / "tasks.md")}, args.json)
@@ -241,14 +230,12 @@ def cmd_tasks(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-
     res = reproduce(args.quick, args.check, args.all)
     show(res, args.json)
     return 1 if args.check and res["stale"] else 0
 
 
 def cmd_submit(args) -> int:
-
     card = submit(args.path, args.name, args.out, args.episodes, args.duration,
                   empirical_margins=not args.no_empirical)
     law = card["verdict"]["laws"][card["name"]]
@@ -261,7 +248,6 @@ def cmd_submit(args) -> int:
 def _judge_policies(args) -> int:
     """``sweep --policies``: the verdict for registered learned laws, no training."""
     from pathlib import Path
-
 
     names = [p.strip() for p in args.policies.split(",") if p.strip()]
     executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
@@ -276,7 +262,6 @@ def _judge_policies(args) -> int:
 
 def cmd_sweep(args) -> int:
     from pathlib import Path
-
 
     if args.policies:
         return _judge_policies(args)
@@ -296,7 +281,6 @@ def cmd_sweep(args) -> int:
         executor = RayExecutor(address=args.address)
         executor._init()
         if not args.ray_tasks:
-
             trainer = TuneTrainings(args.out, storage=args.storage, address=args.address)
     elif args.address or args.storage or args.ray_tasks:
         raise FlutterInputError("--address, --storage and --ray-tasks need --backend ray")
@@ -304,7 +288,6 @@ def cmd_sweep(args) -> int:
         executor = ProcessExecutor(args.jobs)
     train_env = None
     if args.train_qbar is not None or args.randomise:
-
         train_env = train_split(args.train_qbar, randomise_arg(args.randomise))
     agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,
                     train_env=train_env, curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum),

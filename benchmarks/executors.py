@@ -199,7 +199,6 @@ def _require_ray():
     try:
         import ray
     except ImportError:
-
         raise FlutterInputError("--backend ray needs Ray: pip install -e \".[ray]\" (the 'ray' extra)") from None
     return ray
 

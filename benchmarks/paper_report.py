@@ -51,7 +51,6 @@ def _eig_table(title: str, eigs: list[list[float]]) -> list[str]:
 def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), progress: bool = True) -> dict:
     from tqdm.auto import tqdm
 
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     steps = 2 + 4 * len(machs) + 2

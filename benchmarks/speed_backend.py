@@ -40,7 +40,6 @@ class _Timed:
 
 
 def _one(name: str, make, grid, root: Path, cpus: int) -> dict:
-
     t0 = time.perf_counter()
     ex = _Timed(make())
     run_suite(grid, root / name, progress=False, executor=ex)

@@ -20,7 +20,6 @@ LAWS = ("lqr-partial", "lqg-gust", "hinf-sensors", "ppo-partial", "rppo-sensors"
 
 
 def main(argv=None) -> dict:
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=20, help="timed calls per law (>= 1)")
     args = ap.parse_args(argv)

@@ -92,7 +92,6 @@ def twin_throughput(n: int = 256, steps: int = 4000) -> float:
     """Env steps per second of ``FlutterCore.step`` alone, N copies, zero action, 0.8 × q̄_F."""
     from gymnasium.utils import seeding
 
-
     core = FlutterCore(n, qbar_ratio=0.8)
     for i in range(n):
         core.reset_one(i, seeding.np_random(i)[0])
@@ -110,7 +109,6 @@ def _suite_env_steps(out: Path) -> int:
 
 
 def time_suite(grid, jobs: int) -> dict:
-
     with tempfile.TemporaryDirectory() as d:
         t = time.perf_counter()
         run_suite(grid, Path(d) / "bench", jobs=jobs, progress=False)
@@ -171,7 +169,6 @@ def time_small_evaluations() -> dict:
 def main() -> None:
     import torch
     from threadpoolctl import threadpool_limits
-
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="the quick grid (default: the default grid)")

@@ -28,7 +28,6 @@ def _rate(make_env, steps: int, hp: dict, algo: str = "ppo") -> float:
     import torch
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-
     torch.set_num_threads(1)
     vn = VecNormalize(VecMonitor(make_env()), gamma=hp.get("gamma", 0.99), **hp["normalize"])
     kw = algorithm_kwargs(hp)
@@ -43,7 +42,6 @@ def _rate(make_env, steps: int, hp: dict, algo: str = "ppo") -> float:
 def _offpolicy_rate(algo: str, steps: int, yaml=None) -> float:
     import torch
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
 
     torch.set_num_threads(1)
     a = get_algorithm(algo)

@@ -103,7 +103,6 @@ def evaluate_on_split(policy, observation: str, split: dict, wing: str = "newsom
 
 
 def _split_row(c: dict, ep) -> dict:
-
     r = summarise(ep)
     return {"condition": c["name"], "survival_rate": r.survival_rate,
             "td_rms_delta_deg_per_mps": r.td_rms_delta_deg_per_mps,

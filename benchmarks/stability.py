@@ -51,7 +51,6 @@ PAPER_RATIOS = (1.5, 2.25)
 
 
 def _core(law, mach: float, ratio: float):
-
     return law_core(law, mach, ratio)
 
 
@@ -119,7 +118,6 @@ def paper_laws() -> list[dict]:
 
 
 def run(laws=LAWS, machs=MACHS, empirical_too: bool = True, bar=None) -> dict:
-
     rows = []
     for mach in machs:
         for name in laws:

@@ -95,7 +95,6 @@ def margins(law, name: str, empirical_too: bool = True) -> list[dict]:
 
 
 def _design_core(law, mach: float):
-
     return law_core(law, mach, PROTOCOL.design_margin)
 
 

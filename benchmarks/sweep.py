@@ -333,7 +333,6 @@ def validation_score(run: str | Path) -> tuple:
     the test split plays no part."""
     import math
 
-
     path = Path(run) / "best_score.json"
     sc = read_best(path)
     if sc is None:
@@ -359,7 +358,6 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
     under a temporary name, then renamed), its config.json carrying where it came from."""
     import shutil
-
 
     out = Path(out)
     agg_path = out / "aggregate.json"

@@ -45,7 +45,6 @@ def _trial(config: dict) -> None:
     import torch
     from ray import tune
 
-
     job = dict(config["job"])
     run = Path(tempfile.mkdtemp(prefix="flutter-trial-")) / "run"
     given = tune.get_checkpoint()
@@ -85,7 +84,6 @@ class TuneTrainings:
         try:
             import ray.tune  # noqa: F401
         except ImportError:
-
             raise FlutterInputError("--backend ray trains with Ray Tune: pip install -e \".[ray]\" (the 'ray' extra "
                                     "installs ray[tune])") from None
         self.out = Path(out)
@@ -143,7 +141,6 @@ class TuneTrainings:
         that failed beyond their restarts."""
         self._ray._init()
         from ray import tune
-
 
         todo = [dict(j) for j in jobs if not run_finished(j["run"])]
         if not todo:

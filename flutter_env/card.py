@@ -94,7 +94,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
     if wing.n_lags == 1 and wing.modal_outputs():
         lines += _input_sensitivity(models)
     if wing.n_lags == 1 and wing.modal_outputs():
-
         lo, hi = ActivityScale.PAPER_BAND
         lines += ["## Control activity against the paper's (the environment's default limits)", "",
                   "The paper's allowable rms values (6.57 deg, 656.60 deg/s per m/s) and actuator limits (12 deg, "
@@ -117,7 +116,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
         lines.append("")
     points = {}
     if getattr(wing, "paper_targets", False):
-
         points = {mach: design_point(wing, mach) for mach in (0.9, 0.7)}
         rows = compare_with_paper(wing, points=points)
         met = [r for r in rows if r.met is not None]
@@ -128,7 +126,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
                   "real roots sorted). Design point 1.5 × the wing's own root-locus flutter q̄.", ""]
         lines += residual_table(rows) + [""]
     if out is not None:
-
         out = Path(out)
         figs = []
         if hasattr(wing, "planform"):
@@ -142,7 +139,6 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
             figs.append(plot_root_locus(e, qs, out / f"root_locus_M{mach:g}.png",
                                         f"{wing.name}, open loop, Mach {mach:g}", fp.qbar).name)
         if points:
-
             panels = {}
             for mach, p in points.items():
                 panels[f"Table 1 (open loop), Mach {mach:g}"] = (published_roots(1, mach), p.open_loop)

@@ -244,7 +244,6 @@ class GustProcess:
 
     @classmethod
     def build(cls, f: RationalFilter, dt: float) -> "GustProcess":
-
         A, B, C, _ = f.state_space()
         d = discretize(A, np.zeros((A.shape[0], 0)), B, dt)
         P = stationary_covariance(A, B)

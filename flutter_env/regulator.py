@@ -198,12 +198,10 @@ class ActivityScale:
 
     @property
     def allowable_delta_deg(self) -> float:
-
         return published.ALLOWABLE_RMS_DELTA_DEG * self.applied[0]
 
     @property
     def allowable_rate_deg_s(self) -> float:
-
         return published.ALLOWABLE_RMS_RATE_DEG_S * self.applied[1]
 
 

@@ -69,7 +69,6 @@ def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | No
               "zeros_rad_s": [float(z) for z in unit.zeros], "poles_rad_s": [float(p) for p in unit.poles],
               "num": [float(c) for c in num], "den": [float(c) for c in den]}
     if out:
-
         path = plot_gust_filter(spec, f, f"{out}/gust_psd_mach{model.mach:g}.png")
         result["plot"] = str(path)
     return result

@@ -112,7 +112,6 @@ def register_tasks() -> None:
     """Register every task id and alias with Gymnasium (once)."""
     from gymnasium.envs.registration import register, registry
 
-
     for tid, t in {**TASKS, **{a: TASKS[b] for a, b in ALIASES.items()}}.items():
         if tid not in registry:
             register(id=tid, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,

@@ -120,7 +120,6 @@ class MPCLaw(Controller):
     def for_env(self, env) -> "MPCLaw":
         import scipy.linalg
 
-
         _require_osqp()
         view = law_view(env)
         if view.obs_map.mode != self.reads:
@@ -129,7 +128,6 @@ class MPCLaw(Controller):
         est = self.estimator.for_env(view) if self.estimator is not None else None
         track, track_delta = self.track, 0.0
         if self.gust:
-
             _, cond = sensors_design_condition(self.name, view, self.mach, self.qbar, self.reads)
             N = view.nz
             track, track_delta = est.K, est.delta_gain

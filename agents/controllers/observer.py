@@ -137,7 +137,6 @@ class KalmanLaw(SensorsLaw):
         if self.rate_weight is None:
             K[:N] = self.gains[0]
         else:
-
             g = h2_gains(cond.Phi, cond.Gamma, cond.Gamma_r, view.actuator, self.rate_weight).K
             K, kd = g[:nz], float(g[nz])
         return replace(self, Phi=cond.Phi, Gamma=cond.Gamma, Gamma_r=cond.Gamma_r, C=C, M=M, K=K, delta_gain=kd,

@@ -134,7 +134,6 @@ def build_policy(spec: dict):
     """The policy network of a spec, freshly initialised (weights to be loaded)."""
     from gymnasium import spaces
 
-
     algo = get_algorithm(spec.get("algo", "ppo"))
     cls = algo.load_class()
     aliases = getattr(cls, "policy_aliases", {})

@@ -103,7 +103,6 @@ def _build(cfg: dict, out: Path, snap: dict | None):
     the model is rebuilt from the recorded hyperparameters, then its state loaded)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-
     algo = get_algorithm(cfg.get("algo", "ppo"))
     hp = recorded_hyperparams(cfg)
     algo_kw = algorithm_kwargs(hp)

@@ -72,7 +72,6 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         if cfg.obs_scale == "unit":
             from dataclasses import replace as _replace
 
-
             self.obs_map = _replace(self.obs_map, scale=observation_scale(self.obs_map, self.wing, nominal,
                                                                           DESIGN_MARGIN))
         self.reward_fn = make_reward(cfg, self.actuator, self.n_plant)
@@ -161,7 +160,6 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
     def observation(self) -> str:
         return self.obs_map.mode
 
-
     # -- reset and step ---------------------------------------------------------------
     def reset_one(self, i: int, rng: np.random.Generator, options: dict | None = None) -> None:
         """Start copy ``i``'s episode: draws, in this order, the condition (where randomised),
@@ -230,11 +228,6 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         if self._ns:
             self.meas_noise[i, :self._ns] = self._noise[i, 0] * self.srngs[i].standard_normal(self._ns)
         self._refill(i)
-
-
-
-
-
 
     #: the per-copy arrays and lists, in the order :meth:`select` keeps them
     _PER_COPY = ("_v", "_WT", "delta", "delta_rate", "w_white", "steps", "draws", "_pos", "_rlim", "_rate", "_alpha",

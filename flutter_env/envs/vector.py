@@ -171,11 +171,9 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         mode = autoreset_mode
         if isinstance(mode, str):
             if mode.lower() not in AUTORESET_MODES:
-
                 raise FlutterInputError(f"autoreset_mode must be one of {', '.join(AUTORESET_MODES)}, got {mode!r}")
             mode = AUTORESET_MODES[mode.lower()]
         elif mode not in AUTORESET_MODES.values():
-
             raise FlutterInputError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
         self._init_batch(num_envs, kwargs)
         self.num_envs = num_envs

@@ -101,7 +101,6 @@ class Wing(ABC):
         weights = self.fit_weights(tb.k_reduced)
         ref = float(self.lag_mach or 0.0)
         if ref > 0.0 and abs(ref - float(tb.mach)) > 1e-12:
-
             tr = self.tables(ref, tb.method)
             betas = _fit_cached(st, tr, self.sweep_at(ref), self.n_lags, self.fit_weights(tr.k_reduced)).betas
             return fit_roger(tb, betas, weights=weights)
