@@ -36,6 +36,32 @@ def _rate(step, n_steps: int, per_call: int) -> float:
     return n_steps * per_call / (time.perf_counter() - t)
 
 
+def _render_rates(a1) -> dict:
+    """ms a frame of rgb_array, and ms a step of the human window (Agg: its drawing, no display)."""
+    res = {}
+    env_r = FlutterSuppressionEnv(render_mode="rgb_array", qbar_ratio=0.8)
+    env_r.reset(seed=0)
+    env_r.render()
+    t = time.perf_counter()
+    for _ in range(200):
+        env_r.step(a1)
+        env_r.render()
+    res["render_ms_per_frame"] = (time.perf_counter() - t) / 200 * 1e3
+    import matplotlib
+
+    matplotlib.use("Agg")  # the human window's drawing, without a display
+    env_h = FlutterSuppressionEnv(render_mode="human", qbar_ratio=0.8)
+    env_h.reset(seed=0)
+    for _ in range(20):
+        env_h.step(a1)
+    t = time.perf_counter()
+    for _ in range(500):
+        env_h.step(a1)
+    res["human_ms_per_step"] = (time.perf_counter() - t) / 500 * 1e3  # a window frame every HUMAN_EVERY steps
+    env_h.close()
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
@@ -68,26 +94,7 @@ def main() -> None:
     for _ in range(500):
         ends += int(fail.step(a256)[2].sum())
     res["open_loop_1.5_resets_per_step"] = ends / 500
-    env_r = FlutterSuppressionEnv(render_mode="rgb_array", qbar_ratio=0.8)
-    env_r.reset(seed=0)
-    env_r.render()
-    t = time.perf_counter()
-    for _ in range(200):
-        env_r.step(a1)
-        env_r.render()
-    res["render_ms_per_frame"] = (time.perf_counter() - t) / 200 * 1e3
-    import matplotlib
-
-    matplotlib.use("Agg")  # the human window's drawing, without a display
-    env_h = FlutterSuppressionEnv(render_mode="human", qbar_ratio=0.8)
-    env_h.reset(seed=0)
-    for _ in range(20):
-        env_h.step(a1)
-    t = time.perf_counter()
-    for _ in range(500):
-        env_h.step(a1)
-    res["human_ms_per_step"] = (time.perf_counter() - t) / 500 * 1e3  # a window frame every HUMAN_EVERY steps
-    env_h.close()
+    res.update(_render_rates(a1))
     sync = gym.vector.SyncVectorEnv([lambda: gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)
                                      for _ in range(8)])
     sync.reset(seed=0)

@@ -80,7 +80,12 @@ class FrameRenderer:
         self._ax_px = {name: self._pixels(a) for name, a in (("wing", ax), ("tip", a1), ("delta", a2))}
         self._lims = {"wing": (ax.get_xlim(), ax.get_ylim()), "tip": (a1.get_xlim(), a1.get_ylim()),
                       "delta": (a2.get_xlim(), a2.get_ylim())}
-        # the planform's pixels and the mode shapes there
+        self._map_planform(wing, pf, s, n_modes, chord if self._section else None)
+        self._lut = (np.asarray(colormaps["RdBu_r"](np.linspace(0, 1, 256)))[:, :3] * 255).astype(np.uint8)
+
+    def _map_planform(self, wing, pf, s: float, n_modes: int, chord: float | None) -> None:
+        """The planform's pixels, and each mode's deflection there (a section: plunge and
+        pitch about its elastic axis over its chord ``chord``)."""
         x0, y0, x1, y1 = self._ax_px["wing"]
         cols, rows = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
         (ylo, yhi), (x_bottom, x_top) = self._lims["wing"]  # x axis drawn downward (aft)
@@ -98,7 +103,6 @@ class FrameRenderer:
         else:
             z, _ = wing.modes.evaluate(xx[inside], yy[inside])
             self._shapes = np.asarray(z)[:n_modes]  # (n_modes, pixels)
-        self._lut = (np.asarray(colormaps["RdBu_r"](np.linspace(0, 1, 256)))[:, :3] * 255).astype(np.uint8)
 
     def _pixels(self, ax) -> tuple[int, int, int, int]:
         """(x0, y0, x1, y1) of an axes in image pixels (y down)."""
