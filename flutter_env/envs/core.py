@@ -82,6 +82,10 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         # noise directions: the exact Q_d has numerical rank ≈ 6 (of 25 states) in double precision
         self.nr = max(factor_rank(c.L) for c in corners)
         self._conditions.clear()  # rebuilt padded to nz
+        self._allocate(cfg, au, per_copy_actuators, per_copy_loops)
+
+    def _allocate(self, cfg: EnvConfig, au: float, per_copy_actuators: bool, per_copy_loops: bool) -> None:
+        """Every per-copy array of the core (sized from ``nz``, ``nr`` and the observation)."""
         nz = self.nz
         nr = self.nr
         self._v = np.zeros((self.n, nz + 3 + nr))  # [z | δ_start, δ_end - δ_start, w_white | ξ]
