@@ -89,13 +89,9 @@ def margins(law, name: str, empirical_too: bool = True) -> list[dict]:
     for mach in MACHS:
         row = {"controller": name, "mach": mach, "linearised": linearised(name, law, mach)}
         if empirical_too:
-            row["empirical"] = empirical(law.for_env(_design_core(law, mach)), mach)
+            row["empirical"] = empirical(law.for_env(law_core(law, mach)), mach)
         rows.append(row)
     return rows
-
-
-def _design_core(law, mach: float):
-    return law_core(law, mach, PROTOCOL.design_margin)
 
 
 def submit(path: str | Path, name: str, out: str | Path | None = None, episodes: int | None = None,

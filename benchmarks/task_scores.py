@@ -27,7 +27,7 @@ from agents.controllers.registry import check_controller, make_controller
 from flutter_env._validate import FlutterInputError
 from flutter_env.engine import bind_policy
 from flutter_env.envs.vector import FlutterVectorEnv
-from flutter_env.evaluation import PROTOCOL, wilson_interval
+from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, wilson_interval
 from flutter_env.files import write_text
 from flutter_env.tasks import TASKS, design_condition, task
 from flutter_env.wings import get_wing
@@ -52,11 +52,10 @@ class RandomLaw:
         return self.rng.uniform(-1.0, 1.0, (n, 1)).astype(np.float32), None
 
 
-def nominal_mach(kwargs: dict) -> float:
-    """The Mach number a law is designed at for a task: the task's, or the design point's 0.9
-    where it is drawn."""
-    m = kwargs.get("mach", 0.9)
-    return float(m) if isinstance(m, (int, float)) else 0.9
+def nominal_mach(wing) -> float:
+    """The Mach number a law is designed at for a task on ``wing``: its wing's design condition
+    (:func:`flutter_env.tasks.design_condition`; the design point's 0.9 for the paper's wing)."""
+    return float(design_condition(wing).get("mach", DESIGN_CONDITION["mach"]))
 
 
 def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int = PROTOCOL.reporting_seed) -> dict:
@@ -97,7 +96,7 @@ def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: i
     """Every law's :func:`score` on a task and its open-loop flutter point."""
     t = task(task_id)
     wing = get_wing(t.kwargs.get("wing", "newsom"))
-    mach = nominal_mach(t.kwargs)
+    mach = nominal_mach(wing)
     fp = wing.model(mach).flutter()
     rows = {}
     for name in list(laws) + ([learned] if learned else []):

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.certificate import certify
-from agents.controllers.interface import Controller, LinearizedController
+from agents.controllers.interface import Controller, LinearizedController, lti_linearization, lti_predict
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import OBSERVATIONS
 from flutter_env.envs.core import FlutterCore
@@ -154,24 +154,14 @@ class StateSpaceLaw(Controller):
         0 where ``episode_start`` is set."""
         if not self.bound:
             raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
-        o = np.atleast_2d(np.asarray(observation, dtype=np.float64))
-        single = np.ndim(observation) == 1
-        o = o * self.obs_unit
-        n = o.shape[0]
-        x = self.initial_state(n) if state is None else np.array(state, dtype=np.float64, copy=True).reshape(n, -1)
-        if episode_start is not None:
-            x[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
-        u = x @ self.C[0] + o @ self.D[0]
-        new = x @ self.A.T + o @ self.B.T
-        a = np.clip(u / self.action_scale, -1.0, 1.0)[:, None].astype(np.float32)
-        return (a[0] if single else a), (new[0] if single else new)
+        return lti_predict(self.A, self.B, self.C, self.D, self.obs_unit, self.action_scale, observation, state,
+                           episode_start)
 
     def linearize(self, obs_dim: int) -> LinearizedController:
         """Exact (A_c, B_c, C_c, D_c) on the action and the environment's observation units."""
         if not self.bound:
             raise FlutterInputError(f"law {self.name!r} must be bound to an environment first (for_env)")
-        return LinearizedController(A=self.A, B=self.B * self.obs_unit[None, :], C=self.C / self.action_scale,
-                                    D=self.D * self.obs_unit[None, :] / self.action_scale)
+        return lti_linearization(self.A, self.B, self.C, self.D, self.obs_unit, self.action_scale)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "observation": self.observation, "states": self.n_states, "dt_s": self.dt,

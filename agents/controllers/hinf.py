@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from agents.controllers.interface import LinearizedController
+from agents.controllers.interface import LinearizedController, lti_linearization, lti_predict
 from agents.controllers.observer import SensorsLaw, sensors_design_condition
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.envs.observation import observation_on_loop, observation_scale
@@ -213,25 +213,15 @@ class HinfLaw(SensorsLaw):
         """stable-baselines3-style ``(action, state)``; ``state`` holds the controller's x per
         row and is reset where ``episode_start`` is set."""
         self._require_bound()
-        o = np.atleast_2d(np.asarray(observation, dtype=float))
-        single = np.asarray(observation).ndim == 1
-        o = o * self.obs_unit
-        n = o.shape[0]
-        x = self.initial_state(n) if state is None else np.array(state, dtype=float, copy=True).reshape(n, -1)
-        if episode_start is not None:
-            x[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
-        u = x @ self.Ck[0] + o @ self.Dk[0]
-        new = x @ self.Ak.T + o @ self.Bk.T
-        a = np.clip(u / self.action_scale, -1.0, 1.0)[:, None].astype(np.float32)
-        return (a[0] if single else a), (new[0] if single else new)
+        return lti_predict(self.Ak, self.Bk, self.Ck, self.Dk, self.obs_unit, self.action_scale, observation, state,
+                           episode_start)
 
     def linearize(self, obs_dim: int) -> LinearizedController:
         """Exact (A_c, B_c, C_c, D_c) on the action and the observation as the environment gives it."""
         self._require_bound()
         if obs_dim != self.Bk.shape[1]:
             raise FlutterInputError(f"{self.name}: obs_dim must be {self.Bk.shape[1]}, got {obs_dim}")
-        return LinearizedController(A=self.Ak, B=self.Bk * self.obs_unit[None, :], C=self.Ck / self.action_scale,
-                                    D=self.Dk * self.obs_unit[None, :] / self.action_scale)
+        return lti_linearization(self.Ak, self.Bk, self.Ck, self.Dk, self.obs_unit, self.action_scale)
 
     def as_dict(self) -> dict:
         out = {"name": self.name, "mach": self.mach, "qbar_pa": self.qbar, "rho": self.rho,

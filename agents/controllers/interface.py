@@ -45,6 +45,33 @@ class LinearizedController:
         return self.A.shape[0]
 
 
+def lti_predict(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, obs_unit: np.ndarray,
+                action_scale: float, observation, state=None, episode_start=None):
+    """One step of a discrete LTI law on the raw observation o (the environment's entries ×
+    ``obs_unit``): δ = C x + D o, x' = A x + B o, a = clip(δ / δ_c, ±1); ``state`` the law's x per
+    row (zero where None or where ``episode_start`` is set).  Returns stable-baselines3's
+    ``(action, state)``."""
+    o = np.atleast_2d(np.asarray(observation, dtype=np.float64))
+    single = np.ndim(observation) == 1
+    o = o * obs_unit
+    n = o.shape[0]
+    x = np.zeros((n, A.shape[0])) if state is None else np.array(state, dtype=np.float64, copy=True).reshape(n, -1)
+    if episode_start is not None:
+        x[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+    u = x @ C[0] + o @ D[0]
+    new = x @ A.T + o @ B.T
+    a = np.clip(u / action_scale, -1.0, 1.0)[:, None].astype(np.float32)
+    return (a[0] if single else a), (new[0] if single else new)
+
+
+def lti_linearization(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, obs_unit: np.ndarray,
+                      action_scale: float) -> LinearizedController:
+    """The exact (A_c, B_c, C_c, D_c) of :func:`lti_predict` on the action and the environment's
+    observation units."""
+    return LinearizedController(A=A, B=B * obs_unit[None, :], C=C / action_scale,
+                                D=D * obs_unit[None, :] / action_scale)
+
+
 def finite_difference_jacobian(f, o: np.ndarray, step: np.ndarray | None = None) -> np.ndarray:
     """Central differences of a scalar function of the observation (steps 1e-4 × max(|o|, 1)
     unless given)."""

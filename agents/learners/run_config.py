@@ -222,6 +222,20 @@ class TrainConfig:
         object.__setattr__(self, "curriculum", check_curriculum(self.curriculum, kw))
         object.__setattr__(self, "env_kwargs", kw)
 
+    @classmethod
+    def from_run_config(cls, cfg: dict) -> "TrainConfig":
+        """The options a run folder's ``config.json`` records (:meth:`run_config`'s inverse),
+        validated; a missing or mistyped entry is one line."""
+        try:
+            return cls(algo=cfg["algo"], obs=cfg["obs"], timesteps=cfg["timesteps"], seed=cfg["seed"],
+                       n_envs=cfg["n_envs"], env_kwargs={k: v for k, v in cfg["env_kwargs"].items()
+                                                         if k != "observation"},
+                       eval_every=cfg["eval"]["every"], eval_episodes=cfg["eval"]["episodes"],
+                       eval_duration=cfg["eval"]["duration_s"], checkpoint_every=cfg["checkpoint_every"],
+                       checkpoint_seconds=cfg["checkpoint_seconds"], curriculum=cfg.get("curriculum"))
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise FlutterInputError(f"the recorded options are damaged ({type(exc).__name__}: {exc})") from None
+
     def run_config(self) -> dict:
         """The run folder's ``config.json`` (the YAML read once, into it)."""
         hp = load_hyperparams(self.config, algo=self.algo)

@@ -186,14 +186,7 @@ def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
         raise FlutterInputError(f"--resume {out}: no config.json in that folder (not a run folder)")
     snap0, cfg = load_checkpoint(out)
     try:  # the recorded options, validated as a new run's are (a damaged value is one line, not a traceback)
-        TrainConfig(algo=cfg["algo"], obs=cfg["obs"], timesteps=cfg["timesteps"], seed=cfg["seed"],
-                    n_envs=cfg["n_envs"], env_kwargs={k: v for k, v in cfg["env_kwargs"].items() if k != "observation"},
-                    eval_every=cfg["eval"]["every"], eval_episodes=cfg["eval"]["episodes"],
-                    eval_duration=cfg["eval"]["duration_s"], checkpoint_every=cfg["checkpoint_every"],
-                    checkpoint_seconds=cfg["checkpoint_seconds"], curriculum=cfg.get("curriculum"))
-    except (KeyError, TypeError, AttributeError) as exc:
-        raise FlutterInputError(f"{out}: the recorded options (checkpoint/config.json) are damaged "
-                                f"({type(exc).__name__}: {exc})") from None
+        TrainConfig.from_run_config(cfg)
     except FlutterInputError as exc:
         raise FlutterInputError(f"{out}: the recorded options (checkpoint/config.json): {exc}") from None
     if timesteps is not None:

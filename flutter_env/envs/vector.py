@@ -29,6 +29,7 @@ class _Frames(abc.Sequence):
 
     def __init__(self, renderer, n: int, history0: list):
         self._r, self._n, self._h = renderer, n, history0
+        self._drawn: dict[int, np.ndarray] = {}  # a recorder reads a frame more than once
 
     def __len__(self) -> int:
         return self._n
@@ -39,7 +40,9 @@ class _Frames(abc.Sequence):
         if not -self._n <= i < self._n:
             raise IndexError(i)
         i %= self._n
-        return self._r.frame(i, self._h if i == 0 else [])
+        if i not in self._drawn:
+            self._drawn[i] = self._r.frame(i, self._h if i == 0 else [])
+        return self._drawn[i]
 
 
 class _Batch:
