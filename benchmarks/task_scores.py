@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.controllers.registry import check_controller, make_controller
+from benchmarks.statistics import holm, mcnemar_exact
 from flutter_env._validate import FlutterInputError
 from flutter_env.engine import bind_policy
 from flutter_env.envs.vector import FlutterVectorEnv
@@ -88,6 +89,7 @@ def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int
     rms = np.degrees(np.sqrt(sq[survived] / steps[survived])) if k else np.array([])
     lo, hi = wilson_interval(k, n)
     return {"episodes": n, "seed": int(seed), "survived": k, "survival_rate": k / n, "survival_ci95": [lo, hi],
+            "episode_survived": survived.astype(int).tolist(),
             "rms_delta_deg_per_mps": float(np.sqrt(np.mean(rms**2))) if k else None,
             "mean_return": float(ret.mean()), "mean_length_s": float(steps.mean() * env.core.dt)}
 
@@ -107,11 +109,28 @@ def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: i
         except FlutterInputError as exc:
             rows[name] = {"not_applicable": str(exc)}
         rows[name]["wall_s"] = round(time.perf_counter() - t0, 2)
+    top = best(rows, CLASSICAL)
     return {"id": task_id, "tier": t.tier, "summary": t.summary, "kwargs": t.kwargs, "version": t.version,
             "design_condition": design_condition(wing) or {"mach": 0.9, "qbar_ratio": PROTOCOL.design_margin},
             "flutter": {"mach": mach, "qbar_pa": fp.qbar, "velocity_m_s": fp.velocity, "omega_rad_s": fp.omega,
                         "frequency_hz": fp.omega / (2 * math.pi), "k_reduced": fp.k_reduced},
-            "laws": rows, "best_classical": best(rows, CLASSICAL), "learned": learned}
+            "laws": rows, "best_classical": top, "learned": learned, "paired": paired(rows, top)}
+
+
+def paired(rows: dict, reference: str | None) -> dict:
+    """Each law against ``reference`` (the best classical law) on the same records: exact
+    McNemar on survival (episodes only this one / only the reference survives), Holm-corrected
+    over the task's comparisons; a difference where the corrected p < 0.05, a tie otherwise."""
+    if reference is None:
+        return {}
+    ref = np.asarray(rows[reference]["episode_survived"], dtype=bool)
+    names = [n for n, r in rows.items() if n != reference and "episode_survived" in r]
+    tests = {n: mcnemar_exact(np.asarray(rows[n]["episode_survived"], dtype=bool), ref) for n in names}
+    for n, p in zip(names, holm([tests[n]["p_value"] for n in names])):
+        tests[n]["p_holm"] = p
+        tests[n]["verdict"] = "tie" if p >= 0.05 else ("survives more" if tests[n]["difference"] > 0 else
+                                                       "survives less")
+    return tests
 
 
 def best(rows: dict, names) -> str | None:
@@ -134,17 +153,22 @@ def report(res: dict) -> str:
         lines += [f"## {t['id']} ({t['tier']})", "", t["summary"] + ".", "",
                   f"Open-loop flutter: q̄_F = {f['qbar_pa']:.6g} Pa, U_F = {f['velocity_m_s']:.4g} m/s, "
                   f"{f['frequency_hz']:.3g} Hz (k = {f['k_reduced']:.3g}).", "",
-                  "| law | survival [95 % CI] | rms δ (deg per m/s) | mean return | role |", "|---|---|---|---|---|"]
+                  f"| law | survival [95 % CI] | rms δ (deg per m/s) | mean return | role | against "
+                  f"{t['best_classical']} on the same records: only this / only it survives, McNemar p (Holm) |",
+                  "|---|---|---|---|---|---|"]
         for name, r in t["laws"].items():
             role = ("best classical" if name == t["best_classical"] else
                     "learned (PPO)" if name == t["learned"] else "")
             if "not_applicable" in r:
-                lines.append(f"| {name} | not applicable: {r['not_applicable']} | | | |")
+                lines.append(f"| {name} | not applicable: {r['not_applicable']} | | | | |")
                 continue
+            c = t.get("paired", {}).get(name)
+            vs = "–" if c is None else f"{c['only_a']} / {c['only_b']}, {c['p_value']:.2g} ({c['p_holm']:.2g}): " \
+                                       f"{c['verdict']}"
             ci = r["survival_ci95"]
             rms = "–" if r["rms_delta_deg_per_mps"] is None else f"{r['rms_delta_deg_per_mps']:.3f}"
             lines.append(f"| {name} | {r['survival_rate']:.0%} [{ci[0]:.0%}, {ci[1]:.0%}] | {rms} | "
-                         f"{r['mean_return']:.1f} | {role} |")
+                         f"{r['mean_return']:.1f} | {role} | {vs} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -37,3 +37,15 @@ def test_random_law_is_seeded():
     a, b = RandomLaw(3).predict(np.zeros((4, 6)))[0], RandomLaw(3).predict(np.zeros((4, 6)))[0]
     np.testing.assert_array_equal(a, b)
     assert a.shape == (4, 1) and np.all(np.abs(a) <= 1)
+
+
+def test_task_laws_are_compared_pairwise_on_the_same_records():
+    # Reference: the exact McNemar test on the per-episode outcomes both laws ran on the same
+    # records (copy i seeded seed + i): the open loop survives none of the episodes the LQR law survives
+    from benchmarks.statistics import mcnemar_exact
+
+    res = task_scores("FlutterSection-v0", laws=("open-loop", "lqr-partial"), episodes=6)
+    c = res["paired"]["open-loop"]
+    ref = res["laws"]["lqr-partial"]["episode_survived"]
+    assert res["best_classical"] == "lqr-partial" and c["only_a"] == 0 and c["only_b"] == sum(ref)
+    assert c["p_value"] == mcnemar_exact(res["laws"]["open-loop"]["episode_survived"], ref)["p_value"]
