@@ -196,19 +196,20 @@ def evaluate_cell(controller: Controller, name: str, wing, mach: float, qbar_rat
 
 def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, env_kwargs: dict, seed: int = 0,
                          protocol: EvaluationProtocol = PROTOCOL, progress=None, coarse: dict | None = None,
-                         bound=None) -> dict:
+                         bound=None, refined_steps: int | None = None) -> dict:
     """The boundaries of a law with its design fixed (module docstring): the survival boundary
     (q̄ ratio at which the Wilson 95 % lower bound of survival over the protocol's boundary
     episodes is still ≥ its level) with its curve, and the small-signal boundary (no limit
     active): Eq. 17's continuous loop for the LQR laws, the linearised sampled loop otherwise.
     ``coarse``: the ladder's survivor counts from a batch already run (``bound``: the law bound
-    to the environment of ``env_kwargs``, used as it is)."""
+    to the environment of ``env_kwargs``, used as it is); with ``refined_steps`` they include
+    the refinement (:func:`flutter_env.evaluation.survival_curve`)."""
     model = wing.model(mach)
     qf = model.flutter().qbar
     kw = {"wing": getattr(wing, "name", wing), "mach": mach, "observation": controller.observation,
           **{k: v for k, v in env_kwargs.items() if k not in ("wing", "mach", "observation", "qbar_ratio")}}
     emp = survival_curve(controller if bound is None else bound, kw, protocol, seed=seed, progress=progress,
-                         coarse=coarse, bound=bound is not None)
+                         coarse=coarse, bound=bound is not None, refined_steps=refined_steps)
     top = protocol.boundary_ladder[1]
     res = {"survival_boundary_ratio": emp["qbar_ratio"], "survival_boundary_found": emp["found"],
            "survival_boundary_ceiling_ratio": top, "survival_boundary_bracket": emp["bracket"], "empirical": emp,

@@ -4,12 +4,13 @@
 
 Runs at 0.8 × q̄_F (the open-loop wing is stable there, so no episode ends and the figures
 are of stepping, not of resets) with zero actions; reports steps/s of the single
-environment (``env.step`` through ``gym.make``'s wrappers and on the raw class), of the
+environment (``env.step`` through ``gym.make``'s wrappers and on the raw class) and of
+Gymnasium's ``Pendulum-v1`` through the same wrappers (their ratio), of the
 batched twin (stable-baselines3 ``VecEnv``, N = 16 and 256, and the Gymnasium
 ``VectorEnv``), of a plain ``gymnasium.vector.SyncVectorEnv`` of 8 single environments for
 comparison, the peak resident memory; then the batched twin with the open loop at 1.5 × q̄_F,
 where episodes end every few hundred steps and resets weigh, and one ``rgb_array`` frame.
-Goals: single ≥ 30,000 steps/s, batched N = 256 ≥ 3,000,000 environment steps/s, the
+Goals: single ≥ 30,000 steps/s and ≥ 1.0 × Pendulum-v1's, batched N = 256 ≥ 3,000,000 environment steps/s, the
 open loop at 1.5 ≥ 1,500,000, a frame ≤ 10 ms, on 2 cores.
 """
 
@@ -62,6 +63,22 @@ def _render_rates(a1) -> dict:
     return res
 
 
+def _against_pendulum(a1, steps: int, rounds: int = 7) -> dict:
+    """Steps/s of Gymnasium's ``Pendulum-v1`` through ``gym.make`` and the ratio of this
+    environment's to it, both measured in alternating rounds (the median of the rounds'
+    ratios: a shared machine's speed drifts between two separate measurements)."""
+    ours = gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)
+    pend = gym.make("Pendulum-v1", max_episode_steps=10**9)
+    ours.reset(seed=0)
+    pend.reset(seed=0)
+    r_ours, r_pend = [], []
+    for _ in range(rounds):
+        r_ours.append(_rate(lambda: ours.step(a1), max(1000, steps // rounds), 1))
+        r_pend.append(_rate(lambda: pend.step(a1), max(1000, steps // rounds), 1))
+    return {"pendulum_v1_gym_make_steps_per_s": float(np.median(r_pend)),
+            "single_over_pendulum": float(np.median(np.array(r_ours) / np.array(r_pend)))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--json", action="store_true")
@@ -74,6 +91,7 @@ def main() -> None:
                       ("single_raw", FlutterSuppressionEnv(qbar_ratio=0.8))):
         env.reset(seed=0)
         res[f"{name}_steps_per_s"] = _rate(lambda env=env: env.step(a1), args.steps, 1)
+    res.update(_against_pendulum(a1, args.steps))
     for n in (16, 256):
         venv = flutter_vec_env(n, seed=0, qbar_ratio=0.8, max_episode_steps=10**9)
         venv.reset()
@@ -102,6 +120,7 @@ def main() -> None:
     res["sync_vector_env_8_env_steps_per_s"] = _rate(lambda: sync.step(a8), max(200, args.steps // 8), 8)
     res["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     res["goal_single"] = 30000
+    res["goal_single_over_pendulum"] = 1.0
     res["goal_batched_256"] = 3_000_000
     res["goal_open_loop_1.5"] = 1_500_000
     res["goal_render_ms"] = 10

@@ -1,6 +1,6 @@
 """Speed of the evaluation engine against the per-cell path it replaced, in one run.
 
-    python -m benchmarks.speed_suite [--quick | --full] [--old] [--jobs J] [--json]
+    python -m benchmarks.speed_suite [--quick | --full] [--old] [--small] [--laws] [--no-suite] [--jobs J] [--json]
 
 Prints, measured in this process on this machine:
 
@@ -13,7 +13,9 @@ Prints, measured in this process on this machine:
    probes; quick: 6 × 10 s, 4 × 5 s) on the engine and on the per-cell path
    (:func:`reference_cell`: one ``FlutterVecEnv`` of the cell's episodes stepped with the law's
    ``predict``, the boundary by bisection with one such cell per probe), both timed here;
-4. training's periodic evaluation (16 × 20 s of ``ppo-partial-design`` at the design point)
+4. with ``--laws``, each law's ``predict`` in µs a copy-step over 4096 copies beside the twin's
+   own (:func:`time_laws`): the floor a task's env steps cost, law by law;
+5. with ``--small``, training's periodic evaluation (16 × 20 s of ``ppo-partial-design`` at the design point)
    and a sweep's test-split evaluation (``lqr-partial`` on the 8 conditions, 16 × 20 s) on the
    engine and on the per-cell path.
 
@@ -103,6 +105,30 @@ def twin_throughput(n: int = 256, steps: int = 4000) -> float:
     return n * steps / (time.perf_counter() - t)
 
 
+def time_laws(controllers, n: int = 4096, steps: int = 40) -> dict:
+    """Per law: µs a copy-step of its ``predict`` over ``n`` copies at the design point (the
+    law's share of the engine's step), beside the twin's own µs a copy-step at the same ``n``
+    (:func:`twin_throughput`): what a task of the suite costs at least, per env step."""
+    from gymnasium.utils import seeding
+
+    wing = get_wing("newsom")
+    out = {f"twin_N{n}_us_per_copy_step": 1e6 / twin_throughput(n, steps=400)}
+    for c in controllers:
+        law = make_controller(c, wing, 0.9)
+        core = FlutterCore(n, qbar_ratio=PROTOCOL.design_margin, observation=law.observation,
+                           **PROTOCOL.observation_kwargs(law.observation))
+        for i in range(n):
+            core.reset_one(i, seeding.np_random(i)[0])
+        pol = bind_policy(law, core)
+        obs, starts = core.observe(), np.zeros(n, dtype=bool)
+        _, state = pol.predict(obs, state=None, episode_start=np.ones(n, dtype=bool), deterministic=True)
+        t = time.perf_counter()
+        for _ in range(steps):
+            _, state = pol.predict(obs, state=state, episode_start=starts, deterministic=True)
+        out[f"predict_{c}_us_per_copy_step"] = (time.perf_counter() - t) / steps / n * 1e6
+    return out
+
+
 def _suite_env_steps(out: Path) -> int:
     """Env steps a finished suite run took (``results.json`` → ``env_steps``: every batch's)."""
     return int(json.loads((out / "results.json").read_text())["env_steps"])
@@ -175,6 +201,8 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="the default grid (the default)")
     ap.add_argument("--old", action="store_true", help="also the old counts on the engine and the per-cell path")
     ap.add_argument("--small", action="store_true", help="also training's and the split's evaluations")
+    ap.add_argument("--laws", action="store_true", help="also each law's predict cost per copy-step (N = 4096)")
+    ap.add_argument("--no-suite", action="store_true", help="skip the suite run itself")
     ap.add_argument("--jobs", type=int, default=default_jobs())
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
@@ -183,9 +211,13 @@ def main() -> None:
     with threadpool_limits(1):
         res["twin_N256_zero_action_env_steps_per_s"] = twin_throughput()
     grid = Grid.quick() if args.quick else Grid()
-    r = time_suite(grid, args.jobs)
-    res.update({f"suite_{k}": v for k, v in r.items()})
-    res["suite_over_twin"] = r["env_steps_per_s"] / res["twin_N256_zero_action_env_steps_per_s"]
+    if args.laws:
+        with threadpool_limits(1):
+            res.update(time_laws(grid.controllers))
+    if not args.no_suite:
+        r = time_suite(grid, args.jobs)
+        res.update({f"suite_{k}": v for k, v in r.items()})
+        res["suite_over_twin"] = r["env_steps_per_s"] / res["twin_N256_zero_action_env_steps_per_s"]
     if args.old:
         old = (Grid.quick(episodes=6, duration=10.0, boundary_episodes=4, boundary_duration=5.0, boundary_step=0.1)
                if args.quick else Grid(episodes=12, duration=20.0, boundary_episodes=16, boundary_duration=10.0))

@@ -36,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from agents.certificate import certify
-from agents.controllers.registry import make_controller, policy_path
+from agents.controllers.policy_files import SPEC, policy_folder
+from agents.controllers.registry import entry, is_learned, make_controller, policy_path
 from agents.margins import command_loop, frequency_grid
 from benchmarks.cells import read_cell, write_cell
 from benchmarks.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
@@ -54,9 +55,9 @@ from benchmarks.suite_report import write_report
 from flutter_env._validate import FlutterInputError
 from flutter_env.cache import key_of
 from flutter_env.config import DEFAULT_DT
-from flutter_env.engine import run_batch
+from flutter_env.engine import FollowUp, run_batch
 from flutter_env.episodes import Cell, summarise
-from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, ladder_cells
+from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, ladder_cells, refine_ratios
 from flutter_env.files import write_json, write_text
 from flutter_env.wings import get_wing
 
@@ -98,6 +99,19 @@ def task_work(t: dict) -> int:
     n = int(round((hi - lo) / t["boundary_step"])) + 1 + 4
     return (n * t["boundary_episodes"] * int(round(t["boundary_duration"] / DEFAULT_DT))
             + len(t["ratios"]) * len(t["gusts"]) * t["episodes"] * int(round(t["duration"] / DEFAULT_DT)))
+
+
+def task_cost(t: dict) -> int:
+    """A task's relative cost per env step, for the order tasks are handed out (the costliest
+    first, so that two workers finish together): a recurrent policy's LSTM, then any network,
+    then a law with an observer, then the rest (measured: ``python -m benchmarks.speed_suite
+    --laws``)."""
+    c = t["controller"]
+    if is_learned(c):
+        spec = policy_folder(policy_path(c)) / SPEC
+        recurrent = spec.is_file() and "Lstm" in str(json.loads(spec.read_text()).get("policy", ""))
+        return 8 if recurrent else 4
+    return 2 if entry(c).kind != "linear" or c.startswith(("lqg", "h2", "hinf")) else 1
 
 
 def tasks(g: Grid) -> list[dict]:
@@ -150,11 +164,16 @@ def run_law(t: dict) -> dict:
     ladder = ladder_cells(protocol, t["seed"])
     design = [j for j, c in enumerate(cells) if c.qbar_ratio == DESIGN["qbar_ratio"] and c.gust_intensity ==
               t["gusts"][0]] if t["mach"] == DESIGN["mach"] else []
+    # the curve's refinement joins the batch as soon as the ladder's episodes have ended
+    fine = FollowUp(tuple(range(len(cells), len(cells) + len(ladder))), lambda done: ladder_cells(
+        protocol, t["seed"], refine_ratios(protocol, {e.cell.qbar_ratio: int(e.survived.sum()) for e in done})))
     eps, st = run_batch(bound, core.config, cells + ladder, t["episodes"], t["duration"], t["seed"],
-                        record=design[:1], bound=True)
-    coarse = {c.qbar_ratio: int(e.survived.sum()) for c, e in zip(ladder, eps[len(cells):])}
-    boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], fixed, t["seed"],
-                                    protocol, coarse=coarse, bound=bound)
+                        record=design[:1], bound=True, follow_up=fine)
+    curve = eps[len(cells):]
+    refined = sum(int(e.steps.sum()) + int((~e.survived).sum()) for e in curve[len(ladder):])
+    boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], fixed, t["seed"], protocol,
+                                    coarse={e.cell.qbar_ratio: int(e.survived.sum()) for e in curve}, bound=bound,
+                                    refined_steps=refined)
     linear = is_linear_law(ctrl)
     rows, episodes = [], {}
     for c, ep in zip(cells, eps):
@@ -164,7 +183,7 @@ def run_law(t: dict) -> dict:
         episodes[episode_key(t["controller"], t["mach"], c.qbar_ratio, c.gust_intensity)] = ep.to_json()
     res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"], "rows": rows,
            "episodes": episodes, "boundary": {"controller": t["controller"], "mach": t["mach"], **boundary},
-           "env_steps": st.env_steps + boundary["empirical"]["env_steps"]}
+           "env_steps": st.env_steps}
     if design:
         c = cells[design[0]]
         h = _history(st.histories[design[0]], eps[design[0]])
@@ -245,7 +264,7 @@ class SuiteError(RuntimeError):
 def _run_tasks(todo: list[dict], done: dict, cells_dir: Path, ex, progress: bool, started: float, tqdm) -> list:
     """Run the tasks not in ``done`` (filling it, writing each cell as it finishes) under one
     progress bar of env steps and a line per task; the failures as (task id, error)."""
-    pending = [t for t in todo if t["id"] not in done]
+    pending = sorted((t for t in todo if t["id"] not in done), key=task_cost, reverse=True)  # stable
     # the bar counts env steps of full-length episodes (a diverged episode finishes its share early)
     bar = tqdm(total=sum(map(task_work, todo)), initial=sum(task_work(t) for t in todo if t["id"] in done),
                desc="benchmark (env steps)", unit="step", unit_scale=True, disable=not progress)

@@ -27,43 +27,71 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
     if desc:
         lines += [desc, ""]
     card: dict = {"wing": wing.name}
-    st = wing.structure()
+    models = {mach: wing.model(mach) for mach in wing.machs}
+    _planform_section(wing, card, lines)
+    _modes_section(wing.structure(), card, lines)
+    _flutter_section(models, card, lines)
+    _fit_section(wing, models, card, lines)
+    if wing.n_lags == 1 and wing.modal_outputs():
+        lines += _input_sensitivity(models)
+        _activity_section(models, card, lines)
+    points = _paper_section(wing, card, lines)
+    if out is not None:
+        figs = _figures(wing, models, points, Path(out))
+        lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figs] + [""]
+        card["figures"] = figs
+    card["markdown"] = "\n".join(lines)
+    if out is not None:
+        write_text(Path(out) / "card.md", card["markdown"])
+        write_text(Path(out) / "card.json", json.dumps({k: v for k, v in card.items() if k != "markdown"},
+                                                       indent=2, default=float))
+    return card
+
+
+def _planform_section(wing, card: dict, lines: list[str]) -> None:
+    if not hasattr(wing, "planform"):
+        return
+    pf = wing.planform
+    mesh = wing.mesh
+    card.update({"semispan_m": pf.semispan, "root_chord_m": pf.root_chord, "tip_chord_m": pf.tip_chord,
+                 "le_sweep_deg": math.degrees(pf.le_sweep), "aspect_ratio": pf.aspect_ratio,
+                 "ea_sweep_deg": math.degrees(wing.ea_sweep), "b_ref_m": wing.reference_semichord,
+                 "boxes": mesh.n, "boxes_on_control_surface": mesh.n_surface,
+                 "max_box_aspect_ratio": float(mesh.aspect_ratios().max()),
+                 "speed_of_sound_m_s": wing.speed_of_sound})
+    lines += ["## Planform and mesh", "",
+              f"- semispan {pf.semispan:.4g} m, root chord {pf.root_chord:.4g} m, tip chord {pf.tip_chord:.4g} m",
+              f"- leading-edge sweep {math.degrees(pf.le_sweep):.1f} deg, aspect ratio {pf.aspect_ratio:.2f}, "
+              f"elastic-axis sweep {math.degrees(wing.ea_sweep):.1f} deg",
+              f"- reference semichord b = {wing.reference_semichord:.4g} m",
+              f"- {mesh.n} doublet-lattice boxes ({_strip_counts(mesh)}), "
+              f"{mesh.n_surface} on the control surface (hinge at {wing.hinge_fraction:.0%} chord), "
+              f"largest box aspect ratio {mesh.aspect_ratios().max():.2f}", ""]
+
+
+def _modes_section(st, card: dict, lines: list[str]) -> None:
     f = st.natural_frequencies / (2 * math.pi)
     card["frequencies_hz"] = f.tolist()
     card["labels"] = list(st.labels)
-    if hasattr(wing, "planform"):
-        pf = wing.planform
-        mesh = wing.mesh
-        card.update({"semispan_m": pf.semispan, "root_chord_m": pf.root_chord, "tip_chord_m": pf.tip_chord,
-                     "le_sweep_deg": math.degrees(pf.le_sweep), "aspect_ratio": pf.aspect_ratio,
-                     "ea_sweep_deg": math.degrees(wing.ea_sweep), "b_ref_m": wing.reference_semichord,
-                     "boxes": mesh.n, "boxes_on_control_surface": mesh.n_surface,
-                     "max_box_aspect_ratio": float(mesh.aspect_ratios().max()),
-                     "speed_of_sound_m_s": wing.speed_of_sound})
-        lines += ["## Planform and mesh", "",
-                  f"- semispan {pf.semispan:.4g} m, root chord {pf.root_chord:.4g} m, tip chord {pf.tip_chord:.4g} m",
-                  f"- leading-edge sweep {math.degrees(pf.le_sweep):.1f} deg, aspect ratio {pf.aspect_ratio:.2f}, "
-                  f"elastic-axis sweep {math.degrees(wing.ea_sweep):.1f} deg",
-                  f"- reference semichord b = {wing.reference_semichord:.4g} m",
-                  f"- {mesh.n} doublet-lattice boxes ({_strip_counts(mesh)}), "
-                  f"{mesh.n_surface} on the control surface (hinge at {wing.hinge_fraction:.0%} chord), "
-                  f"largest box aspect ratio {mesh.aspect_ratios().max():.2f}", ""]
     lines += ["## Natural modes", "", "| mode | frequency (Hz) | ω (rad/s) | kind |", "|---|---|---|---|"]
     for i, fi in enumerate(f):
         lab = st.labels[i] if i < len(st.labels) else ""
         lines.append(f"| {i + 1} | {fi:.3f} | {2 * math.pi * fi:.2f} | {lab} |")
+
+
+def _flutter_section(models: dict, card: dict, lines: list[str]) -> None:
     lines += ["", "## Open-loop flutter", "",
               "| Mach | method | q̄ (kPa) | ω (rad/s) | k | U (m/s) | ρ (kg/m³) |", "|---|---|---|---|---|---|---|"]
     card["flutter"] = []
-    models = {}
-    for mach in wing.machs:
-        m = wing.model(mach)
-        models[mach] = m
+    for mach, m in models.items():
         for method in ("rfa", "pk"):
             fp = m.flutter(method)
             card["flutter"].append({"mach": mach, **fp.as_dict()})
             lines.append(f"| {mach:g} | {method} | {fp.qbar / 1e3:.4g} | {fp.omega:.4g} | {fp.k_reduced:.4g} | "
                          f"{fp.velocity:.4g} | {fp.density:.4g} |")
+
+
+def _fit_section(wing, models: dict, card: dict, lines: list[str]) -> None:
     lag_mach = float(getattr(wing, "lag_mach", 0.0) or 0.0)
     lag_text = (f"one lag root for every Mach number, β = k_F at Mach {lag_mach:g}" if lag_mach
                 else "one lag per Mach number")
@@ -91,67 +119,67 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
               "their k = 0 terms (fitted exactly, behind the lag root) and neglects the forces from the "
               "derivatives of δ and w_g. The rms control activity with the tabulated columns instead (a "
               "sensitivity, `flutter_env.spectral.rms_tabulated_inputs`):", ""]
-    if wing.n_lags == 1 and wing.modal_outputs():
-        lines += _input_sensitivity(models)
-    if wing.n_lags == 1 and wing.modal_outputs():
-        lo, hi = ActivityScale.PAPER_BAND
-        lines += ["## Control activity against the paper's (the environment's default limits)", "",
-                  "The paper's allowable rms values (6.57 deg, 656.60 deg/s per m/s) and actuator limits (12 deg, "
-                  "1200 deg/s at the 1.83 m/s sizing gust) hold for the paper's wing. The ratio of this wing's "
-                  "partial-state LQR rms per unit von Kármán gust at 1.5 × q̄_F to the paper's (4.95 deg, "
-                  f"275.9 deg/s) decides them: where both ratios lie in [{lo:g}, {hi:g}] the environment's default "
-                  "limits (limits='auto') and the benchmark's allowables are the paper's own; elsewhere the paper's "
-                  "scaled by the ratios (limits='scaled' always scales).", "",
-                  "| Mach | rms δ (deg/(m/s)) | rms δ̇ (deg/s/(m/s)) | scale δ | scale δ̇ | default position limit "
-                  "(deg) | default rate limit (deg/s) | allowable rms δ, δ̇ |", "|---|---|---|---|---|---|---|---|"]
-        card["activity_scale"] = []
-        for mach, m in models.items():
-            sc = activity_scale(m)
-            card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
-                                           "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
-            lines.append(f"| {mach:g} | {sc.rms_delta_deg:.4g} | {sc.rms_rate_deg_s:.4g} | {sc.delta:.4g} | "
-                         f"{sc.rate:.4g} | {published.POSITION_LIMIT_DEG * sc.applied[0]:.4g} | "
-                         f"{published.RATE_LIMIT_DEG_S * sc.applied[1]:.4g} | {sc.allowable_delta_deg:.4g} deg, "
-                         f"{sc.allowable_rate_deg_s:.4g} deg/s |")
-        lines.append("")
-    points = {}
-    if getattr(wing, "paper_targets", False):
-        points = {mach: design_point(wing, mach) for mach in (0.9, 0.7)}
-        rows = compare_with_paper(wing, points=points)
-        met = [r for r in rows if r.met is not None]
-        card["paper_targets"] = [r.as_dict() for r in rows]
-        lines += ["## Against the paper's published numbers", "",
-                  f"{sum(r.met for r in met)} of {len(met)} targets met (calibration targets of "
-                  "`scripts/calibrate_newsom.py`; roots paired by role: flutter root first, then by frequency; "
-                  "real roots sorted). Design point 1.5 × the wing's own root-locus flutter q̄.", ""]
-        lines += residual_table(rows) + [""]
-    if out is not None:
-        out = Path(out)
-        figs = []
-        if hasattr(wing, "planform"):
-            figs.append(plot_planform(wing, out / "planform.png").name)
-        m_last = models[wing.machs[-1]]
-        figs.append(plot_fit(m_last.tables, m_last.fit, out / "fit.png", row=0, col=min(1, m_last.n_modes - 1)).name)
-        for mach, m in models.items():
-            fp = m.flutter("rfa")
-            qs = np.linspace(0.02, 1.6, 200) * fp.qbar
-            e = root_locus(m.structure, m.fit, qs, **m.sweep_kwargs())
-            figs.append(plot_root_locus(e, qs, out / f"root_locus_M{mach:g}.png",
-                                        f"{wing.name}, open loop, Mach {mach:g}", fp.qbar).name)
-        if points:
-            panels = {}
-            for mach, p in points.items():
-                panels[f"Table 1 (open loop), Mach {mach:g}"] = (published_roots(1, mach), p.open_loop)
-                panels[f"Table 3 (partial state), Mach {mach:g}"] = (published_roots(3, mach), p.partial_loop)
-            figs.append(plot_paper_roots(panels, out / "paper_roots.png").name)
-        lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figs] + [""]
-        card["figures"] = figs
-    card["markdown"] = "\n".join(lines)
-    if out is not None:
-        write_text(Path(out) / "card.md", card["markdown"])
-        write_text(Path(out) / "card.json", json.dumps({k: v for k, v in card.items() if k != "markdown"},
-                                                       indent=2, default=float))
-    return card
+
+
+def _activity_section(models: dict, card: dict, lines: list[str]) -> None:
+    lo, hi = ActivityScale.PAPER_BAND
+    lines += ["## Control activity against the paper's (the environment's default limits)", "",
+              "The paper's allowable rms values (6.57 deg, 656.60 deg/s per m/s) and actuator limits (12 deg, "
+              "1200 deg/s at the 1.83 m/s sizing gust) hold for the paper's wing. The ratio of this wing's "
+              "partial-state LQR rms per unit von Kármán gust at 1.5 × q̄_F to the paper's (4.95 deg, "
+              f"275.9 deg/s) decides them: where both ratios lie in [{lo:g}, {hi:g}] the environment's default "
+              "limits (limits='auto') and the benchmark's allowables are the paper's own; elsewhere the paper's "
+              "scaled by the ratios (limits='scaled' always scales).", "",
+              "| Mach | rms δ (deg/(m/s)) | rms δ̇ (deg/s/(m/s)) | scale δ | scale δ̇ | default position limit "
+              "(deg) | default rate limit (deg/s) | allowable rms δ, δ̇ |", "|---|---|---|---|---|---|---|---|"]
+    card["activity_scale"] = []
+    for mach, m in models.items():
+        sc = activity_scale(m)
+        card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
+                                       "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
+        lines.append(f"| {mach:g} | {sc.rms_delta_deg:.4g} | {sc.rms_rate_deg_s:.4g} | {sc.delta:.4g} | "
+                     f"{sc.rate:.4g} | {published.POSITION_LIMIT_DEG * sc.applied[0]:.4g} | "
+                     f"{published.RATE_LIMIT_DEG_S * sc.applied[1]:.4g} | {sc.allowable_delta_deg:.4g} deg, "
+                     f"{sc.allowable_rate_deg_s:.4g} deg/s |")
+    lines.append("")
+
+
+def _paper_section(wing, card: dict, lines: list[str]) -> dict:
+    """The paper's targets against the wing (those that declare them); returns the design points."""
+    if not getattr(wing, "paper_targets", False):
+        return {}
+    points = {mach: design_point(wing, mach) for mach in (0.9, 0.7)}
+    rows = compare_with_paper(wing, points=points)
+    met = [r for r in rows if r.met is not None]
+    card["paper_targets"] = [r.as_dict() for r in rows]
+    lines += ["## Against the paper's published numbers", "",
+              f"{sum(r.met for r in met)} of {len(met)} targets met (calibration targets of "
+              "`scripts/calibrate_newsom.py`; roots paired by role: flutter root first, then by frequency; "
+              "real roots sorted). Design point 1.5 × the wing's own root-locus flutter q̄.", ""]
+    lines += residual_table(rows) + [""]
+    return points
+
+
+def _figures(wing, models: dict, points: dict, out: Path) -> list[str]:
+    """planform.png, fit.png, one root locus per Mach number and the paper's roots; their names."""
+    figs = []
+    if hasattr(wing, "planform"):
+        figs.append(plot_planform(wing, out / "planform.png").name)
+    m_last = models[wing.machs[-1]]
+    figs.append(plot_fit(m_last.tables, m_last.fit, out / "fit.png", row=0, col=min(1, m_last.n_modes - 1)).name)
+    for mach, m in models.items():
+        fp = m.flutter("rfa")
+        qs = np.linspace(0.02, 1.6, 200) * fp.qbar
+        e = root_locus(m.structure, m.fit, qs, **m.sweep_kwargs())
+        figs.append(plot_root_locus(e, qs, out / f"root_locus_M{mach:g}.png",
+                                    f"{wing.name}, open loop, Mach {mach:g}", fp.qbar).name)
+    if points:
+        panels = {}
+        for mach, p in points.items():
+            panels[f"Table 1 (open loop), Mach {mach:g}"] = (published_roots(1, mach), p.open_loop)
+            panels[f"Table 3 (partial state), Mach {mach:g}"] = (published_roots(3, mach), p.partial_loop)
+        figs.append(plot_paper_roots(panels, out / "paper_roots.png").name)
+    return figs
 
 
 def _strip_counts(mesh) -> str:

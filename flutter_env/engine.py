@@ -8,7 +8,10 @@ the batch).  All episodes are copies of one :class:`flutter_env.envs.core.Flutte
 ordered by cell so that the step takes one matrix product per cell; the law acts on all
 copies with one ``predict`` (linear laws and observers as matrix products with per-copy
 states, learned laws as one network forward).  A copy whose episode ends (divergence, or a
-non-finite action: a failure of the law, counted) is dropped from the batch.
+non-finite action: a failure of the law, counted) is rested and dropped from the batch at
+its next compaction (:mod:`flutter_env.batch`).  A :class:`FollowUp` adds cells chosen from
+the episodes of others (the survival curve's refinement from its coarse ladder) to the same
+running batch: its copies are the same episodes as in a batch of their own.
 
 Per episode e of cell j (:class:`Episodes`):
 
@@ -27,38 +30,28 @@ are run in successive sub-batches (cells kept whole where they fit).
 
 from __future__ import annotations
 
-import math
 import resource
 import sys
 from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
-from gymnasium.utils import seeding
 
 from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env.batch import Batch, bind_policy
 from flutter_env.config import EnvConfig
 from flutter_env.distributions import Uniform
 from flutter_env.envs.core import FlutterCore
-from flutter_env.episodes import (
-    CELL_COLUMNS,
-    FAIL_ACTION,
-    FAIL_DIVERGED,
-    Cell,
-    CellResult,
-    Episodes,
-    summarise,
-)
+from flutter_env.episodes import CELL_COLUMNS, Cell, CellResult, Episodes, summarise
 
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes
-
-
 
 
 @dataclass
 class BatchStats:
     """What a batch cost: env steps taken, the largest sub-batch, its estimated memory and
-    the process's peak resident memory (bytes)."""
+    the process's peak resident memory (bytes); whether a follow-up's cells joined the running
+    batch (True), ran after it (False) or there were none (None)."""
 
     env_steps: int = 0
     copies: int = 0
@@ -66,42 +59,28 @@ class BatchStats:
     memory_estimate_bytes: int = 0
     peak_rss_bytes: int = 0
     sub_batches: int = 0
+    follow_up_joined: bool | None = None
     histories: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {k: v for k, v in asdict(self).items() if k != "histories"}
 
 
-def bind_policy(policy: Any, env: Any) -> Any:
-    """``policy.for_env(env)`` where the policy has it (linear laws, observers), else the policy."""
-    return policy.for_env(env) if hasattr(policy, "for_env") else policy
+@dataclass(frozen=True)
+class FollowUp:
+    """Cells a batch adds once the cells ``after`` (indices into its cells) have all ended:
+    ``cells(their Episodes)`` returns them (an empty list: none).  They join the running copies
+    where they can (one sub-batch, the same gust group and actuator kind, a policy state that
+    can grow), else run as a batch of their own after it: the same episodes either way."""
+
+    after: tuple[int, ...]
+    cells: Callable[[list[Episodes]], list[Cell]]
 
 
 def bytes_per_copy(core: FlutterCore) -> int:
     """Bytes one copy of ``core`` holds in its per-copy arrays (the engine's accumulators and
     the observation add about 200)."""
     return core.bytes_per_copy() + 200
-
-
-def _select_state(state, keep: np.ndarray):
-    """A policy's per-copy state kept for the copies ``keep``: rows of an array, items of a
-    list (one solver a copy), each value of a mapping, or the copy axis (1) of each array of a
-    tuple (an LSTM's (h, c))."""
-    if state is None:
-        return None
-    if isinstance(state, tuple):
-        return tuple(_select_state_axis1(s, keep) for s in state)
-    if isinstance(state, dict):
-        return {k: _select_state(v, keep) for k, v in state.items()}
-    if isinstance(state, list):
-        return [state[i] for i in np.flatnonzero(keep)] if np.asarray(keep).dtype == bool else [state[i] for i in keep]
-    return np.asarray(state)[keep]
-
-
-def _select_state_axis1(s, keep):
-    if hasattr(s, "pi"):  # sb3-contrib's RNNStates: actor and critic (h, c)
-        return type(s)(tuple(x[:, keep] for x in s.pi), tuple(x[:, keep] for x in s.vf))
-    return s[:, keep]
 
 
 def check_cells(cells: Sequence[Cell], episodes: int, duration: float, dt: float) -> int:
@@ -123,47 +102,62 @@ def check_cells(cells: Sequence[Cell], episodes: int, duration: float, dt: float
 
 def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: int, duration: float,
               seed: int = 0, record: Sequence[int] = (), memory_budget: int = DEFAULT_MEMORY_BUDGET,
-              progress: Callable[[int], None] | None = None, bound: bool = False) -> tuple[list[Episodes], BatchStats]:
+              progress: Callable[[int], None] | None = None, bound: bool = False,
+              follow_up: FollowUp | None = None) -> tuple[list[Episodes], BatchStats]:
     """Run ``episodes`` episodes of ``duration`` s of every cell (module docstring) with
     ``policy`` on the environment ``config`` (its Mach number fixed; the cells set q̄ ratio,
     σ_w and the actuator).  ``record``: cell indices whose first episode's δ (rad), tip
     deflection (m) and w_g (m/s) are kept, step by step, in ``stats.histories[j]``.
     ``progress(n)`` is called with the env steps of each step taken.  ``bound``: the policy is
-    already bound to an environment of ``config`` (``for_env`` is not called again)."""
+    already bound to an environment of ``config`` (``for_env`` is not called again).
+    ``follow_up``: its cells' episodes follow the cells' in the list returned."""
     if not isinstance(config.mach, float):
         raise FlutterInputError("run_batch: the environment's Mach number must be fixed (one batch per Mach)")
     steps = check_cells(cells, episodes, duration, config.dt)
     seed = int(seed)
     if seed < 0:
         raise FlutterInputError(f"seed must be >= 0, got {seed}")
+    if follow_up is not None and not all(0 <= j < len(cells) for j in follow_up.after):
+        raise FlutterInputError(f"follow_up.after must index the {len(cells)} cells, got {follow_up.after}")
     stats = BatchStats()
     # a σ_w of 0 has no gust-filter states (another state size): its cells run as their own core
     groups = [[j for j, c in enumerate(cells) if (c.gust_intensity > 0) == g] for g in (True, False)]
     out: list[Episodes | None] = [None] * len(cells)
-    probe = None
+    plan = []
     for idx in (g for g in groups if g):
         gcfg = config.replace(gust_intensity=max(cells[j].gust_intensity for j in idx) if cells[idx[0]].gust_intensity
                               > 0 else 0.0, qbar_ratio=_ratio_range([cells[j].qbar_ratio for j in idx]),
                               max_steps=2**62)
         custom = any(cells[j].custom_actuator for j in idx)
-        probe = FlutterCore(1, gcfg, per_copy_actuators=custom)
-        per = bytes_per_copy(probe)
+        per = bytes_per_copy(FlutterCore(1, gcfg, per_copy_actuators=custom))
         counts = {j: cells[j].episodes or int(episodes) for j in idx}
         cap = int(check_positive("memory_budget", memory_budget, "bytes") // per)
-        for chunk in _chunks(idx, counts, cap):
-            res = _run_chunk(policy, bound, gcfg, custom, [cells[j] for j in chunk], int(episodes), steps, seed,
-                             [chunk.index(j) for j in record if j in chunk], progress, stats)
-            for j, ep in zip(chunk, res[0]):
-                out[j] = ep
-            for k, h in res[1].items():
-                stats.histories[chunk[k]] = h
-            m = sum(counts[j] for j in chunk)
-            stats.largest_batch = max(stats.largest_batch, m)
-            stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, m * per)
-            stats.sub_batches += 1
-    stats.copies = sum(c.episodes or int(episodes) for c in cells)
+        plan += [(gcfg, custom, chunk, sum(counts[j] for j in chunk) * per) for chunk in _chunks(idx, counts, cap)]
+    joined = follow_up if follow_up is not None and len(plan) == 1 else None
+    extra: list[Episodes] = []
+    later = None
+    for gcfg, custom, chunk, mem in plan:
+        sub = [cells[j] for j in chunk]
+        eps, hist, extra, later = _run_chunk(policy, bound, gcfg, custom, sub, int(episodes), steps, seed,
+                                             [chunk.index(j) for j in record if j in chunk], progress, stats, joined)
+        for j, ep in zip(chunk, eps):
+            out[j] = ep
+        for k, h in hist.items():
+            stats.histories[chunk[k]] = h
+        stats.largest_batch = max(stats.largest_batch, sum(c.episodes or int(episodes) for c in sub))
+        stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, mem)
+        stats.sub_batches += 1
+    stats.copies = sum(c.episodes or int(episodes) for c in cells) + sum(e.failure.size for e in extra)
+    if follow_up is not None and not extra:  # it did not join: run it after, as a batch of its own
+        later = follow_up.cells([out[j] for j in follow_up.after]) if later is None else later
+        stats.follow_up_joined = False if later else None
+        if later:
+            extra, st = run_batch(policy, config, later, episodes, duration, seed, memory_budget=memory_budget,
+                                  progress=progress, bound=bound)
+            stats.env_steps += st.env_steps
+            stats.copies += st.copies
     stats.peak_rss_bytes = int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
-    return out, stats
+    return out + extra, stats
 
 
 def _ratio_range(ratios: list[float]):
@@ -203,124 +197,62 @@ class _OneTorchThread:
 
 
 def _run_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
-               seed: int, record: list[int], progress, stats: BatchStats) -> tuple[list[Episodes], dict]:
+               seed: int, record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
     with _OneTorchThread():
-        return _step_chunk(policy, bound, cfg, custom, cells, episodes, n_steps, seed, record, progress, stats)
+        return _step_chunk(policy, bound, cfg, custom, cells, episodes, n_steps, seed, record, progress, stats,
+                           follow_up)
+
+
+def _fits(cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell], gust: bool) -> bool:
+    """Whether follow-up ``cells`` can join a running batch of ``cfg``: inside its q̄ range and
+    σ_w, in its gust group (σ_w > 0 or not), with no per-copy setting it was not built for."""
+    q = cfg.qbar_ratio
+    lo, hi = (q.low, q.high) if isinstance(q, Uniform) else (q, q)
+    return all(lo <= c.qbar_ratio <= hi and (c.gust_intensity > 0) == gust and c.gust_intensity <= cfg.gust_intensity
+               and (custom or not c.custom_actuator) and (loops or not c.custom_loop) for c in cells)
 
 
 def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
-                seed: int, record: list[int], progress, stats: BatchStats) -> tuple[list[Episodes], dict]:
-
-    cell_steps = [n_steps if c.duration_s is None else int(round(c.duration_s / cfg.dt)) for c in cells]
-    n_steps = max(cell_steps)
-    counts = [c.episodes or episodes for c in cells]
-    first = np.concatenate([[0], np.cumsum(counts)]).astype(int)  # each cell's first copy
-    n = int(first[-1])
+                seed: int, record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
+    """Step a sub-batch (:class:`flutter_env.batch.Batch`) until every episode has ended, the
+    follow-up's cells joining when the cells they follow have ended; returns the cells'
+    Episodes, the recorded histories, the follow-up's Episodes and its cells that could not
+    join (None: it was not asked or not yet chosen)."""
     loops = any(c.custom_loop for c in cells)
-    core = FlutterCore(n, cfg, per_copy_actuators=custom, per_copy_loops=loops)
-    mach = cfg.mach
-    conds = [core.condition(mach, c.qbar_ratio, c.gust_intensity) for c in cells]
-    nominal = (cfg.nominal_authority, cfg.nominal_lag, cfg.nominal_sensor_noise)
-    act = None
-    if custom:
-        act = np.array([[c.authority if c.authority is not None else nominal[0],
-                         c.actuator_lag if c.actuator_lag is not None else nominal[1],
-                         c.sensor_noise if c.sensor_noise is not None else nominal[2]]
-                        for c, m in zip(cells, counts) for _ in range(m)], dtype=float)
-    rngs = [seeding.np_random((seed if c.seed is None else int(c.seed)) + e)[0]
-            for c, m in zip(cells, counts) for e in range(m)]
-    core.reset_copies(rngs, [c for c, m in zip(conds, counts) for _ in range(m)], act)
-    if loops:
-        core.set_loops(np.repeat([cfg.loop_gain if c.loop_gain is None else c.loop_gain for c in cells], counts),
-                       np.repeat([cfg.loop_delay if c.loop_delay is None else c.loop_delay for c in cells], counts))
-    pol = policy if bound else bind_policy(policy, core)
-    # per-episode results by original copy; running sums over the core's rows (`live`: their copies)
-    live = np.arange(n)
-    sq_all, peak_all = np.zeros((2, n)), np.zeros((2, n))
-    lim_all, ret_all = np.zeros(n), np.zeros(n)
-    sq, peak = np.zeros((2, n)), np.zeros((2, n))
-    at_lim, ret = np.zeros(n), np.zeros(n)
-    ended = np.repeat(np.asarray(cell_steps, dtype=np.int64), counts)
-    limit = ended.copy()  # each copy's own episode length (steps)
-    uneven = len(set(cell_steps)) > 1
-    failure = np.zeros(n, dtype=np.int8)
-    hist = {k: [] for k in record}
-    rec_copy = {int(first[k]): k for k in record}
-    obs = core.observe()
-    state = None
-    starts = np.ones(n, dtype=bool)
-    for k in range(n_steps):
-        m = live.size
-        action, state = pol.predict(obs, state=state, episode_start=starts, deterministic=True)
-        if k == 0:
-            starts = np.zeros(m, dtype=bool)
-        a = np.asarray(action, dtype=float).reshape(m)
-        bad = ~np.isfinite(a)
-        any_bad = bad.any()
-        if any_bad:
-            a = np.where(bad, 0.0, a)
-        out = core.step(a)
-        d, r = core.delta, core.delta_rate
-        ret += out["reward"]
-        term = out["terminated"] | bad if any_bad else out["terminated"]
-        dr = np.stack([d, r])
-        lim = core.at_limits()
-        if uneven:  # copies whose own episode ends with this step leave the batch, survived
-            over = limit[live] == k + 1
-            finish = over & ~term
-        any_term = term.any() or (uneven and finish.any())
-        if any_term:
-            ok = ~term
-            dr = np.where(ok, dr, 0.0)
-            lim &= ok
-        sq += dr * dr
-        np.maximum(peak, np.abs(dr), out=peak)
-        at_lim += lim
-        for c0, kk in rec_copy.items():
-            if failure[c0] == 0:
-                j = np.searchsorted(live, c0)
-                if j < m and live[j] == c0:
-                    hist[kk].append((float(d[j]), core.tip_deflection(int(j)), core.gust_at(int(j))))
-        stats.env_steps += m
-        if progress is not None:
-            progress(m)
-        if any_term:
-            gone = live[term]
-            ended[gone] = k
-            failure[gone] = np.where(bad[term], FAIL_ACTION, FAIL_DIVERGED)
-            leaving = term | finish if uneven else term
-            left = live[leaving]
-            sq_all[:, left], peak_all[:, left], lim_all[left], ret_all[left] = (sq[:, leaving], peak[:, leaving],
-                                                                               at_lim[leaving], ret[leaving])
-            keep = np.flatnonzero(~leaving)
-            live = live[keep]
-            if keep.size == 0:
-                break
-            core.select(keep)
-            state = _select_state(state, keep)
-            starts = starts[keep]
-            sq, peak, at_lim, ret = sq[:, keep], peak[:, keep], at_lim[keep], ret[keep]
-        obs = core.observe()
-    if live.size:
-        sq_all[:, live], peak_all[:, live], lim_all[live], ret_all[live] = sq, peak, at_lim, ret
-    sq, peak, at_lim, ret = sq_all, peak_all, lim_all, ret_all
-    counted = np.maximum(ended, 0)
-    sig = np.repeat([c.gust_intensity if c.gust_intensity > 0 else 1.0 for c in cells], counts)
-    rms = np.sqrt(sq / np.maximum(counted, 1)) * (180 / math.pi) / sig
-    res = []
-    for j, c in enumerate(cells):
-        s = slice(first[j], first[j + 1])
-        res.append(Episodes(cell=c, seed=seed if c.seed is None else int(c.seed), dt=cfg.dt, n_steps=cell_steps[j],
-                            failure=failure[s].copy(),
-                            steps=ended[s].copy(), rms_delta_deg_per_mps=rms[0, s].copy(),
-                            rms_delta_rate_deg_s_per_mps=rms[1, s].copy(),
-                            peak_delta_deg=np.degrees(peak[0, s]), peak_delta_rate_deg_s=np.degrees(peak[1, s]),
-                            limit_steps=at_lim[s].copy(), returns=ret[s].copy()))
-    histories = {kk: {"dt": cfg.dt, "delta_rad": [h[0] for h in v], "tip_m": [h[1] for h in v],
-                      "w_g_m_s": [h[2] for h in v]} for kk, v in hist.items()}
-    return res, histories
+    b = Batch(policy, bound, cfg, custom, loops, cells, episodes, n_steps, seed)
+    hist = {k: b.watch.setdefault(int(b.first[k]), []) for k in record}
+    pending, after = 0, np.zeros(b.first[-1], dtype=bool)
+    if follow_up is not None:
+        for j in follow_up.after:
+            after[b.first[j]:b.first[j + 1]] = True
+        pending = int(after.sum())
+    joined_from, unjoined = None, None
+    while not b.done.all():
+        running, ended = b.step(progress)
+        stats.env_steps += running
+        if pending and ended.size:
+            pending -= int(after[ended[ended < after.size]].sum())
+            if pending == 0:
+                later = follow_up.cells([b.episodes_of(j) for j in follow_up.after])
+                if later and _fits(cfg, custom, loops, later, cells[0].gust_intensity > 0) and not b.done.all():
+                    joined_from = len(b.cells)
+                    if not b.join(later):
+                        joined_from, unjoined = None, later
+                else:
+                    unjoined = later
+                stats.follow_up_joined = True if joined_from is not None else (False if later else None)
+        b.compact()
+    b.finish()
+    eps = [b.episodes_of(j) for j in range(len(b.cells))]
+    return (eps[:len(cells)], _histories(hist, cfg.dt), eps[joined_from:] if joined_from is not None else [],
+            unjoined)
+
+
+def _histories(hist: dict, dt: float) -> dict:
+    return {kk: {"dt": dt, "delta_rad": [h[0] for h in v], "tip_m": [h[1] for h in v],
+                 "w_g_m_s": [h[2] for h in v]} for kk, v in hist.items()}
 
 
 #: the engine's API: run_batch and its records (re-exported from :mod:`flutter_env.episodes`)
-__all__ = ["CELL_COLUMNS", "BatchStats", "Cell", "CellResult", "Episodes", "bind_policy", "check_cells", "run_batch",
-           "summarise"]
+__all__ = ["CELL_COLUMNS", "BatchStats", "Cell", "CellResult", "Episodes", "FollowUp", "bind_policy", "check_cells",
+           "run_batch", "summarise"]

@@ -149,7 +149,7 @@ PROTOCOL = EvaluationProtocol()
 DESIGN_CONDITION = {"mach": 0.9, "qbar_ratio": published.DESIGN_MARGIN, "gust": 1.0}
 
 __all__ = ["DESIGN_CONDITION", "PROTOCOL", "EvaluationProtocol",
-           "bind_policy", "detectable_difference", "ladder_cells", "read_boundary",
+           "bind_policy", "detectable_difference", "ladder_cells", "read_boundary", "refine_ratios",
            "run_episodes", "survival_curve", "wilson_interval", "bisect_boundary"]
 
 
@@ -248,20 +248,35 @@ def ladder_cells(protocol: EvaluationProtocol, seed: int = 0, ratios=None) -> li
                  episodes=protocol.boundary_episodes) for r in rs]
 
 
+def refine_ratios(protocol: EvaluationProtocol, coarse: dict[float, int]) -> list[float]:
+    """The ratios of the survival curve's refining batch: ``boundary_refine_step`` apart inside
+    the bracket that the coarse survivor counts ``coarse`` (ratio → survivors) give, where it is
+    wider than 1.5 steps (none where no boundary was found)."""
+    b = read_boundary(np.array(list(coarse)), np.array(list(coarse.values())), protocol.boundary_episodes,
+                      protocol.boundary_level)
+    lo, hi = b["bracket"]
+    st = protocol.boundary_refine_step
+    if not b["found"] or hi - lo <= st * 1.5:
+        return []
+    return [float(r) for r in np.round(np.arange(lo + st, hi - st / 2, st), 6) if float(r) not in coarse]
+
+
 def survival_curve(policy: Any, env_kwargs: dict | EnvConfig, protocol: EvaluationProtocol | None = None,
                    seed: int = 0, ratios: np.ndarray | None = None, refine: bool = True, progress=None,
-                   coarse: dict[float, int] | None = None, bound: bool = False) -> dict:
+                   coarse: dict[float, int] | None = None, bound: bool = False,
+                   refined_steps: int | None = None) -> dict:
     """Survival against q̄ ratio of one law at one Mach number (σ_w = 1 m/s): the cells of
     :func:`ladder_cells` in one batch of ``boundary_episodes`` each (or their survivor counts
     ``coarse``, from a batch shared with other cells), then one batch at ``boundary_refine_step``
-    between the last passing and the first failing ratio; the boundary by :func:`read_boundary`
-    on the union.  Returns the curve (ratio, survivors, Wilson band), the boundary, its bracket
-    and where the curve is not monotone."""
+    between the last passing and the first failing ratio (:func:`refine_ratios`; with
+    ``refined_steps``, ``coarse`` holds them already, run in that shared batch in that many env
+    steps); the boundary by :func:`read_boundary` on the union.  Returns the curve (ratio,
+    survivors, Wilson band), the boundary, its bracket and where the curve is not monotone."""
     p = PROTOCOL if protocol is None else protocol
     cfg = _config(env_kwargs).replace(gust_intensity=1.0)
     n, level = p.boundary_episodes, p.boundary_level
     ks: dict[float, int] = dict(coarse or {})
-    env_steps = 0
+    env_steps = 0 if refined_steps is None else int(refined_steps)
 
     def run(cells):
         nonlocal env_steps
@@ -272,14 +287,10 @@ def survival_curve(policy: Any, env_kwargs: dict | EnvConfig, protocol: Evaluati
 
     if coarse is None:
         run(ladder_cells(p, seed, ratios))
+    fine = refine_ratios(p, ks) if refine and refined_steps is None else []
+    if fine:
+        run(ladder_cells(p, seed, fine))
     b = read_boundary(np.array(list(ks)), np.array(list(ks.values())), n, level)
-    lo, hi = b["bracket"]
-    if refine and b["found"] and hi - lo > p.boundary_refine_step * 1.5:
-        st = p.boundary_refine_step
-        fine = [float(r) for r in np.round(np.arange(lo + st, hi - st / 2, st), 6) if float(r) not in ks]
-        if fine:
-            run(ladder_cells(p, seed, fine))
-        b = read_boundary(np.array(list(ks)), np.array(list(ks.values())), n, level)
     rs = sorted(ks)
     band = [wilson_interval(ks[r], n) for r in rs]
     return {**b, "episodes": n, "duration_s": p.boundary_duration_s, "level": level,

@@ -15,7 +15,7 @@ from agents.controllers.registry import make_controller
 from benchmarks.speed_suite import reference_cell
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.engine import run_batch
+from flutter_env.engine import FollowUp, run_batch
 from flutter_env.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, summarise
 from flutter_env.evaluation import read_boundary
 from flutter_env.wings import NEWSOM
@@ -41,6 +41,47 @@ def test_engine_equals_the_per_cell_path(name):
             # actuator carries up to 2e-8 of the rms (measured, hinf-sensors at 1.83 m/s)
             assert (a is None) == (b is None) and (a is None or a == pytest.approx(b, rel=1e-6)), (c, k)
     assert some_failed  # the comparison covers episodes that end early
+
+
+@pytest.mark.parametrize("name", ["lqg-sensors", "rppo-sensors"])
+def test_a_follow_up_joining_a_running_batch_runs_the_episodes_it_runs_alone(name):
+    # Reference: the follow-up's cells run as a batch of their own (each copy its own
+    # generator: the same gust records, so the same episodes); the laws carry a state (an
+    # observer's estimate, an LSTM's (h, c)) that must grow with the batch
+    law = make_controller(name, NEWSOM, 0.9)
+    cfg = EnvConfig.from_kwargs(mach=0.9, observation=law.observation)
+    cells = [Cell(1.5, 1.0), Cell(2.6, 1.0, duration_s=0.2, seed=40, episodes=6)]  # the second ends first
+    chosen = []
+
+    def later(done):
+        chosen.append([int(e.survived.sum()) for e in done])
+        return [Cell(2.0, 1.0, duration_s=0.6, seed=70), Cell(2.5, 1.0, duration_s=0.4, seed=90, episodes=3)]
+
+    eps, st = run_batch(law, cfg, cells, 4, 1.0, seed=5, follow_up=FollowUp((1,), later))
+    assert st.follow_up_joined is True and len(eps) == 4 and len(chosen) == 1
+    alone, _ = run_batch(law, cfg, later([]), 4, 1.0, seed=5)
+    first, _ = run_batch(law, cfg, cells, 4, 1.0, seed=5)
+    for a, b in zip(eps, first + alone):
+        assert a.cell == b.cell
+        np.testing.assert_array_equal(a.failure, b.failure)
+        np.testing.assert_array_equal(a.steps, b.steps)
+        np.testing.assert_allclose(a.rms_delta_deg_per_mps, b.rms_delta_deg_per_mps, rtol=1e-6)
+    assert any((e.failure > 0).any() for e in eps[2:])  # the comparison covers failures after joining
+    assert st.env_steps == sum(int(e.steps.sum()) + int((e.failure > 0).sum()) for e in eps)
+
+
+def test_a_follow_up_that_cannot_join_runs_after_the_batch():
+    law = make_controller("lqr-partial", NEWSOM, 0.9)
+    cfg = EnvConfig.from_kwargs(mach=0.9)
+    fu = FollowUp((0,), lambda done: [Cell(1.2, 0.0)])  # σ_w = 0: another state size, another core
+    eps, st = run_batch(law, cfg, [Cell(1.5, 1.0)], 3, 0.4, seed=2, follow_up=fu)
+    alone, _ = run_batch(law, cfg, [Cell(1.2, 0.0)], 3, 0.4, seed=2)
+    assert st.follow_up_joined is False and st.copies == 6
+    np.testing.assert_allclose(eps[1].rms_delta_deg_per_mps, alone[0].rms_delta_deg_per_mps, rtol=1e-9)
+    none, st = run_batch(law, cfg, [Cell(1.5, 1.0)], 3, 0.4, seed=2, follow_up=FollowUp((0,), lambda done: []))
+    assert st.follow_up_joined is None and len(none) == 1
+    with pytest.raises(FlutterInputError, match="follow_up.after"):
+        run_batch(law, cfg, [Cell(1.5, 1.0)], 3, 0.4, follow_up=FollowUp((3,), lambda done: []))
 
 
 def test_per_copy_actuators_equal_an_environment_built_with_them():

@@ -315,9 +315,7 @@ def test_no_circle_between_suite_and_report_or_learned_and_learners():
 
 
 #: the functions over 60 lines that are left (docs/decisions.md, "What the upper floors' redesign left")
-LONG_FUNCTIONS = {"flutter_env/engine.py:_step_chunk", "flutter_env/card.py:describe_wing",
-                  "flutter_env/envs/core.py:step",
-                  "benchmarks/paper_report.py:build_report"}
+LONG_FUNCTIONS: set[str] = set()  # none left; a function that must stay longer is listed here with why
 
 
 def test_no_file_over_400_lines_and_no_new_long_function():

@@ -106,11 +106,12 @@ class LearnedPolicy(Controller):
         o = o.reshape(1, -1) if single else o
         n = o.shape[0]
         if state is None:
-            z = np.concatenate([np.zeros(pol.lstm_hidden_state_shape) for _ in range(n)], axis=1)
+            shape = pol.lstm_hidden_state_shape  # (layers, 1, hidden): one copy's
+            z = np.zeros((shape[0], n * shape[1], shape[2]), dtype=np.float32)
             state = (z, z)
         starts = np.zeros(n, dtype=bool) if episode_start is None else np.asarray(episode_start).reshape(n)
         with torch.no_grad():
-            hc = (torch.tensor(state[0], dtype=torch.float32), torch.tensor(state[1], dtype=torch.float32))
+            hc = tuple(torch.as_tensor(np.asarray(h, dtype=np.float32)) for h in state)  # float32: no copy
             feats = super(ActorCriticPolicy, pol).extract_features(torch.as_tensor(o), pol.pi_features_extractor)
             latent, hc = pol._process_sequence(feats, hc, torch.tensor(starts, dtype=torch.float32), pol.lstm_actor)
             a = pol.action_net(pol.mlp_extractor.forward_actor(latent))

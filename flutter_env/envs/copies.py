@@ -50,16 +50,35 @@ class Copies:
         self._layout_dirty = True
 
     def _refresh_layout(self) -> None:
-        """Which product the step takes: one matrix for all copies (one condition), one per run
-        of copies that share a condition (few runs: the evaluation engine orders its copies so),
-        or a batched product over copies."""
+        """Which product the step takes: one matrix for all copies (one condition); for few
+        runs of copies that share a condition (the evaluation engine orders its copies so), one
+        stacked product per stretch of consecutive runs of equal length (``_groups``: first row,
+        end row, run length); else a batched product over copies."""
         ids = np.fromiter((id(c) for c in self.cond), dtype=np.int64, count=self.n)
         starts = np.flatnonzero(np.diff(ids)) + 1
         self._uniform = starts.size == 0
         bounds = np.concatenate([[0], starts, [self.n]])
-        self._groups = ([(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
-                        if not self._uniform and bounds.size - 1 <= max(1, self.n // 8) else None)
+        self._groups = None
+        if not self._uniform and bounds.size - 1 <= max(1, self.n // 8):
+            self._groups = []
+            for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+                g = self._groups
+                if g and g[-1][2] == b - a and g[-1][1] == a:
+                    g[-1] = (g[-1][0], b, b - a)
+                else:
+                    g.append((a, b, b - a))
         self._layout_dirty = False
+
+    def run_order(self, keep: np.ndarray) -> np.ndarray:
+        """``keep`` (rows) reordered so that runs of one condition of equal length lie side by
+        side (each run's rows in their order): what :meth:`select` should keep for the step's
+        fewest products."""
+        keep = np.asarray(keep, dtype=np.int64)
+        ids = np.fromiter((id(self.cond[int(i)]) for i in keep), dtype=np.int64, count=keep.size)
+        _, first, inv, size = np.unique(ids, return_index=True, return_inverse=True, return_counts=True)
+        # runs by (length, first appearance); rows within a run keep their order (stable sort)
+        order = np.lexsort((first[inv], size[inv]))
+        return keep[order]
 
     def select(self, keep: np.ndarray) -> None:
         """Keep only the copies ``keep`` (indices, in order): the others' episodes are dropped,
@@ -74,6 +93,31 @@ class Copies:
         self.n = int(keep.size)
         self._layout_dirty = True
         self._sync = bool(self.n == 0 or np.all(self._ptr == self._ptr[0]))
+
+    def extend(self, other) -> None:
+        """Append the copies of ``other`` (a reset core of the same configuration) after this
+        core's, each going on from its own state (the evaluation engine's follow-up cells join
+        a running batch so)."""
+        same = ("nz", "nr", "_nw", "_ns", "_dr", "_perturbed", "n_plant")
+        if any(getattr(self, k) != getattr(other, k) for k in same) or self._abuf.shape[1] != other._abuf.shape[1]:
+            raise FlutterInputError("extend: the cores differ in their state, noise or per-copy settings")
+        for name in self._PER_COPY:
+            setattr(self, name, np.concatenate([getattr(self, name), getattr(other, name)]))
+        for name in self._PER_COPY_LISTS:
+            setattr(self, name, list(getattr(self, name)) + list(getattr(other, name)))
+        self.n += other.n
+        self._layout_dirty = True
+        self._sync = bool(np.all(self._ptr == self._ptr[0]))
+
+    def rest(self, rows: np.ndarray) -> None:
+        """Put the copies ``rows`` at rest (state, deflection, rate, the loop's delay line 0),
+        their episodes having ended: the evaluation engine carries such copies until it next
+        drops ended copies (:meth:`select`), and a diverged state would otherwise overflow."""
+        self._v[rows] = 0.0
+        self.delta[rows] = 0.0
+        self.delta_rate[rows] = 0.0
+        self.w_white[rows] = 0.0
+        self._abuf[rows] = 0.0
 
     def set_loops(self, gains: np.ndarray, delays: np.ndarray) -> None:
         """Each copy's loop perturbation (a core built with ``per_copy_loops``): the action times

@@ -136,7 +136,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         self._ldelay = np.full(self.n, int(cfg.loop_delay), dtype=np.int64)
         self._abuf = np.zeros((self.n, LOOP_DELAY_MAX + 1 if self._perturbed else 1))
         self._uniform = False
-        self._groups: list[tuple[int, int]] | None = None
+        self._groups: list[tuple[int, int, int]] | None = None
         self._layout_dirty = True
         self._sync = True
 
@@ -263,27 +263,8 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             pos_sat = np.abs(d1) >= self.position_limit * (1 - 1e-12)
         v[:, nz] = start
         v[:, nz + 1] = ramp
-        p = int(self._ptr[0])
-        xi = self._blocks[:, p] if self._sync else self._blocks[np.arange(self.n), self._ptr]
-        self._ptr += 1
-        if self._nw:
-            w_white = self._sigma * xi[:, self.nr]
-            v[:, nz + 2] = w_white
-            self.w_white = w_white
-        if self._ns:
-            self.meas_noise[:, :self._ns] = self._noise * (
-                self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
-        v[:, nz + 3:] = xi[:, :self.nr]
-        if self._layout_dirty:
-            self._refresh_layout()
-        if self._uniform:
-            ze = v @ self._WT[0]
-        elif self._groups is not None:
-            ze = np.empty((self.n, nz + 1))
-            for a, b in self._groups:
-                np.matmul(v[a:b], self._WT[a], out=ze[a:b])
-        else:
-            ze = np.matmul(v[:, None, :], self._WT)[:, 0, :]
+        self._draw(v)
+        ze = self._transition(v)
         z = ze[:, :nz]
         v[:, :nz] = z
         self.delta_rate = (d1 - d0) / self.dt
@@ -307,6 +288,40 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         return {"reward": reward, "terminated": diverged, "truncated": truncated, "tip": tip,
                 "clipped": clipped, "position_saturated": pos_sat, "rate_saturated": rate_sat,
                 "not_finite": ~np.isfinite(tip) if any_div else np.zeros(self.n, dtype=bool)}
+
+    def _transition(self, v: np.ndarray) -> np.ndarray:
+        """[z_{k+1}, tip_{k+1}] of every copy: ``v`` [z_k, s_k, r_k, w_k, ξ_k] times its
+        condition's [Φ Γ Γ_r Γ_w L | tip row]ᵀ, by the fewest products the layout allows."""
+        if self._layout_dirty:
+            self._refresh_layout()
+        if self._uniform:
+            return v @ self._WT[0]
+        if self._groups is None:
+            return np.matmul(v[:, None, :], self._WT)[:, 0, :]
+        k = self.nz + 1
+        ze = np.empty((self.n, k))
+        for a, b, r in self._groups:
+            if b - a == r:
+                np.matmul(v[a:b], self._WT[a], out=ze[a:b])
+            else:  # (b - a) / r runs of r copies, each its own matrix
+                np.matmul(v[a:b].reshape(-1, r, v.shape[1]), self._WT[a:b:r], out=ze[a:b].reshape(-1, r, k))
+        return ze
+
+    def _draw(self, v: np.ndarray) -> None:
+        """This step's noise of every copy into its input columns of ``v`` (gust, held white
+        noise) and the accelerometers' noise."""
+        nz = self.nz
+        p = int(self._ptr[0])
+        xi = self._blocks[:, p] if self._sync else self._blocks[np.arange(self.n), self._ptr]
+        self._ptr += 1
+        if self._nw:
+            w_white = self._sigma * xi[:, self.nr]
+            v[:, nz + 2] = w_white
+            self.w_white = w_white
+        if self._ns:
+            self.meas_noise[:, :self._ns] = self._noise * (
+                self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
+        v[:, nz + 3:] = xi[:, :self.nr]
 
     def step1(self, action: float) -> tuple:
         """:meth:`step` for a single copy in Python floats (the single environment's fast path:

@@ -20,9 +20,9 @@ class Draws:
     """Per-copy generators, noise blocks and the core's checkpoint state."""
 
     def _refill(self, i: int) -> None:
-        self._blocks[i] = self.rngs[i].standard_normal((NOISE_BLOCK, self.nr + self._nw))
+        self.rngs[i].standard_normal(out=self._blocks[i])  # the draws of standard_normal((NOISE_BLOCK, k))
         if self._ns:
-            self._sblocks[i] = self.srngs[i].standard_normal((NOISE_BLOCK, self._ns))
+            self.srngs[i].standard_normal(out=self._sblocks[i])
         self._ptr[i] = 0
 
     def rng_states(self, i: int) -> tuple:

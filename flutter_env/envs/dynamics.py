@@ -40,6 +40,14 @@ from flutter_env.regulator import activity_scale
 from flutter_env.spectral import default_band
 
 
+def check_action(action) -> float:
+    """One action as a float (:func:`check_actions` for one copy; a float32 array of one value,
+    what an agent hands the single environment, without the array round trip)."""
+    if type(action) is np.ndarray and action.size == 1 and action.dtype.kind == "f":
+        return float(action.reshape(-1)[0])
+    return float(check_actions(action, 1)[0])
+
+
 def check_actions(actions, n: int) -> np.ndarray:
     """Actions as n floats; anything but real numbers (None, text, booleans, complex) or the
     wrong count is an error naming the value and the valid range."""

@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from flutter_env.config import EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
-from flutter_env.envs.dynamics import check_actions
+from flutter_env.envs.dynamics import check_action
 from flutter_env.envs.render import HUMAN_EVERY, RENDER_FPS, FrameRenderer, show
 
 
@@ -202,12 +202,10 @@ class FlutterSuppressionEnv(gym.Env):
         return self.core.observe1(), self.core.info(0)
 
     def step(self, action):
-        a = check_actions(action, 1)
         core = self.core
-        reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(a[0])
+        reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(check_action(action))
         self.clipped_actions += clipped
-        info = core.info(0, (clipped, pos_sat, rate_sat, terminated))
-        info["clipped_actions"] = self.clipped_actions
+        info = core.info1(clipped, pos_sat, rate_sat, terminated, self.clipped_actions)
         if self.render_mode is not None:
             self._history.append((tip, info["delta"]))
             if self.render_mode == "human" and len(self._history) % HUMAN_EVERY == 0:

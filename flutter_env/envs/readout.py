@@ -3,6 +3,8 @@ gust, tip deflections, infos and limit flags of its copies."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -65,6 +67,26 @@ class Readout:
             if terminated:
                 d["divergence"] = ("state not finite" if not np.isfinite(tip) else
                                    f"|tip deflection| {abs(tip):.4g} m > {self.divergence_tip:g} m")
+        return d
+
+    def info1(self, clipped: bool, pos_sat: bool, rate_sat: bool, terminated: bool, clipped_actions: int) -> dict:
+        """:meth:`info` of copy 0 after a :meth:`step1` with its flags, and the single
+        environment's count of clipped actions (its fast path: the same content, tested equal
+        to :meth:`info`)."""
+        c = self.cond[0]
+        v = self._v[0]
+        tip = float(v[:self.n_plant // 3] @ self.tip_row)
+        d = {"delta": float(self.delta[0]), "delta_rate": float(self.delta_rate[0]),
+             "w_g": float(self.w_white[0]) if self.gust == "white" else float(self._Cw[0] @ v[:self.nz]),
+             "state": v[:self.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
+             "qbar_ratio": c.qbar_ratio}
+        if self._dr:
+            d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, self.draws[0])))
+        d["action_clipped"], d["position_saturated"], d["rate_saturated"] = bool(clipped), bool(pos_sat), bool(rate_sat)
+        if terminated:
+            d["divergence"] = ("state not finite" if not math.isfinite(tip) else
+                               f"|tip deflection| {abs(tip):.4g} m > {self.divergence_tip:g} m")
+        d["clipped_actions"] = clipped_actions
         return d
 
     def step_flags(self, out: dict, i: int) -> tuple:
