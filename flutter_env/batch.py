@@ -154,6 +154,7 @@ class Batch:
             self.run, self.out = _Running(m), _Running(m)
             self.begin, self.limit = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64)
             self.ended, self.failure = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int8)
+            self.n_done = 0  # rows of ended episodes
         else:
             state = grow_state(self.state, m)
             if state is None and self.state is not None:
@@ -162,8 +163,8 @@ class Batch:
             self.core.extend(core)
             self.state = state
             self.live = np.concatenate([self.live, np.arange(n, n + m)])
-            self.done, self.starts = np.concatenate([self.done, np.zeros(m, bool)]), np.concatenate(
-                [self.starts, np.ones(m, bool)])
+            self.done = np.concatenate([self.done, np.zeros(m, bool)])
+            self.starts = np.concatenate([self.starts, np.ones(m, bool)])  # a new array: not the rows' done
             self.run.grow(m)
             self.out.grow(m)
             self.begin, self.limit, self.ended = (np.concatenate([a, np.zeros(m, dtype=np.int64)])
@@ -174,6 +175,7 @@ class Batch:
         self.cells += list(cells)
         self.first += [int(x) for x in n + np.cumsum(counts)]
         self.obs = None
+        self._schedule()
         return True
 
     def step(self, progress=None) -> tuple[int, np.ndarray]:
@@ -187,41 +189,55 @@ class Batch:
         action, self.state = self.pol.predict(self.obs, state=self.state, episode_start=self.starts,
                                               deterministic=True)
         a = np.asarray(action, dtype=float).reshape(m)
-        bad = ~np.isfinite(a)
-        if bad.any():
-            a = np.where(bad, 0.0, a)
-        out = core.step(a)
-        term, reward = out["terminated"] | bad, out["reward"]
+        finite = bool(np.isfinite(a.sum()))
+        bad = None if finite else ~np.isfinite(a)
+        out = core.step(a if finite else np.where(bad, 0.0, a))
+        term, reward = out["terminated"] if finite else out["terminated"] | bad, out["reward"]
         dr, lim = np.stack([core.delta, core.delta_rate]), core.at_limits()
-        ending = (term | (self.limit[live] == k + 1)) & ~done
-        if term.any():
+        any_term = bool(term.any())
+        if any_term:
             dr = np.where(term, 0.0, dr)  # a failing step is not counted
             lim &= ~term
         self.run.add(dr, lim, reward)
         for h, j in watched:
             h.append((float(core.delta[j]), core.tip_deflection(j), core.gust_at(j)))
-        running = m - int(done.sum())
-        self.starts = term | done  # rested rows start afresh: a policy state never runs through a failure
-        gone = term & ending
-        if ending.any():
-            self.ended[live[gone]] = k - self.begin[live[gone]]
-            self.failure[live[gone]] = np.where(bad[gone], FAIL_ACTION, FAIL_DIVERGED)
+        running = m - self.n_done
+        ending = None
+        if any_term or k + 1 >= self.next_end:  # some episode ends with this step
+            ending = (term | (self.limit[live] == k + 1)) & ~done
+            gone = term & ending
+            if gone.any():
+                self.ended[live[gone]] = k - self.begin[live[gone]]
+                self.failure[live[gone]] = FAIL_DIVERGED if finite else np.where(bad[gone], FAIL_ACTION, FAIL_DIVERGED)
             self.run.store(live[ending], self.out, np.flatnonzero(ending))
             done |= ending
-        if term.any():
+            self.n_done += int(ending.sum())
+            self._schedule()
+        if any_term:
             core.rest(np.flatnonzero(term))
+        self.starts = done  # rested rows start afresh: a policy state never runs through a failure
         self.k += 1
         self.obs = None
         if progress is not None:
             progress(running)
-        return running, live[ending]
+        return running, (live[ending] if ending is not None else live[:0])
+
+    def _schedule(self) -> None:
+        """The step with which the next running episode reaches its own length."""
+        rest = self.limit[self.live[~self.done]]
+        self.next_end = int(rest.min()) if rest.size else 2**62
+
+    @property
+    def finished(self) -> bool:
+        return self.n_done == self.live.size
 
     def compact(self) -> None:
         """Keep only the running copies (where ended ones make up more than COMPACT_SHARE)."""
-        if self.done.sum() <= COMPACT_SHARE * self.live.size:
+        if self.n_done <= COMPACT_SHARE * self.live.size:
             return
         keep = self.core.run_order(np.flatnonzero(~self.done))
         self.live, self.done, self.starts = self.live[keep], self.done[keep], self.starts[keep]
+        self.n_done = 0
         self.core.select(keep)
         self.run.keep(keep)
         self.state = select_state(self.state, keep)

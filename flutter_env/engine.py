@@ -227,14 +227,14 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
             after[b.first[j]:b.first[j + 1]] = True
         pending = int(after.sum())
     joined_from, unjoined = None, None
-    while not b.done.all():
+    while not b.finished:
         running, ended = b.step(progress)
         stats.env_steps += running
         if pending and ended.size:
             pending -= int(after[ended[ended < after.size]].sum())
             if pending == 0:
                 later = follow_up.cells([b.episodes_of(j) for j in follow_up.after])
-                if later and _fits(cfg, custom, loops, later, cells[0].gust_intensity > 0) and not b.done.all():
+                if later and _fits(cfg, custom, loops, later, cells[0].gust_intensity > 0) and not b.finished:
                     joined_from = len(b.cells)
                     if not b.join(later):
                         joined_from, unjoined = None, later

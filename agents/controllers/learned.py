@@ -68,7 +68,8 @@ class LearnedPolicy(Controller):
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         o = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / self._obs_sd
-        return np.clip(o, -self.clip_obs, self.clip_obs).astype(np.float32)
+        c = self.clip_obs  # np.clip's values, without its wrapper's cost per call
+        return np.minimum(np.maximum(o, -c, out=o), c, out=o).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """The deterministic action: stable-baselines3's ``predict`` without its per-call mode
@@ -91,7 +92,7 @@ class LearnedPolicy(Controller):
             else:
                 a = pol._predict(t, deterministic=True)
         a = a.cpu().numpy().reshape(-1, 1)
-        a = pol.unscale_action(a) if pol.squash_output else np.clip(a, -1.0, 1.0)
+        a = pol.unscale_action(a) if pol.squash_output else np.minimum(np.maximum(a, -1.0), 1.0)
         return (a[0] if single else a), state
 
     def _predict_recurrent(self, observation, state, episode_start):
@@ -175,9 +176,11 @@ class LearnedPolicy(Controller):
         """D_c = ∂a/∂o at o = 0 by autograd through the frozen normalisation; for an LSTM
         policy the full (A_c, B_c, C_c, D_c) at its trim memory (below)."""
 
-        if self.recurrent:
-            return self._linearize_recurrent(obs_dim)
-        return LinearizedController.static(observation_jacobian(self, np.zeros(obs_dim)))
+        cache = self.__dict__.setdefault("_linearized", {})  # the network is frozen: one linearisation a size
+        if obs_dim not in cache:
+            cache[obs_dim] = (self._linearize_recurrent(obs_dim) if self.recurrent else
+                              LinearizedController.static(observation_jacobian(self, np.zeros(obs_dim))))
+        return cache[obs_dim]
 
     def _normalize_t(self, obs_t):
         import torch
