@@ -25,6 +25,7 @@ def print_results(res: dict, as_json: bool, unit: str = "") -> None:
         return
     for k, v in res.items():
         if isinstance(v, float):
-            print(f"{k:<36} {v * 1e3:.2f} ms" if unit == "ms" else f"{k:<36} {v:,.1f}")
+            print(f"{k:<36} {v * 1e3:.2f} ms" if unit == "ms" else
+                  f"{k:<36} {v:,.1f}" if abs(v) >= 10 else f"{k:<36} {v:.3g}")
         else:
             print(f"{k:<36} {v}")

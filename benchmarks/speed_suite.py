@@ -1,6 +1,7 @@
 """Speed of the evaluation engine against the per-cell path it replaced, in one run.
 
-    python -m benchmarks.speed_suite [--quick | --full] [--old] [--small] [--laws] [--no-suite] [--jobs J] [--json]
+    python -m benchmarks.speed_suite [--quick | --full] [--old] [--small] [--laws [--floor RUN]] [--no-suite]
+                                     [--jobs J] [--json]
 
 Prints, measured in this process on this machine:
 
@@ -14,7 +15,8 @@ Prints, measured in this process on this machine:
    (:func:`reference_cell`: one ``FlutterVecEnv`` of the cell's episodes stepped with the law's
    ``predict``, the boundary by bisection with one such cell per probe), both timed here;
 4. with ``--laws``, each law's ``predict`` in µs a copy-step over 4096 copies beside the twin's
-   own (:func:`time_laws`): the floor a task's env steps cost, law by law;
+   own (:func:`time_laws`): the floor a task's env steps cost, law by law; with ``--floor RUN``
+   that floor summed over a finished run's tasks (:func:`floor_of`);
 5. with ``--small``, training's periodic evaluation (16 × 20 s of ``ppo-partial-design`` at the design point)
    and a sweep's test-split evaluation (``lqr-partial`` on the 8 conditions, 16 × 20 s) on the
    engine and on the per-cell path.
@@ -129,6 +131,18 @@ def time_laws(controllers, n: int = 4096, steps: int = 40) -> dict:
     return out
 
 
+def floor_of(run: Path, costs: dict) -> dict:
+    """The least CPU time a finished run's env steps cost on this machine: Σ over its tasks of
+    the task's env steps × (the twin's + its law's µs a copy-step over 4096 copies, from
+    :func:`time_laws`), and that over the run's jobs as a wall time."""
+    twin = next(v for k, v in costs.items() if k.startswith("twin_N") and k.endswith("_us_per_copy_step"))
+    cpu = 0.0
+    for f in sorted((run / "cells").glob("*.json")):
+        r = json.loads(f.read_text())["result"]
+        cpu += r["env_steps"] * (twin + costs[f"predict_{r['controller']}_us_per_copy_step"]) * 1e-6
+    return {"floor_cpu_s": cpu}
+
+
 def _suite_env_steps(out: Path) -> int:
     """Env steps a finished suite run took (``results.json`` → ``env_steps``: every batch's)."""
     return int(json.loads((out / "results.json").read_text())["env_steps"])
@@ -203,6 +217,8 @@ def main() -> None:
     ap.add_argument("--small", action="store_true", help="also training's and the split's evaluations")
     ap.add_argument("--laws", action="store_true", help="also each law's predict cost per copy-step (N = 4096)")
     ap.add_argument("--no-suite", action="store_true", help="skip the suite run itself")
+    ap.add_argument("--floor", metavar="RUN", help="with --laws: the CPU time a finished run folder's env steps "
+                                                   "cost at least (its cells' steps × the twin's + law's cost)")
     ap.add_argument("--jobs", type=int, default=default_jobs())
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
@@ -214,6 +230,9 @@ def main() -> None:
     if args.laws:
         with threadpool_limits(1):
             res.update(time_laws(grid.controllers))
+        if args.floor:
+            res.update(floor_of(Path(args.floor), res))
+            res["floor_wall_s_on_jobs"] = res["floor_cpu_s"] / args.jobs
     if not args.no_suite:
         r = time_suite(grid, args.jobs)
         res.update({f"suite_{k}": v for k, v in r.items()})
