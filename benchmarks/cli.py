@@ -36,6 +36,7 @@ from benchmarks.commands import (
 )
 from benchmarks.grid import DEFAULT_CONTROLLERS, Grid
 from benchmarks.reproduce import add_arguments as reproduce_arguments
+from benchmarks.sweep_config import SweepConfig
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
@@ -176,16 +177,7 @@ def _add_run(sub) -> None:
 def _add_sweep(sub) -> None:
     sp = sub.add_parser("sweep", help="train every (algorithm, observation, seed) on the train split, judge on the "
                                       "held-out test split with the classical laws, aggregate (IQM, bootstrap CIs)")
-    sp.add_argument("--algos", default="ppo", help="comma-separated algorithms (ppo)")
-    sp.add_argument("--obs", default="partial", help="comma-separated observation modes: full, partial, sensors")
-    sp.add_argument("--seeds", type=int_at_least("seeds", 1), default=5, help="seeds per family (integer >= 1)")
-    sp.add_argument("--families", default=None,
-                    help="comma-separated ALGO:OBS pairs instead of every --algos x --obs (e.g. "
-                         "ppo:partial,sac:partial,recurrent-ppo:sensors)")
-    sp.add_argument("--timesteps", default=None,
-                    help="environment steps a run: an integer >= 1, or ALGO=STEPS,... per algorithm "
-                         "(default: the algorithm's YAML)")
-    sp.add_argument("--n-envs", type=int_at_least("n_envs", 1), default=None, help="copies a run (integer >= 1)")
+    dataclass_options(sp, SweepConfig)  # --algos --obs --seeds --families --timesteps --n-envs --split ...
     sp.add_argument("--train-qbar", type=range_arg("train_qbar"), default=None,
                     help="the train split's q̄ ratio range LOW:HIGH (default 1.0:2.0)")
     sp.add_argument("--curriculum", default=SWEEP_CURRICULUM, metavar="Q:S",
@@ -198,11 +190,6 @@ def _add_sweep(sub) -> None:
     sp.add_argument("--policies", default=None, metavar="NAME,...",
                     help="no training: judge these registered learned laws (e.g. ppo-partial,sac-partial; each a "
                          "family of one seed) against the classical laws on the split")
-    sp.add_argument("--split", default=None, help="test split JSON (default benchmarks/test_split.json)")
-    sp.add_argument("--episodes", type=int_at_least("episodes", 1), default=None,
-                    help="episodes a condition (integer >= 1; default: the split's)")
-    sp.add_argument("--duration", type=positive("duration", "s"), default=None,
-                    help="episode length (s, > 0; default: the split's)")
     sp.add_argument("--out", default="out/sweep", help="folder of runs, evaluations and the aggregate report")
     sp.add_argument("--jobs", type=int_at_least("jobs", 1), default=None,
                     help="local processes, one run or evaluation each (integer >= 1; default 1)")

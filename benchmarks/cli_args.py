@@ -170,9 +170,11 @@ def budget_arg(text: str | None) -> int | dict | None:
 def dataclass_options(sp, cls, quick: dict | None = None) -> None:
     """argparse options from a frozen dataclass's fields (their metadata: ``help``, ``choices``,
     ``low`` for a count, ``unit`` for a positive number, ``floats`` for a comma-separated list,
-    ``none``: what a None default means; ``cli`` False or no metadata: not an option):
-    ``--field-name``, with the unit, range and default in --help.  ``quick``: the values of a
-    reduced form (the option's default is then None, so that either default applies)."""
+    ``parse`` a function of the option's text, ``none``: what a None default means, ``shown``:
+    the default as --help prints it, ``flag``: the option's name where it is not the field's;
+    ``cli`` False or no metadata: not an option): ``--field-name``, with the unit, range and
+    default in --help, parsed into ``args.field_name``.  ``quick``: the values of a reduced form
+    (the option's default is then None, so that either default applies)."""
     import dataclasses
 
     for f in dataclasses.fields(cls):
@@ -180,7 +182,7 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
         if not m or m.get("cli") is False:
             continue
         default = f.default
-        shown = m.get("none") if default is None else default
+        shown = m.get("none") if default is None else m.get("shown", default)
         if isinstance(shown, tuple):
             shown = ",".join(f"{v:g}" for v in shown)
         elif isinstance(shown, float):
@@ -188,8 +190,11 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
         if quick is not None and f.name in quick:
             q = quick[f.name]
             shown = f"{shown}; --quick {','.join(f'{v:g}' for v in q) if isinstance(q, tuple) else format(q, 'g')}"
-        kw: dict = {"default": None if quick is not None else default}
-        if "choices" in m:
+        kw: dict = {"default": None if quick is not None else default, "dest": f.name}
+        if "parse" in m:
+            kw["type"] = typed(f.name.replace("_", " "), m["parse"])
+            text = f"{m['help']} (default {shown})"
+        elif "choices" in m:
             kw["choices"] = list(m["choices"])
             text = f"{m['help']} (default {shown})"
         elif m.get("floats"):
@@ -203,7 +208,9 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
             text = f"{m['help']} ({m['unit']}, > 0; default {shown})"
         else:
             text = f"{m['help']} (default {shown})"
-        sp.add_argument("--" + f.name.replace("_", "-"), help=text, **kw)
+        if "flag" in m:
+            kw["metavar"] = m["flag"].upper()
+        sp.add_argument("--" + m.get("flag", f.name).replace("_", "-"), help=text, **kw)
 
 
 def dataclass_values(args, cls) -> dict:

@@ -16,7 +16,6 @@ from agents.learners.run_config import TrainConfig
 from agents.learners.train import train
 from benchmarks import task_scores as tasks
 from benchmarks.cli_args import (
-    budget_arg,
     check_env,
     curriculum_arg,
     dataclass_values,
@@ -33,6 +32,7 @@ from benchmarks.split import SPLIT_PATH
 from benchmarks.submit import submit
 from benchmarks.suite import SuiteError, default_jobs, run_suite
 from benchmarks.sweep import judge_policies, promote, run_sweep, train_split
+from benchmarks.sweep_config import SweepConfig
 from benchmarks.tuning import TuneTrainings
 from flutter_env._validate import FlutterInputError
 from flutter_env.card import describe_wing
@@ -251,7 +251,7 @@ def _judge_policies(args) -> int:
 
     names = [p.strip() for p in args.policies.split(",") if p.strip()]
     executor = ProcessExecutor(args.jobs) if args.jobs and args.jobs > 1 else None
-    agg = judge_policies(names, args.out, split_path=args.split or SPLIT_PATH, episodes=args.episodes,
+    agg = judge_policies(names, args.out, split_path=args.split_path or SPLIT_PATH, episodes=args.episodes,
                          duration=args.duration, executor=executor)
     if args.json:
         show(agg, True)
@@ -265,17 +265,6 @@ def cmd_sweep(args) -> int:
 
     if args.policies:
         return _judge_policies(args)
-    algos = tuple(a.strip() for a in args.algos.split(",") if a.strip())
-    obs = tuple(o.strip() for o in args.obs.split(",") if o.strip())
-    pairs = None
-    if args.families:
-        pairs = []
-        for f in args.families.split(","):
-            a, sep, o = f.strip().partition(":")
-            if not sep or not a or not o:
-                raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS (e.g. sac:partial)")
-            pairs.append((a, o))
-    timesteps = budget_arg(args.timesteps)
     executor = trainer = None
     if args.backend == "ray":
         executor = RayExecutor(address=args.address)
@@ -289,10 +278,9 @@ def cmd_sweep(args) -> int:
     train_env = None
     if args.train_qbar is not None or args.randomise:
         train_env = train_split(args.train_qbar, randomise_arg(args.randomise))
-    agg = run_sweep(algos, obs, args.seeds, args.out, timesteps=timesteps, n_envs=args.n_envs, pairs=pairs,
-                    train_env=train_env, curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum),
-                    split_path=args.split or SPLIT_PATH, episodes=args.episodes, duration=args.duration,
-                    progress=not args.no_progress, executor=executor, trainer=trainer)
+    config = SweepConfig(**dataclass_values(args, SweepConfig), train_env=train_env,
+                         curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum))
+    agg = run_sweep(config, args.out, progress=not args.no_progress, executor=executor, trainer=trainer)
     if args.json:
         show(agg, True)
     else:

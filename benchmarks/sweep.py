@@ -33,7 +33,6 @@ from typing import Sequence
 
 from agents.controllers.learned import load_learned
 from agents.controllers.registry import check_controller, is_learned, make_controller
-from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import read_best
 from agents.learners.checkpoint import atomic_dir, has_checkpoint
 from agents.learners.run_config import CHECKPOINT_EVERY
@@ -46,9 +45,10 @@ from benchmarks.split import (
     evaluate_on_split,
     load_split,
 )
+from benchmarks.sweep_config import SweepConfig
 from benchmarks.verdict import ORACLE, aggregate, profile_figure, verdict_report
 from flutter_env._validate import FlutterInputError
-from flutter_env.config import OBSERVATIONS, EnvConfig
+from flutter_env.config import EnvConfig
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 from flutter_env.tasks import ENVELOPE, FAULT_ARGS, FAULTS
@@ -179,65 +179,39 @@ def _evaluate_one(job: dict) -> dict:
     return ev
 
 
-def training_jobs(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
-                  timesteps: int | dict | None = None, n_envs: int | None = None, train_env: dict | None = None,
-                  eval_every: int = PROTOCOL.training_eval_every, checkpoint_every: int = CHECKPOINT_EVERY,
-                  pairs: Sequence[tuple[str, str]] | None = None,
-                  curriculum: dict | None = None) -> tuple[dict[str, list[str]], list[dict]]:
-    """The sweep's families (name -> run names) and one job a training run: every algorithm ×
-    observation, or the (algorithm, observation) ``pairs`` when given.  ``timesteps``: one
-    budget, or one per algorithm ({algo: steps}; an algorithm not named trains its YAML's).
-    ``curriculum``: every run's (:func:`agents.learners.train.train`)."""
-    env = dict(TRAIN_SPLIT if train_env is None else train_env)
+def training_jobs(config: SweepConfig, out: str | Path) -> tuple[dict[str, list[str]], list[dict]]:
+    """The sweep's families (name -> run names) and one job a training run: every family of
+    ``config`` × its seeds."""
+    env = dict(TRAIN_SPLIT if config.train_env is None else config.train_env)
     families: dict[str, list[str]] = {}
     jobs = []
-    for a, o in (pairs if pairs is not None else [(a, o) for a in algos for o in observations]):
-        steps = timesteps.get(a) if isinstance(timesteps, dict) else timesteps
+    for a, o in config.families:
+        t = config.timesteps
+        steps = t.get(a) if isinstance(t, dict) else t
         fam = f"{a}-{o}"
         families[fam] = []
-        for s in range(seeds):
+        for s in range(config.seeds):
             name = f"{fam}-seed{s}"
             families[fam].append(name)
             jobs.append({"run": str(Path(out) / "runs" / name), "algo": a, "obs": o, "seed": s,
-                         "timesteps": steps, "n_envs": n_envs, "env": env, "eval_every": eval_every,
-                         "checkpoint_every": checkpoint_every, "curriculum": curriculum})
+                         "timesteps": steps, "n_envs": config.n_envs, "env": env, "eval_every": config.eval_every,
+                         "checkpoint_every": config.checkpoint_every, "curriculum": config.curriculum})
     return families, jobs
 
 
-def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out: str | Path,
-              timesteps: int | dict | None = None, n_envs: int | None = None, split_path: str | Path = SPLIT_PATH,
-              episodes: int | None = None, duration: float | None = None,
-              eval_every: int = PROTOCOL.training_eval_every, progress: bool = True, n_resamples: int = 2000,
-              train_env: dict | None = None,
-              executor=None, trainer=None, checkpoint_every: int = CHECKPOINT_EVERY,
-              pairs: Sequence[tuple[str, str]] | None = None, curriculum: dict | None = None) -> dict:
-    """The whole sweep (module docstring); returns the aggregate.  ``executor``: where the
-    trainings and evaluations run (:mod:`benchmarks.executors`: local processes, or Ray tasks
-    with ``--backend ray``); default: one at a time in this process, with progress bars.
-    ``trainer``: where the trainings run instead, when given (an object whose ``run(jobs)``
-    returns the failed (run, error) pairs: :class:`benchmarks.tuning.TuneTrainings`, Ray Tune
-    trials)."""
+def run_sweep(config: SweepConfig, out: str | Path, progress: bool = True, executor=None, trainer=None) -> dict:
+    """The whole sweep (module docstring) of ``config`` into ``out``; returns the aggregate.
+    ``executor``: where the trainings and evaluations run (:mod:`benchmarks.executors`: local
+    processes, or Ray tasks with ``--backend ray``); default: one at a time in this process,
+    with progress bars.  ``trainer``: where the trainings run instead, when given (an object
+    whose ``run(jobs)`` returns the failed (run, error) pairs:
+    :class:`benchmarks.tuning.TuneTrainings`, Ray Tune trials)."""
 
-    if pairs is not None:
-        pairs = [(str(a), str(o)) for a, o in pairs]
-        algos = list(dict.fromkeys(a for a, _ in pairs))
-        observations = list(dict.fromkeys(o for _, o in pairs))
-    for a in algos:
-        get_algorithm(a)
-    if isinstance(timesteps, dict):
-        for a, n in timesteps.items():
-            get_algorithm(a)
-            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise FlutterInputError(f"timesteps for {a} must be an integer >= 1, got {n!r}")
-    for o in observations:
-        if o not in OBSERVATIONS:
-            raise FlutterInputError(f"unknown observation {o!r}; valid: {', '.join(OBSERVATIONS)}")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise FlutterInputError(f"seeds must be an integer >= 1, got {seeds!r}")
-    split = load_split(split_path)
+    split = load_split(config.split_path)
     out = Path(out)
-    families, jobs = training_jobs(algos, observations, seeds, out, timesteps, n_envs, train_env, eval_every,
-                                   checkpoint_every, pairs, curriculum)
+    families, jobs = training_jobs(config, out)
+    out.mkdir(parents=True, exist_ok=True)
+    config.record(out)
     if trainer is not None:
         errors = trainer.run(jobs)
         if errors:
@@ -252,9 +226,10 @@ def run_sweep(algos: Sequence[str], observations: Sequence[str], seeds: int, out
         errors = [(item["run"], err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
         if errors:
             raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
-    classical = sorted({c for o in observations for c in CLASSICAL[o]})
+    classical = sorted({c for o in config.observations for c in CLASSICAL[o]})
     laws = [(Path(j["run"]).name, "run", j["obs"]) for j in jobs]
-    agg = judge(out, laws, families, classical, split, split_path, episodes, duration, executor, n_resamples)
+    agg = judge(out, laws, families, classical, split, config.split_path, config.episodes, config.duration, executor,
+                config.n_resamples)
     evaluations = agg.pop("_evaluations")
     agg["median_seed"] = median_seeds(out, families)
     write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))

@@ -71,18 +71,20 @@ def test_sweep_on_ray_resumes_an_interrupted_run_to_the_same_policy(local_ray, t
     from agents.learners.train import train
     from benchmarks.executors import RayExecutor
     from benchmarks.sweep import TRAIN_SPLIT, run_sweep
+    from benchmarks.sweep_config import SweepConfig
 
     split = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
              "conditions": [{"name": "a", "mach": 0.9, "qbar_ratio": 1.2, "gust_intensity": 1.0, "env": {}}]}
     sp = tmp_path / "split.json"
     sp.write_text(json.dumps(split))
-    kw = dict(timesteps=512, n_envs=2, split_path=sp, progress=False, n_resamples=100, eval_every=10**9)
-    ref = run_sweep(["ppo"], ["partial"], 2, tmp_path / "serial", **kw)
+    cfg = SweepConfig(("ppo",), ("partial",), 2, timesteps=512, n_envs=2, split_path=sp, n_resamples=100,
+                      eval_every=10**9)
+    ref = run_sweep(cfg, tmp_path / "serial", progress=False)
     # seed 1 interrupted after its first checkpoint, before the Ray sweep starts
     run1 = tmp_path / "ray" / "runs" / "ppo-partial-seed1"
     train(algo="ppo", obs="partial", timesteps=512, seed=1, n_envs=2, out=run1,
           env_kwargs=dict(TRAIN_SPLIT), eval_every=10**9, progress=False, checkpoint_every=256, _stop_at=256)
-    got = run_sweep(["ppo"], ["partial"], 2, tmp_path / "ray", executor=RayExecutor(), **kw)
+    got = run_sweep(cfg, tmp_path / "ray", progress=False, executor=RayExecutor())
     for s in (0, 1):
         a = load_file(str(tmp_path / "serial" / "runs" / f"ppo-partial-seed{s}" / "final" / "policy.safetensors"))
         b = load_file(str(tmp_path / "ray" / "runs" / f"ppo-partial-seed{s}" / "final" / "policy.safetensors"))

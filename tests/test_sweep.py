@@ -6,11 +6,13 @@ evaluations alone).
 """
 
 import json
+from dataclasses import replace
 
 import pytest
 
 from benchmarks.split import SPLIT_PATH, load_split
 from benchmarks.sweep import run_sweep
+from benchmarks.sweep_config import SweepConfig
 from flutter_env._validate import FlutterInputError
 
 SMALL = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
@@ -32,21 +34,21 @@ def test_tiny_sweep_and_resume(tmp_path):
     sp = tmp_path / "split.json"
     sp.write_text(json.dumps(SMALL))
     out = tmp_path / "sweep"
-    agg = run_sweep(["ppo"], ["partial"], 2, out, timesteps=512, n_envs=2, split_path=sp, progress=False,
-                    n_resamples=200)
+    cfg = SweepConfig(("ppo",), ("partial",), 2, timesteps=512, n_envs=2, split_path=sp, n_resamples=200)
+    agg = run_sweep(cfg, out, progress=False)
     fam = agg["families"]["ppo-partial"]
     assert len(fam["runs"]) == 2 and "lqr-partial" in fam["probability_of_improvement"]
     assert (out / "report.md").is_file() and (out / "profile.png").stat().st_size > 0
     stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*.json") if "runs" in p.parts or "evaluations" in p.parts}
-    again = run_sweep(["ppo"], ["partial"], 2, out, timesteps=512, n_envs=2, split_path=sp, progress=False,
-                      n_resamples=200)
+    again = run_sweep(cfg, out, progress=False)
+    assert json.loads((out / "sweep.json").read_text()) == cfg.to_json()  # the configuration, recorded
     assert again["families"] == agg["families"]
     assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # nothing retrained or re-evaluated
     # a rerun with other settings is refused, never a silent reuse of the old runs or evaluations
     with pytest.raises(FlutterInputError, match=r"trained with other settings: timesteps 512 \(this sweep: 1024\)"):
-        run_sweep(["ppo"], ["partial"], 2, out, timesteps=1024, n_envs=2, split_path=sp, progress=False)
+        run_sweep(replace(cfg, timesteps=1024, n_resamples=2000), out, progress=False)
     with pytest.raises(FlutterInputError, match=r"made with other settings: episodes 2 \(this run: 3\)"):
-        run_sweep(["ppo"], ["partial"], 2, out, timesteps=512, n_envs=2, split_path=sp, progress=False, episodes=3)
+        run_sweep(replace(cfg, episodes=3, n_resamples=2000), out, progress=False)
     # the family's median seed by validation score, promoted to a policy folder that loads as a law
     from agents.controllers.learned import load_learned
     from benchmarks.sweep import promote
@@ -79,10 +81,10 @@ def test_median_seed_is_chosen_by_validation_score(tmp_path):
                                       ({"timesteps": {"ppo": 0}}, "timesteps for ppo"),
                                       ({"pairs": [("ppo", "pixels")]}, "observation")])
 def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
-    args = {"algos": ["ppo"], "observations": ["partial"], "seeds": 1, "out": tmp_path / "s"}
+    args = {"algos": ["ppo"], "observations": ["partial"], "seeds": 1}
     args.update(kw)
     with pytest.raises(FlutterInputError, match=match):
-        run_sweep(**args)
+        run_sweep(SweepConfig(**args), tmp_path / "s")
     assert not (tmp_path / "s").exists()
 
 

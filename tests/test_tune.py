@@ -28,9 +28,10 @@ KW = dict(timesteps=2048, n_envs=2, eval_every=10**9, checkpoint_every=512)
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     from benchmarks.sweep import _train_one, training_jobs
+    from benchmarks.sweep_config import SweepConfig
 
     out = tmp_path_factory.mktemp("serial")
-    _, jobs = training_jobs(["ppo"], ["partial"], 2, out, **KW)
+    _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), out)
     for job in jobs:
         _train_one(job)
     return out
@@ -49,9 +50,10 @@ def _same_policies(a, b) -> bool:
 
 def test_tune_trials_give_the_serial_policies(local_ray, reference, tmp_path):
     from benchmarks.sweep import training_jobs
+    from benchmarks.sweep_config import SweepConfig
     from benchmarks.tuning import TuneTrainings
 
-    _, jobs = training_jobs(["ppo"], ["partial"], 2, tmp_path, **KW)
+    _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
     assert TuneTrainings(tmp_path).run(jobs) == []
     assert _same_policies(reference, tmp_path)
     assert not (tmp_path / "tune-experiment.json").exists()  # finished: nothing left to restore
@@ -60,9 +62,10 @@ def test_tune_trials_give_the_serial_policies(local_ray, reference, tmp_path):
 
 def test_a_killed_trial_resumes_from_its_checkpoint(local_ray, reference, tmp_path):
     from benchmarks.sweep import training_jobs
+    from benchmarks.sweep_config import SweepConfig
     from benchmarks.tuning import TuneTrainings
 
-    _, jobs = training_jobs(["ppo"], ["partial"], 2, tmp_path, **KW)
+    _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
     jobs[1]["_exit_after"] = 512  # seed 1's worker dies after its first checkpoint
     assert TuneTrainings(tmp_path, max_failures=2).run(jobs) == []
     assert _same_policies(reference, tmp_path)
@@ -70,9 +73,10 @@ def test_a_killed_trial_resumes_from_its_checkpoint(local_ray, reference, tmp_pa
 
 def test_an_interrupted_sweep_is_restored(local_ray, reference, tmp_path):
     from benchmarks.sweep import training_jobs
+    from benchmarks.sweep_config import SweepConfig
     from benchmarks.tuning import TuneTrainings
 
-    _, jobs = training_jobs(["ppo"], ["partial"], 2, tmp_path, **KW)
+    _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
     jobs[1]["_stop_at"] = 1024  # seed 1 stops after a checkpoint: the sweep ends unfinished
     errors = TuneTrainings(tmp_path, max_failures=0).run(jobs)
     assert [r for r, _ in errors] == [jobs[1]["run"]]
