@@ -26,7 +26,7 @@ from benchmarks.cli_args import (
 from benchmarks.evaluate import evaluate_cell
 from benchmarks.executors import ProcessExecutor, RayExecutor
 from benchmarks.grid import DEFAULT_CONTROLLERS, Grid, validate_grid
-from benchmarks.paper_report import build_report
+from benchmarks.report.paper import build_report
 from benchmarks.reproduce import reproduce
 from benchmarks.split import SPLIT_PATH
 from benchmarks.submit import submit

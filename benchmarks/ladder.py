@@ -9,7 +9,7 @@ paper's 12 deg and 1200 deg/s, the protocol's accelerometer noise for the laws o
 seeded from ``PROTOCOL.reporting_seed`` (the reporting range: no design choice saw them).
 
 Per Mach number: the table of survival and rms (with the linearised loop's rms and flutter-mode
-damping), the paired ranking (:func:`benchmarks.suite_report.paired_table`: each law against the
+damping), the paired ranking (:func:`benchmarks.report.suite.paired_table`: each law against the
 next, exact McNemar with Holm), and ``lqg-gust`` against every other law on the same records.
 Writes ``ladder.json`` (per-episode data included) and ``ladder.md`` to ``--out``.
 """
@@ -27,8 +27,8 @@ from agents.controllers.registry import check_controller, make_controller
 from benchmarks.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
+from benchmarks.report.suite import paired_table
 from benchmarks.statistics import holm, mcnemar_exact, paired_difference
-from benchmarks.suite_report import paired_table
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 from flutter_env.wings import get_wing

@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Callable
 
 from benchmarks.report.format import episode_key
+from benchmarks.report.suite import design_ranking, design_rows, headline
 from benchmarks.stability import margins_table
 from benchmarks.statistics import kaplan_meier
-from benchmarks.suite_report import design_ranking, design_rows, headline
 from benchmarks.task_scores import report as tasks_report
 from flutter_env._validate import FlutterInputError
 from flutter_env.calibration import compare_with_paper, residual_table

@@ -51,7 +51,7 @@ from benchmarks.grid import (
     validate_grid,
 )
 from benchmarks.report.format import episode_key
-from benchmarks.suite_report import write_report
+from benchmarks.report.suite import write_report
 from flutter_env._validate import FlutterInputError
 from flutter_env.cache import key_of
 from flutter_env.config import DEFAULT_DT

@@ -309,7 +309,7 @@ def test_no_circle_between_suite_and_report_or_learned_and_learners():
                     todo.append(b)
         return seen
 
-    assert "benchmarks.suite" not in reach("benchmarks.suite_report")
+    assert "benchmarks.suite" not in reach("benchmarks.report.suite")
     learners = [m for m in graph if m.startswith("agents.learners")]
     assert not any(m in reach("agents.controllers.learned") for m in learners if m != "agents.learners.algorithms")
 

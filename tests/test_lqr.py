@@ -137,7 +137,7 @@ def test_evaluate_command_json(capsys):
 
 
 def test_paper_report_writes_every_figure(tmp_path):
-    from benchmarks.paper_report import build_report
+    from benchmarks.report.paper import build_report
     from flutter_env.wings import NEWSOM
 
     data = build_report(NEWSOM, tmp_path, progress=False)
