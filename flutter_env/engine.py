@@ -5,7 +5,8 @@ A *batch* is one law at one Mach number over a list of *cells* (q̄ ratio, gust 
 ``episodes`` episodes of ``duration`` s.  Episode e of every cell is seeded ``seed + e``
 (common random numbers: the same gust record whatever the cell and whatever else shares
 the batch).  All episodes are copies of one :class:`flutter_env.envs.core.FlutterCore`,
-ordered by cell so that the step takes one matrix product per cell; the law acts on all
+ordered by cell so that the step takes one stacked matrix product per stretch of cells of
+equal size (:meth:`FlutterCore.run_order`); the law acts on all
 copies with one ``predict`` (linear laws and observers as matrix products with per-copy
 states, learned laws as one network forward).  A copy whose episode ends (divergence, or a
 non-finite action: a failure of the law, counted) is rested and dropped from the batch at
@@ -133,7 +134,8 @@ def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: i
         counts = {j: cells[j].episodes or int(episodes) for j in idx}
         cap = int(check_positive("memory_budget", memory_budget, "bytes") // per)
         plan += [(gcfg, custom, chunk, sum(counts[j] for j in chunk) * per) for chunk in _chunks(idx, counts, cap)]
-    joined = follow_up if follow_up is not None and len(plan) == 1 else None
+    # a follow-up joins a batch of one sub-batch, where the rows then running still fit the budget
+    joined = (follow_up, cap) if follow_up is not None and len(plan) == 1 else None
     extra: list[Episodes] = []
     later = None
     for gcfg, custom, chunk, mem in plan:
@@ -197,7 +199,7 @@ class _OneTorchThread:
 
 
 def _run_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
-               seed: int, record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
+               seed: int, record: list[int], progress, stats: BatchStats, follow_up: tuple[FollowUp, int] | None):
     with _OneTorchThread():
         return _step_chunk(policy, bound, cfg, custom, cells, episodes, n_steps, seed, record, progress, stats,
                            follow_up)
@@ -213,11 +215,13 @@ def _fits(cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell], gust: bo
 
 
 def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
-                seed: int, record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
+                seed: int, record: list[int], progress, stats: BatchStats, follow_up: tuple[FollowUp, int] | None):
     """Step a sub-batch (:class:`flutter_env.batch.Batch`) until every episode has ended, the
     follow-up's cells joining when the cells they follow have ended; returns the cells'
     Episodes, the recorded histories, the follow-up's Episodes and its cells that could not
-    join (None: it was not asked or not yet chosen)."""
+    join (None: it was not asked or not yet chosen).  ``follow_up``: the follow-up and the most
+    rows the memory budget allows."""
+    follow_up, cap = follow_up if follow_up is not None else (None, 0)
     loops = any(c.custom_loop for c in cells)
     b = Batch(policy, bound, cfg, custom, loops, cells, episodes, n_steps, seed)
     hist = {k: b.watch.setdefault(int(b.first[k]), []) for k in record}
@@ -234,7 +238,9 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
             pending -= int(after[ended[ended < after.size]].sum())
             if pending == 0:
                 later = follow_up.cells([b.episodes_of(j) for j in follow_up.after])
-                if later and _fits(cfg, custom, loops, later, cells[0].gust_intensity > 0) and not b.finished:
+                more = sum(c.episodes or episodes for c in later)
+                if (later and _fits(cfg, custom, loops, later, cells[0].gust_intensity > 0) and not b.finished
+                        and b.live.size + more <= cap):
                     joined_from = len(b.cells)
                     if not b.join(later):
                         joined_from, unjoined = None, later

@@ -15,7 +15,8 @@ from agents.controllers.registry import make_controller
 from benchmarks.speed_suite import reference_cell
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.engine import FollowUp, run_batch
+from flutter_env.engine import FollowUp, bytes_per_copy, run_batch
+from flutter_env.envs.core import FlutterCore
 from flutter_env.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, summarise
 from flutter_env.evaluation import read_boundary
 from flutter_env.wings import NEWSOM
@@ -78,6 +79,11 @@ def test_a_follow_up_that_cannot_join_runs_after_the_batch():
     alone, _ = run_batch(law, cfg, [Cell(1.2, 0.0)], 3, 0.4, seed=2)
     assert st.follow_up_joined is False and st.copies == 6
     np.testing.assert_allclose(eps[1].rms_delta_deg_per_mps, alone[0].rms_delta_deg_per_mps, rtol=1e-9)
+    # a follow-up that would take the batch past its memory budget runs after it too
+    per = bytes_per_copy(FlutterCore(1, cfg.replace(max_steps=2**62)))
+    fu = FollowUp((0,), lambda done: [Cell(1.6, 1.0)])
+    eps, st = run_batch(law, cfg, [Cell(1.5, 1.0)], 3, 0.4, seed=2, follow_up=fu, memory_budget=4 * per)
+    assert st.follow_up_joined is False and st.sub_batches == 1 and len(eps) == 2
     none, st = run_batch(law, cfg, [Cell(1.5, 1.0)], 3, 0.4, seed=2, follow_up=FollowUp((0,), lambda done: []))
     assert st.follow_up_joined is None and len(none) == 1
     with pytest.raises(FlutterInputError, match="follow_up.after"):
