@@ -6,11 +6,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from flutter_env import published
-from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.config import DEFAULT_DT, check_flight_mach, check_qbar_ratio
 from flutter_env.episodes import CELL_COLUMNS
 from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
@@ -119,12 +117,6 @@ class Grid:
                        boundary_refine_step=min(PROTOCOL.boundary_refine_step, self.boundary_step / 2))
 
 
-def int_option(name: str, value, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
 def validate_grid(g: Grid) -> Grid:
     """Fail at once, before any cell runs: unknown controller, a policy file that is missing
     or does not load, Mach outside (0, 1), ratios outside (0, 50], non-positive intensities
@@ -142,9 +134,9 @@ def validate_grid(g: Grid) -> Grid:
         check_positive("gust intensity", s, "m/s")
     if g.actuator not in ("limited", "ideal"):
         raise FlutterInputError(f"actuator must be 'limited' or 'ideal', got {g.actuator!r}")
-    int_option("episodes (>= 2 for confidence intervals)", g.episodes, 2)
-    int_option("boundary_episodes", g.boundary_episodes, 1)
-    int_option("seed", g.seed, 0)
+    check_count("episodes (>= 2 for confidence intervals)", g.episodes, 2)
+    check_count("boundary_episodes", g.boundary_episodes, 1)
+    check_count("seed", g.seed, 0)
     for name, v in (("duration", g.duration), ("boundary_duration", g.boundary_duration)):
         if check_positive(name, v, "s") < DEFAULT_DT:
             raise FlutterInputError(f"{name} must be at least one step ({DEFAULT_DT} s), got {v}")

@@ -47,12 +47,11 @@ from benchmarks.grid import (
     MARGIN_COLUMNS,
     SCHEMA_VERSION,
     Grid,
-    int_option,
     validate_grid,
 )
 from benchmarks.report.format import episode_key
 from benchmarks.report.suite import write_report
-from flutter_env._validate import FlutterInputError
+from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.cache import key_of
 from flutter_env.config import DEFAULT_DT
 from flutter_env.engine import FollowUp, run_batch
@@ -170,7 +169,7 @@ def run_law(t: dict) -> dict:
     eps, st = run_batch(bound, core.config, cells + ladder, t["episodes"], t["duration"], t["seed"],
                         record=design[:1], bound=True, follow_up=fine)
     curve = eps[len(cells):]
-    refined = sum(int(e.steps.sum()) + int((~e.survived).sum()) for e in curve[len(ladder):])
+    refined = sum(e.env_steps for e in curve[len(ladder):])
     boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], fixed, t["seed"], protocol,
                                     coarse={e.cell.qbar_ratio: int(e.survived.sum()) for e in curve}, bound=bound,
                                     refined_steps=refined)
@@ -302,7 +301,7 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
     from tqdm.auto import tqdm
 
     validate_grid(g)
-    jobs = int_option("jobs", jobs, 1)
+    jobs = check_count("jobs", jobs, 1)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise FlutterInputError(f"--out {out} is a file, not a folder")

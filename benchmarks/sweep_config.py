@@ -12,7 +12,7 @@ from agents.learners.algorithms import get_algorithm
 from agents.learners.run_config import CHECKPOINT_EVERY
 from benchmarks.cli_args import budget_arg
 from benchmarks.split import SPLIT_PATH
-from flutter_env._validate import FlutterInputError
+from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.config import OBSERVATIONS
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
@@ -32,11 +32,6 @@ def pairs_arg(text: str) -> tuple[tuple[str, str], ...]:
             raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS (e.g. sac:partial)")
         out.append((a, o))
     return tuple(out)
-
-
-def _int_at_least(name: str, v, low: int):
-    if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < low):
-        raise FlutterInputError(f"{name} must be an integer >= {low}, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -88,16 +83,16 @@ class SweepConfig:
         if isinstance(self.timesteps, dict):
             for a, n in self.timesteps.items():
                 get_algorithm(a)
-                if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                    raise FlutterInputError(f"timesteps for {a} must be an integer >= 1, got {n!r}")
-        else:
-            _int_at_least("timesteps", self.timesteps, 1)
+                check_count(f"timesteps for {a}", n)
+        elif self.timesteps is not None:
+            check_count("timesteps", self.timesteps)
         for o in self.observations:
             if o not in OBSERVATIONS:
                 raise FlutterInputError(f"unknown observation {o!r}; valid: {', '.join(OBSERVATIONS)}")
-        _int_at_least("seeds", self.seeds, 1)
+        check_count("seeds", self.seeds)
         for name in ("n_envs", "episodes", "eval_every", "checkpoint_every", "n_resamples"):
-            _int_at_least(name, getattr(self, name), 1)
+            if getattr(self, name) is not None:
+                check_count(name, getattr(self, name))
         if self.duration is not None and not float(self.duration) > 0:
             raise FlutterInputError(f"duration must be > 0 s, got {self.duration!r}")
 

@@ -48,6 +48,13 @@ def check_positive(name: str, value: Any, unit: str = "") -> float:
     return v
 
 
+def check_count(name: str, value: Any, low: int = 1) -> int:
+    """Return ``value`` as int if it is an integer (not a bool) >= ``low``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
 def check_nonnegative(name: str, value: Any, unit: str = "") -> float:
     """Return ``value`` as float if finite and >= 0."""
     v = check_finite(name, value)

@@ -38,7 +38,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.batch import Batch, bind_policy
 from flutter_env.config import EnvConfig
 from flutter_env.distributions import Uniform
@@ -88,8 +88,7 @@ def check_cells(cells: Sequence[Cell], episodes: int, duration: float, dt: float
     """Validate a batch before it starts; returns the steps per episode."""
     if not cells:
         raise FlutterInputError("a batch needs at least one cell")
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise FlutterInputError(f"episodes must be an integer >= 1, got {episodes!r}")
+    check_count("episodes", episodes)
     steps = int(round(check_positive("duration", duration, "s") / dt))
     if steps < 1:
         raise FlutterInputError(f"duration must be at least one step ({dt} s), got {duration}")

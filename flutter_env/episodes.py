@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
+from flutter_env._validate import check_count, check_nonnegative, check_positive, check_range
 from flutter_env.config import LOOP_GAIN_RANGE, check_loop_delay, check_qbar_ratio
 
 FAIL_NONE = 0
@@ -46,9 +46,8 @@ class Cell:
         object.__setattr__(self, "gust_intensity", s)
         if self.duration_s is not None:
             object.__setattr__(self, "duration_s", check_positive("duration_s", self.duration_s, "s"))
-        if self.episodes is not None and (isinstance(self.episodes, bool) or not isinstance(
-                self.episodes, (int, np.integer)) or self.episodes < 1):
-            raise FlutterInputError(f"episodes must be an integer >= 1, got {self.episodes!r}")
+        if self.episodes is not None:
+            check_count("episodes", self.episodes)
         if self.loop_gain is not None:
             object.__setattr__(self, "loop_gain", check_range("loop_gain", self.loop_gain, *LOOP_GAIN_RANGE))
         if self.loop_delay is not None:
@@ -83,6 +82,12 @@ class Episodes:
     @property
     def survived(self) -> np.ndarray:
         return self.failure == FAIL_NONE
+
+    @property
+    def env_steps(self) -> int:
+        """The env steps the episodes took: each its steps, a failing episode one more (its
+        failing step)."""
+        return int(self.steps.sum()) + int((~self.survived).sum())
 
     @property
     def time_s(self) -> np.ndarray:

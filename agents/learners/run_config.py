@@ -15,7 +15,7 @@ import numpy as np
 from agents.controllers.policy_files import policy_kwargs_from_data, policy_kwargs_to_data
 from agents.learners.algorithms import ALGORITHMS, get_algorithm
 from flutter_env import ENV_ID
-from flutter_env._validate import FlutterInputError, check_positive, check_range
+from flutter_env._validate import FlutterInputError, check_count, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.tasks import design_condition
@@ -141,12 +141,6 @@ def algorithm_kwargs(hp: dict) -> dict:
     return kw
 
 
-def count_arg(name: str, value, low: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
 def check_curriculum(curriculum: dict | None, env_kwargs: dict) -> dict | None:
     """A run's curriculum, validated: ``{"qbar_ratio": q, "survival": s}`` trains with the q̄
     ratio fixed at q until a periodic evaluation survives a share >= s of its episodes, then
@@ -207,15 +201,15 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         get_algorithm(self.algo)
-        count_arg("seed", self.seed, 0)
+        check_count("seed", self.seed, 0)
         if self.n_envs is not None:
-            count_arg("n_envs", self.n_envs)
+            check_count("n_envs", self.n_envs)
         if self.timesteps is not None:
-            count_arg("timesteps", self.timesteps)
-        count_arg("eval_every", self.eval_every)
-        count_arg("eval_episodes", self.eval_episodes)
+            check_count("timesteps", self.timesteps)
+        check_count("eval_every", self.eval_every)
+        check_count("eval_episodes", self.eval_episodes)
         check_positive("eval_duration", self.eval_duration, "s")
-        count_arg("checkpoint_every", self.checkpoint_every)
+        check_count("checkpoint_every", self.checkpoint_every)
         check_positive("checkpoint_seconds", self.checkpoint_seconds, "s")
         kw = json_env_kwargs({"observation": self.obs, **(self.env_kwargs or {})})
         EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument

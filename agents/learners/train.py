@@ -47,11 +47,10 @@ from agents.learners.run_config import (
     CHECKPOINT_EVERY,
     TrainConfig,
     algorithm_kwargs,
-    count_arg,
     evaluation_kwargs,
     recorded_hyperparams,
 )
-from flutter_env._validate import FlutterInputError
+from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import check_inside, write_text
@@ -190,7 +189,7 @@ def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
     except FlutterInputError as exc:
         raise FlutterInputError(f"{out}: the recorded options (checkpoint/config.json): {exc}") from None
     if timesteps is not None:
-        cfg["timesteps"] = count_arg("timesteps", timesteps)
+        cfg["timesteps"] = check_count("timesteps", timesteps)
     return out, snap0, cfg
 
 

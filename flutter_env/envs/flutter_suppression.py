@@ -205,7 +205,8 @@ class FlutterSuppressionEnv(gym.Env):
         core = self.core
         reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(check_action(action))
         self.clipped_actions += clipped
-        info = core.info1(clipped, pos_sat, rate_sat, terminated, self.clipped_actions)
+        info = core.info(0, (clipped, pos_sat, rate_sat, terminated))
+        info["clipped_actions"] = self.clipped_actions
         if self.render_mode is not None:
             self._history.append((tip, info["delta"]))
             if self.render_mode == "human" and len(self._history) % HUMAN_EVERY == 0:

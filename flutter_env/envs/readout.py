@@ -52,41 +52,22 @@ class Readout:
 
     def info(self, i: int, flags: tuple | None = None) -> dict:
         """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate
-        saturated, terminated) of the step just taken."""
+        saturated, terminated) of the step just taken.  (Built with few calls: the single
+        environment asks for it every step.)"""
         c = self.cond[i]
         tip = self.tip_deflection(i)
         d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]), "w_g": self.gust_at(i),
-             "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip,
-             "mach": c.mach, "qbar": c.qbar, "qbar_ratio": c.qbar_ratio}
+             "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
+             "qbar_ratio": c.qbar_ratio}
         if self._dr:
             d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, self.draws[i])))
         if flags is not None:
             clipped, pos_sat, rate_sat, terminated = flags
-            d.update({"action_clipped": bool(clipped), "position_saturated": bool(pos_sat),
-                      "rate_saturated": bool(rate_sat)})
+            d["action_clipped"], d["position_saturated"], d["rate_saturated"] = (bool(clipped), bool(pos_sat),
+                                                                                 bool(rate_sat))
             if terminated:
-                d["divergence"] = ("state not finite" if not np.isfinite(tip) else
+                d["divergence"] = ("state not finite" if not math.isfinite(tip) else
                                    f"|tip deflection| {abs(tip):.4g} m > {self.divergence_tip:g} m")
-        return d
-
-    def info1(self, clipped: bool, pos_sat: bool, rate_sat: bool, terminated: bool, clipped_actions: int) -> dict:
-        """:meth:`info` of copy 0 after a :meth:`step1` with its flags, and the single
-        environment's count of clipped actions (its fast path: the same content, tested equal
-        to :meth:`info`)."""
-        c = self.cond[0]
-        v = self._v[0]
-        tip = float(v[:self.n_plant // 3] @ self.tip_row)
-        d = {"delta": float(self.delta[0]), "delta_rate": float(self.delta_rate[0]),
-             "w_g": float(self.w_white[0]) if self.gust == "white" else float(self._Cw[0] @ v[:self.nz]),
-             "state": v[:self.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
-             "qbar_ratio": c.qbar_ratio}
-        if self._dr:
-            d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, self.draws[0])))
-        d["action_clipped"], d["position_saturated"], d["rate_saturated"] = bool(clipped), bool(pos_sat), bool(rate_sat)
-        if terminated:
-            d["divergence"] = ("state not finite" if not math.isfinite(tip) else
-                               f"|tip deflection| {abs(tip):.4g} m > {self.divergence_tip:g} m")
-        d["clipped_actions"] = clipped_actions
         return d
 
     def step_flags(self, out: dict, i: int) -> tuple:
