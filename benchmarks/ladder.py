@@ -29,6 +29,7 @@ from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.suite import paired_table
 from benchmarks.statistics import holm, mcnemar_exact, paired_difference
+from flutter_env import markdown
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 from flutter_env.wings import get_wing
@@ -86,16 +87,16 @@ def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> 
         rb = np.array([np.nan if v is None else v for v in d["rms_delta_deg_per_mps"]], float)
         diffs.append(paired_difference(ra, rb))
     adj = holm([t["p_value"] for t in tests])
-    lines = [f"| {reference} against | only {reference} / only it survive | McNemar p (Holm) | "
-             "rms δ difference [95 % CI] (both survive) | verdict |", "|---|---|---|---|---|"]
+    rows = []
     for o, t, p, d in zip(others, tests, adj, diffs):
         lo, hi = d["ci95"]
         surv = "survives more often" if p < 0.05 and t["difference"] > 0 else (
             "survives less often" if p < 0.05 else "tie on survival")
         rms = "" if lo is None else ("; lower rms δ" if hi < 0 else "; higher rms δ" if lo > 0 else "; tie on rms δ")
         ci = "–" if lo is None else f"{d['mean_difference']:+.3g} [{lo:+.3g}, {hi:+.3g}] ({d['pairs']} pairs)"
-        lines.append(f"| {o} | {t['only_a']} / {t['only_b']} | {t['p_value']:.3g} ({p:.3g}) | {ci} | {surv}{rms} |")
-    return "\n".join(lines)
+        rows.append((o, f"{t['only_a']} / {t['only_b']}", f"{t['p_value']:.3g} ({p:.3g})", ci, surv + rms))
+    return "\n".join(markdown.table((f"{reference} against", f"only {reference} / only it survive",
+                                     "McNemar p (Holm)", "rms δ difference [95 % CI] (both survive)", "verdict"), rows))
 
 
 def ladder_report(ladder: dict) -> str:
@@ -108,15 +109,15 @@ def ladder_report(ladder: dict) -> str:
              f"{PROTOCOL.design_margin} × q̄_F, von Kármán σ_w = 1 m/s, limited actuator (12 deg, 1200 deg/s), "
              f"accelerometer noise {PROTOCOL.sensor_noise} m/s² for the laws on the sensors observation. Model-based "
              "laws designed once on the nominal model and frozen; rms per m/s over the surviving episodes, with a "
-             "normal 95 % interval over them; \"linearised\": the sampled small-signal loop's stationary rms δ.", "",
-             "| law | Mach | survival | rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | linearised rms δ | "
-             "flutter-mode ζ | at a limit |", "|---|---|---|---|---|---|---|---|"]
-    for r in ladder["rows"]:
-        lines.append(f"| {r['controller']} | {r['mach']:g} | {r['survival_rate']:.1%} | "
-                     f"{_fmt(r['td_rms_delta_deg_per_mps'])} [{_fmt(r['td_rms_delta_ci_low'])}, "
-                     f"{_fmt(r['td_rms_delta_ci_high'])}] | {_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | "
-                     f"{_fmt(r['lin_rms_delta_deg_per_mps'])} | {_fmt(r['flutter_mode_damping'], '.3f')} | "
-                     f"{_fmt(100 * r['limit_fraction'] if r['limit_fraction'] is not None else None, '.2f')}% |")
+             "normal 95 % interval over them; \"linearised\": the sampled small-signal loop's stationary rms δ.", ""]
+    cells = [(r["controller"], f"{r['mach']:g}", f"{r['survival_rate']:.1%}",
+              f"{_fmt(r['td_rms_delta_deg_per_mps'])} [{_fmt(r['td_rms_delta_ci_low'])}, "
+              f"{_fmt(r['td_rms_delta_ci_high'])}]", _fmt(r["td_rms_delta_rate_deg_s_per_mps"]),
+              _fmt(r["lin_rms_delta_deg_per_mps"]), _fmt(r["flutter_mode_damping"], ".3f"),
+              f"{_fmt(100 * r['limit_fraction'] if r['limit_fraction'] is not None else None, '.2f')}%")
+             for r in ladder["rows"]]
+    lines += markdown.table(("law", "Mach", "survival", "rms δ (deg/(m/s)) [95 % CI]", "rms δ̇ (deg/s/(m/s))",
+                             "linearised rms δ", "flutter-mode ζ", "at a limit"), cells)
     for mach in sorted({r["mach"] for r in ladder["rows"]}, reverse=True):
         rows = [r for r in ladder["rows"] if r["mach"] == mach]
         res = {"episodes": ladder["episodes"]}

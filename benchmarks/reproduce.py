@@ -32,6 +32,7 @@ from benchmarks.report.suite import design_ranking, design_rows, headline
 from benchmarks.stability import margins_table
 from benchmarks.statistics import kaplan_meier
 from benchmarks.task_scores import report as tasks_report
+from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
 from flutter_env.calibration import compare_with_paper, residual_table
 from flutter_env.evaluation import wilson_interval
@@ -65,15 +66,16 @@ def ladder_table() -> str:
     lad = _json("ladder/ladder.json")
     rows = {(r["controller"], r["mach"]): r for r in lad["rows"]}
     laws = list(dict.fromkeys(r["controller"] for r in lad["rows"]))
-    lines = ["| law | survival, Mach 0.9 | rms δ | rms δ̇ | survival, Mach 0.7 | rms δ | rms δ̇ |",
-             "|---|---|---|---|---|---|---|"]
+    table = []
     for law in laws:
-        cells = []
+        cells = [law]
         for mach in (0.9, 0.7):
             r = rows.get((law, mach), {})
             d, v = r.get("td_rms_delta_deg_per_mps"), r.get("td_rms_delta_rate_deg_s_per_mps")
             cells += [_pct(r.get("survival_rate")), "–" if d is None else f"{d:.3f}", "–" if v is None else f"{v:.0f}"]
-        lines.append(f"| {law} | " + " | ".join(cells) + " |")
+        table.append(cells)
+    lines = markdown.table(("law", "survival, Mach 0.9", "rms δ", "rms δ̇", "survival, Mach 0.7", "rms δ", "rms δ̇"),
+                           table)
     rec = lad["records"]
     lines += ["", f"Records: seeds {rec['seed']} on ({rec['seed_range']} range), {rec['episodes']} × "
                   f"{rec['duration_s']:g} s a law (`benchmarks/results/ladder/ladder.json`)."]
@@ -83,12 +85,11 @@ def ladder_table() -> str:
 def verdict_table(rel: str = "verdict/aggregate.json") -> str:
     """The aggregate over every test condition (a sweep's ``aggregate.json``)."""
     agg = _json(rel)
-    lines = ["| law | kind | seeds | survival, mean over the conditions [95 % CI] | survival IQM [95 % CI] | "
-             "rms δ score, mean [95 % CI] |", "|---|---|---|---|---|---|"]
-    for name, e in sorted(agg["laws"].items(), key=lambda kv: -kv[1]["survival_mean"]["value"]):
-        label = name.replace("|oracle", " (oracle redesign)")
-        lines.append(f"| {label} | {e['kind']} | {e['seeds']} | {_ci(e['survival_mean'])} | "
-                     f"{_ci(e['survival_iqm'])} | {_ci(e['score_mean'], False)} |")
+    rows = [(name.replace("|oracle", " (oracle redesign)"), e["kind"], e["seeds"], _ci(e["survival_mean"]),
+             _ci(e["survival_iqm"]), _ci(e["score_mean"], False))
+            for name, e in sorted(agg["laws"].items(), key=lambda kv: -kv[1]["survival_mean"]["value"])]
+    lines = markdown.table(("law", "kind", "seeds", "survival, mean over the conditions [95 % CI]",
+                            "survival IQM [95 % CI]", "rms δ score, mean [95 % CI]"), rows)
     s = agg["split"]
     lines += ["", f"Records: `{s['path']}` version {s['version']}, {len(agg['conditions'])} conditions × "
                   f"{agg['episodes']} episodes, seeds from {s['seed']} ({s['seed_range']} range); "
@@ -99,13 +100,11 @@ def verdict_table(rel: str = "verdict/aggregate.json") -> str:
 def shipped_table() -> str:
     """The shipped learned laws on the test split against ``lqg-gust``."""
     agg = _json("verdict-shipped/aggregate.json")
-    lines = ["| shipped law (one seed) | survival, mean [95 % CI, records] | "
-             "P(survives more than `lqg-gust` at a condition) [95 % CI] |", "|---|---|---|"]
     fams = sorted(agg["families"].items(), key=lambda kv: -kv[1]["survival_mean"]["value"])
-    for name, e in fams:
-        poi = e["probability_of_improvement"].get("lqg-gust")
-        lines.append(f"| {name} | {_ci(e['survival_mean'])} | {'–' if poi is None else _ci(poi, False)} |")
-    return "\n".join(lines)
+    rows = [(name, _ci(e["survival_mean"]), "–" if (poi := e["probability_of_improvement"].get("lqg-gust")) is None
+             else _ci(poi, False)) for name, e in fams]
+    return "\n".join(markdown.table(("shipped law (one seed)", "survival, mean [95 % CI, records]",
+                                     "P(survives more than `lqg-gust` at a condition) [95 % CI]"), rows))
 
 
 def stability_block() -> str:
@@ -119,7 +118,7 @@ def tasks_block() -> str:
     return tasks_report(_json("tasks/tasks.json")).split("\n", 2)[2].rstrip("\n")
 
 
-def _episode_rows(name: str, sets: list[tuple[str, dict]]) -> list[str]:
+def _episode_rows(name: str, sets: list[tuple[str, dict]]) -> list[tuple]:
     out = []
     for label, ep in sets:
         s = ep["survived"]
@@ -129,17 +128,15 @@ def _episode_rows(name: str, sets: list[tuple[str, dict]]) -> list[str]:
         med = kaplan_meier(t, [not ok for ok in s], ep["duration_s"])["median_time_to_failure_s"] if k < n else None
         rms = [v for v in ep["rms_delta_deg_per_mps"] if v is not None]
         q = (sum(v * v for v in rms) / len(rms)) ** 0.5 if rms else None
-        out.append(f"| {name} | {label} | {k}/{n} | [{lo:.0%}, {hi:.0%}] | "
-                   f"{'> ' + format(ep['duration_s'], 'g') if med is None else format(med, '.3g')} | "
-                   f"{'–' if q is None else format(q, '.3f')} |")
+        out.append((name, label, f"{k}/{n}", f"[{lo:.0%}, {hi:.0%}]",
+                    "> " + format(ep["duration_s"], "g") if med is None else format(med, ".3g"),
+                    "–" if q is None else format(q, ".3f")))
     return out
 
 
 def reference_block() -> str:
     """Per-episode reference results: a summary of every shipped law's records."""
     lad = _json("ladder/ladder.json")
-    lines = ["| law | records | survived | Wilson 95 % | KM median time to failure (s) | rms δ (deg per m/s) |",
-             "|---|---|---|---|---|---|"]
     by_law: dict[str, list] = {}
     for key, ep in lad["episodes"].items():
         law, mach = key.split("|")[:2]
@@ -151,9 +148,9 @@ def reference_block() -> str:
         ev = json.loads(f.read_text())
         for r in ev["rows"]:
             by_law.setdefault(f.stem, []).append((f"split: {r['condition']}", r["episode_data"]))
-    for law, sets in by_law.items():
-        lines += _episode_rows(law, sets)
-    return "\n".join(lines)
+    rows = [cells for law, sets in by_law.items() for cells in _episode_rows(law, sets)]
+    return "\n".join(markdown.table(("law", "records", "survived", "Wilson 95 %", "KM median time to failure (s)",
+                                     "rms δ (deg per m/s)"), rows))
 
 
 SUITE_EXTRACT = "suite/design.json"

@@ -34,6 +34,7 @@ from agents.controllers.registry import check_controller, make_controller
 from agents.margins import law_margins, margin_curve
 from benchmarks.evaluate import law_core
 from benchmarks.report.format import fmt as _fmt
+from flutter_env import markdown
 from flutter_env.config import EnvConfig
 from flutter_env.engine import run_batch
 from flutter_env.episodes import Cell
@@ -158,54 +159,49 @@ def margins_table(rows: list[dict], p: dict) -> str:
              f"{p['boundary_episodes']} × {p['boundary_duration_s']:g} s episodes (σ_w = 1 m/s, limited actuator) "
              "with a gain or a pure delay between the law's command and the actuator; the margin is the last grid "
              f"point (1 dB, one 2-ms step) whose Wilson 95 % lower bound of survival is ≥ {p['boundary_level']:g} "
-             "('< 1': the first step fails; ∞: a stable loop with no crossover).", "",
-             "| law | Mach | GM up lin / emp (dB) | GM down lin / emp (dB) | delay lin / emp (ms) | PM (deg) | "
-             "disk α | "
-             "robust boundary 6 dB / 45° | robust, disk | accelerometer loops: min GM up (dB) / min PM (deg) / "
-             "multi-loop output disk α |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lin, e = r["linearised"], r.get("empirical") or {}
-        c = lin.get("command", {})
-        if not c:
-            lines.append(f"| {r['controller']} | {r['mach']:g} | {lin.get('note', '–')} |||||||| ")
-            continue
-        st = c["stable"]
+             "('< 1': the first step fails; ∞: a stable loop with no crossover).", ""]
+    header = ("law", "Mach", "GM up lin / emp (dB)", "GM down lin / emp (dB)", "delay lin / emp (ms)", "PM (deg)",
+              "disk α", "robust boundary 6 dB / 45°", "robust, disk",
+              "accelerometer loops: min GM up (dB) / min PM (deg) / multi-loop output disk α")
+    return "\n".join(lines + markdown.table(header, [_margins_row(r) for r in rows]))
 
-        sens = lin.get("sensors")
-        sens_txt = "–"
-        if sens:
-            ups = [s["gain_margin_up_db"] for s in sens if s["stable"]]
-            pms = [s["phase_margin_deg"] for s in sens if s["stable"]]
-            sens_txt = (f"{min((u for u in ups if u is not None), default=math.inf):.3g} / "
-                        f"{min((q for q in pms if q is not None), default=math.inf):.3g} / "
-                        f"{_fmt(lin.get('output_disk_alpha'), '.3f')}")
-        emp_up = _emp(e.get("gain_margin_up_db"), e.get("gain_up_beyond_grid"), GAIN_DB[-1]) if e else "–"
-        emp_dn = _emp(e.get("gain_margin_down_db"), e.get("gain_down_beyond_grid"), GAIN_DB[-1], sign="-") if e else "–"
-        emp_dl = _emp(e.get("delay_margin_ms"), e.get("delay_beyond_grid"), DELAY_STEPS[-1], 2.0) if e else "–"
-        if e and not e.get("nominal_passes"):
-            emp_up = emp_dn = emp_dl = f"fails unperturbed ({e['nominal_survivors']}/{e['episodes']})"
-        lines.append(f"| {r['controller']} | {r['mach']:g} | {_lin(c['gain_margin_up_db'], st)} / {emp_up} | "
-                     f"{_lin(c['gain_margin_down_db'], st, '-')} / {emp_dn} | {_lin(c['delay_margin_ms'], st)} / "
-                     f"{emp_dl} | {_lin(c['phase_margin_deg'], st)} | {_fmt(c['disk_alpha'], '.3f')} | "
-                     f"{_fmt(lin.get('robust_mil_ratio'), '.3g')} | {_fmt(lin.get('robust_disk_ratio'), '.3g')} | "
-                     f"{sens_txt} |")
-    return "\n".join(lines)
+
+def _margins_row(r: dict) -> tuple:
+    """One law's cells of :func:`margins_table`; a law without a command loop shows its note."""
+    lin, e = r["linearised"], r.get("empirical") or {}
+    c = lin.get("command", {})
+    if not c:
+        return (r["controller"], f"{r['mach']:g}", lin.get("note", "–")) + ("",) * 7
+    st = c["stable"]
+    sens = lin.get("sensors")
+    sens_txt = "–"
+    if sens:
+        ups = [s["gain_margin_up_db"] for s in sens if s["stable"]]
+        pms = [s["phase_margin_deg"] for s in sens if s["stable"]]
+        sens_txt = (f"{min((u for u in ups if u is not None), default=math.inf):.3g} / "
+                    f"{min((q for q in pms if q is not None), default=math.inf):.3g} / "
+                    f"{_fmt(lin.get('output_disk_alpha'), '.3f')}")
+    emp_up = _emp(e.get("gain_margin_up_db"), e.get("gain_up_beyond_grid"), GAIN_DB[-1]) if e else "–"
+    emp_dn = _emp(e.get("gain_margin_down_db"), e.get("gain_down_beyond_grid"), GAIN_DB[-1], sign="-") if e else "–"
+    emp_dl = _emp(e.get("delay_margin_ms"), e.get("delay_beyond_grid"), DELAY_STEPS[-1], 2.0) if e else "–"
+    if e and not e.get("nominal_passes"):
+        emp_up = emp_dn = emp_dl = f"fails unperturbed ({e['nominal_survivors']}/{e['episodes']})"
+    return (r["controller"], f"{r['mach']:g}", f"{_lin(c['gain_margin_up_db'], st)} / {emp_up}",
+            f"{_lin(c['gain_margin_down_db'], st, '-')} / {emp_dn}", f"{_lin(c['delay_margin_ms'], st)} / {emp_dl}",
+            _lin(c["phase_margin_deg"], st), _fmt(c["disk_alpha"], ".3f"), _fmt(lin.get("robust_mil_ratio"), ".3g"),
+            _fmt(lin.get("robust_disk_ratio"), ".3g"), sens_txt)
 
 
 def paper_table(paper_rows: list[dict]) -> str:
     """Where the paper's Q = 0 laws stand (:func:`paper_laws`'s rows)."""
-    lines = ["", "Where the paper stands: its Q = 0 laws on the reconstructed wing, loop at the command.", "",
-              "| law | Mach | q̄/q̄_F | GM up (dB) | GM down (dB) | PM (deg) | delay (ms) | disk α | meets 6 dB / 45° |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for r in paper_rows:
-        st = r["stable"]
-        lines.append(f"| {r['controller']} | {r['mach']:g} | {r['qbar_ratio']:g} | "
-                     f"{_lin(r['gain_margin_up_db'], st)} | "
-                     f"{_lin(r['gain_margin_down_db'], st, '-')} | {_lin(r['phase_margin_deg'], st)} | "
-                     f"{_lin(r['delay_margin_ms'], st)} | {_fmt(r['disk_alpha'], '.3f')} | "
-                     f"{'yes' if r['meets_mil_spec'] else 'no'} |")
-    return "\n".join(lines)
+    rows = [(r["controller"], f"{r['mach']:g}", f"{r['qbar_ratio']:g}", _lin(r["gain_margin_up_db"], r["stable"]),
+             _lin(r["gain_margin_down_db"], r["stable"], "-"), _lin(r["phase_margin_deg"], r["stable"]),
+             _lin(r["delay_margin_ms"], r["stable"]), _fmt(r["disk_alpha"], ".3f"),
+             "yes" if r["meets_mil_spec"] else "no") for r in paper_rows]
+    header = ("law", "Mach", "q̄/q̄_F", "GM up (dB)", "GM down (dB)", "PM (deg)", "delay (ms)", "disk α",
+              "meets 6 dB / 45°")
+    return "\n".join(["", "Where the paper stands: its Q = 0 laws on the reconstructed wing, loop at the command.", ""]
+                     + markdown.table(header, rows))
 
 
 def main(argv=None) -> dict:

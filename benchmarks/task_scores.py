@@ -25,6 +25,7 @@ import numpy as np
 
 from agents.controllers.registry import check_controller, make_controller
 from benchmarks.statistics import holm, mcnemar_exact
+from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
 from flutter_env.engine import bind_policy
 from flutter_env.envs.vector import FlutterVectorEnv
@@ -152,25 +153,23 @@ def report(res: dict) -> str:
         f = t["flutter"]
         lines += [f"## {t['id']} ({t['tier']})", "", t["summary"] + ".", "",
                   f"Open-loop flutter: q̄_F = {f['qbar_pa']:.6g} Pa, U_F = {f['velocity_m_s']:.4g} m/s, "
-                  f"{f['frequency_hz']:.3g} Hz (k = {f['k_reduced']:.3g}).", "",
-                  f"| law | survival [95 % CI] | rms δ (deg per m/s) | mean return | role | against "
-                  f"{t['best_classical']} on the same records: only this / only it survives, McNemar p (Holm) |",
-                  "|---|---|---|---|---|---|"]
-        for name, r in t["laws"].items():
-            role = ("best classical" if name == t["best_classical"] else
-                    "learned (PPO)" if name == t["learned"] else "")
-            if "not_applicable" in r:
-                lines.append(f"| {name} | not applicable: {r['not_applicable']} | | | | |")
-                continue
-            c = t.get("paired", {}).get(name)
-            vs = "–" if c is None else f"{c['only_a']} / {c['only_b']}, {c['p_value']:.2g} ({c['p_holm']:.2g}): " \
-                                       f"{c['verdict']}"
-            ci = r["survival_ci95"]
-            rms = "–" if r["rms_delta_deg_per_mps"] is None else f"{r['rms_delta_deg_per_mps']:.3f}"
-            lines.append(f"| {name} | {r['survival_rate']:.0%} [{ci[0]:.0%}, {ci[1]:.0%}] | {rms} | "
-                         f"{r['mean_return']:.1f} | {role} | {vs} |")
-        lines.append("")
+                  f"{f['frequency_hz']:.3g} Hz (k = {f['k_reduced']:.3g}).", ""]
+        header = ("law", "survival [95 % CI]", "rms δ (deg per m/s)", "mean return", "role",
+                  f"against {t['best_classical']} on the same records: only this / only it survives, McNemar p (Holm)")
+        lines += markdown.table(header, [_law_cells(t, name, r) for name, r in t["laws"].items()]) + [""]
     return "\n".join(lines)
+
+
+def _law_cells(t: dict, name: str, r: dict) -> tuple:
+    """One law's row of a task's table in :func:`report`."""
+    if "not_applicable" in r:
+        return (name, f"not applicable: {r['not_applicable']}", "", "", "", "")
+    role = "best classical" if name == t["best_classical"] else "learned (PPO)" if name == t["learned"] else ""
+    c = t.get("paired", {}).get(name)
+    vs = "–" if c is None else f"{c['only_a']} / {c['only_b']}, {c['p_value']:.2g} ({c['p_holm']:.2g}): {c['verdict']}"
+    ci = r["survival_ci95"]
+    rms = "–" if r["rms_delta_deg_per_mps"] is None else f"{r['rms_delta_deg_per_mps']:.3f}"
+    return (name, f"{r['survival_rate']:.0%} [{ci[0]:.0%}, {ci[1]:.0%}]", rms, f"{r['mean_return']:.1f}", role, vs)
 
 
 def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path = "out/tasks",

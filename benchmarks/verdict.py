@@ -32,6 +32,7 @@ import numpy as np
 from scipy import stats
 
 from benchmarks.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
+from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
 from flutter_env.plots import pyplot, save_figure
 
@@ -176,31 +177,27 @@ def verdict_report(agg: dict, evaluations: dict) -> str:
              f"{len(conds)} conditions, all in every aggregate; {agg['episodes']} episodes a condition on common gust "
              f"records. Intervals: {agg['aggregation']['interval']}. IQM: {agg['aggregation']['iqm_trim']} trimmed. "
              "rms δ score: 1 - rms δ / the lowest seed-mean rms δ of any law surviving at the condition (-1: no "
-             "surviving episode; 0 for all where no law survives).", "",
-             "| law | kind | seeds | survival, mean [95 % CI] | survival, IQM [95 % CI] | rms δ score, mean [95 % CI] "
-             "| rms δ score, IQM |", "|---|---|---|---|---|---|---|"]
+             "surviving episode; 0 for all where no law survives).", ""]
     order = sorted(agg["laws"], key=lambda n: -agg["laws"][n]["survival_mean"]["value"])
-    for n in order:
-        e = agg["laws"][n]
-        lines.append(f"| {n} | {e['kind']} | {e['seeds']} | {_ci(e['survival_mean'])} | {_ci(e['survival_iqm'])} | "
-                     f"{_ci(e['score_mean'], False)} | {e['score_iqm']['value']:.3f} |")
+    rows = [(n, e["kind"], e["seeds"], _ci(e["survival_mean"]), _ci(e["survival_iqm"]), _ci(e["score_mean"], False),
+             f"{e['score_iqm']['value']:.3f}") for n in order for e in (agg["laws"][n],)]
+    lines += markdown.table(("law", "kind", "seeds", "survival, mean [95 % CI]", "survival, IQM [95 % CI]",
+                             "rms δ score, mean [95 % CI]", "rms δ score, IQM"), rows)
     lines += ["", "P(improvement) on survival, each family over each classical law (95 % CI):", ""]
     for fam, e in agg["families"].items():
         poi = e["probability_of_improvement"]
         lines.append(f"- {fam}: " + "; ".join(f"{c} {_ci(v, False)}" for c, v in poi.items()))
-    lines += ["", "Survival per condition:", "", "| law | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
-    for n in order:
-        lines.append(f"| {n} | " + " | ".join(f"{v:.0%}" for v in agg["laws"][n]["survival_per_condition"]) + " |")
+    lines += ["", "Survival per condition:", ""] + markdown.table(
+        ["law"] + list(conds), [[n] + [f"{v:.0%}" for v in agg["laws"][n]["survival_per_condition"]] for n in order])
     lines += ["", "Per condition, each family against each classical law on common records (records where the "
                   "family survives more / less; exact sign test, Holm over all tests; wins/loses where corrected "
-                  "p < 0.05):", "", "| family | classical | " + " | ".join(conds) + " |",
-              "|---|---|" + "---|" * len(conds)]
+                  "p < 0.05):", ""]
     by = {}
     for t in agg["tests"]:
         by.setdefault((t["family"], t["classical"]), []).append(t)
-    for (fam, c), ts in by.items():
-        cells = [f"{t['verdict']} {t['a_better']}/{t['b_better']} (p {t['p_holm']:.2g})" for t in ts]
-        lines.append(f"| {fam} | {c} | " + " | ".join(cells) + " |")
+    lines += markdown.table(["family", "classical"] + list(conds),
+                            [[fam, c] + [f"{t['verdict']} {t['a_better']}/{t['b_better']} (p {t['p_holm']:.2g})"
+                                         for t in ts] for (fam, c), ts in by.items()])
     won = sum(t["verdict"] == "wins" for t in agg["tests"])
     lost = sum(t["verdict"] == "loses" for t in agg["tests"])
     lines += ["", f"Of {len(agg['tests'])} family × classical × condition tests: {won} significant wins for the "

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_env import published
+from flutter_env import markdown, published
 from flutter_env.regulator import flutter_mode, q0_design
 from flutter_env.spectral import rms_eq17
 
@@ -183,13 +183,13 @@ def residual_vector(rows: list[Target]) -> np.ndarray:
 
 def residual_table(rows: list[Target]) -> list[str]:
     """Markdown: target, paper, wing, error, tolerance, met."""
-    lines = ["| target | paper | wing | error | tolerance | met |", "|---|---|---|---|---|---|"]
+    cells = []
     for r in rows:
         err = f"{100 * r.error:+.1f} %" if r.kind == "rel" else f"{r.error:+.3f}"
         tol = "—" if r.tolerance is None else (f"{100 * r.tolerance:.0f} %" if r.kind == "rel" else f"{r.tolerance:g}")
         met = "—" if r.met is None else ("yes" if r.met else "**no**")
-        lines.append(f"| {r.name} | {r.paper:.4g} {r.unit} | {r.wing:.4g} {r.unit} | {err} | {tol} | {met} |")
-    return lines
+        cells.append((r.name, f"{r.paper:.4g} {r.unit}", f"{r.wing:.4g} {r.unit}", err, tol, met))
+    return markdown.table(("target", "paper", "wing", "error", "tolerance", "met"), cells)
 
 
 def published_roots(table: int, mach: float) -> np.ndarray:
@@ -228,12 +228,11 @@ def pair_roots(paper: np.ndarray, eigs: np.ndarray) -> list[tuple[complex | None
 
 def root_table(paper: np.ndarray, eigs: np.ndarray) -> list[str]:
     """Markdown: the paper's roots beside the wing's, pair by pair (:func:`pair_roots`)."""
-    lines = ["| paper Re λ | paper Im λ | ζ | wing Re λ | wing Im λ | ζ | |λ| error |", "|---|---|---|---|---|---|---|"]
-
     def cells(c):
         return ("—", "—", "—") if c is None else (f"{c.real:.3f}", f"{c.imag:.3f}", f"{zeta(c):.3f}")
 
+    rows = []
     for a, b in pair_roots(paper, eigs):
         err = f"{100 * (abs(b) / abs(a) - 1):+.1f} %" if a is not None and b is not None else "—"
-        lines.append("| " + " | ".join(cells(a) + cells(b)) + f" | {err} |")
-    return lines
+        rows.append(cells(a) + cells(b) + (err,))
+    return markdown.table(("paper Re λ", "paper Im λ", "ζ", "wing Re λ", "wing Im λ", "ζ", "|λ| error"), rows)

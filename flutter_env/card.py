@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flutter_env import published
+from flutter_env import markdown, published
 from flutter_env.calibration import compare_with_paper, design_point, published_roots, residual_table
 from flutter_env.files import write_text
 from flutter_env.flutter import root_locus
@@ -73,31 +73,30 @@ def _modes_section(st, card: dict, lines: list[str]) -> None:
     f = st.natural_frequencies / (2 * math.pi)
     card["frequencies_hz"] = f.tolist()
     card["labels"] = list(st.labels)
-    lines += ["## Natural modes", "", "| mode | frequency (Hz) | ω (rad/s) | kind |", "|---|---|---|---|"]
-    for i, fi in enumerate(f):
-        lab = st.labels[i] if i < len(st.labels) else ""
-        lines.append(f"| {i + 1} | {fi:.3f} | {2 * math.pi * fi:.2f} | {lab} |")
+    rows = [(i + 1, f"{fi:.3f}", f"{2 * math.pi * fi:.2f}", st.labels[i] if i < len(st.labels) else "")
+            for i, fi in enumerate(f)]
+    lines += ["## Natural modes", ""] + markdown.table(("mode", "frequency (Hz)", "ω (rad/s)", "kind"), rows)
 
 
 def _flutter_section(models: dict, card: dict, lines: list[str]) -> None:
-    lines += ["", "## Open-loop flutter", "",
-              "| Mach | method | q̄ (kPa) | ω (rad/s) | k | U (m/s) | ρ (kg/m³) |", "|---|---|---|---|---|---|---|"]
     card["flutter"] = []
+    rows = []
     for mach, m in models.items():
         for method in ("rfa", "pk"):
             fp = m.flutter(method)
             card["flutter"].append({"mach": mach, **fp.as_dict()})
-            lines.append(f"| {mach:g} | {method} | {fp.qbar / 1e3:.4g} | {fp.omega:.4g} | {fp.k_reduced:.4g} | "
-                         f"{fp.velocity:.4g} | {fp.density:.4g} |")
+            rows.append((f"{mach:g}", method, f"{fp.qbar / 1e3:.4g}", f"{fp.omega:.4g}", f"{fp.k_reduced:.4g}",
+                         f"{fp.velocity:.4g}", f"{fp.density:.4g}"))
+    lines += ["", "## Open-loop flutter", ""] + markdown.table(
+        ("Mach", "method", "q̄ (kPa)", "ω (rad/s)", "k", "U (m/s)", "ρ (kg/m³)"), rows)
 
 
 def _fit_section(wing, models: dict, card: dict, lines: list[str]) -> None:
     lag_mach = float(getattr(wing, "lag_mach", 0.0) or 0.0)
     lag_text = (f"one lag root for every Mach number, β = k_F at Mach {lag_mach:g}" if lag_mach
                 else "one lag per Mach number")
-    lines += ["", f"## Rational fit (Roger, {lag_text})", "",
-              "| Mach | β | k range | worst element error, motion | control | gust |", "|---|---|---|---|---|---|"]
     card["fit"] = []
+    rows = []
     for mach, m in models.items():
         n = m.n_modes
         err = m.fit.max_error
@@ -111,8 +110,10 @@ def _fit_section(wing, models: dict, card: dict, lines: list[str]) -> None:
         card["fit"][-1]["max_error_k_le_0.4"] = err_band.tolist()
         b = ", ".join(f"{x:.4f}" for x in m.fit.betas)
         for label, e in (("all tabulated k", err), ("k ≤ 0.4", err_band)):
-            lines.append(f"| {mach:g} | {b} | {label} | {e[:, :n].max():.1%} | {e[:, n].max():.1%} | "
-                         f"{e[:, n + 1].max():.1%} |")
+            rows.append((f"{mach:g}", b, label, f"{e[:, :n].max():.1%}", f"{e[:, n].max():.1%}",
+                         f"{e[:, n + 1].max():.1%}"))
+    lines += ["", f"## Rational fit (Roger, {lag_text})", ""] + markdown.table(
+        ("Mach", "β", "k range", "worst element error, motion", "control", "gust"), rows)
     lines += ["", "(error: max over the k range of |fit - table| / max over all k of |table|, per element; "
               "the fit's rows are weighted toward the k range of the modes where the wing says so)", "",
               "The control and gust columns' errors do not enter the state space: the paper's form keeps only "
@@ -129,19 +130,20 @@ def _activity_section(models: dict, card: dict, lines: list[str]) -> None:
               "partial-state LQR rms per unit von Kármán gust at 1.5 × q̄_F to the paper's (4.95 deg, "
               f"275.9 deg/s) decides them: where both ratios lie in [{lo:g}, {hi:g}] the environment's default "
               "limits (limits='auto') and the benchmark's allowables are the paper's own; elsewhere the paper's "
-              "scaled by the ratios (limits='scaled' always scales).", "",
-              "| Mach | rms δ (deg/(m/s)) | rms δ̇ (deg/s/(m/s)) | scale δ | scale δ̇ | default position limit "
-              "(deg) | default rate limit (deg/s) | allowable rms δ, δ̇ |", "|---|---|---|---|---|---|---|---|"]
+              "scaled by the ratios (limits='scaled' always scales).", ""]
     card["activity_scale"] = []
+    rows = []
     for mach, m in models.items():
         sc = activity_scale(m)
         card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
                                        "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
-        lines.append(f"| {mach:g} | {sc.rms_delta_deg:.4g} | {sc.rms_rate_deg_s:.4g} | {sc.delta:.4g} | "
-                     f"{sc.rate:.4g} | {published.POSITION_LIMIT_DEG * sc.applied[0]:.4g} | "
-                     f"{published.RATE_LIMIT_DEG_S * sc.applied[1]:.4g} | {sc.allowable_delta_deg:.4g} deg, "
-                     f"{sc.allowable_rate_deg_s:.4g} deg/s |")
-    lines.append("")
+        rows.append((f"{mach:g}", f"{sc.rms_delta_deg:.4g}", f"{sc.rms_rate_deg_s:.4g}", f"{sc.delta:.4g}",
+                     f"{sc.rate:.4g}", f"{published.POSITION_LIMIT_DEG * sc.applied[0]:.4g}",
+                     f"{published.RATE_LIMIT_DEG_S * sc.applied[1]:.4g}",
+                     f"{sc.allowable_delta_deg:.4g} deg, {sc.allowable_rate_deg_s:.4g} deg/s"))
+    lines += markdown.table(("Mach", "rms δ (deg/(m/s))", "rms δ̇ (deg/s/(m/s))", "scale δ", "scale δ̇",
+                             "default position limit (deg)", "default rate limit (deg/s)", "allowable rms δ, δ̇"),
+                            rows) + [""]
 
 
 def _paper_section(wing, card: dict, lines: list[str]) -> dict:
@@ -195,8 +197,7 @@ def _input_sensitivity(models: dict) -> list[str]:
     """Rows: rms δ, δ̇ per m/s of both Q = 0 laws at 1.5 × q̄_F, the paper's input form
     against the tabulated control and gust columns."""
 
-    lines = ["| Mach | law | rms δ, paper's form | tabulated columns | rms δ̇, paper's form | tabulated columns |",
-             "|---|---|---|---|---|---|"]
+    rows = []
     for mach, m in models.items():
         q = published.DESIGN_MARGIN * m.flutter().qbar
         law = q0_design(m, published.DESIGN_MARGIN)
@@ -204,7 +205,9 @@ def _input_sensitivity(models: dict) -> list[str]:
             a = rms_eq17(law.ss, gain, ["delta", "delta_dot"], law.gust, law.band).rms
             b = rms_tabulated_inputs(m, gain, q, law.gust, law.band)
             d, r = math.degrees(b["rms_delta"]), math.degrees(b["rms_delta_dot"])
-            lines.append(f"| {mach:g} | {name} | {math.degrees(a[0]):.4g} deg | {d:.4g} deg "
-                         f"({100 * (d / math.degrees(a[0]) - 1):+.0f} %) | {math.degrees(a[1]):.4g} deg/s | "
-                         f"{r:.4g} deg/s ({100 * (r / math.degrees(a[1]) - 1):+.0f} %) |")
-    return lines + [""]
+            rows.append((f"{mach:g}", name, f"{math.degrees(a[0]):.4g} deg",
+                         f"{d:.4g} deg ({100 * (d / math.degrees(a[0]) - 1):+.0f} %)",
+                         f"{math.degrees(a[1]):.4g} deg/s",
+                         f"{r:.4g} deg/s ({100 * (r / math.degrees(a[1]) - 1):+.0f} %)"))
+    return markdown.table(("Mach", "law", "rms δ, paper's form", "tabulated columns", "rms δ̇, paper's form",
+                           "tabulated columns"), rows) + [""]

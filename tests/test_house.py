@@ -335,6 +335,22 @@ def test_no_file_over_400_lines_and_no_new_long_function():
     assert not big and not long, (big, long)
 
 
+def test_tables_are_rendered_by_the_one_helper():
+    # Reference: GitHub's pipe-table syntax (header, rule, one line per row) written by hand;
+    # no module outside flutter_env.markdown writes a table's rule itself
+    import re
+
+    from flutter_env import markdown
+
+    assert markdown.table(("a", "b"), [(1, "x"), ("", 2.5)]) == ["| a | b |", "|---|---|", "| 1 | x |", "|  | 2.5 |"]
+    with pytest.raises(ValueError, match="row 1 has 1 cells, expected 2"):
+        markdown.table(("a", "b"), [(1, 2), (3,)])
+    bad = [f"{f.relative_to(ROOT)}:{i + 1}" for pkg in ("flutter_env", "agents", "benchmarks")
+           for f in sorted((ROOT / pkg).rglob("*.py")) if f.name != "markdown.py"
+           for i, line in enumerate(f.read_text().splitlines()) if re.search(r"[\"']\|-{3}", line)]
+    assert not bad, bad
+
+
 def test_classical_laws_bind_through_the_law_view():
     # Reference: flutter_env.envs.view (one frozen object a law reads); no law module reaches
     # for an environment's core

@@ -21,7 +21,7 @@ import numpy as np
 
 from agents.controllers.linear import design_law, torsion_mode, weight_sweeps
 from benchmarks.evaluate import linear_metrics
-from flutter_env import published
+from flutter_env import markdown, published
 from flutter_env.calibration import published_roots, root_table
 from flutter_env.files import write_text
 from flutter_env.flutter import root_locus
@@ -37,15 +37,13 @@ def _diff(ours: float, ref: float) -> str:
 
 def compare(label: str, ours: float, ref: float, unit: str, fmt: str = ".4g") -> str:
     """One generated comparison row: label | paper | project | difference."""
-    return f"| {label} | {ref:{fmt}} {unit} | {ours:{fmt}} {unit} | {_diff(ours, ref)} |"
+    return markdown.row((label, f"{ref:{fmt}} {unit}", f"{ours:{fmt}} {unit}", _diff(ours, ref)))
 
 
 def _eig_table(title: str, eigs: list[list[float]]) -> list[str]:
-    lines = [f"**{title}**", "", "| # | real (1/s) | imag (rad/s) | ζ |", "|---|---|---|---|"]
-    for i, (re, im) in enumerate(eigs):
-        z = -re / math.hypot(re, im) if (re or im) else 1.0
-        lines.append(f"| {i + 1} | {re:.4f} | {im:.4f} | {z:.4f} |")
-    return lines + [""]
+    rows = [(i + 1, f"{re:.4f}", f"{im:.4f}", f"{-re / math.hypot(re, im) if (re or im) else 1.0:.4f}")
+            for i, (re, im) in enumerate(eigs)]
+    return [f"**{title}**", ""] + markdown.table(("#", "real (1/s)", "imag (rad/s)", "ζ"), rows) + [""]
 
 
 def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), progress: bool = True) -> dict:
@@ -71,7 +69,7 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
     m0 = models[machs[0]]
     figs["fig2"] = plot_fit(m0.tables, m0.fit, out / "fig2_fit.png", 0, min(1, m0.n_modes - 1)).name
     bar.update()
-    rows = ["| quantity | paper | project | difference |", "|---|---|---|---|"]
+    rows = markdown.table(("quantity", "paper", "project", "difference"), [])
     for numbers, mach in zip(((3, 5, 8), (4, 6, 9)), machs):
         data["mach"][str(mach)] = _mach_study(models[mach], mach, numbers, mach == machs[0], out, figs, rows, bar)
     md += ["## Comparison with the published numbers", ""] + rows + [""]
@@ -185,18 +183,18 @@ def _activity_lines(data: dict, machs) -> list[str]:
 
 
 def _stability_lines(data: dict) -> list[str]:
-    md = ["## Closed-loop stability with the gains fixed (Figs. 5, 6, 8, 9)", "",
-          "| Mach | law | max real part at design (1/s) | flutter-mode ζ | closed-loop flutter q̄ | ratio to open loop |",
-          "|---|---|---|---|---|---|"]
+    rows = []
     for mach, d in data["mach"].items():
         for name, mt in d["laws"].items():
             qcl = mt["closed_loop_flutter_qbar_pa"]
             txt = (f"{qcl / 1e3:.4g} kPa" if qcl else
                    f"none below {mt['closed_loop_search_ceiling_pa'] / 1e3:.4g} kPa (search ceiling, 5 × open-loop)")
             ratio = (qcl or mt["closed_loop_search_ceiling_pa"]) / d["open_loop_flutter_qbar_pa"]
-            md.append(f"| {mach} | {name} | {mt['closed_loop_max_real']:.4g} | {mt['flutter_mode_damping']:.4f} | "
-                      f"{txt} | {'≥ ' if not qcl else ''}{ratio:.3g} |")
-    md.append("")
+            rows.append((mach, name, f"{mt['closed_loop_max_real']:.4g}", f"{mt['flutter_mode_damping']:.4f}", txt,
+                         f"{'≥ ' if not qcl else ''}{ratio:.3g}"))
+    md = ["## Closed-loop stability with the gains fixed (Figs. 5, 6, 8, 9)", ""] + markdown.table(
+        ("Mach", "law", "max real part at design (1/s)", "flutter-mode ζ", "closed-loop flutter q̄",
+         "ratio to open loop"), rows) + [""]
     for mach, d in data["mach"].items():
         verdicts = []
         for name, mt in d["laws"].items():

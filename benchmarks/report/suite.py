@@ -12,7 +12,7 @@ from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.format import margin as _margin
 from benchmarks.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
-from flutter_env import published
+from flutter_env import markdown, published
 from flutter_env.evaluation import DESIGN_CONDITION as DESIGN
 from flutter_env.files import write_text
 
@@ -32,35 +32,22 @@ def headline(results: dict) -> str:
     rows, cond = design_rows(results)
     lines = [f"Design condition: Mach {cond['mach']}, q̄ = {cond['qbar_ratio']} × q̄_F, von Kármán σ_w = "
              f"{cond['gust']} m/s, {results['grid']['actuator']} actuator, {results['grid']['episodes']} episodes × "
-             f"{results['grid']['duration']:g} s (common gust records)", "",
-             f"| controller | survival ({results['grid']['episodes']} × {results['grid']['duration']:g} s) | "
-             "rms δ (deg/(m/s)) [95 % CI] | rms δ̇ (deg/s/(m/s)) | freq.-domain rms δ | "
-             "within allowable | at a limit |", "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        ci = f"[{_fmt(r['td_rms_delta_ci_low'])}, {_fmt(r['td_rms_delta_ci_high'])}]"
-        lines.append(f"| {r['controller']} | {r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} {ci} | "
-                     f"{_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
-                     f"{_fmt(r['within_allowable'])} | {_fmt(r['limit_fraction'], '.2%')} |")
+             f"{results['grid']['duration']:g} s (common gust records)", ""]
+    cells = [(r["controller"], f"{r['survival_rate']:.0%}",
+              f"{_fmt(r['td_rms_delta_deg_per_mps'])} [{_fmt(r['td_rms_delta_ci_low'])}, "
+              f"{_fmt(r['td_rms_delta_ci_high'])}]", _fmt(r["td_rms_delta_rate_deg_s_per_mps"]),
+              _fmt(r["fd_rms_delta_deg_per_mps"]), _fmt(r["within_allowable"]), _fmt(r["limit_fraction"], ".2%"))
+             for r in rows]
+    lines += markdown.table(("controller", f"survival ({results['grid']['episodes']} × "
+                             f"{results['grid']['duration']:g} s)", "rms δ (deg/(m/s)) [95 % CI]",
+                             "rms δ̇ (deg/s/(m/s))", "freq.-domain rms δ", "within allowable", "at a limit"), cells)
     lines += ["", "Stability at the same condition: the linearised sampled loop broken at the actuator command "
                   "(gain margins up and down, phase and delay margins, symmetric disk margin α), and the boundaries "
                   "in q̄/q̄_F with the design fixed: robust (6 dB both ways and 45 deg, MIL-F-9490D; and a 6 dB disk "
-                  "margin), small-signal (closed-loop flutter) and survival.", "",
-              "| controller | GM up (dB) | GM down (dB) | PM (deg) | delay margin (ms) | disk α | robust boundary "
-              "6 dB / 45° | robust boundary, disk | small-signal boundary | survival boundary | max abs μ |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        fl = _fmt(r["survival_boundary_ratio"], ".3g") if r["survival_boundary_found"] else (
-            f"> {_fmt(r['survival_boundary_ceiling_ratio'], '.3g')} (ceiling)" if r["survival_boundary_found"] is False
-            else "–")
-        stable = r["closed_loop_max_abs_eig"] is not None and r["closed_loop_max_abs_eig"] < 1.0
-        keys = (("gain_margin_up_db", ""), ("gain_margin_down_db", "-"), ("phase_margin_deg", ""),
-                ("delay_margin_ms", ""))
-        cells = [_margin(r.get(k), stable, sign) for k, sign in keys]
-        cells += [_fmt(r.get("disk_margin_alpha"), ".3f")]
-        cells += [_fmt(r.get(k), ".3g") for k in ("robust_mil_boundary_ratio", "robust_disk_boundary_ratio",
-                                                  "small_signal_boundary_ratio")]
-        cells += [fl, _fmt(r["closed_loop_max_abs_eig"], ".5f")]
-        lines.append(f"| {r['controller']} | " + " | ".join(cells) + " |")
+                  "margin), small-signal (closed-loop flutter) and survival.", ""]
+    lines += markdown.table(("controller", "GM up (dB)", "GM down (dB)", "PM (deg)", "delay margin (ms)", "disk α",
+                             "robust boundary 6 dB / 45°", "robust boundary, disk", "small-signal boundary",
+                             "survival boundary", "max abs μ"), [_stability_cells(r) for r in rows])
     if rows:
         a = rows[0]
         own = (abs(a["allowable_delta_deg_per_mps"] - published.ALLOWABLE_RMS_DELTA_DEG) < 1e-9
@@ -77,6 +64,20 @@ def headline(results: dict) -> str:
                       "Small-signal boundary (closed-loop flutter q̄): no limit active, design fixed (the LQR laws' "
                       "continuous loop, the others' linearised sampled loop)."]
     return "\n".join(lines)
+
+
+def _stability_cells(r: dict) -> list[str]:
+    """A design-condition row's margins and boundaries (:func:`headline`'s second table)."""
+    fl = _fmt(r["survival_boundary_ratio"], ".3g") if r["survival_boundary_found"] else (
+        f"> {_fmt(r['survival_boundary_ceiling_ratio'], '.3g')} (ceiling)" if r["survival_boundary_found"] is False
+        else "–")
+    stable = r["closed_loop_max_abs_eig"] is not None and r["closed_loop_max_abs_eig"] < 1.0
+    keys = (("gain_margin_up_db", ""), ("gain_margin_down_db", "-"), ("phase_margin_deg", ""), ("delay_margin_ms", ""))
+    cells = [r["controller"]] + [_margin(r.get(k), stable, sign) for k, sign in keys]
+    cells += [_fmt(r.get("disk_margin_alpha"), ".3f")]
+    cells += [_fmt(r.get(k), ".3g") for k in ("robust_mil_boundary_ratio", "robust_disk_boundary_ratio",
+                                              "small_signal_boundary_ratio")]
+    return cells + [fl, _fmt(r["closed_loop_max_abs_eig"], ".5f")]
 
 
 def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
@@ -99,10 +100,7 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
     tests = [mcnemar_exact(np.array(data[a]["survived"], bool), np.array(data[b]["survived"], bool))
              for a, b in pairs]
     adj = holm([t["p_value"] for t in tests])
-    lines = ["| rank | controller | survival | KM median time to failure (s) | "
-             "vs next: only this / only next survive | McNemar p (Holm) | "
-             "rms δ difference [95 % CI] over both-survive episodes | verdict |",
-             "|---|---|---|---|---|---|---|---|"]
+    table = []
     for i, c in enumerate(rank):
         d = data[c]
         surv = np.array(d["survived"], bool)
@@ -125,8 +123,10 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
                        if ci[0] is not None else "–"), verdict]
         else:
             cells += ["", "", "", ""]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        table.append(cells)
+    return "\n".join(markdown.table(("rank", "controller", "survival", "KM median time to failure (s)",
+                                     "vs next: only this / only next survive", "McNemar p (Holm)",
+                                     "rms δ difference [95 % CI] over both-survive episodes", "verdict"), table))
 
 
 def _rms(d: dict) -> np.ndarray:
@@ -168,9 +168,24 @@ def write_report(results: dict, out: str | Path) -> str:
                                             "lists what it meets and misses)." if g["wing"] == "newsom" else "."),
              "",
              "## Headline", "", head, "",
-             "## Boundaries (q̄ / q̄_F)", "",
-             "| controller | Mach | survival boundary | bracket | survival at the bracket's ends [95 % CI] | "
-             "not monotone | small-signal boundary | small-signal method |", "|---|---|---|---|---|---|---|---|"]
+             "## Boundaries (q̄ / q̄_F)", ""] + boundary_table(results)
+    lines += ["", "## Paired comparisons at the design condition", "", design_ranking(results)]
+    cells = [(r["controller"], r["mach"], r["qbar_ratio"], r["gust_m_s"], f"{r['survival_rate']:.0%}",
+              _fmt(r["td_rms_delta_deg_per_mps"]), _fmt(r["td_rms_delta_rate_deg_s_per_mps"]),
+              _fmt(r["fd_rms_delta_deg_per_mps"]), _fmt(r["within_allowable"])) for r in results["rows"]]
+    lines += ["", "## Every cell", ""] + markdown.table(
+        ("controller", "Mach", "q̄/q̄_F", "σ_w", "survival", "rms δ", "rms δ̇", "fd rms δ", "within allowable"), cells)
+    lines += ["", f"Grid: controllers {', '.join(g['controllers'])}; Mach {g['machs']}; q̄ ratios {g['ratios']}; "
+              f"gusts {g['gusts']} m/s; seed {g['seed']}. Schema of results.csv: `results.json` → `columns`.", "",
+              "## Figures", ""] + [f"![{n}]({n})" for n in figs]
+    write_text(out / "report.md", "\n".join(lines) + "\n")
+    return head
+
+
+def boundary_table(results: dict) -> list[str]:
+    """Each law's survival boundary, its bracket with the survival at its ends, where the curve
+    is not monotone, and the small-signal boundary."""
+    cells = []
     for b in results["boundaries"]:
         emp = b.get("empirical") or {}
         br = b.get("survival_boundary_bracket") or [None, None]
@@ -188,20 +203,10 @@ def write_report(results: dict, out: str | Path) -> str:
                        f"{x['kind']} ({x['count']} pairs)" for x in emp.get("non_monotone", [])) or "monotone"
         top = ("" if b.get("survival_boundary_found") else
                f" (> top of ladder {_fmt(b.get('survival_boundary_ceiling_ratio'), '.3g')})")
-        lines.append(f"| {b['controller']} | {b['mach']} | {_fmt(b.get('survival_boundary_ratio'), '.3g')}{top} | "
-                     f"[{_fmt(br[0], '.3g')}, {_fmt(br[1], '.3g')}] | {_end(br[0])} → {_end(br[1])} | {nm} | "
-                     f"{_fmt(b.get('small_signal_boundary_ratio'), '.3g')} | "
-                     f"{(b.get('small_signal') or {}).get('method', '')} |")
-    lines += ["", "## Paired comparisons at the design condition", "", design_ranking(results)]
-    lines += ["", "## Every cell", "", "| controller | Mach | q̄/q̄_F | σ_w | survival | rms δ | rms δ̇ | fd rms δ | "
-              "within allowable |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in results["rows"]:
-        lines.append(f"| {r['controller']} | {r['mach']} | {r['qbar_ratio']} | {r['gust_m_s']} | "
-                     f"{r['survival_rate']:.0%} | {_fmt(r['td_rms_delta_deg_per_mps'])} | "
-                     f"{_fmt(r['td_rms_delta_rate_deg_s_per_mps'])} | {_fmt(r['fd_rms_delta_deg_per_mps'])} | "
-                     f"{_fmt(r['within_allowable'])} |")
-    lines += ["", f"Grid: controllers {', '.join(g['controllers'])}; Mach {g['machs']}; q̄ ratios {g['ratios']}; "
-              f"gusts {g['gusts']} m/s; seed {g['seed']}. Schema of results.csv: `results.json` → `columns`.", "",
-              "## Figures", ""] + [f"![{n}]({n})" for n in figs]
-    write_text(out / "report.md", "\n".join(lines) + "\n")
-    return head
+        cells.append((b["controller"], b["mach"], f"{_fmt(b.get('survival_boundary_ratio'), '.3g')}{top}",
+                      f"[{_fmt(br[0], '.3g')}, {_fmt(br[1], '.3g')}]", f"{_end(br[0])} → {_end(br[1])}", nm,
+                      _fmt(b.get("small_signal_boundary_ratio"), ".3g"),
+                      (b.get("small_signal") or {}).get("method", "")))
+    return markdown.table(("controller", "Mach", "survival boundary", "bracket",
+                           "survival at the bracket's ends [95 % CI]", "not monotone", "small-signal boundary",
+                           "small-signal method"), cells)
