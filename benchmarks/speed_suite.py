@@ -39,7 +39,7 @@ import numpy as np
 from agents.controllers.registry import make_controller
 from benchmarks._timing import print_results
 from benchmarks.grid import Grid
-from benchmarks.split import condition_kwargs, evaluate_on_split, load_split
+from benchmarks.split import evaluate_on_split, load_split
 from benchmarks.suite import default_jobs, run_suite
 from flutter_env.config import DEFAULT_DT
 from flutter_env.engine import bind_policy
@@ -198,9 +198,9 @@ def time_small_evaluations() -> dict:
     evaluate_on_split("lqr-partial", "partial", split)
     s_eng = time.perf_counter() - t
     t = time.perf_counter()
-    for c in split["conditions"]:
-        lq = make_controller("lqr-partial", get_wing("newsom"), float(c["mach"]))
-        reference_cell(lq, condition_kwargs(c, "partial"), split["episodes"], split["duration_s"], split["seed"])
+    for c in split.conditions:
+        lq = make_controller("lqr-partial", get_wing("newsom"), c.env.mach)
+        reference_cell(lq, c.env_kwargs("partial"), split.episodes, split.duration_s, split.seed)
     s_old = time.perf_counter() - t
     return {"training_eval_engine_s": eng, "training_eval_per_cell_s": old, "training_eval_speedup": old / eng,
             "split_eval_engine_s": s_eng, "split_eval_per_cell_s": s_old, "split_eval_speedup": s_old / s_eng}

@@ -40,8 +40,8 @@ from agents.learners.train import train
 from benchmarks.executors import single_threaded
 from benchmarks.split import (
     SPLIT_PATH,
+    Split,
     check_reusable,
-    condition_kwargs,
     evaluate_on_split,
     load_split,
 )
@@ -148,7 +148,7 @@ def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
                  curriculum=job.get("curriculum"), _stop_at=job.get("_stop_at"))
 
 
-def evaluation_job(out: Path, name: str, kind: str, obs: str, split: dict, episodes, duration,
+def evaluation_job(out: Path, name: str, kind: str, obs: str, split: Split, episodes, duration,
                    law: str | None = None) -> dict:
     """The job of one law's split evaluation: ``kind`` 'run' (a sweep run's best/), 'policy' (a
     registered learned law), 'classical', 'oracle' (a classical law redesigned per condition) or
@@ -239,7 +239,7 @@ def run_sweep(config: SweepConfig, out: str | Path, progress: bool = True, execu
 
 
 def judge(out: Path, laws: list[tuple], families: dict[str, list[str]], classical: Sequence[str],
-          split: dict, split_path, episodes, duration, executor, n_resamples: int) -> dict:
+          split: Split, split_path, episodes, duration, executor, n_resamples: int) -> dict:
     """Evaluate the learned ``laws`` ((name, kind, observation[, controller name])), the ``classical`` laws and their
     oracle-redesign rows on the split (each written to ``out/evaluations/``, reused when
     present) and aggregate (:func:`benchmarks.verdict.aggregate`); the evaluations ride along
@@ -255,7 +255,7 @@ def judge(out: Path, laws: list[tuple], families: dict[str, list[str]], classica
         print(f"  evaluation [{k}/{n}] {name}: {what} ({time.perf_counter() - started:.0f} s)", file=sys.stderr,
               flush=True)
 
-    print(f"judging {n} laws on the split ({len(split['conditions'])} conditions); each line is one law",
+    print(f"judging {n} laws on the split ({len(split.conditions)} conditions); each line is one law",
           file=sys.stderr, flush=True)
     if executor is None:
         for k, job in enumerate(ev_jobs, 1):
@@ -269,11 +269,11 @@ def judge(out: Path, laws: list[tuple], families: dict[str, list[str]], classica
             said(k, item["name"], "done")
             evaluations[item["name"]] = ev
         evaluations = {job["name"]: evaluations[job["name"]] for job in ev_jobs}
-    agg = aggregate(evaluations, families, classical, split, n_resamples=n_resamples)
+    agg = aggregate(evaluations, families, classical, split.names, n_resamples=n_resamples)
     shown = "benchmarks/test_split.json" if Path(split_path).resolve() == SPLIT_PATH else str(split_path)
 
-    agg["split"] = {"path": shown, "version": split["version"], "seed": split["seed"],
-                    "seed_range": PROTOCOL.seed_range(split["seed"], int(episodes or split["episodes"]))}
+    agg["split"] = {"path": shown, "version": split.version, "seed": split.seed,
+                    "seed_range": PROTOCOL.seed_range(split.seed, int(episodes or split.episodes))}
     agg["_evaluations"] = evaluations
     return agg
 
@@ -369,5 +369,5 @@ def sweep_report(agg: dict, evaluations: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["SPLIT_PATH", "aggregate", "condition_kwargs", "evaluate_on_split", "load_split", "run_sweep",
+__all__ = ["SPLIT_PATH", "Split", "aggregate", "evaluate_on_split", "load_split", "run_sweep",
            "sweep_report"]

@@ -28,6 +28,8 @@ Per law, over **all** conditions (a condition where every law fails counts 0 for
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy import stats
 
@@ -126,12 +128,13 @@ def condition_tests(laws: dict, families: list[str], classical: list[str], names
     return tests
 
 
-def aggregate(evaluations: dict, families: dict[str, list[str]], classical, split: dict,
+def aggregate(evaluations: dict, families: dict[str, list[str]], classical, conditions: Sequence[str],
               n_resamples: int = 2000) -> dict:
     """The verdict of the module docstring.  ``evaluations`` maps a law (run, classical or
-    oracle name) to its split evaluation; ``families`` a family to its runs."""
+    oracle name) to its split evaluation; ``families`` a family to its runs; ``conditions``:
+    the split's condition names, in its order."""
 
-    names = [c["name"] for c in split["conditions"]]
+    names = list(conditions)
     classical = [c for c in classical if c in evaluations]
     oracle = [n for n in evaluations if n.endswith(ORACLE)]
     laws = {fam: law_arrays(evaluations, runs, names) for fam, runs in families.items()}

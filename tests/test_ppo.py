@@ -185,7 +185,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     recorded = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())
     want = recorded["rows"][0]
     split = load_split()
-    split["conditions"] = split["conditions"][:1]
+    split = split.only(split.names[0])
     import torch
 
     from benchmarks.executors import _blas_single_thread

@@ -29,7 +29,7 @@ def test_seed_ranges_are_disjoint_and_each_default_is_in_its_range():
     assert p.seed_range(g.seed, g.episodes) == "reporting"
     assert p.seed_range(g.seed + p.boundary_seed_offset, g.boundary_episodes) == "reporting"
     split = load_split()
-    assert p.seed_range(split["seed"], split["episodes"]) == "reporting"
+    assert p.seed_range(split.seed, split.episodes) == "reporting"
     assert p.seed_range(p.training_eval_seed, p.training_eval_episodes) == "validation"
     assert p.seed_range(p.validation_seed, 64) == "validation"
     assert p.seed_range(0, 5) == "training"  # the sweep's training seeds

@@ -14,10 +14,9 @@ from flutter_env.wings import NEWSOM
 
 @pytest.fixture
 def small_split(tmp_path):
-    split = load_split()
-    split["conditions"] = [c for c in split["conditions"] if c["name"] in ("M0.9 q1.25", "M0.9 q2.25 (outside q)")]
+    split = load_split().only("M0.9 q1.25", "M0.9 q2.25 (outside q)")
     p = tmp_path / "split.json"
-    p.write_text(json.dumps(split))
+    p.write_text(json.dumps(split.to_json()))
     return p
 
 

@@ -21,13 +21,31 @@ SMALL = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
                          "env": {"actuator_lag": 0.01}}]}
 
 
+def test_split_is_a_list_of_environment_configs_and_round_trips(tmp_path):
+    # Reference: the file itself (its JSON form back, through pickle as an executor sends it)
+    import pickle
+
+    from flutter_env.config import EnvConfig
+
+    p = tmp_path / "split.json"
+    p.write_text(json.dumps(SMALL))
+    split = load_split(p)
+    assert all(isinstance(c.env, EnvConfig) for c in split.conditions)
+    assert split.conditions[1].config("sensors").actuator_lag == 0.01
+    assert pickle.loads(pickle.dumps(split)).to_json() == split.to_json()
+    assert {k: v for k, v in split.to_json().items() if k in SMALL} == SMALL
+    assert split.only("b").names == ("b",)
+    with pytest.raises(FlutterInputError, match="no condition"):
+        split.only("zz")
+
+
 def test_shipped_split_is_valid_and_held_out():
     split = load_split(SPLIT_PATH)
-    names = [c["name"] for c in split["conditions"]]
+    names = split.names
     assert len(names) == len(set(names)) >= 8
-    machs = {c["mach"] for c in split["conditions"]}
+    machs = {c.env.mach for c in split.conditions}
     assert 0.95 in machs and 0.8 in machs  # outside and inside the training range
-    assert any(c["qbar_ratio"] > 2.0 for c in split["conditions"])
+    assert any(c.env.qbar_ratio > 2.0 for c in split.conditions)
 
 
 def test_tiny_sweep_and_resume(tmp_path):
@@ -90,7 +108,12 @@ def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
 
 @pytest.mark.parametrize("edit,match", [({"version": 4}, "must be 1, 2 or 3, got 4"), ({"episodes": 0}, "episodes"),
                                         ({"conditions": [{"name": "x", "mach": 1.2, "qbar_ratio": 1.5,
-                                                          "gust_intensity": 1.0}]}, "mach")])
+                                                          "gust_intensity": 1.0}]}, "mach"),
+                                        ({"conditions": [SMALL["conditions"][0]] * 2}, "unique name"),
+                                        ({"conditions": [{**SMALL["conditions"][0], "env": {"observation": "full"}}]},
+                                         "observation"),
+                                        ({"conditions": [{**SMALL["conditions"][0], "env": {"authority": 20.0}}]},
+                                         "authority must lie in")])
 def test_bad_split_file(tmp_path, edit, match):
     p = tmp_path / "split.json"
     p.write_text(json.dumps({**SMALL, **edit}))

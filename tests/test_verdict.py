@@ -12,7 +12,7 @@ import pytest
 from benchmarks.statistics import hierarchical_bootstrap, mcnemar_exact, paired_sign_test
 from benchmarks.verdict import ORACLE, aggregate, verdict_report
 
-SPLIT = {"conditions": [{"name": "a"}, {"name": "b"}, {"name": "dead"}]}
+CONDITIONS = ("a", "b", "dead")
 
 
 def _ev(*conds):
@@ -34,7 +34,7 @@ EVALS = {"f-seed0": _ev(([1, 1, 1, 1], [4, 4, 4, 4]), ([1, 1, 0, 0], [6, 6, 0, 0
 
 @pytest.fixture(scope="module")
 def agg():
-    return aggregate(EVALS, {"f": ["f-seed0", "f-seed1"]}, ["lqr"], SPLIT, n_resamples=300)
+    return aggregate(EVALS, {"f": ["f-seed0", "f-seed1"]}, ["lqr"], CONDITIONS, n_resamples=300)
 
 
 def test_every_condition_counts_and_a_dead_one_is_zero_for_all(agg):
