@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -35,7 +36,7 @@ from agents.controllers.learned import load_learned
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from agents.learners.callbacks import read_best
 from agents.learners.checkpoint import atomic_dir, has_checkpoint
-from agents.learners.run_config import CHECKPOINT_EVERY
+from agents.learners.run_config import TrainConfig
 from agents.learners.train import train
 from benchmarks.executors import single_threaded
 from benchmarks.split import (
@@ -102,7 +103,32 @@ def run_finished(run: str | Path) -> bool:
     return summary.is_file() and not json.loads(summary.read_text()).get("interrupted")
 
 
-def check_run_matches(run: Path, job: dict) -> None:
+@dataclass(frozen=True)
+class TrainingJob:
+    """One training run of a sweep: its folder ``run`` and its options (a validated
+    :class:`~agents.learners.run_config.TrainConfig`).  ``stop_at`` and ``exit_after`` (tests)
+    stop the run after its first checkpoint at or beyond that many steps, as an interruption
+    would, or end a Tune worker's process there, as a lost node would."""
+
+    run: str
+    options: TrainConfig
+    stop_at: int | None = None
+    exit_after: int | None = None
+
+    @property
+    def name(self) -> str:
+        return Path(self.run).name
+
+    def to_data(self) -> dict:
+        """Plain data (a Tune trial's config): the run, the options' fields, the test hooks."""
+        return asdict(self)
+
+    @classmethod
+    def from_data(cls, d: dict) -> "TrainingJob":
+        return cls(d["run"], TrainConfig(**d["options"]), d.get("stop_at"), d.get("exit_after"))
+
+
+def check_run_matches(run: Path, job: TrainingJob) -> None:
     """A run folder found on disk is finished or resumed only where its recorded configuration
     is the job's (algorithm, observation, seed, budget, copies, environment, evaluation cadence,
     curriculum); otherwise a one-line error names the difference (never a silent reuse)."""
@@ -114,38 +140,36 @@ def check_run_matches(run: Path, job: dict) -> None:
     def canon(v):
         return json.loads(json.dumps(v, default=str))
 
-    want = {"algo": job["algo"], "obs": job["obs"], "seed": job["seed"],
-            "env": canon({**job["env"], "observation": job["obs"]}), "eval every": job["eval_every"],
-            "curriculum": canon(job.get("curriculum"))}
+    o = job.options
+    want = {"algo": o.algo, "obs": o.obs, "seed": o.seed, "env": canon(o.env_kwargs), "eval every": o.eval_every,
+            "curriculum": canon(o.curriculum)}
     have = {"algo": cfg.get("algo"), "obs": cfg.get("obs"), "seed": cfg.get("seed"),
             "env": canon(cfg.get("env_kwargs")), "eval every": (cfg.get("eval") or {}).get("every"),
             "curriculum": canon(cfg.get("curriculum"))}
-    if job.get("timesteps") is not None:
-        want["timesteps"], have["timesteps"] = int(job["timesteps"]), cfg.get("timesteps")
-    if job.get("n_envs") is not None:
-        want["n_envs"], have["n_envs"] = int(job["n_envs"]), cfg.get("n_envs")
+    if o.timesteps is not None:
+        want["timesteps"], have["timesteps"] = o.timesteps, cfg.get("timesteps")
+    if o.n_envs is not None:
+        want["n_envs"], have["n_envs"] = o.n_envs, cfg.get("n_envs")
     diff = [f"{k} {have[k]!r} (this sweep: {want[k]!r})" for k in want if have[k] != want[k]]
     if diff:
         raise FlutterInputError(f"{run} was trained with other settings: {'; '.join(diff)}; use a new --out "
                                 "folder or remove the run")
 
 
-def _train_one(job: dict, progress: bool = False, on_checkpoint=None) -> dict:
+def _train_one(job: TrainingJob, progress: bool = False, on_checkpoint=None) -> dict:
     """One training run of the sweep (a task for an executor, or a Ray Tune trial's body):
     resume it where it has a checkpoint, skip it where it has finished.  ``on_checkpoint(step)``
     is called after each checkpoint is on disk."""
 
-    run = Path(job["run"])
+    run = Path(job.run)
     if run_finished(run) or has_checkpoint(run):
         check_run_matches(run, job)
     if run_finished(run):
         return {"run": str(run), "skipped": True}
     if has_checkpoint(run):
         return train(resume=run, progress=progress, on_checkpoint=on_checkpoint)
-    return train(algo=job["algo"], obs=job["obs"], timesteps=job["timesteps"], seed=job["seed"], n_envs=job["n_envs"],
-                 out=run, env_kwargs=job["env"], eval_every=job["eval_every"], progress=progress, force=run.exists(),
-                 checkpoint_every=job.get("checkpoint_every", CHECKPOINT_EVERY), on_checkpoint=on_checkpoint,
-                 curriculum=job.get("curriculum"), _stop_at=job.get("_stop_at"))
+    return train(job.options, out=run, progress=progress, force=run.exists(), on_checkpoint=on_checkpoint,
+                 _stop_at=job.stop_at)
 
 
 def evaluation_job(out: Path, name: str, kind: str, obs: str, split: Split, episodes, duration,
@@ -179,7 +203,7 @@ def _evaluate_one(job: dict) -> dict:
     return ev
 
 
-def training_jobs(config: SweepConfig, out: str | Path) -> tuple[dict[str, list[str]], list[dict]]:
+def training_jobs(config: SweepConfig, out: str | Path) -> tuple[dict[str, list[str]], list[TrainingJob]]:
     """The sweep's families (name -> run names) and one job a training run: every family of
     ``config`` × its seeds."""
     env = dict(TRAIN_SPLIT if config.train_env is None else config.train_env)
@@ -193,9 +217,10 @@ def training_jobs(config: SweepConfig, out: str | Path) -> tuple[dict[str, list[
         for s in range(config.seeds):
             name = f"{fam}-seed{s}"
             families[fam].append(name)
-            jobs.append({"run": str(Path(out) / "runs" / name), "algo": a, "obs": o, "seed": s,
-                         "timesteps": steps, "n_envs": config.n_envs, "env": env, "eval_every": config.eval_every,
-                         "checkpoint_every": config.checkpoint_every, "curriculum": config.curriculum})
+            opts = TrainConfig(algo=a, obs=o, timesteps=steps, seed=s, n_envs=config.n_envs, env_kwargs=env,
+                               eval_every=config.eval_every, checkpoint_every=config.checkpoint_every,
+                               curriculum=config.curriculum)
+            jobs.append(TrainingJob(str(Path(out) / "runs" / name), opts))
     return families, jobs
 
 
@@ -220,14 +245,14 @@ def run_sweep(config: SweepConfig, out: str | Path, progress: bool = True, execu
         for job in jobs:
             summary = _train_one(job, progress)
             if summary.get("signal"):  # Ctrl-C or SIGTERM stops the sweep, not just this training
-                raise SweepInterrupted(summary["signal"], f"interrupted ({summary['signal']}) in {job['run']}: its "
+                raise SweepInterrupted(summary["signal"], f"interrupted ({summary['signal']}) in {job.run}: its "
                                        "checkpoint is kept; rerun the same command to resume the sweep")
     else:
-        errors = [(item["run"], err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
+        errors = [(item.run, err) for item, _, err in executor.map(_train_one, jobs) if err is not None]
         if errors:
             raise FlutterInputError("training failed: " + "; ".join(f"{r}: {e.splitlines()[0]}" for r, e in errors))
     classical = sorted({c for o in config.observations for c in CLASSICAL[o]})
-    laws = [(Path(j["run"]).name, "run", j["obs"]) for j in jobs]
+    laws = [(j.name, "run", j.options.obs) for j in jobs]
     agg = judge(out, laws, families, classical, split, config.split_path, config.episodes, config.duration, executor,
                 config.n_resamples)
     evaluations = agg.pop("_evaluations")

@@ -23,12 +23,13 @@ import hashlib
 import json
 import os
 import shutil
+from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
 from agents.learners.checkpoint import atomic_dir
 from benchmarks.executors import RayExecutor, _blas_single_thread, _require_ray
-from benchmarks.sweep import _train_one, run_finished
+from benchmarks.sweep import TrainingJob, _train_one, run_finished
 from benchmarks.trust import sign, signed_by_user
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
@@ -45,18 +46,17 @@ def _trial(config: dict) -> None:
     import torch
     from ray import tune
 
-    job = dict(config["job"])
     run = Path(tempfile.mkdtemp(prefix="flutter-trial-")) / "run"
     given = tune.get_checkpoint()
     if given is not None:
         with given.as_directory() as d:
             shutil.copytree(d, run)
-    job["run"] = str(run)
+    job = replace(TrainingJob.from_data(config["job"]), run=str(run))
 
     def report(step: int, done: bool = False) -> None:
         tune.report({"timesteps": int(step), "done": done},
                     checkpoint=tune.Checkpoint.from_directory(str(run)))
-        if given is None and not done and step >= job.get("_exit_after", float("inf")):
+        if given is None and not done and job.exit_after is not None and step >= job.exit_after:
             os._exit(1)  # tests: the worker dies after its first checkpoint, as a lost node would
 
     torch.set_num_threads(1)
@@ -136,16 +136,16 @@ class TuneTrainings:
             rec["tuner_pkl_hmac"] = sign(pkl)
             write_text(state, json.dumps(rec, indent=2))
 
-    def run(self, jobs: Sequence[dict]) -> list[tuple[str, str]]:
+    def run(self, jobs: Sequence[TrainingJob]) -> list[tuple[str, str]]:
         """Train every job not yet finished in ``--out``; returns (run, error) for the trials
         that failed beyond their restarts."""
         self._ray._init()
         from ray import tune
 
-        todo = [dict(j) for j in jobs if not run_finished(j["run"])]
+        todo = [j for j in jobs if not run_finished(j.run)]
         if not todo:
             return []
-        names = sorted(Path(j["run"]).name for j in todo)
+        names = sorted(j.name for j in todo)
         state = self._state()
         previous = json.loads(state.read_text()) if state.is_file() else None
         trainable = tune.with_resources(_trial, {"cpu": self.cpus_per_trial})
@@ -153,15 +153,15 @@ class TuneTrainings:
             tuner = tune.Tuner.restore(f"{self.storage}/{previous['name']}", trainable,
                                        resume_unfinished=True, resume_errored=True)
         else:
-            key = hashlib.sha256(json.dumps(todo, sort_keys=True, default=str).encode()).hexdigest()[:12]
+            data = json.dumps([j.to_data() for j in todo], sort_keys=True, default=str)
+            key = hashlib.sha256(data.encode()).hexdigest()[:12]
             name = f"sweep-{key}"
             write_text(state, json.dumps({"name": name, "trials": names, "storage": self.storage}, indent=2))
-            grid = [{"job": {**j, "name": Path(j["run"]).name}} for j in todo]
             tuner = tune.Tuner(
                 trainable,
-                param_space={"job": tune.grid_search([g["job"] for g in grid])},
-                tune_config=tune.TuneConfig(trial_name_creator=lambda t: t.config["job"]["name"],
-                                            trial_dirname_creator=lambda t: t.config["job"]["name"]),
+                param_space={"job": tune.grid_search([j.to_data() for j in todo])},
+                tune_config=tune.TuneConfig(trial_name_creator=lambda t: Path(t.config["job"]["run"]).name,
+                                            trial_dirname_creator=lambda t: Path(t.config["job"]["run"]).name),
                 run_config=tune.RunConfig(name=name, storage_path=self.storage, verbose=0,
                                           failure_config=tune.FailureConfig(max_failures=self.max_failures),
                                           checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
@@ -179,13 +179,13 @@ class TuneTrainings:
         errors = []
         unfinished = False
         for r in results:
-            job = r.config["job"]
+            job = TrainingJob.from_data(r.config["job"])
             if r.error is not None:
-                errors.append((job["run"], f"{type(r.error).__name__}: {r.error}"))
+                errors.append((job.run, f"{type(r.error).__name__}: {r.error}"))
             elif r.checkpoint is not None and (r.metrics or {}).get("done"):
                 with r.checkpoint.as_directory() as d:
-                    atomic_dir(Path(job["run"]), lambda tmp, d=d: shutil.copytree(d, tmp, dirs_exist_ok=True))
-            elif not run_finished(job["run"]):
+                    atomic_dir(Path(job.run), lambda tmp, d=d: shutil.copytree(d, tmp, dirs_exist_ok=True))
+            elif not run_finished(job.run):
                 unfinished = True
         if not errors and not unfinished:
             state.unlink(missing_ok=True)

@@ -8,6 +8,7 @@ interrupted sweep continued by ``Tuner.restore`` (the finished trial is not reru
 """
 
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -66,7 +67,7 @@ def test_a_killed_trial_resumes_from_its_checkpoint(local_ray, reference, tmp_pa
     from benchmarks.tuning import TuneTrainings
 
     _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
-    jobs[1]["_exit_after"] = 512  # seed 1's worker dies after its first checkpoint
+    jobs[1] = replace(jobs[1], exit_after=512)  # seed 1's worker dies after its first checkpoint
     assert TuneTrainings(tmp_path, max_failures=2).run(jobs) == []
     assert _same_policies(reference, tmp_path)
 
@@ -77,9 +78,9 @@ def test_an_interrupted_sweep_is_restored(local_ray, reference, tmp_path):
     from benchmarks.tuning import TuneTrainings
 
     _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
-    jobs[1]["_stop_at"] = 1024  # seed 1 stops after a checkpoint: the sweep ends unfinished
+    jobs[1] = replace(jobs[1], stop_at=1024)  # seed 1 stops after a checkpoint: the sweep ends unfinished
     errors = TuneTrainings(tmp_path, max_failures=0).run(jobs)
-    assert [r for r, _ in errors] == [jobs[1]["run"]]
+    assert [r for r, _ in errors] == [jobs[1].run]
     state = json.loads((tmp_path / "tune-experiment.json").read_text())
     finished = (tmp_path / "runs" / "ppo-partial-seed0" / "summary.json").read_text()
     assert not (tmp_path / "runs" / "ppo-partial-seed1").exists()  # nothing partial in --out
