@@ -18,28 +18,23 @@ class FlutterSuppressionEnv(gym.Env):
     """
     ## Description
 
-    A cantilever high-aspect-ratio wing flown above its open-loop flutter dynamic pressure
-    (default 1.5 × q̄_F, the design point of Newsom, Pototzky & Abel's optimal-control
-    study) in stochastic vertical turbulence.  One trailing-edge control surface must keep
-    the flutter mode from diverging with as little deflection δ and rate δ̇ as possible.
+    A cantilever high-aspect-ratio wing above its open-loop flutter dynamic pressure (default
+    1.5 × q̄_F, Newsom, Pototzky & Abel's design point) in vertical turbulence: one
+    trailing-edge surface must keep the flutter mode from diverging with little δ and δ̇.
 
-    The wing is the project's representative wing ``newsom``: we do not have the paper's
-    structural data, so the wing is built and calibrated by the project to the paper's
-    published facts (five modes 5.92–59.30 Hz, 118 doublet-lattice boxes against the paper's
-    119, flutter points at Mach 0.9 and 0.7).  Its dynamics are the paper's 15-state model X = [q, q̇, q̈] (five
-    modes, doublet-lattice aerodynamics, Roger fit with one lag), sampled exactly with
-    the actuator and the gust forming filter (:mod:`flutter_env.envs.core`).
+    The default wing ``newsom`` is the paper's, reconstructed by the project to its published
+    modes, flutter points and roots (not its structural data); its dynamics are the paper's
+    state X = [q, q̇, q̈] (five modes, doublet-lattice aerodynamics, Roger fit with one lag),
+    sampled exactly with the actuator and the gust forming filter.
 
     ## Action space
 
-    ``Box(-1, 1, (1,), float32)``: the commanded deflection as a fraction of the position
-    limit.  Out-of-range actions are clipped (and counted in ``info``); NaN or infinite
-    actions raise ``ValueError``.
+    ``Box(-1, 1, (1,), float32)``: the commanded deflection over the position limit; clipped
+    (and counted in ``info``) outside it; NaN or infinite actions raise ``ValueError``.
 
     ## Observation space
 
-    ``Box(-1e9, 1e9, (n,), float32)`` (bounds no wing short of divergence approaches), SI
-    units, modal coordinates of unit generalised mass:
+    ``Box(-1e9, 1e9, (n,), float32)``, SI units, modal coordinates of unit generalised mass:
 
     | mode | entries | n |
     |---|---|---|
@@ -47,35 +42,24 @@ class FlutterSuppressionEnv(gym.Env):
     | ``partial`` (default) | q̇ (5), q̈ (5), δ, δ̇ — what the partial-state LQR law reads | 12 |
     | ``sensors`` | vertical accelerations (m/s²) at ``sensors`` points, δ, δ̇ | 4 + 2 |
 
-    The true state, δ, δ̇, the gust velocity w_g, the tip deflection and the flight
-    condition are always in ``info``.
+    ``info`` holds the true state, δ, δ̇, w_g, the tip deflection and the flight condition.
 
     ## Rewards
 
-    ``reward="default"``: r = 1 - min(1, (z_tip/z_div)² + ½(δ/δ_max)² + ½(δ̇/δ̇_max)²) per
-    step (in [0, 1]), and -``divergence_penalty`` (default 100) on the diverging step.
-    ``reward="lqr"``: the negative LQR stage cost -(Xᵀ Q X + R δ²)/(R δ_max²) with
-    ``lqr_Q`` (default 0, the paper's first design) and ``lqr_R``, so learned and LQR laws
-    are scored on the same objective.
+    ``default``: r = 1 - min(1, (z_tip/z_div)² + ½(δ/δ_max)² + ½(δ̇/δ̇_max)²) a step, and
+    -``divergence_penalty`` on the diverging step.  ``lqr``: -(Xᵀ Q X + R δ²)/(R δ_max²), the
+    LQR stage cost, so learned and LQR laws are scored on one objective.
 
     ## Starting state
 
-    Stationary gust filter (its first sample already has intensity σ_w) and the wing in
-    static equilibrium under the first gust sample (A X* + H w_g = 0: q deflected, q̇ = q̈ =
-    0; the gust is mostly slow, so this is its quasi-static response, and the wing does not
-    meet a sharp-edged gust of the first sample's size), δ = δ̇ = 0.  With ``initial_tip`` > 0
-    (the default 5 mm when there is no gust) the wing is released from a random modal
-    displacement whose modes' tip contributions have root-sum-square ``initial_tip``, with
-    q̇ = 0 and the accelerations of a released wing (q̈ = -A₂₂⁻¹ A₂₀ q, the aerodynamic lag
-    in step with the deflection).  Aeroelastic coupling makes the tip swing further than
-    ``initial_tip``: released twist bends the wing.
+    Stationary gust filter and the wing in static equilibrium under the first gust sample
+    (A X* + H w_g = 0), δ = δ̇ = 0; with ``initial_tip`` > 0 (5 mm when there is no gust) the
+    wing is released from a random modal displacement of that root-sum-square tip deflection.
 
     ## Episode end
 
-    Terminated when |tip deflection| exceeds ``divergence_tip`` (default 0.25 m, 11 % of
-    the 2.27 m semispan and about seven times the rms tip deflection the partial-state LQR
-    law leaves per m/s of gust) or the state stops being finite; truncated by the time
-    limit (``max_episode_steps`` = 5000, 10 s at the default step).
+    Terminated when |tip deflection| exceeds ``divergence_tip`` (default 0.25 m, 11 % of the
+    semispan) or the state stops being finite; truncated at ``max_episode_steps`` = 5000 (10 s).
 
     ## Arguments
 
@@ -94,7 +78,7 @@ class FlutterSuppressionEnv(gym.Env):
     | ``authority`` | 1.0 | factor on both limits, the command scale kept (below); drawable |
     | ``actuator_lag`` | 0.0 | first-order lag time constant, s (0: none); drawable |
     | ``observation`` | ``"partial"`` | ``full``, ``partial``, ``sensors`` |
-    | ``obs_scale`` | ``"si"`` | ``si`` (SI units) or ``unit``: each entry over its reference scale (below) |
+    | ``obs_scale`` | ``"si"`` | ``si`` (SI units) or ``unit``: each entry over its rms under ``lqr-partial`` |
     | ``sensors`` | 4 points | (chord fraction, span fraction) of each accelerometer |
     | ``sensor_noise`` | 0 | accelerometer white noise rms, m/s², once a step (``sensors``; 0.05 realistic); drawable |
     | ``loop_gain`` | 1.0 | a known loop perturbation: the action is multiplied by it before the actuator (0.01–100) |
@@ -107,42 +91,11 @@ class FlutterSuppressionEnv(gym.Env):
     | ``render_mode`` | None | ``rgb_array`` or ``human`` |
     | ``config`` | None | an :class:`flutter_env.config.EnvConfig` instead of the arguments above |
 
-    **Actuator.**  ``ideal``: δ equals the command, held over the step (the paper's linear
-    model; no rate limit).  ``limited``: δ moves toward the command at no more than the rate
-    limit (after the optional first-order lag) and ramps linearly over the step, which the
-    plant sees exactly.  The action's range is the position limit in both; the ideal
-    actuator defaults to ±90 deg of travel, which no linear law at the design point reaches
-    (the paper's own Q = 0 full-state law needs 15.5 deg rms per m/s, beyond its 12 deg).
-    ``authority`` k scales both limits (k δ_max, k δ̇_max) and keeps the rated command scale
-    δ_c: an action a asks for δ_c a, and δ = clip(δ_c a, ±k δ_max), so a law sees a weaker
-    actuator saturate sooner, not a changed gain.
-
-    **Domain randomisation.**  ``authority``, ``actuator_lag`` and ``sensor_noise`` (the
-    "drawable" ones) may be a value, ``Uniform`` or ``Choice``, drawn per episode like
-    ``mach`` and ``qbar_ratio`` (after them, in that order, and only where randomised: a
-    configuration without draws keeps its random stream).  The
-    episode's values are in ``info`` (``authority``, ``actuator_lag``, ``sensor_noise``);
-    the laws are designed for, and the reward scaled by, each distribution's mean.
-
-    **Observation scale.**  In SI units the entries differ in spread by about 10⁶ (q in m-ish
-    modal units, q̈ in 1/s², δ̇ in rad/s).  ``obs_scale="unit"`` divides each entry by its
-    stationary rms per m/s of von Kármán gust with the ``lqr-partial`` law at the design point
-    (1.5 × q̄_F, nominal Mach; :func:`flutter_env.envs.dynamics.observation_scale`), so that
-    a stabilised wing in 1 m/s of gust reads about ±1 in every entry; the values are
-    ``env.unwrapped.core.obs_map.scale``.  A new user without a normaliser should take
-    ``unit``; the shipped PPO policies were trained in SI units behind VecNormalize, and the
-    classical laws read either.
-
-    **The default limits.**  The paper's allowable rms values (6.57 deg and 656.60 deg/s per
-    m/s, from 2 deg and 200 deg/s per ft/s) and its 1.83 m/s sizing gust put the limits at
-    12 deg and 1200 deg/s.  Those margins mean something only where the wing's control
-    activity is the paper's, so ``limits="auto"`` (the default of the limited actuator) takes
-    the paper's own limits where the ratios of the wing's partial-state LQR rms δ and δ̇ per
-    m/s at the design point to the paper's (4.95 deg, 275.9 deg/s) both lie in [0.8, 1.25],
-    and the paper's × those ratios elsewhere.  On ``newsom`` (the paper's wing reconstructed)
-    the ratios are about 1.1 at Mach 0.9: 12 deg and 1200 deg/s.  On ``newsom-air`` they are
-    0.0197 and 0.0256: 0.236 deg and 30.7 deg/s.  ``limits="scaled"`` always scales.
-    ``env.unwrapped.activity_scale`` gives the factors.
+    ``ideal``: δ is the command, held over the step; ``limited``: δ follows it at no more than
+    the rate limit.  ``authority`` scales both limits, the command scale kept.  Drawable:
+    ``Uniform``/``Choice`` per episode, the draws in ``info``.  ``limits="auto"``: the paper's
+    12 deg and 1200 deg/s where the wing's control activity is the paper's within [0.8, 1.25],
+    else scaled.  Each in full: ``docs/environment.md``.
 
     ``reset(options={"qbar_ratio": r, "mach": m})`` fixes the condition of one episode
     (the fixed evaluation value under domain randomisation).
