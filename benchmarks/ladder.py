@@ -21,15 +21,10 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from agents.controllers.registry import check_controller, make_controller
 from benchmarks.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
-from benchmarks.report.format import fmt as _fmt
-from benchmarks.report.suite import paired_table
-from benchmarks.statistics import holm, mcnemar_exact, paired_difference
-from flutter_env import markdown
+from benchmarks.report.ladder import ladder_report
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 from flutter_env.wings import get_wing
@@ -37,7 +32,6 @@ from flutter_env.wings import get_wing
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
         "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
 MACHS = (0.9, 0.7)
-REFERENCE = "lqg-gust"
 
 
 def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
@@ -67,65 +61,6 @@ def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
     return {"protocol": PROTOCOL.to_json(), "records": {"seed": seed, "episodes": episodes, "duration_s": duration,
                                                         "seed_range": PROTOCOL.seed_range(seed, episodes)},
             "rows": rows, "episodes": eps}
-
-
-def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> str:
-    """Markdown: ``reference`` against every other law at ``mach`` on the same records (exact
-    McNemar, Holm over the laws; paired bootstrap interval of the rms δ difference)."""
-
-    eps = ladder["episodes"]
-    ref = eps.get(episode_key(reference, mach, PROTOCOL.design_margin, 1.0))
-    others = [r["controller"] for r in ladder["rows"] if r["mach"] == mach and r["controller"] != reference]
-    if ref is None or not others:
-        return ""
-    a = np.array(ref["survived"], bool)
-    ra = np.array([np.nan if v is None else v for v in ref["rms_delta_deg_per_mps"]], float)
-    tests, diffs = [], []
-    for o in others:
-        d = eps[episode_key(o, mach, PROTOCOL.design_margin, 1.0)]
-        tests.append(mcnemar_exact(a, np.array(d["survived"], bool)))
-        rb = np.array([np.nan if v is None else v for v in d["rms_delta_deg_per_mps"]], float)
-        diffs.append(paired_difference(ra, rb))
-    adj = holm([t["p_value"] for t in tests])
-    rows = []
-    for o, t, p, d in zip(others, tests, adj, diffs):
-        lo, hi = d["ci95"]
-        surv = "survives more often" if p < 0.05 and t["difference"] > 0 else (
-            "survives less often" if p < 0.05 else "tie on survival")
-        rms = "" if lo is None else ("; lower rms δ" if hi < 0 else "; higher rms δ" if lo > 0 else "; tie on rms δ")
-        ci = "–" if lo is None else f"{d['mean_difference']:+.3g} [{lo:+.3g}, {hi:+.3g}] ({d['pairs']} pairs)"
-        rows.append((o, f"{t['only_a']} / {t['only_b']}", f"{t['p_value']:.3g} ({p:.3g})", ci, surv + rms))
-    return "\n".join(markdown.table((f"{reference} against", f"only {reference} / only it survive",
-                                     "McNemar p (Holm)", "rms δ difference [95 % CI] (both survive)", "verdict"), rows))
-
-
-def ladder_report(ladder: dict) -> str:
-    """Markdown of the module docstring."""
-
-    rec = ladder["records"]
-    lines = ["# The ladder at the design point", "",
-             f"{rec['episodes']} × {rec['duration_s']:g} s episodes a law, seeds {rec['seed']} to "
-             f"{rec['seed'] + rec['episodes'] - 1} (the protocol's {rec['seed_range']} range), q̄ = "
-             f"{PROTOCOL.design_margin} × q̄_F, von Kármán σ_w = 1 m/s, limited actuator (12 deg, 1200 deg/s), "
-             f"accelerometer noise {PROTOCOL.sensor_noise} m/s² for the laws on the sensors observation. Model-based "
-             "laws designed once on the nominal model and frozen; rms per m/s over the surviving episodes, with a "
-             "normal 95 % interval over them; \"linearised\": the sampled small-signal loop's stationary rms δ.", ""]
-    cells = [(r["controller"], f"{r['mach']:g}", f"{r['survival_rate']:.1%}",
-              f"{_fmt(r['td_rms_delta_deg_per_mps'])} [{_fmt(r['td_rms_delta_ci_low'])}, "
-              f"{_fmt(r['td_rms_delta_ci_high'])}]", _fmt(r["td_rms_delta_rate_deg_s_per_mps"]),
-              _fmt(r["lin_rms_delta_deg_per_mps"]), _fmt(r["flutter_mode_damping"], ".3f"),
-              f"{_fmt(100 * r['limit_fraction'] if r['limit_fraction'] is not None else None, '.2f')}%")
-             for r in ladder["rows"]]
-    lines += markdown.table(("law", "Mach", "survival", "rms δ (deg/(m/s)) [95 % CI]", "rms δ̇ (deg/s/(m/s))",
-                             "linearised rms δ", "flutter-mode ζ", "at a limit"), cells)
-    for mach in sorted({r["mach"] for r in ladder["rows"]}, reverse=True):
-        rows = [r for r in ladder["rows"] if r["mach"] == mach]
-        res = {"episodes": ladder["episodes"]}
-        lines += ["", f"## Mach {mach:g}: paired ranking (each law against the next)", "", paired_table(res, rows)]
-        ref = against_reference(ladder, mach)
-        if ref:
-            lines += ["", f"## Mach {mach:g}: {REFERENCE} against every law", "", ref]
-    return "\n".join(lines) + "\n"
 
 
 def merge(old: dict, new: dict) -> dict:

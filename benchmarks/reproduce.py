@@ -27,11 +27,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from benchmarks.report.format import episode_key
+from benchmarks.report.format import ci as _ci
+from benchmarks.report.format import episode_key, fmt
+from benchmarks.report.stability import margins_table
 from benchmarks.report.suite import design_ranking, design_rows, headline
-from benchmarks.stability import margins_table
+from benchmarks.report.task_scores import tasks_report
 from benchmarks.statistics import kaplan_meier
-from benchmarks.task_scores import report as tasks_report
 from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
 from flutter_env.calibration import compare_with_paper, residual_table
@@ -52,15 +53,6 @@ def _json(rel: str) -> dict:
     return json.loads(p.read_text())
 
 
-def _pct(x) -> str:
-    return "–" if x is None else f"{x:.1%}"
-
-
-def _ci(v: dict, pct: bool = True) -> str:
-    f = _pct if pct else (lambda x: f"{x:.3f}")
-    return f"{f(v['value'])} [{f(v['ci95'][0])}, {f(v['ci95'][1])}]"
-
-
 def ladder_table() -> str:
     """Survival and rms at each Mach number's design point (``ladder.json``)."""
     lad = _json("ladder/ladder.json")
@@ -72,7 +64,7 @@ def ladder_table() -> str:
         for mach in (0.9, 0.7):
             r = rows.get((law, mach), {})
             d, v = r.get("td_rms_delta_deg_per_mps"), r.get("td_rms_delta_rate_deg_s_per_mps")
-            cells += [_pct(r.get("survival_rate")), "–" if d is None else f"{d:.3f}", "–" if v is None else f"{v:.0f}"]
+            cells += [fmt(r.get("survival_rate"), ".1%"), fmt(d, ".3f"), fmt(v, ".0f")]
         table.append(cells)
     lines = markdown.table(("law", "survival, Mach 0.9", "rms δ", "rms δ̇", "survival, Mach 0.7", "rms δ", "rms δ̇"),
                            table)
@@ -110,7 +102,8 @@ def shipped_table() -> str:
 def stability_block() -> str:
     """Linearised against empirical margins at Mach 0.9 (``stability.json``)."""
     res = _json("stability/stability.json")
-    return margins_table([r for r in res["rows"] if r["mach"] == 0.9], res["protocol"])
+    return margins_table([r for r in res["rows"] if r["mach"] == 0.9], res["protocol"], res["gain_grid_db"],
+                         res["delay_grid_steps"])
 
 
 def tasks_block() -> str:

@@ -28,9 +28,10 @@ from pathlib import Path
 from agents.controllers.external import FILE_KINDS, check_stabilising
 from agents.controllers.registry import check_controller, entry, make_controller, names
 from benchmarks.evaluate import law_core
+from benchmarks.report.verdict import card_markdown
 from benchmarks.split import SPLIT_PATH, load_split
-from benchmarks.stability import MACHS, empirical, linearised, margins_table
-from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge, sweep_report
+from benchmarks.stability import DELAY_STEPS, GAIN_DB, MACHS, empirical, linearised
+from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
@@ -125,18 +126,7 @@ def submit(path: str | Path, name: str, out: str | Path | None = None, episodes:
             "protocol": PROTOCOL.to_json(), "records": agg["split"], "verdict": agg, "margins": rows,
             "command": f"flutter-bench submit {path} --name {name}"}
     write_text(out / "card.json", json.dumps(card, indent=1, default=float) + "\n")
-    write_text(out / "card.md", card_markdown(card, evaluations))
+    write_text(out / "card.md", card_markdown(card, evaluations, GAIN_DB, DELAY_STEPS))
     return card
 
 
-def card_markdown(card: dict, evaluations: dict) -> str:
-    """The card as Markdown: the verdict beside the shipped laws, then the margins."""
-    r = card["records"]
-    head = [f"# Submission card: {card['name']}", "",
-            f"Law `{card['law']}` on the `{card['observation']}` observation, frozen as submitted. Records: "
-            f"{r['path']} version {r['version']}, seeds from {r['seed']} ({r['seed_range']} range); command: "
-            f"`{card['command']}`. A submitted law is one frozen design at every Mach number (a file law: the same "
-            "matrices), where the registered model-based laws are designed once per Mach number on its nominal "
-            "model; it is listed as a family of one seed, its intervals over the records only.", ""]
-    return "\n".join(head + [sweep_report(card["verdict"], evaluations).rstrip("\n"), "", "## Loop margins", "",
-                             margins_table(card["margins"], card["protocol"])]) + "\n"

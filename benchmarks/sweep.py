@@ -39,6 +39,7 @@ from agents.learners.checkpoint import atomic_dir, has_checkpoint
 from agents.learners.run_config import TrainConfig
 from agents.learners.train import train
 from benchmarks.executors import single_threaded
+from benchmarks.report.verdict import profile_figure, sweep_report
 from benchmarks.split import (
     SPLIT_PATH,
     Split,
@@ -47,7 +48,7 @@ from benchmarks.split import (
     load_split,
 )
 from benchmarks.sweep_config import SweepConfig
-from benchmarks.verdict import ORACLE, aggregate, profile_figure, verdict_report
+from benchmarks.verdict import ORACLE, aggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation import PROTOCOL
@@ -384,15 +385,4 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     return cfg["promoted_from"]
 
 
-def sweep_report(agg: dict, evaluations: dict) -> str:
-    """Markdown: the verdict (:func:`benchmarks.verdict.verdict_report`) and each family's median seed."""
-
-    lines = [verdict_report(agg, evaluations).rstrip("\n")]
-    if agg.get("median_seed"):
-        lines += ["", "Median seed of each family by its validation score (train-split evaluations only):", ""]
-        lines += [f"- {fam}: {m['run']}" for fam, m in agg["median_seed"].items()]
-    return "\n".join(lines) + "\n"
-
-
-__all__ = ["SPLIT_PATH", "Split", "aggregate", "evaluate_on_split", "load_split", "run_sweep",
-           "sweep_report"]
+__all__ = ["SPLIT_PATH", "Split", "aggregate", "evaluate_on_split", "load_split", "run_sweep"]

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from agents.controllers.registry import check_controller, make_controller
+from benchmarks.report.task_scores import tasks_report
 from benchmarks.statistics import holm, mcnemar_exact
-from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
 from flutter_env.engine import bind_policy
 from flutter_env.envs.vector import FlutterVectorEnv
@@ -142,36 +142,6 @@ def best(rows: dict, names) -> str | None:
     return min(ok, key=lambda n: (-rows[n]["survived"], rows[n]["rms_delta_deg_per_mps"] or math.inf))
 
 
-def report(res: dict) -> str:
-    """Markdown: one table per task."""
-    lines = ["# Task reference scores", "",
-             f"Each task as registered (10-s episodes, its draws), {res['episodes']} episodes a law, copy i seeded "
-             f"{res['seed']} + i (reporting records); laws designed once at the task's nominal condition and frozen. "
-             "Survival with its Wilson 95 % interval over the records; rms δ over the surviving episodes. "
-             f"Command: `{res['command']}`.", ""]
-    for t in res["tasks"]:
-        f = t["flutter"]
-        lines += [f"## {t['id']} ({t['tier']})", "", t["summary"] + ".", "",
-                  f"Open-loop flutter: q̄_F = {f['qbar_pa']:.6g} Pa, U_F = {f['velocity_m_s']:.4g} m/s, "
-                  f"{f['frequency_hz']:.3g} Hz (k = {f['k_reduced']:.3g}).", ""]
-        header = ("law", "survival [95 % CI]", "rms δ (deg per m/s)", "mean return", "role",
-                  f"against {t['best_classical']} on the same records: only this / only it survives, McNemar p (Holm)")
-        lines += markdown.table(header, [_law_cells(t, name, r) for name, r in t["laws"].items()]) + [""]
-    return "\n".join(lines)
-
-
-def _law_cells(t: dict, name: str, r: dict) -> tuple:
-    """One law's row of a task's table in :func:`report`."""
-    if "not_applicable" in r:
-        return (name, f"not applicable: {r['not_applicable']}", "", "", "", "")
-    role = "best classical" if name == t["best_classical"] else "learned (PPO)" if name == t["learned"] else ""
-    c = t.get("paired", {}).get(name)
-    vs = "–" if c is None else f"{c['only_a']} / {c['only_b']}, {c['p_value']:.2g} ({c['p_holm']:.2g}): {c['verdict']}"
-    ci = r["survival_ci95"]
-    rms = "–" if r["rms_delta_deg_per_mps"] is None else f"{r['rms_delta_deg_per_mps']:.3f}"
-    return (name, f"{r['survival_rate']:.0%} [{ci[0]:.0%}, {ci[1]:.0%}]", rms, f"{r['mean_return']:.1f}", role, vs)
-
-
 def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path = "out/tasks",
         command: str = "flutter-bench tasks", progress: bool = True) -> dict:
     """Every task's :func:`task_scores`, written to ``out`` (module docstring)."""
@@ -186,7 +156,7 @@ def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path =
         res["tasks"].append(task_scores(tid, learned=chosen.get(tid), episodes=episodes))
     out = Path(out)
     write_text(out / "tasks.json", json.dumps(res, indent=1, default=float) + "\n")
-    write_text(out / "tasks.md", report(res))
+    write_text(out / "tasks.md", tasks_report(res))
     return res
 
 
@@ -219,7 +189,7 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     res = run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes, parse_learned(args.learned),
               args.out, "python -m benchmarks.task_scores " + " ".join(argv))
-    print(report(res))
+    print(tasks_report(res))
     return res
 
 

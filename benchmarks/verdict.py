@@ -34,9 +34,7 @@ import numpy as np
 from scipy import stats
 
 from benchmarks.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
-from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
-from flutter_env.plots import pyplot, save_figure
 
 ORACLE = " (oracle redesign)"
 ALPHA = 0.05
@@ -166,63 +164,3 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical, cond
     return out
 
 
-def _ci(d: dict, pct: bool = True) -> str:
-    lo, hi = d["ci95"]
-    f = (lambda v: f"{v:.1%}") if pct else (lambda v: f"{v:.3f}")
-    return f"{f(d['value'])} [{'–' if lo is None else f(lo)}, {'–' if hi is None else f(hi)}]"
-
-
-def verdict_report(agg: dict, evaluations: dict) -> str:
-    """Markdown: the aggregate table over every condition, P(improvement), the per-condition
-    tests and table."""
-    conds = agg["conditions"]
-    lines = ["# The verdict on the test split", "",
-             f"{len(conds)} conditions, all in every aggregate; {agg['episodes']} episodes a condition on common gust "
-             f"records. Intervals: {agg['aggregation']['interval']}. IQM: {agg['aggregation']['iqm_trim']} trimmed. "
-             "rms δ score: 1 - rms δ / the lowest seed-mean rms δ of any law surviving at the condition (-1: no "
-             "surviving episode; 0 for all where no law survives).", ""]
-    order = sorted(agg["laws"], key=lambda n: -agg["laws"][n]["survival_mean"]["value"])
-    rows = [(n, e["kind"], e["seeds"], _ci(e["survival_mean"]), _ci(e["survival_iqm"]), _ci(e["score_mean"], False),
-             f"{e['score_iqm']['value']:.3f}") for n in order for e in (agg["laws"][n],)]
-    lines += markdown.table(("law", "kind", "seeds", "survival, mean [95 % CI]", "survival, IQM [95 % CI]",
-                             "rms δ score, mean [95 % CI]", "rms δ score, IQM"), rows)
-    lines += ["", "P(improvement) on survival, each family over each classical law (95 % CI):", ""]
-    for fam, e in agg["families"].items():
-        poi = e["probability_of_improvement"]
-        lines.append(f"- {fam}: " + "; ".join(f"{c} {_ci(v, False)}" for c, v in poi.items()))
-    lines += ["", "Survival per condition:", ""] + markdown.table(
-        ["law"] + list(conds), [[n] + [f"{v:.0%}" for v in agg["laws"][n]["survival_per_condition"]] for n in order])
-    lines += ["", "Per condition, each family against each classical law on common records (records where the "
-                  "family survives more / less; exact sign test, Holm over all tests; wins/loses where corrected "
-                  "p < 0.05):", ""]
-    by = {}
-    for t in agg["tests"]:
-        by.setdefault((t["family"], t["classical"]), []).append(t)
-    lines += markdown.table(["family", "classical"] + list(conds),
-                            [[fam, c] + [f"{t['verdict']} {t['a_better']}/{t['b_better']} (p {t['p_holm']:.2g})"
-                                         for t in ts] for (fam, c), ts in by.items()])
-    won = sum(t["verdict"] == "wins" for t in agg["tests"])
-    lost = sum(t["verdict"] == "loses" for t in agg["tests"])
-    lines += ["", f"Of {len(agg['tests'])} family × classical × condition tests: {won} significant wins for the "
-                  f"learned family, {lost} significant losses, {len(agg['tests']) - won - lost} ties."]
-    return "\n".join(lines) + "\n"
-
-
-def profile_figure(agg: dict, path) -> None:
-    """The performance profile of each family's rms δ scores, the classical laws' mean scores marked."""
-
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    for i, (fam, e) in enumerate(agg.get("families", {}).items()):
-        ax.step(e["profile"]["thresholds"], e["profile"]["fraction"], where="post", color=f"C{i}", label=fam)
-    for c, v in (agg.get("classical") or {}).items():
-        x = v["score_mean"]["value"]
-        ax.axvline(x, color="0.5", lw=0.8, ls="--")
-        ax.text(x, 1.02, c, rotation=90, fontsize=7, va="bottom", ha="center")
-    ax.set_xlabel("rms δ score τ (1 - rms δ / the best surviving law's)")
-    ax.set_ylabel("fraction of seeds × conditions with score > τ")
-    ax.set_ylim(0, 1.0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Performance profile on the test split (every condition)", fontsize=10)
-    save_figure(fig, path)

@@ -335,6 +335,20 @@ def test_no_file_over_400_lines_and_no_new_long_function():
     assert not big and not long, (big, long)
 
 
+def test_reports_read_data_not_the_commands_that_made_it():
+    # Reference: the layout (benchmarks/report/ holds every report; a report is a function of the
+    # data its command wrote); the paper's study is the one report that computes its own numbers
+    # (``flutter-bench paper`` is a report of the model, with no data file between)
+    allowed = {"benchmarks.statistics"}
+    bad = []
+    for f in sorted((ROOT / "benchmarks" / "report").glob("*.py")):
+        for mod, _ in _imports(f):
+            if mod.startswith("benchmarks.") and not mod.startswith("benchmarks.report") and mod not in allowed \
+                    and not (f.name == "paper.py" and mod == "benchmarks.evaluate"):
+                bad.append(f"{f.name} imports {mod}")
+    assert not bad, bad
+
+
 def test_tables_are_rendered_by_the_one_helper():
     # Reference: GitHub's pipe-table syntax (header, rule, one line per row) written by hand;
     # no module outside flutter_env.markdown writes a table's rule itself

@@ -10,7 +10,8 @@ import pytest
 
 
 def test_tiny_ladder_on_common_reporting_records():
-    from benchmarks.ladder import ladder_report, run_ladder
+    from benchmarks.ladder import run_ladder
+    from benchmarks.report.ladder import ladder_report
     from flutter_env.evaluation import PROTOCOL
 
     lad = run_ladder(("lqr-partial", "lqg-gust"), machs=(0.9,), episodes=4, duration=0.5)

@@ -9,8 +9,9 @@ bootstrap of constant data (an interval of zero width at the value).
 import numpy as np
 import pytest
 
+from benchmarks.report.verdict import verdict_report
 from benchmarks.statistics import hierarchical_bootstrap, mcnemar_exact, paired_sign_test
-from benchmarks.verdict import ORACLE, aggregate, verdict_report
+from benchmarks.verdict import ORACLE, aggregate
 
 CONDITIONS = ("a", "b", "dead")
 

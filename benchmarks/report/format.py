@@ -13,6 +13,15 @@ def fmt(x, spec: str = ".4g") -> str:
     return f"{x:{spec}}"
 
 
+def ci(v: dict, pct: bool = True) -> str:
+    """A value with its 95 % interval, ``{"value": v, "ci95": [lo, hi]}``: "v [lo, hi]" in % (or
+    to three decimals), '–' for a missing end."""
+    def f(x):
+        return "–" if x is None else (f"{x:.1%}" if pct else f"{x:.3f}")
+
+    return f"{f(v['value'])} [{f(v['ci95'][0])}, {f(v['ci95'][1])}]"
+
+
 def margin(x, stable: bool, sign: str = "") -> str:
     """A margin: '∞' where a stable loop has no crossover, '–' where the loop is unstable."""
     if x is None:
