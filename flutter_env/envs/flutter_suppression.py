@@ -158,7 +158,7 @@ class FlutterSuppressionEnv(gym.Env):
         core = self.core
         reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(check_action(action))
         self.clipped_actions += clipped
-        info = core.info(0, (clipped, pos_sat, rate_sat, terminated))
+        info = core.info(0, (clipped, pos_sat, rate_sat, terminated), tip)
         info["clipped_actions"] = self.clipped_actions
         if self.render_mode is not None:
             self._history.append((tip, info["delta"]))

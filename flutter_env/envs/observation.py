@@ -101,7 +101,7 @@ class ObservationMap:
             obs += noise
         if self.scale is not None:
             obs /= self.scale
-        if not -OBS_BOUND <= float(np.abs(obs).max()) <= OBS_BOUND:
+        if not (-OBS_BOUND <= obs.min() and obs.max() <= OBS_BOUND):  # NaN fails both
             np.nan_to_num(obs, copy=False, nan=OBS_BOUND, posinf=OBS_BOUND, neginf=-OBS_BOUND)
             np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
         return obs

@@ -50,12 +50,13 @@ class Readout:
         """Tip deflection (m) of copy ``i``."""
         return float(self._v[i, :self.n_plant // 3] @ self.tip_row)
 
-    def info(self, i: int, flags: tuple | None = None) -> dict:
+    def info(self, i: int, flags: tuple | None = None, tip: float | None = None) -> dict:
         """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate
-        saturated, terminated) of the step just taken.  (Built with few calls: the single
-        environment asks for it every step.)"""
+        saturated, terminated) of the step just taken, ``tip`` its tip deflection (m) as the step
+        computed it (the one its termination read; else from the state).  (Built with few calls:
+        the single environment asks for it every step.)"""
         c = self.cond[i]
-        tip = self.tip_deflection(i)
+        tip = self.tip_deflection(i) if tip is None else tip
         d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]), "w_g": self.gust_at(i),
              "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
              "qbar_ratio": c.qbar_ratio}
