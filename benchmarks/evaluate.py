@@ -83,7 +83,7 @@ def linear_metrics(model, K: np.ndarray, qbar: float, scale=None, ceiling: float
         wd, wr, _ = eq17_rms(model, K, qbar, "white")
         out["white_noise_rms_delta_deg_per_mps"], out["white_noise_rms_delta_rate_deg_s_per_mps"] = wd, wr
         out["within_allowable"] = bool(out["rms_delta_deg_per_mps"] <= scale.allowable_delta_deg
-                                       and out["rms_delta_rate_deg_s_per_mps"] <= scale.allowable_rate_deg_s)
+                                       and out["rms_delta_rate_deg_s_per_mps"] <= scale.allowable_delta_rate_deg_s)
     else:
         out.update({"closed_loop_flutter_qbar_pa": None, "closed_loop_flutter_found": None,
                     "rms_delta_deg_per_mps": None, "rms_delta_rate_deg_s_per_mps": None, "within_allowable": False})
@@ -94,10 +94,10 @@ def allowables(scale, protocol: EvaluationProtocol = PROTOCOL) -> dict:
     """The paper-equivalent allowables (the paper's × the applied activity scale: 1 on a wing
     of the paper's scale, :attr:`ActivityScale.applied`) and the paper's own."""
     fd, fr = scale.applied
-    return {"allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps * fd,
-            "allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps * fr,
-            "paper_allowable_delta_deg_per_mps": protocol.allowable_rms_delta_deg_per_mps,
-            "paper_allowable_delta_rate_deg_s_per_mps": protocol.allowable_rms_rate_deg_s_per_mps}
+    return {"allowable_delta_deg_per_mps": protocol.paper_allowable_delta_deg_per_mps * fd,
+            "allowable_delta_rate_deg_s_per_mps": protocol.paper_allowable_delta_rate_deg_s_per_mps * fr,
+            "paper_allowable_delta_deg_per_mps": protocol.paper_allowable_delta_deg_per_mps,
+            "paper_allowable_delta_rate_deg_s_per_mps": protocol.paper_allowable_delta_rate_deg_s_per_mps}
 
 
 def trim_core(env_kwargs: dict) -> FlutterCore:

@@ -158,11 +158,11 @@ def compare_with_paper(wing, machs: tuple[float, ...] = (0.9, 0.7),
         full, part = published.FULL_STATE_Q0, published.PARTIAL_STATE
         rows += [_row(f"{m} rms δ, full state Q = 0", full["rms_delta_deg"], p.rms_full[0], "rms", "deg/(m/s)",
                       target),
-                 _row(f"{m} rms δ̇, full state Q = 0", full["rms_rate_deg_s"], p.rms_full[1], "rms",
+                 _row(f"{m} rms δ̇, full state Q = 0", full["rms_delta_rate_deg_s"], p.rms_full[1], "rms",
                       "deg/s/(m/s)", target),
                  _row(f"{m} rms δ, partial state", part["rms_delta_deg"], p.rms_partial[0], "rms", "deg/(m/s)",
                       target),
-                 _row(f"{m} rms δ̇, partial state", part["rms_rate_deg_s"], p.rms_partial[1], "rms",
+                 _row(f"{m} rms δ̇, partial state", part["rms_delta_rate_deg_s"], p.rms_partial[1], "rms",
                       "deg/s/(m/s)", target)]
     return rows
 

@@ -136,11 +136,12 @@ def _activity_section(models: dict, card: dict, lines: list[str]) -> None:
     for mach, m in models.items():
         sc = activity_scale(m)
         card["activity_scale"].append({"mach": mach, "delta": sc.delta, "rate": sc.rate,
-                                       "rms_delta_deg": sc.rms_delta_deg, "rms_rate_deg_s": sc.rms_rate_deg_s})
-        rows.append((f"{mach:g}", f"{sc.rms_delta_deg:.4g}", f"{sc.rms_rate_deg_s:.4g}", f"{sc.delta:.4g}",
+                                       "rms_delta_deg": sc.rms_delta_deg,
+                                       "rms_delta_rate_deg_s": sc.rms_delta_rate_deg_s})
+        rows.append((f"{mach:g}", f"{sc.rms_delta_deg:.4g}", f"{sc.rms_delta_rate_deg_s:.4g}", f"{sc.delta:.4g}",
                      f"{sc.rate:.4g}", f"{published.POSITION_LIMIT_DEG * sc.applied[0]:.4g}",
                      f"{published.RATE_LIMIT_DEG_S * sc.applied[1]:.4g}",
-                     f"{sc.allowable_delta_deg:.4g} deg, {sc.allowable_rate_deg_s:.4g} deg/s"))
+                     f"{sc.allowable_delta_deg:.4g} deg, {sc.allowable_delta_rate_deg_s:.4g} deg/s"))
     lines += markdown.table(("Mach", "rms δ (deg/(m/s))", "rms δ̇ (deg/s/(m/s))", "scale δ", "scale δ̇",
                              "default position limit (deg)", "default rate limit (deg/s)", "allowable rms δ, δ̇"),
                             rows) + [""]

@@ -91,8 +91,8 @@ class EvaluationProtocol:
     validation_seed: int = 20_000
     reporting_seed: int = 100_000
     sensor_noise: float = REALISTIC_SENSOR_NOISE
-    allowable_rms_delta_deg_per_mps: float = published.ALLOWABLE_RMS_DELTA_DEG
-    allowable_rms_rate_deg_s_per_mps: float = published.ALLOWABLE_RMS_RATE_DEG_S
+    paper_allowable_delta_deg_per_mps: float = published.ALLOWABLE_RMS_DELTA_DEG
+    paper_allowable_delta_rate_deg_s_per_mps: float = published.ALLOWABLE_RMS_RATE_DEG_S
 
     def __post_init__(self) -> None:
         ranges = sorted((self.training_seeds, self.validation_seeds, self.reporting_seeds))

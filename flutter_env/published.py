@@ -18,8 +18,8 @@ SIZING_GUST_M_S = 1.83
 POSITION_LIMIT_DEG = 12.0  # allowable rms × sizing gust
 RATE_LIMIT_DEG_S = 1200.0
 
-FULL_STATE_Q0 = {"rms_delta_deg": 15.50, "rms_rate_deg_s": 211.0, "flutter_damping": 0.19}
-PARTIAL_STATE = {"rms_delta_deg": 4.95, "rms_rate_deg_s": 275.9, "flutter_damping": 0.15}
+FULL_STATE_Q0 = {"rms_delta_deg": 15.50, "rms_delta_rate_deg_s": 211.0, "flutter_damping": 0.19}
+PARTIAL_STATE = {"rms_delta_deg": 4.95, "rms_delta_rate_deg_s": 275.9, "flutter_damping": 0.15}
 WEIGHTED_R_SWEEP = {"Q": 2e5, "R_min": 1e3}
 WEIGHTED_Q_SWEEP = {"Q_min": 1.5e5, "rms_delta_deg": 3.66}
 

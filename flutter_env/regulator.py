@@ -179,7 +179,7 @@ class ActivityScale:
     delta: float
     rate: float
     rms_delta_deg: float
-    rms_rate_deg_s: float
+    rms_delta_rate_deg_s: float
 
     #: a wing whose two ratios both lie in this band is taken as the paper's: its limits and
     #: allowables are the paper's own, unscaled
@@ -201,7 +201,7 @@ class ActivityScale:
         return published.ALLOWABLE_RMS_DELTA_DEG * self.applied[0]
 
     @property
-    def allowable_rate_deg_s(self) -> float:
+    def allowable_delta_rate_deg_s(self) -> float:
         return published.ALLOWABLE_RMS_RATE_DEG_S * self.applied[1]
 
 
@@ -243,5 +243,5 @@ def _activity_scale(model, qbar_ratio: float, scale: float | None) -> ActivitySc
     r = rms_eq17(d.ss, d.partial, ["delta", "delta_dot"], d.gust, d.band)
     d, v = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
     ref = published.PARTIAL_STATE
-    return ActivityScale(delta=d / ref["rms_delta_deg"], rate=v / ref["rms_rate_deg_s"], rms_delta_deg=d,
-                         rms_rate_deg_s=v)
+    return ActivityScale(delta=d / ref["rms_delta_deg"], rate=v / ref["rms_delta_rate_deg_s"], rms_delta_deg=d,
+                         rms_delta_rate_deg_s=v)

@@ -152,11 +152,11 @@ def _design_study(m, mach: float, laws: dict, mets: dict, qd: float, out: Path, 
     rows += [compare("rms δ, full state Q = 0", ful["rms_delta_deg_per_mps"],
                      published.FULL_STATE_Q0["rms_delta_deg"], "deg/(m/s)"),
              compare("rms δ̇, full state Q = 0", ful["rms_delta_rate_deg_s_per_mps"],
-                     published.FULL_STATE_Q0["rms_rate_deg_s"], "deg/s/(m/s)"),
+                     published.FULL_STATE_Q0["rms_delta_rate_deg_s"], "deg/s/(m/s)"),
              compare("rms δ, partial state", par["rms_delta_deg_per_mps"],
                      published.PARTIAL_STATE["rms_delta_deg"], "deg/(m/s)"),
              compare("rms δ̇, partial state", par["rms_delta_rate_deg_s_per_mps"],
-                     published.PARTIAL_STATE["rms_rate_deg_s"], "deg/s/(m/s)"),
+                     published.PARTIAL_STATE["rms_delta_rate_deg_s"], "deg/s/(m/s)"),
              compare("flutter-mode damping, full state", ful["flutter_mode_damping"],
                      published.FULL_STATE_Q0["flutter_damping"], ""),
              compare("flutter-mode damping, partial state", par["flutter_mode_damping"],
@@ -169,7 +169,7 @@ def _design_study(m, mach: float, laws: dict, mets: dict, qd: float, out: Path, 
 
 def _activity_lines(data: dict, machs) -> list[str]:
     paper_scale = all(ActivityScale(**{k: data["mach"][str(mach)]["activity_scale"][k] for k in ("delta", "rate")},
-                                    rms_delta_deg=0.0, rms_rate_deg_s=0.0).is_paper_scale for mach in machs[:1])
+                                    rms_delta_deg=0.0, rms_delta_rate_deg_s=0.0).is_paper_scale for mach in machs[:1])
     lo, hi = ActivityScale.PAPER_BAND
     return ["Control activity against the paper's: "
             + "; ".join(f"at Mach {mach} the partial-state rms δ is {data['mach'][str(mach)]['activity_scale']['delta']:.4g} "
