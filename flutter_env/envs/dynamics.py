@@ -280,28 +280,7 @@ def augmented_plant(model, config, mach: float, q: float) -> AugmentedPlant:
 def sample_condition(model, config, mach: float, q: float, pad_to: int = 0) -> Condition:
     """The sampled plant + gust filter of ``model`` at (Mach, q) (q a ratio to the open-loop
     flutter q̄, or Pa where the configuration fixes ``qbar``), padded with inert states to
-    ``pad_to`` so that every condition of a randomised environment shares one state size.
-    Computed once per model and arguments in a process (every core of every law asks again);
-    its arrays are read-only."""
-    key = (float(mach), float(q), int(pad_to), config.q_absolute, config.dt, config.gust, config.gust_intensity,
-           config.gust_scale)
-    cache = model.__dict__.setdefault("_sampled_conditions", {})  # a frozen model; the cache is not a field
-    if key not in cache:
-        if len(cache) >= SAMPLED_CACHE_SIZE:
-            cache.pop(next(iter(cache)))
-        cond = _sample_condition(model, config, mach, q, pad_to)
-        for v in vars(cond).values():
-            if isinstance(v, np.ndarray):
-                v.flags.writeable = False
-        cache[key] = cond
-    return cache[key]
-
-
-#: sampled conditions kept per model (about 30 kB each at the default wing's 26 states)
-SAMPLED_CACHE_SIZE = 4096
-
-
-def _sample_condition(model, config, mach: float, q: float, pad_to: int) -> Condition:
+    ``pad_to`` so that every condition of a randomised environment shares one state size."""
     pl = augmented_plant(model, config, mach, q)
     ss, A, B, Hw = pl.ss, pl.A, pl.B, pl.H_w
     qf = model.flutter().qbar
