@@ -136,6 +136,12 @@ class Batch:
         self.core: FlutterCore | None = None
         self.k = 0  # steps taken
         self.watch: dict[int, list] = {}  # copy → its (δ, tip, w_g) after each step it ran
+        self.state = None  # the policy's per-copy state
+        self.live, self.done, self.starts = np.zeros(0, np.int64), np.zeros(0, bool), np.zeros(0, bool)
+        self.run, self.out = _Running(0), _Running(0)
+        self.begin, self.limit, self.ended = (np.zeros(0, np.int64) for _ in range(3))
+        self.failure = np.zeros(0, np.int8)
+        self.n_done = 0  # rows of ended episodes
         self.join(cells)
         self.pol = policy if bound else bind_policy(policy, self.core)
 
@@ -147,29 +153,24 @@ class Batch:
         policy's state cannot grow: run them as a batch of their own)."""
         counts = [c.episodes or self.episodes for c in cells]
         m = int(sum(counts))
+        state = grow_state(self.state, m)
+        if state is None and self.state is not None:
+            return False
         core = build_core(self.cfg, self.custom, self.loops, cells, counts, self.seed)
         if self.core is None:
-            self.core, self.state, n = core, None, 0
-            self.live, self.done, self.starts = np.arange(m), np.zeros(m, dtype=bool), np.ones(m, dtype=bool)
-            self.run, self.out = _Running(m), _Running(m)
-            self.begin, self.limit = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64)
-            self.ended, self.failure = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int8)
-            self.n_done = 0  # rows of ended episodes
+            self.core = core
         else:
-            state = grow_state(self.state, m)
-            if state is None and self.state is not None:
-                return False
-            n = self.first[-1]
             self.core.extend(core)
-            self.state = state
-            self.live = np.concatenate([self.live, np.arange(n, n + m)])
-            self.done = np.concatenate([self.done, np.zeros(m, bool)])
-            self.starts = np.concatenate([self.starts, np.ones(m, bool)])  # a new array: not the rows' done
-            self.run.grow(m)
-            self.out.grow(m)
-            self.begin, self.limit, self.ended = (np.concatenate([a, np.zeros(m, dtype=np.int64)])
-                                                  for a in (self.begin, self.limit, self.ended))
-            self.failure = np.concatenate([self.failure, np.zeros(m, dtype=np.int8)])
+        n = self.first[-1]
+        self.state = state
+        self.live = np.concatenate([self.live, np.arange(n, n + m)])
+        self.done = np.concatenate([self.done, np.zeros(m, bool)])
+        self.starts = np.concatenate([self.starts, np.ones(m, bool)])  # a new array: not the rows' done
+        self.run.grow(m)
+        self.out.grow(m)
+        self.begin, self.limit, self.ended = (np.concatenate([a, np.zeros(m, dtype=np.int64)])
+                                              for a in (self.begin, self.limit, self.ended))
+        self.failure = np.concatenate([self.failure, np.zeros(m, dtype=np.int8)])
         own = np.repeat([self.steps_of(c) for c in cells], counts).astype(np.int64)
         self.begin[n:], self.limit[n:], self.ended[n:] = self.k, self.k + own, own
         self.cells += list(cells)

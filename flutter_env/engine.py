@@ -132,12 +132,12 @@ def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: i
         per = bytes_per_copy(FlutterCore(1, gcfg, per_copy_actuators=custom))
         counts = {j: cells[j].episodes or int(episodes) for j in idx}
         cap = int(check_positive("memory_budget", memory_budget, "bytes") // per)
-        plan += [(gcfg, custom, chunk, sum(counts[j] for j in chunk) * per) for chunk in _chunks(idx, counts, cap)]
+        plan += [(gcfg, custom, chunk, sum(counts[j] for j in chunk), per) for chunk in _chunks(idx, counts, cap)]
     # a follow-up joins a batch of one sub-batch, where the rows then running still fit the budget
     joined = (follow_up, cap) if follow_up is not None and len(plan) == 1 else None
     extra: list[Episodes] = []
     later = None
-    for gcfg, custom, chunk, mem in plan:
+    for gcfg, custom, chunk, copies, per in plan:
         sub = [cells[j] for j in chunk]
         eps, hist, extra, later = _run_chunk(policy, bound, gcfg, custom, sub, int(episodes), steps, seed,
                                              [chunk.index(j) for j in record if j in chunk], progress, stats, joined)
@@ -145,10 +145,10 @@ def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: i
             out[j] = ep
         for k, h in hist.items():
             stats.histories[chunk[k]] = h
-        stats.largest_batch = max(stats.largest_batch, sum(c.episodes or int(episodes) for c in sub))
-        stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, mem)
+        stats.largest_batch = max(stats.largest_batch, copies)
+        stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, copies * per)
         stats.sub_batches += 1
-    stats.copies = sum(c.episodes or int(episodes) for c in cells) + sum(e.failure.size for e in extra)
+    stats.copies = sum(p[3] for p in plan) + sum(e.failure.size for e in extra)
     if follow_up is not None and not extra:  # it did not join: run it after, as a batch of its own
         later = follow_up.cells([out[j] for j in follow_up.after]) if later is None else later
         stats.follow_up_joined = False if later else None

@@ -229,16 +229,7 @@ def q0_design(model, qbar_ratio: float = 1.5, scale: float | None = None) -> Q0D
 
 
 def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -> ActivityScale:
-    """:class:`ActivityScale` of a model (von Kármán, rms band 1.5 × highest mode); computed
-    once per model and arguments (every environment built on the model asks for it)."""
-    cache = model.__dict__.setdefault("_activity_scale", {})  # a frozen model; the cache is not a field
-    key = (float(qbar_ratio), None if scale is None else float(scale))
-    if key not in cache:
-        cache[key] = _activity_scale(model, qbar_ratio, scale)
-    return cache[key]
-
-
-def _activity_scale(model, qbar_ratio: float, scale: float | None) -> ActivityScale:
+    """:class:`ActivityScale` of a model (von Kármán, rms band 1.5 × highest mode)."""
     d = q0_design(model, qbar_ratio, scale)
     r = rms_eq17(d.ss, d.partial, ["delta", "delta_dot"], d.gust, d.band)
     d, v = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
