@@ -216,3 +216,30 @@ def test_evaluate_time_domain_keys(capsys):
     assert main(["evaluate", "--controller", "lqr-full", "--episodes", "4", "--duration", "2", "--actuator", "ideal",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == out
+
+
+@pytest.mark.parametrize("mode, scale", [("partial", None), ("full", None), ("sensors", None), ("partial", "unit")])
+def test_single_observation_is_the_batched_one_at_and_beyond_the_bound(mode, scale):
+    # Reference: the batched ObservationMap.observe (a second method inside the project): the
+    # single path's float32 roundings, its bound and its NaN / ±inf handling are the same
+    from flutter_env.envs.observation import OBS_BOUND, ObservationMap
+
+    rng = np.random.default_rng(3)
+    n = 5
+    rows = rng.normal(size=(3, n)) if mode == "sensors" else np.zeros((0, n))
+    dim = ObservationMap(mode, n, rows).dim
+    om = ObservationMap(mode, n, rows, None if scale is None else rng.uniform(0.1, 10.0, dim))
+    z = rng.normal(size=(6, 3 * n + 4))  # rows 0-3 within the bound but for one entry each
+    z[5] *= 10.0 ** rng.integers(-3, 12, size=3 * n + 4)
+    z[1, 2 * n] = np.nan
+    z[2, 2 * n + 1] = np.inf
+    z[3, n + 1] = -np.inf
+    z[4, :] = 0.999999 * OBS_BOUND
+    delta, rate = rng.normal(size=6), rng.normal(size=6)
+    rate[5] = 3e10
+    batched = om.observe(z[:, :3 * n], delta, rate)
+    for i in range(6):
+        single = om.observe_one(z[i], delta[i], rate[i])
+        assert single.dtype == np.float32
+        np.testing.assert_array_equal(single, batched[i])
+    assert np.abs(batched).max() <= OBS_BOUND

@@ -352,13 +352,14 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         if self._ns:
             self.meas_noise[0, :self._ns] = float(self._noise[0, 0]) * self._sblocks[0, p]
         v[nz + 3:] = xi[:self.nr]
-        ze = v @ self._WT[0]
+        ze = v.dot(self._WT[0])  # the same BLAS product as @, without the matmul ufunc's cost
         z = ze[:nz]
         v[:nz] = z
         rate = (d1 - d0) / self.dt
         self.delta_rate[0] = rate
         self.delta[0] = d1
-        self.steps[0] += 1
+        steps = int(self.steps[0]) + 1
+        self.steps[0] = steps
         if p + 1 >= NOISE_BLOCK:
             self._refill(0)
         tip = float(ze[nz])
@@ -367,7 +368,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             reward = -self.reward_fn.penalty
         else:
             reward = self.reward_fn.scalar(z[:self.n_plant], tip, d1, rate)
-        truncated = (not diverged) and int(self.steps[0]) >= self.max_steps
+        truncated = (not diverged) and steps >= self.max_steps
         return reward, diverged, truncated, clipped, pos_sat, rate_sat, tip
 
 

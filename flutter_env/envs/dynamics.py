@@ -44,7 +44,7 @@ def check_action(action) -> float:
     """One action as a float (:func:`check_actions` for one copy; a float32 array of one value,
     what an agent hands the single environment, without the array round trip)."""
     if type(action) is np.ndarray and action.size == 1 and action.dtype.kind == "f":
-        return float(action.reshape(-1)[0])
+        return action.item()  # float32 → the Python float of the same value
     return float(check_actions(action, 1)[0])
 
 

@@ -86,22 +86,23 @@ class ObservationMap:
         return obs
 
     def observe_one(self, z: np.ndarray, delta: float, rate: float, noise: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`observe` of one state vector (the single environment's path)."""
+        """:meth:`observe` of one state vector (the single environment's path: the same float32
+        roundings, its bound check on Python floats, where a NaN makes the sum fail ``s == s``)."""
         n_modes = self.n_modes
         if self.mode == "sensors":
-            core = self.sensor_rows @ z[2 * n_modes:3 * n_modes]
+            vals = (self.sensor_rows @ z[2 * n_modes:3 * n_modes]).tolist()
         else:
-            core = z[(0 if self.mode == "full" else n_modes):3 * n_modes]
-        k = core.shape[0]
-        obs = np.empty(k + 2, dtype=np.float32)
-        obs[:k] = core
-        obs[k] = delta
-        obs[k + 1] = rate
+            vals = z[(0 if self.mode == "full" else n_modes):3 * n_modes].tolist()
+        vals.append(float(delta))
+        vals.append(float(rate))
+        obs = np.array(vals, dtype=np.float32)
         if noise is not None:
             obs += noise
         if self.scale is not None:
             obs /= self.scale
-        if not (-OBS_BOUND <= obs.min() and obs.max() <= OBS_BOUND):  # NaN fails both
+        vals = obs.tolist()
+        total = sum(vals)
+        if not (total == total and -OBS_BOUND <= min(vals) and max(vals) <= OBS_BOUND):
             np.nan_to_num(obs, copy=False, nan=OBS_BOUND, posinf=OBS_BOUND, neginf=-OBS_BOUND)
             np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
         return obs

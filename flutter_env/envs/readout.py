@@ -34,7 +34,7 @@ class Readout:
 
     def gust_at(self, i: int) -> float:
         """w_g (m/s) of copy ``i``."""
-        return float(self.w_white[i]) if self.gust == "white" else float(self._Cw[i] @ self._v[i, :self.nz])
+        return float(self.w_white[i]) if self.gust == "white" else float(self._Cw[i].dot(self._v[i, :self.nz]))
 
     def gusts(self) -> np.ndarray:
         """w_g (m/s) of every copy."""
