@@ -146,12 +146,12 @@ def evaluate_on_split(policy, observation: str, split: Split, wing: str = "newso
                       episodes: int | None = None, duration: float | None = None, progress: bool = False,
                       oracle: bool = False) -> dict:
     """Survival and rms δ, δ̇ per m/s of one law at every condition of the split, through the
-    engine: one batch per Mach number (and per set of other environment arguments) holding
-    every condition's episodes, the law designed (bound) once on that Mach number's nominal
-    environment and frozen, each condition's actuator and sensors per copy.  A classical law
-    is given as its name (designed at each Mach number's design point).  ``oracle``: the law
-    redesigned on each condition's own environment (actuator and sensors as its nominal), one
-    batch a condition: the "oracle redesign" row."""
+    engine: one batch per set of environment arguments other than the actuator's (one for the
+    shipped split) holding every condition's episodes at its own Mach number, each condition's
+    actuator and sensors per copy.  A classical law is given as its name: designed at each Mach
+    number's design point, bound once to that Mach number's nominal environment and frozen.
+    ``oracle``: the law redesigned on each condition's own environment (actuator and sensors as
+    its nominal), one batch a condition: the "oracle redesign" row."""
     if oracle:
         return _oracle_on_split(policy, observation, split, wing, episodes, duration)
 
@@ -160,15 +160,15 @@ def evaluate_on_split(policy, observation: str, split: Split, wing: str = "newso
     groups: dict[tuple, list[int]] = {}
     for j, c in enumerate(split.conditions):
         c.config(observation, wing)  # a condition this law's observation cannot take fails here, named
-        other = tuple((k, v) for k, v in c.arguments if k not in ACTUATOR_DRAWS)
-        groups.setdefault((c.env.mach, other), []).append(j)
+        groups.setdefault(tuple((k, v) for k, v in c.arguments if k not in ACTUATOR_DRAWS), []).append(j)
     rows: list[dict | None] = [None] * len(split.conditions)
-    for (mach, other), idx in groups.items():
-        law = make_controller(policy, get_wing(wing), mach) if isinstance(policy, str) else policy
+    for other, idx in groups.items():
         conds = [split.conditions[j] for j in idx]
-        cfg = EnvConfig.from_kwargs(wing=wing, mach=mach, observation=observation, qbar_ratio=conds[0].env.qbar_ratio,
-                                    **dict(other))
-        cells = [Cell(c.env.qbar_ratio, c.env.gust_intensity,
+        machs = sorted({c.env.mach for c in conds})
+        law = {m: make_controller(policy, get_wing(wing), m) for m in machs} if isinstance(policy, str) else policy
+        cfg = EnvConfig.from_kwargs(wing=wing, mach=conds[0].env.mach, observation=observation,
+                                    qbar_ratio=conds[0].env.qbar_ratio, **dict(other))
+        cells = [Cell(c.env.qbar_ratio, c.env.gust_intensity, mach=c.env.mach,
                       **{k: (float(getattr(c.env, k)) if k in dict(c.arguments) else None) for k in ACTUATOR_DRAWS})
                  for c in conds]
         eps, _ = run_batch(law, cfg, cells, E, D, split.seed)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
+from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.envs.core import FlutterCore
 from flutter_env.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, Episodes
@@ -73,6 +74,57 @@ def grow_state(state, m: int):
     return np.concatenate([s, np.zeros((m, *s.shape[1:]), dtype=s.dtype)])
 
 
+class RowLaws:
+    """One law per Mach number in a batch whose cells lie at several: each row acts by the law
+    of its copy's Mach number, with that law's own per-copy state (the rows of a Mach number in
+    batch order; its state is the list of the laws' states).  The same episodes as a batch of
+    each Mach number's cells alone, for laws that act row by row."""
+
+    def __init__(self, laws: dict):
+        self.machs = [float(m) for m in laws]
+        self.laws = list(laws.values())
+        self._set(np.zeros(0, np.int64))
+
+    def _set(self, group: np.ndarray) -> None:
+        self.group = group  # each row's law
+        self.rows = [np.flatnonzero(group == g) for g in range(len(self.laws))]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        state = [None] * len(self.laws) if state is None else list(state)
+        a = np.zeros(observation.shape[0])
+        for g, (law, rows) in enumerate(zip(self.laws, self.rows)):
+            if rows.size:
+                act, state[g] = law.predict(observation[rows], state=state[g], episode_start=episode_start[rows],
+                                            deterministic=deterministic)
+                a[rows] = np.asarray(act, dtype=float).reshape(rows.size)
+        return a, state
+
+    def grow(self, state, machs: list[float], counts: list[int]):
+        """The laws' states with the rows of cells at ``machs`` (``counts`` copies each) appended,
+        their rows' laws recorded; None where a state cannot grow (nothing recorded then)."""
+        unknown = sorted({m for m in machs if m not in self.machs})
+        if unknown:
+            raise FlutterInputError(f"cells at Mach {unknown} have no law in this batch (laws at {self.machs})")
+        new = np.repeat([self.machs.index(m) for m in machs], counts).astype(np.int64)
+        state = [None] * len(self.laws) if state is None else list(state)
+        grown = [s if not (k := int((new == g).sum())) else grow_state(s, k) for g, s in enumerate(state)]
+        if any(gs is None and s is not None for gs, s in zip(grown, state)):
+            return None
+        self._set(np.concatenate([self.group, new]))
+        return grown
+
+    def select(self, state, keep: np.ndarray):
+        """The laws' states of the rows ``keep`` (in that order), each law's own rows."""
+        old = self.group
+        kept = old[keep]
+        out = []
+        for g, s in enumerate(state):
+            position = np.cumsum(old == g) - 1  # each row's place among its law's rows
+            out.append(select_state(s, position[keep[kept == g]]))
+        self._set(kept)
+        return out
+
+
 class _Running:
     """Running sums over the core's rows: Σδ², Σδ̇² (``sq``), peaks |δ|, |δ̇|, steps at a limit,
     return."""
@@ -102,12 +154,14 @@ class _Running:
 
 
 def build_core(cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell], counts: list[int],
-               seed: int) -> FlutterCore:
+               seed: int, mach: float | None = None) -> FlutterCore:
     """One core of every episode of ``cells`` (``counts`` each), ordered by cell, reset with each
-    episode's generator (seed + episode index) and its cell's condition, actuator and loop."""
+    episode's generator (seed + episode index) and its cell's condition (at its Mach number, else
+    ``mach``, else the configuration's), actuator and loop."""
     n = int(sum(counts))
     core = FlutterCore(n, cfg, per_copy_actuators=custom, per_copy_loops=loops)
-    conds = [core.condition(cfg.mach, c.qbar_ratio, c.gust_intensity) for c in cells]
+    mach = cfg.mach if mach is None else mach
+    conds = [core.condition(mach if c.mach is None else c.mach, c.qbar_ratio, c.gust_intensity) for c in cells]
     nominal = (cfg.nominal_authority, cfg.nominal_lag, cfg.nominal_sensor_noise)
     act = None
     if custom:
@@ -125,12 +179,17 @@ def build_core(cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell], cou
 
 
 class Batch:
-    """The cells of one sub-batch, their copies and each copy's outcome (module docstring)."""
+    """The cells of one sub-batch, their copies and each copy's outcome (module docstring).
+    ``policy``: one law, or a mapping Mach number → law already bound (``bound``), each acting
+    on the rows of its Mach number's cells (:class:`RowLaws`); ``mach``: the Mach number of
+    cells that name none (default the configuration's)."""
 
     def __init__(self, policy, bound: bool, cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell],
-                 episodes: int, n_steps: int, seed: int):
+                 episodes: int, n_steps: int, seed: int, mach: float | None = None):
         self.cfg, self.custom, self.loops, self.episodes, self.n_steps, self.seed = (
             cfg, custom, loops, episodes, n_steps, seed)
+        self.mach = cfg.mach if mach is None else mach
+        self.laws = RowLaws(policy) if isinstance(policy, dict) else None
         self.cells: list[Cell] = []
         self.first = [0]  # each cell's first copy
         self.core: FlutterCore | None = None
@@ -143,7 +202,9 @@ class Batch:
         self.failure = np.zeros(0, np.int8)
         self.n_done = 0  # rows of ended episodes
         self.join(cells)
-        self.pol = policy if bound else bind_policy(policy, self.core)
+        if self.laws is not None and not bound:
+            raise ValueError("Batch: a mapping of laws must be bound to their Mach numbers' environments")
+        self.pol = self.laws if self.laws is not None else policy if bound else bind_policy(policy, self.core)
 
     def steps_of(self, c: Cell) -> int:
         return self.n_steps if c.duration_s is None else int(round(c.duration_s / self.cfg.dt))
@@ -153,10 +214,15 @@ class Batch:
         policy's state cannot grow: run them as a batch of their own)."""
         counts = [c.episodes or self.episodes for c in cells]
         m = int(sum(counts))
-        state = grow_state(self.state, m)
-        if state is None and self.state is not None:
-            return False
-        core = build_core(self.cfg, self.custom, self.loops, cells, counts, self.seed)
+        if self.laws is not None:
+            state = self.laws.grow(self.state, [self.mach if c.mach is None else c.mach for c in cells], counts)
+            if state is None:
+                return False
+        else:
+            state = grow_state(self.state, m)
+            if state is None and self.state is not None:
+                return False
+        core = build_core(self.cfg, self.custom, self.loops, cells, counts, self.seed, self.mach)
         if self.core is None:
             self.core = core
         else:
@@ -241,7 +307,7 @@ class Batch:
         self.n_done = 0
         self.core.select(keep)
         self.run.keep(keep)
-        self.state = select_state(self.state, keep)
+        self.state = self.laws.select(self.state, keep) if self.laws is not None else select_state(self.state, keep)
         self.obs = None
 
     def finish(self) -> None:

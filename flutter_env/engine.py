@@ -1,13 +1,15 @@
 """The evaluation engine: every episode of a grid as one batch of the twin.
 
-A *batch* is one law at one Mach number over a list of *cells* (q̄ ratio, gust intensity
-σ_w and, optionally, the actuator's authority, lag and the sensors' noise), each cell
-``episodes`` episodes of ``duration`` s.  Episode e of every cell is seeded ``seed + e``
-(common random numbers: the same gust record whatever the cell and whatever else shares
-the batch).  All episodes are copies of one :class:`flutter_env.envs.core.FlutterCore`,
-ordered by cell so that the step takes one stacked matrix product per stretch of cells of
-equal size (:meth:`FlutterCore.run_order`); the law acts on all
-copies with one ``predict`` (linear laws and observers as matrix products with per-copy
+A *batch* is one law over a list of *cells* (q̄ ratio, gust intensity σ_w and, optionally,
+the actuator's authority, lag, the sensors' noise and the Mach number), each cell
+``episodes`` episodes of ``duration`` s.  Cells at several Mach numbers share one core where
+it holds each Mach number's sizes, limits and scales, each row acting by the law of its Mach
+number (:class:`flutter_env.batch.RowLaws`; a network: one forward over every row).
+Episode e of every cell is seeded ``seed + e`` (common random numbers: the same gust record
+whatever the cell and whatever else shares the batch).  All episodes are copies of one
+:class:`flutter_env.envs.core.FlutterCore`, ordered by cell so that the step takes one stacked
+matrix product per stretch of cells of equal size (:meth:`FlutterCore.run_order`); the law acts
+on all copies with one ``predict`` (linear laws and observers as matrix products with per-copy
 states, learned laws as one network forward).  A copy whose episode ends (divergence, or a
 non-finite action: a failure of the law, counted) is rested and dropped from the batch at
 its next compaction (:mod:`flutter_env.batch`).  A :class:`FollowUp` adds cells chosen from
@@ -34,14 +36,14 @@ from __future__ import annotations
 import resource
 import sys
 from dataclasses import asdict, dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.batch import Batch, bind_policy
 from flutter_env.config import EnvConfig
-from flutter_env.distributions import Uniform
+from flutter_env.distributions import Choice, Uniform
 from flutter_env.envs.core import FlutterCore
 from flutter_env.episodes import CELL_COLUMNS, Cell, CellResult, Episodes, summarise
 
@@ -105,50 +107,42 @@ def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: i
               progress: Callable[[int], None] | None = None, bound: bool = False,
               follow_up: FollowUp | None = None) -> tuple[list[Episodes], BatchStats]:
     """Run ``episodes`` episodes of ``duration`` s of every cell (module docstring) with
-    ``policy`` on the environment ``config`` (its Mach number fixed; the cells set q̄ ratio,
-    σ_w and the actuator).  ``record``: cell indices whose first episode's δ (rad), tip
-    deflection (m) and w_g (m/s) are kept, step by step, in ``stats.histories[j]``.
-    ``progress(n)`` is called with the env steps of each step taken.  ``bound``: the policy is
-    already bound to an environment of ``config`` (``for_env`` is not called again).
-    ``follow_up``: its cells' episodes follow the cells' in the list returned."""
+    ``policy`` on the environment ``config`` (its Mach number fixed: that of the cells that name
+    none; the cells set q̄ ratio, σ_w, the actuator and their own Mach number).  ``policy``: one
+    law for every Mach number, or a mapping Mach number → law (a law designed at each).
+    ``record``: cell indices whose first episode's δ (rad), tip deflection (m) and w_g (m/s)
+    are kept, step by step, in ``stats.histories[j]``.  ``progress(n)`` is called with the env
+    steps of each step taken.  ``bound``: the policy is already bound to an environment of
+    ``config`` (``for_env`` is not called again).  ``follow_up``: its cells' episodes follow the
+    cells' in the list returned."""
     if not isinstance(config.mach, float):
-        raise FlutterInputError("run_batch: the environment's Mach number must be fixed (one batch per Mach)")
+        raise FlutterInputError("run_batch: the environment's Mach number must be fixed (cells name any other)")
     steps = check_cells(cells, episodes, duration, config.dt)
     seed = int(seed)
     if seed < 0:
         raise FlutterInputError(f"seed must be >= 0, got {seed}")
     if follow_up is not None and not all(0 <= j < len(cells) for j in follow_up.after):
         raise FlutterInputError(f"follow_up.after must index the {len(cells)} cells, got {follow_up.after}")
+    check_positive("memory_budget", memory_budget, "bytes")
     stats = BatchStats()
-    # a σ_w of 0 has no gust-filter states (another state size): its cells run as their own core
-    groups = [[j for j, c in enumerate(cells) if (c.gust_intensity > 0) == g] for g in (True, False)]
     out: list[Episodes | None] = [None] * len(cells)
-    plan = []
-    for idx in (g for g in groups if g):
-        gcfg = config.replace(gust_intensity=max(cells[j].gust_intensity for j in idx) if cells[idx[0]].gust_intensity
-                              > 0 else 0.0, qbar_ratio=_ratio_range([cells[j].qbar_ratio for j in idx]),
-                              max_steps=2**62)
-        custom = any(cells[j].custom_actuator for j in idx)
-        per = bytes_per_copy(FlutterCore(1, gcfg, per_copy_actuators=custom))
-        counts = {j: cells[j].episodes or int(episodes) for j in idx}
-        cap = int(check_positive("memory_budget", memory_budget, "bytes") // per)
-        plan += [(gcfg, custom, chunk, sum(counts[j] for j in chunk), per) for chunk in _chunks(idx, counts, cap)]
+    plan = _plan(policy, bound, config, cells, episodes, memory_budget)
     # a follow-up joins a batch of one sub-batch, where the rows then running still fit the budget
-    joined = (follow_up, cap) if follow_up is not None and len(plan) == 1 else None
+    joined = follow_up if follow_up is not None and len(plan) == 1 else None
     extra: list[Episodes] = []
     later = None
-    for gcfg, custom, chunk, copies, per in plan:
-        sub = [cells[j] for j in chunk]
-        eps, hist, extra, later = _run_chunk(policy, bound, gcfg, custom, sub, int(episodes), steps, seed,
-                                             [chunk.index(j) for j in record if j in chunk], progress, stats, joined)
-        for j, ep in zip(chunk, eps):
+    for part in plan:
+        eps, hist, extra, later = _run_chunk(part, config.mach, [cells[j] for j in part.chunk], int(episodes), steps,
+                                             seed, [part.chunk.index(j) for j in record if j in part.chunk],
+                                             progress, stats, joined)
+        for j, ep in zip(part.chunk, eps):
             out[j] = ep
         for k, h in hist.items():
-            stats.histories[chunk[k]] = h
-        stats.largest_batch = max(stats.largest_batch, copies)
-        stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, copies * per)
+            stats.histories[part.chunk[k]] = h
+        stats.largest_batch = max(stats.largest_batch, part.copies)
+        stats.memory_estimate_bytes = max(stats.memory_estimate_bytes, part.copies * part.per)
         stats.sub_batches += 1
-    stats.copies = sum(p[3] for p in plan) + sum(e.failure.size for e in extra)
+    stats.copies = sum(p.copies for p in plan) + sum(e.failure.size for e in extra)
     if follow_up is not None and not extra:  # it did not join: run it after, as a batch of its own
         later = follow_up.cells([out[j] for j in follow_up.after]) if later is None else later
         stats.follow_up_joined = False if later else None
@@ -159,6 +153,91 @@ def run_batch(policy: Any, config: EnvConfig, cells: Sequence[Cell], episodes: i
             stats.copies += st.copies
     stats.peak_rss_bytes = int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
     return out + extra, stats
+
+
+@dataclass(frozen=True, eq=False)
+class _Part:
+    """One sub-batch: its core's configuration, the cells (indices), copies, bytes a copy, the
+    law (or a mapping Mach number → bound law) and its Mach numbers; ``cap``: the most rows the
+    memory budget allows."""
+
+    cfg: EnvConfig
+    custom: bool
+    chunk: list[int]
+    copies: int
+    per: int
+    policy: Any
+    bound: bool
+    machs: tuple[float, ...]
+    cap: int
+
+
+def _mach_of(config: EnvConfig, c: Cell) -> float:
+    return config.mach if c.mach is None else c.mach
+
+
+def _plan(policy, bound: bool, config: EnvConfig, cells: Sequence[Cell], episodes: int, budget: int) -> list[_Part]:
+    """The sub-batches: a σ_w of 0 has no gust-filter states (another state size), so its cells
+    run as their own core; cells at several Mach numbers share one core where it holds each
+    Mach number's sizes, limits and scales (:func:`_one_core`), else one core a Mach number."""
+    plan = []
+    for gidx in ([j for j, c in enumerate(cells) if (c.gust_intensity > 0) == g] for g in (True, False)):
+        if not gidx:
+            continue
+        machs = sorted({_mach_of(config, cells[j]) for j in gidx})
+        split = len(machs) > 1 and not _one_core(config, cells, gidx, machs)
+        for idx, ms in ([([j for j in gidx if _mach_of(config, cells[j]) == m], [m]) for m in machs] if split
+                        else [(gidx, machs)]):
+            gcfg = _group_config(config, [cells[j] for j in idx], ms)
+            law, is_bound = _laws(policy, bound, config, cells, idx, ms)
+            custom = any(cells[j].custom_actuator for j in idx)
+            per = bytes_per_copy(FlutterCore(1, gcfg, per_copy_actuators=custom))
+            counts = {j: cells[j].episodes or int(episodes) for j in idx}
+            cap = int(budget // per)
+            plan += [_Part(gcfg, custom, chunk, sum(counts[j] for j in chunk), per, law, is_bound, tuple(ms), cap)
+                     for chunk in _chunks(idx, counts, cap)]
+    return plan
+
+
+def _group_config(config: EnvConfig, group: list[Cell], machs: list[float]) -> EnvConfig:
+    """The core configuration of cells at ``machs``: their q̄ range and largest σ_w."""
+    gust = max(c.gust_intensity for c in group) if group[0].gust_intensity > 0 else 0.0
+    return config.replace(mach=machs[0] if len(machs) == 1 else Choice(*machs), gust_intensity=gust,
+                          qbar_ratio=_ratio_range([c.qbar_ratio for c in group]), max_steps=2**62)
+
+
+def _one_core(config: EnvConfig, cells: Sequence[Cell], idx: list[int], machs: list[float]) -> bool:
+    """Whether one core of all ``machs`` holds each Mach number's own: state and noise sizes,
+    limits, command scale and observation scale (then every copy steps as in its own batch)."""
+
+    def key(core: FlutterCore) -> tuple:
+        scale = core.obs_map.scale
+        return core.nz, core.nr, core._limits, core.command_scale, None if scale is None else tuple(scale)
+
+    merged = key(FlutterCore(1, _group_config(config, [cells[j] for j in idx], machs)))
+    return all(key(FlutterCore(1, _group_config(config, [cells[j] for j in idx if _mach_of(config, cells[j]) == m],
+                                                [m]))) == merged for m in machs)
+
+
+def _laws(policy, bound: bool, config: EnvConfig, cells: Sequence[Cell], idx: list[int], machs: list[float]):
+    """(the law of a sub-batch, whether bound): the policy itself at one Mach number or where it
+    binds to no environment (a network: one forward over every row), else a mapping Mach number
+    → law, each bound to its own Mach number's environment."""
+    table = isinstance(policy, Mapping)
+    if table:
+        missing = [m for m in machs if m not in policy]
+        if missing:
+            raise FlutterInputError(f"policy has no law at Mach {missing} (it has {sorted(policy)})")
+    if not table and (len(machs) == 1 or not hasattr(policy, "for_env")):
+        return policy, bound
+    laws = {}
+    for m in machs:
+        law = policy[m] if table else policy
+        if not bound:
+            own = [cells[j] for j in idx if _mach_of(config, cells[j]) == m]
+            law = bind_policy(law, FlutterCore(1, _group_config(config, own, [m])))
+        laws[m] = law
+    return laws, True
 
 
 def _ratio_range(ratios: list[float]):
@@ -197,32 +276,31 @@ class _OneTorchThread:
         return False
 
 
-def _run_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
-               seed: int, record: list[int], progress, stats: BatchStats, follow_up: tuple[FollowUp, int] | None):
+def _run_chunk(part: _Part, mach: float, cells: list[Cell], episodes: int, n_steps: int, seed: int,
+               record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
     with _OneTorchThread():
-        return _step_chunk(policy, bound, cfg, custom, cells, episodes, n_steps, seed, record, progress, stats,
-                           follow_up)
+        return _step_chunk(part, mach, cells, episodes, n_steps, seed, record, progress, stats, follow_up)
 
 
-def _fits(cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell], gust: bool) -> bool:
-    """Whether follow-up ``cells`` can join a running batch of ``cfg``: inside its q̄ range and
-    σ_w, in its gust group (σ_w > 0 or not), with no per-copy setting it was not built for."""
-    q = cfg.qbar_ratio
+def _fits(part: _Part, loops: bool, cells: list[Cell], gust: bool, mach: float) -> bool:
+    """Whether follow-up ``cells`` can join a running sub-batch: inside its q̄ range, Mach
+    numbers and σ_w, in its gust group (σ_w > 0 or not), with no per-copy setting it was not
+    built for."""
+    q = part.cfg.qbar_ratio
     lo, hi = (q.low, q.high) if isinstance(q, Uniform) else (q, q)
-    return all(lo <= c.qbar_ratio <= hi and (c.gust_intensity > 0) == gust and c.gust_intensity <= cfg.gust_intensity
-               and (custom or not c.custom_actuator) and (loops or not c.custom_loop) for c in cells)
+    return all(lo <= c.qbar_ratio <= hi and (c.gust_intensity > 0) == gust
+               and c.gust_intensity <= part.cfg.gust_intensity and (mach if c.mach is None else c.mach) in part.machs
+               and (part.custom or not c.custom_actuator) and (loops or not c.custom_loop) for c in cells)
 
 
-def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[Cell], episodes: int, n_steps: int,
-                seed: int, record: list[int], progress, stats: BatchStats, follow_up: tuple[FollowUp, int] | None):
+def _step_chunk(part: _Part, mach: float, cells: list[Cell], episodes: int, n_steps: int, seed: int,
+                record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
     """Step a sub-batch (:class:`flutter_env.batch.Batch`) until every episode has ended, the
     follow-up's cells joining when the cells they follow have ended; returns the cells'
     Episodes, the recorded histories, the follow-up's Episodes and its cells that could not
-    join (None: it was not asked or not yet chosen).  ``follow_up``: the follow-up and the most
-    rows the memory budget allows."""
-    follow_up, cap = follow_up if follow_up is not None else (None, 0)
+    join (None: it was not asked or not yet chosen).  ``mach``: that of cells that name none."""
     loops = any(c.custom_loop for c in cells)
-    b = Batch(policy, bound, cfg, custom, loops, cells, episodes, n_steps, seed)
+    b = Batch(part.policy, part.bound, part.cfg, part.custom, loops, cells, episodes, n_steps, seed, mach)
     hist = {k: b.watch.setdefault(int(b.first[k]), []) for k in record}
     pending, after = 0, np.zeros(b.first[-1], dtype=bool)
     if follow_up is not None:
@@ -238,8 +316,8 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
             if pending == 0:
                 later = follow_up.cells([b.episodes_of(j) for j in follow_up.after])
                 more = sum(c.episodes or episodes for c in later)
-                if (later and _fits(cfg, custom, loops, later, cells[0].gust_intensity > 0) and not b.finished
-                        and b.live.size + more <= cap):
+                if (later and _fits(part, loops, later, cells[0].gust_intensity > 0, mach) and not b.finished
+                        and b.live.size + more <= part.cap):
                     joined_from = len(b.cells)
                     if not b.join(later):
                         joined_from, unjoined = None, later
@@ -249,7 +327,7 @@ def _step_chunk(policy, bound: bool, cfg: EnvConfig, custom: bool, cells: list[C
         b.compact()
     b.finish()
     eps = [b.episodes_of(j) for j in range(len(b.cells))]
-    return (eps[:len(cells)], _histories(hist, cfg.dt), eps[joined_from:] if joined_from is not None else [],
+    return (eps[:len(cells)], _histories(hist, part.cfg.dt), eps[joined_from:] if joined_from is not None else [],
             unjoined)
 
 

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from flutter_env._validate import check_count, check_nonnegative, check_positive, check_range
-from flutter_env.config import LOOP_GAIN_RANGE, check_loop_delay, check_qbar_ratio
+from flutter_env.config import LOOP_GAIN_RANGE, check_flight_mach, check_loop_delay, check_qbar_ratio
 
 FAIL_NONE = 0
 
@@ -27,7 +27,7 @@ FAILURES = {FAIL_NONE: "survived", FAIL_DIVERGED: "diverged", FAIL_ACTION: "acti
 @dataclass(frozen=True)
 class Cell:
     """One test condition of a batch: q̄ / q̄_F, σ_w (m/s), and the actuator and sensors
-    (None: the batch's nominal)."""
+    (None: the batch's nominal); its Mach number (None: the batch's)."""
 
     qbar_ratio: float
     gust_intensity: float = 1.0
@@ -39,9 +39,12 @@ class Cell:
     duration_s: float | None = None  # None: the batch's episode length
     seed: int | None = None  # the seed of its first episode; None: the batch's
     episodes: int | None = None  # None: the batch's count
+    mach: float | None = None  # None: the batch's Mach number
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "qbar_ratio", check_qbar_ratio(self.qbar_ratio))
+        if self.mach is not None:
+            object.__setattr__(self, "mach", check_flight_mach(self.mach))
         s = check_nonnegative("gust_intensity", self.gust_intensity, "m/s")
         object.__setattr__(self, "gust_intensity", s)
         if self.duration_s is not None:

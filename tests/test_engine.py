@@ -7,6 +7,7 @@ test, Holm's procedure by hand).
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -115,6 +116,46 @@ def test_a_cell_is_the_same_whatever_shares_its_batch_and_memory_splits_change_n
     for a, b in zip(many, split):
         np.testing.assert_array_equal(a.failure, b.failure)
         np.testing.assert_allclose(a.rms_delta_deg_per_mps, b.rms_delta_deg_per_mps, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name, table", [("lqr-partial", True), ("hinf-sensors", True), ("rppo-sensors", False)])
+def test_cells_at_several_mach_numbers_in_one_batch_are_each_mach_numbers_own(name, table):
+    # Reference: a batch of each Mach number's cells alone (the batch's per-Mach path); a
+    # table of laws (one designed at each Mach number, an observer's state per law) or one
+    # network acting at every Mach number
+    machs = (0.8, 0.9, 0.95)
+    law = {m: make_controller(name, NEWSOM, m) for m in machs} if table else make_controller(name, NEWSOM, 0.9)
+    obs = (law[0.9] if table else law).observation
+    cfg = EnvConfig.from_kwargs(mach=0.9, observation=obs)
+    cells = [Cell(1.5, 1.0, mach=0.8), Cell(1.25, 1.0), Cell(1.5, 1.0, mach=0.95), Cell(2.2, 1.83),
+             Cell(1.5, 1.0, authority=0.7)]
+    eps, st = run_batch(law, cfg, cells, 5, 1.0, seed=3)
+    assert st.sub_batches == 1 and st.copies == 25
+    for c, ep in zip(cells, eps):
+        m = 0.9 if c.mach is None else c.mach
+        own, _ = run_batch(law[m] if table else law, cfg.replace(mach=m), [replace(c, mach=None)], 5, 1.0, seed=3)
+        np.testing.assert_array_equal(ep.failure, own[0].failure)
+        np.testing.assert_array_equal(ep.steps, own[0].steps)
+        # to 1e-6, as against the per-cell path: the products grouped otherwise round otherwise
+        # (ulps; a float32 network's, 1e-7 of an rms, measured on rppo-sensors)
+        np.testing.assert_allclose(ep.rms_delta_deg_per_mps, own[0].rms_delta_deg_per_mps, rtol=1e-6)
+    assert any((e.failure > 0).any() for e in eps) and any(e.survived.any() for e in eps)
+
+
+def test_mach_numbers_one_core_cannot_hold_run_as_their_own_batches():
+    # obs_scale="unit" scales the observation by each Mach number's own reference rms: no one
+    # core holds two, so each Mach number runs as its own sub-batch, with the same episodes
+    law = {m: make_controller("lqr-partial", NEWSOM, m) for m in (0.8, 0.9)}
+    cfg = EnvConfig.from_kwargs(mach=0.9, obs_scale="unit")
+    cells = [Cell(1.5, 1.0, mach=0.8), Cell(1.5, 1.0)]
+    eps, st = run_batch(law, cfg, cells, 3, 0.4, seed=1)
+    assert st.sub_batches == 2
+    own, _ = run_batch(law[0.8], cfg.replace(mach=0.8), [Cell(1.5, 1.0)], 3, 0.4, seed=1)
+    np.testing.assert_array_equal(eps[0].rms_delta_deg_per_mps, own[0].rms_delta_deg_per_mps)
+    with pytest.raises(FlutterInputError, match=r"no law at Mach \[0.95\]"):
+        run_batch(law, cfg, [Cell(1.5, 1.0, mach=0.95)], 3, 0.4)
+    with pytest.raises(FlutterInputError, match="mach"):
+        Cell(1.5, mach=1.2)
 
 
 class _NaNFor:

@@ -122,10 +122,11 @@ class LinearLaw(Controller):
         single = obs.ndim == 1
         o = np.atleast_2d(obs)
         x = np.zeros((o.shape[0], self.n_states))
-        u = self._unit(o.shape[1])
-        for i in self.reads:
-            x[:, i] = o[:, self.layout[i]] * u[self.layout[i]]
-        a = np.clip(self.command(x) / self.action_scale, -1.0, 1.0)[:, None].astype(np.float32)
+        reads = list(self.reads)
+        at = [self.layout[i] for i in reads]
+        x[:, reads] = o[:, at] * self._unit(o.shape[1])[at]
+        a = self.command(x) / self.action_scale
+        a = np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)[:, None].astype(np.float32)  # np.clip's values
         return (a[0] if single else a), state
 
     def as_dict(self) -> dict:
