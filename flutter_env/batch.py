@@ -74,6 +74,13 @@ def grow_state(state, m: int):
     return np.concatenate([s, np.zeros((m, *s.shape[1:]), dtype=s.dtype)])
 
 
+def _run_or_index(ix: np.ndarray):
+    """Rows as a slice where they are one contiguous run (a view, no copy), else the indices."""
+    if ix.size and ix[-1] - ix[0] == ix.size - 1:
+        return slice(int(ix[0]), int(ix[-1]) + 1)
+    return ix
+
+
 class RowLaws:
     """One law per Mach number in a batch whose cells lie at several: each row acts by the law
     of its copy's Mach number, with that law's own per-copy state (the rows of a Mach number in
@@ -87,16 +94,17 @@ class RowLaws:
 
     def _set(self, group: np.ndarray) -> None:
         self.group = group  # each row's law
-        self.rows = [np.flatnonzero(group == g) for g in range(len(self.laws))]
+        self.rows = [_run_or_index(np.flatnonzero(group == g)) for g in range(len(self.laws))]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         state = [None] * len(self.laws) if state is None else list(state)
         a = np.zeros(observation.shape[0])
         for g, (law, rows) in enumerate(zip(self.laws, self.rows)):
-            if rows.size:
+            n = rows.stop - rows.start if isinstance(rows, slice) else rows.size
+            if n:
                 act, state[g] = law.predict(observation[rows], state=state[g], episode_start=episode_start[rows],
                                             deterministic=deterministic)
-                a[rows] = np.asarray(act, dtype=float).reshape(rows.size)
+                a[rows] = np.asarray(act, dtype=float).reshape(n)
         return a, state
 
     def grow(self, state, machs: list[float], counts: list[int]):

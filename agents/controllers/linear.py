@@ -22,6 +22,7 @@ Named laws (``design_law``):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Sequence
@@ -88,6 +89,19 @@ class LinearLaw(Controller):
             D[self.layout[i]] += self.gains[0, i] / self.action_scale * u[self.layout[i]]
         return LinearizedController.static(D)
 
+    @functools.cached_property
+    def _gather(self) -> tuple:
+        """(the states read, their observation entries) as slices where both are contiguous
+        runs (views: no copy), else index arrays; for a bound law."""
+        reads = np.asarray(self.reads, dtype=np.int64)
+        at = np.asarray([self.layout[i] for i in self.reads], dtype=np.int64)
+
+        def run(ix):
+            ok = ix.size and np.all(np.diff(ix) == 1)
+            return slice(int(ix[0]), int(ix[-1]) + 1) if ok else ix
+
+        return run(reads), run(at)
+
     def _unit(self, dim: int) -> np.ndarray:
         return np.ones(dim) if self.obs_unit is None else self.obs_unit
 
@@ -120,11 +134,10 @@ class LinearLaw(Controller):
         if self.layout is None:
             return self.command(obs), state
         single = obs.ndim == 1
-        o = np.atleast_2d(obs)
+        o = obs[None] if single else obs
         x = np.zeros((o.shape[0], self.n_states))
-        reads = list(self.reads)
-        at = [self.layout[i] for i in reads]
-        x[:, reads] = o[:, at] * self._unit(o.shape[1])[at]
+        reads, at = self._gather
+        x[:, reads] = o[:, at] if self.obs_unit is None else o[:, at] * self.obs_unit[at]
         a = self.command(x) / self.action_scale
         a = np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)[:, None].astype(np.float32)  # np.clip's values
         return (a[0] if single else a), state
