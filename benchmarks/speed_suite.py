@@ -18,7 +18,7 @@ Prints, measured in this process on this machine:
    own (:func:`time_laws`): the floor a task's env steps cost, law by law; with ``--floor RUN``
    that floor summed over a finished run's tasks (:func:`floor_of`);
 5. with ``--small``, training's periodic evaluation (16 × 20 s of ``ppo-partial-design`` at the design point)
-   and a sweep's test-split evaluation (``lqr-partial`` on the 8 conditions, 16 × 20 s) on the
+   and a sweep's test-split evaluation (``lqr-partial`` on the split's 8 conditions, 100 × 20 s each) on the
    engine and on the per-cell path.
 
 The per-cell path lives here, not in the library: it is the reference the engine is tested
