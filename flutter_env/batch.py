@@ -74,9 +74,11 @@ def grow_state(state, m: int):
     return np.concatenate([s, np.zeros((m, *s.shape[1:]), dtype=s.dtype)])
 
 
-def _run_or_index(ix: np.ndarray):
-    """Rows as a slice where they are one contiguous run (a view, no copy), else the indices."""
-    if ix.size and ix[-1] - ix[0] == ix.size - 1:
+def as_slice(ix) -> slice | np.ndarray:
+    """Indices as a slice where they are one increasing contiguous run (indexing by it is a
+    view, no copy), else as an index array."""
+    ix = np.asarray(ix, dtype=np.int64)
+    if ix.size and np.all(np.diff(ix) == 1):
         return slice(int(ix[0]), int(ix[-1]) + 1)
     return ix
 
@@ -94,7 +96,7 @@ class RowLaws:
 
     def _set(self, group: np.ndarray) -> None:
         self.group = group  # each row's law
-        self.rows = [_run_or_index(np.flatnonzero(group == g)) for g in range(len(self.laws))]
+        self.rows = [as_slice(np.flatnonzero(group == g)) for g in range(len(self.laws))]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         state = [None] * len(self.laws) if state is None else list(state)

@@ -185,11 +185,15 @@ def _plan(policy, bound: bool, config: EnvConfig, cells: Sequence[Cell], episode
         if not gidx:
             continue
         machs = sorted({_mach_of(config, cells[j]) for j in gidx})
-        split = len(machs) > 1 and not _one_core(config, cells, gidx, machs)
+        # each Mach number's own core (built once: compared with the merged one, and bound to)
+        own = ({m: FlutterCore(1, _group_config(config, [cells[j] for j in gidx if _mach_of(config, cells[j]) == m],
+                                                [m])) for m in machs}
+               if len(machs) > 1 or isinstance(policy, Mapping) else {})
+        split = len(machs) > 1 and not _one_core(_group_config(config, [cells[j] for j in gidx], machs), own)
         for idx, ms in ([([j for j in gidx if _mach_of(config, cells[j]) == m], [m]) for m in machs] if split
                         else [(gidx, machs)]):
             gcfg = _group_config(config, [cells[j] for j in idx], ms)
-            law, is_bound = _laws(policy, bound, config, cells, idx, ms)
+            law, is_bound = _laws(policy, bound, ms, own)
             custom = any(cells[j].custom_actuator for j in idx)
             per = bytes_per_copy(FlutterCore(1, gcfg, per_copy_actuators=custom))
             counts = {j: cells[j].episodes or int(episodes) for j in idx}
@@ -206,23 +210,23 @@ def _group_config(config: EnvConfig, group: list[Cell], machs: list[float]) -> E
                           qbar_ratio=_ratio_range([c.qbar_ratio for c in group]), max_steps=2**62)
 
 
-def _one_core(config: EnvConfig, cells: Sequence[Cell], idx: list[int], machs: list[float]) -> bool:
-    """Whether one core of all ``machs`` holds each Mach number's own: state and noise sizes,
-    limits, command scale and observation scale (then every copy steps as in its own batch)."""
+def _one_core(merged: EnvConfig, own: dict[float, FlutterCore]) -> bool:
+    """Whether one core of ``merged`` (all the Mach numbers) holds each Mach number's ``own``:
+    state and noise sizes, limits, command scale and observation scale (then every copy steps
+    as in its own batch)."""
 
     def key(core: FlutterCore) -> tuple:
         scale = core.obs_map.scale
         return core.nz, core.nr, core._limits, core.command_scale, None if scale is None else tuple(scale)
 
-    merged = key(FlutterCore(1, _group_config(config, [cells[j] for j in idx], machs)))
-    return all(key(FlutterCore(1, _group_config(config, [cells[j] for j in idx if _mach_of(config, cells[j]) == m],
-                                                [m]))) == merged for m in machs)
+    want = key(FlutterCore(1, merged))
+    return all(key(core) == want for core in own.values())
 
 
-def _laws(policy, bound: bool, config: EnvConfig, cells: Sequence[Cell], idx: list[int], machs: list[float]):
+def _laws(policy, bound: bool, machs: list[float], own: dict[float, FlutterCore]):
     """(the law of a sub-batch, whether bound): the policy itself at one Mach number or where it
     binds to no environment (a network: one forward over every row), else a mapping Mach number
-    → law, each bound to its own Mach number's environment."""
+    → law, each bound to its own Mach number's environment (``own``: their cores)."""
     table = isinstance(policy, Mapping)
     if table:
         missing = [m for m in machs if m not in policy]
@@ -233,10 +237,7 @@ def _laws(policy, bound: bool, config: EnvConfig, cells: Sequence[Cell], idx: li
     laws = {}
     for m in machs:
         law = policy[m] if table else policy
-        if not bound:
-            own = [cells[j] for j in idx if _mach_of(config, cells[j]) == m]
-            law = bind_policy(law, FlutterCore(1, _group_config(config, own, [m])))
-        laws[m] = law
+        laws[m] = law if bound else bind_policy(law, own[m])
     return laws, True
 
 

@@ -32,6 +32,7 @@ import numpy as np
 from agents.controllers.interface import Controller, LinearizedController
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env.batch import as_slice
 from flutter_env.discrete import zoh
 from flutter_env.envs.view import law_view
 from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
@@ -93,14 +94,7 @@ class LinearLaw(Controller):
     def _gather(self) -> tuple:
         """(the states read, their observation entries) as slices where both are contiguous
         runs (views: no copy), else index arrays; for a bound law."""
-        reads = np.asarray(self.reads, dtype=np.int64)
-        at = np.asarray([self.layout[i] for i in self.reads], dtype=np.int64)
-
-        def run(ix):
-            ok = ix.size and np.all(np.diff(ix) == 1)
-            return slice(int(ix[0]), int(ix[-1]) + 1) if ok else ix
-
-        return run(reads), run(at)
+        return as_slice(self.reads), as_slice([self.layout[i] for i in self.reads])
 
     def _unit(self, dim: int) -> np.ndarray:
         return np.ones(dim) if self.obs_unit is None else self.obs_unit
