@@ -29,13 +29,18 @@ from benchmarks.commands import (
     cmd_promote,
     cmd_reproduce,
     cmd_run,
+    cmd_search,
+    cmd_split_design,
     cmd_submit,
     cmd_sweep,
     cmd_tasks,
     cmd_train,
+    cmd_tuning,
 )
+from benchmarks.design_choice import OUT as DESIGN_CHOICE
 from benchmarks.grid import DEFAULT_CONTROLLERS, Grid
 from benchmarks.reproduce import add_arguments as reproduce_arguments
+from benchmarks.search import SearchConfig
 from benchmarks.sweep_config import SweepConfig
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
@@ -206,6 +211,48 @@ def _add_sweep(sub) -> None:
     sp.set_defaults(func=cmd_sweep)
 
 
+def _add_search(sub) -> None:
+    sp = sub.add_parser("search", help="tune one learner family's hyperparameters on validation records (Optuna "
+                                       "TPE, median pruning, a declared CPU budget; resumable)")
+    dataclass_options(sp, SearchConfig)  # --algo --obs --task --trials --budget-cpu-hours --trial-timesteps ...
+    sp.add_argument("--env-kwarg", action="append", metavar="NAME=VALUE",
+                    help="environment argument, over the task's (e.g. mach=0.7 or qbar_ratio=1.0:2.0)")
+    sp.add_argument("--space", default=None, metavar="FILE.json",
+                    help="search space entries replacing the learner's defaults (agents/learners/search_space.py)")
+    sp.add_argument("--out", required=True, help="the search's folder (new, or one to continue)")
+    sp.add_argument("--check-selection", action="store_true",
+                    help="after the search: each trial's selected checkpoint against its final weights on fresh "
+                         "validation records (selection.json)")
+    sp.add_argument("--json", action="store_true", help="the tuning record as JSON")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.set_defaults(func=cmd_search)
+
+
+def _add_tuning(sub) -> None:
+    sp = sub.add_parser("tuning", help="both sides' tuning budgets in one record: the searches' and the classical "
+                                       "design choices' candidates, CPU-hours, records and chosen values")
+    sp.add_argument("searches", nargs="+", help="search folders (flutter-bench search --out)")
+    sp.add_argument("--design-choice", default=str(DESIGN_CHOICE),
+                    help="the classical design choices' record (default benchmarks/results/design_choice.json)")
+    sp.add_argument("--out", required=True, help="the record to write (JSON)")
+    sp.set_defaults(func=cmd_tuning)
+
+
+def _add_split_design(sub) -> None:
+    sp = sub.add_parser("split-design", help="choose test-split conditions that discriminate, on validation records "
+                                             "(benchmarks/split_design.py); writes OUT/split.json and design.json")
+    sp.add_argument("--episodes", type=int_at_least("episodes", 1), default=100,
+                    help="validation episodes a candidate and reference law (integer >= 1; default 100)")
+    sp.add_argument("--tests", type=int_at_least("tests", 1), default=240,
+                    help="paired tests the verdict corrects over (Holm), for the power calculation (default 240)")
+    sp.add_argument("--split-episodes", type=int_at_least("split_episodes", 1), default=None,
+                    help="episodes a condition of the split (default: the power calculation's)")
+    sp.add_argument("--out", default="out/split-design", help="folder for validation.json, split.json, design.json")
+    sp.add_argument("--json", action="store_true", help="the design record as JSON")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.set_defaults(func=cmd_split_design)
+
+
 def _add_promote(sub) -> None:
     sp = sub.add_parser("promote", help="copy a sweep family's median seed (by validation score) as a policy folder")
     sp.add_argument("--sweep", required=True, help="the sweep's --out folder")
@@ -244,7 +291,7 @@ def _add_submit(sub) -> None:
 
 
 ADDERS = (_add_modes, _add_flutter, _add_describe, _add_gust, _add_paper,
-          _add_evaluate, _add_train, _add_run, _add_sweep, _add_promote,
+          _add_evaluate, _add_train, _add_run, _add_sweep, _add_search, _add_tuning, _add_split_design, _add_promote,
           _add_tasks, _add_reproduce, _add_submit)
 
 

@@ -169,7 +169,8 @@ def budget_arg(text: str | None) -> int | dict | None:
 
 def dataclass_options(sp, cls, quick: dict | None = None) -> None:
     """argparse options from a frozen dataclass's fields (their metadata: ``help``, ``choices``,
-    ``low`` for a count, ``unit`` for a positive number, ``floats`` for a comma-separated list,
+    ``low`` for a count (``high`` its top, checked by the dataclass), ``unit`` for a positive
+    number, ``floats`` for a comma-separated list,
     ``parse`` a function of the option's text, ``none``: what a None default means, ``shown``:
     the default as --help prints it, ``flag``: the option's name where it is not the field's;
     ``cli`` False or no metadata: not an option): ``--field-name``, with the unit, range and
@@ -202,10 +203,12 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
             text = f"{m['help']}, comma-separated (default {shown})"
         elif "low" in m:
             kw["type"] = int_at_least(f.name, m["low"])
-            text = f"{m['help']} (integer >= {m['low']}; default {shown})"
+            rng = f"in [{m['low']}, {m['high']}]" if "high" in m else f">= {m['low']}"
+            text = f"{m['help']} (integer {rng}; default {shown})"
         elif "unit" in m:
             kw["type"] = positive(f.name, m["unit"])
-            text = f"{m['help']} ({m['unit']}, > 0; default {shown})"
+            rng = f"in (0, {m['high']:g}]" if "high" in m else "> 0"
+            text = f"{m['help']} ({m['unit']}, {rng}; default {shown})"
         else:
             text = f"{m['help']} (default {shown})"
         if "flag" in m:

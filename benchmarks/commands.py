@@ -13,8 +13,10 @@ import numpy as np
 from agents.controllers.external import check_stabilising
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from agents.learners.run_config import TrainConfig
+from agents.learners.search_space import space_from_data
 from agents.learners.train import train
 from benchmarks import task_scores as tasks
+from benchmarks.budget import budget_record
 from benchmarks.cli_args import (
     check_env,
     curriculum_arg,
@@ -27,8 +29,11 @@ from benchmarks.evaluate import evaluate_cell
 from benchmarks.executors import ProcessExecutor, RayExecutor
 from benchmarks.grid import DEFAULT_CONTROLLERS, Grid, validate_grid
 from benchmarks.report.paper import build_report
+from benchmarks.report.tuning import tuning_table
 from benchmarks.reproduce import reproduce
+from benchmarks.search import SearchConfig, run_search, selection_check
 from benchmarks.split import SPLIT_PATH
+from benchmarks.split_design import main_run as split_design_run
 from benchmarks.submit import submit
 from benchmarks.suite import SuiteError, default_jobs, run_suite
 from benchmarks.sweep import judge_policies, promote, run_sweep, train_split
@@ -37,6 +42,7 @@ from benchmarks.tuning import TuneTrainings
 from flutter_env._validate import FlutterInputError
 from flutter_env.card import describe_wing
 from flutter_env.evaluation import PROTOCOL
+from flutter_env.files import write_text
 from flutter_env.summaries import flutter_summary, gust_summary
 from flutter_env.tasks import task
 from flutter_env.wings import get_wing
@@ -288,3 +294,65 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_search(args) -> int:
+    """``flutter-bench search``: one learner family's hyperparameter search (:mod:`benchmarks.search`)."""
+
+    space = ()
+    if args.space:
+        try:
+            data = json.loads(Path(args.space).read_text())
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise FlutterInputError(f"--space {args.space}: cannot read a JSON search space ({exc})") from None
+        space = space_from_data(args.algo, data)
+    config = SearchConfig(**dataclass_values(args, SearchConfig), env_kwargs=env_kwargs_arg(args.env_kwarg),
+                          space=space)
+    rec = run_search(config, args.out, progress=not args.no_progress)
+    if args.check_selection:
+        sel = selection_check(config, args.out, progress=not args.no_progress)
+        print(f"selection check ({sel['trials_compared']} trials whose selected checkpoint is not the final one, "
+              f"{sel['records']['episodes']} fresh validation episodes each): selected better {sel['best_better']}, "
+              f"worse {sel['best_worse']}, tied {sel['ties']}")
+    if args.json:
+        show(rec, True)
+        return 0
+    b = rec["budget"]
+    print(f"{rec['family']} on {rec['task'] or 'the paper wing'}: {b['candidates']} candidates "
+          f"({b['complete']} complete, {b['pruned']} pruned, {b['failed']} failed), {b['cpu_hours']:.2f} CPU-h of "
+          f"{b['declared_cpu_hours']:g} declared")
+    c = rec["chosen"]
+    if c is None:
+        print("no trial completed")
+    else:
+        print(f"chosen: trial {c['trial']}, survival {c['survival_rate']:.3f} of {rec['records']['episodes']} x "
+              f"{rec['records']['duration_s']:g} s selection episodes; hyperparameters "
+              f"{Path(args.out) / c['hyperparams']}")
+        print("  " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in c["params"].items()))
+    return 0
+
+
+def cmd_split_design(args) -> int:
+    """``flutter-bench split-design`` (:mod:`benchmarks.split_design`)."""
+
+    rec = split_design_run(args.out, args.episodes, args.tests, args.split_episodes, progress=not args.no_progress)
+    if args.json:
+        show(rec, True)
+        return 0
+    for c in rec["candidates"]:
+        p = ", ".join(f"{k} {v:.0%}" for k, v in c["validation_survival"].items())
+        mark = "chosen" if c["name"] in rec["chosen"] else ("eligible" if c["eligible"] else "")
+        print(f"{c['name']:<42} {p:<52} {mark}")
+    pw = rec["power"]
+    print(f"groups without an eligible candidate: {', '.join(rec['groups_without_eligible']) or 'none'}")
+    print(f"discordance (median) {pw['discordance_median']:.3f}: {pw['episodes_needed']} episodes a condition for a "
+          f"10-point difference at power 80 %, Holm over {pw['tests']}; split written to "
+          f"{Path(args.out) / 'split.json'}")
+    return 0
+
+
+def cmd_tuning(args) -> int:
+    """``flutter-bench tuning`` (:mod:`benchmarks.budget`)."""
+
+    rec = budget_record(args.searches, args.design_choice)
+    write_text(args.out, json.dumps(rec, indent=1) + "\n")
+    print(tuning_table(rec))
+    return 0

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -93,11 +94,12 @@ def rank_key(s: dict) -> tuple:
 
 
 def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
-    """Every candidate of ``name`` scored at each Mach number, and the choice per Mach number."""
-
+    """Every candidate of ``name`` scored at each Mach number, the choice per Mach number and
+    the CPU seconds it took (this process: the tuning budget's classical side)."""
     w = get_wing(wing)
     out: dict = {}
     for mach in MACHS:
+        cpu0 = time.process_time()
         model = w.model(mach)
         rows = []
         for params in candidates(name):
@@ -111,7 +113,7 @@ def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
             if bar is not None:
                 bar.update(1)
         best = min(rows, key=rank_key)
-        out[f"{mach:g}"] = {"candidates": rows, "chosen": best["params"]}
+        out[f"{mach:g}"] = {"candidates": rows, "chosen": best["params"], "cpu_s": time.process_time() - cpu0}
     return out
 
 

@@ -9,8 +9,8 @@ paper's 12 deg and 1200 deg/s, the protocol's accelerometer noise for the laws o
 seeded from ``PROTOCOL.reporting_seed`` (the reporting range: no design choice saw them).
 
 Per Mach number: the table of survival and rms (with the linearised loop's rms and flutter-mode
-damping), the paired ranking (:func:`benchmarks.report.suite.paired_table`: each law against the
-next, exact McNemar with Holm), and ``lqg-gust`` against every other law on the same records.
+damping), the paired ranking (:func:`benchmarks.report.suite.paired_table`: every pair of
+laws, exact McNemar with Holm over all pairs), and ``lqg-gust`` against every other law on the same records.
 Writes ``ladder.json`` (per-episode data included) and ``ladder.md`` to ``--out``.
 """
 

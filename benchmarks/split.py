@@ -17,9 +17,11 @@ from flutter_env.episodes import Cell, summarise
 from flutter_env.wings import get_wing
 
 SPLIT_PATH = Path(__file__).resolve().parent / "test_split.json"
+#: version 4 (:mod:`benchmarks.split_design`); version 3 stays at :data:`SPLIT_PATH` for its scores
+SPLIT_V4_PATH = Path(__file__).resolve().parent / "test_split_v4.json"
 
 
-SPLIT_VERSIONS = (1, 2, 3)
+SPLIT_VERSIONS = (1, 2, 3, 4)
 SPLIT_SCHEMA = "flutter_env test split"
 #: a condition's keys in the file; ``env`` holds any other environment argument
 CONDITION_KEYS = ("name", "mach", "qbar_ratio", "gust_intensity", "env")
@@ -94,7 +96,8 @@ class Split:
         (``source``: where it came from, for the message)."""
         if not isinstance(d, dict) or d.get("version") not in SPLIT_VERSIONS:
             got = d.get("version") if isinstance(d, dict) else d
-            raise FlutterInputError(f"{source}: 'version' must be 1, 2 or 3, got {got!r}")
+            raise FlutterInputError(f"{source}: 'version' must be one of {', '.join(map(str, SPLIT_VERSIONS))}, "
+                                    f"got {got!r}")
         for key, kind in (("episodes", int), ("duration_s", (int, float)), ("seed", int), ("conditions", list)):
             if not isinstance(d.get(key), kind) or isinstance(d.get(key), bool):
                 raise FlutterInputError(f"{source}: {key!r} must be {getattr(kind, '__name__', 'a number')}, "
@@ -130,10 +133,11 @@ class Split:
 
 
 def load_split(path: str | Path = SPLIT_PATH) -> Split:
-    """The test split in ``path``, checked against its schema (versions 1-3 share it; 3 raised
-    the episodes to the protocol's 100; 2 gives the reduced-authority condition as
-    ``authority`` instead of smaller ``limits``, so that a learned law's action asks for the
-    same deflection)."""
+    """The test split in ``path``, checked against its schema (versions 1-4 share it; 4
+    (``test_split_v4.json``) has conditions chosen on validation records to discriminate
+    (:mod:`benchmarks.split_design`); 3 raised the episodes to the protocol's 100; 2 gives
+    the reduced-authority condition as ``authority`` instead of smaller ``limits``, so that
+    a learned law's action asks for the same deflection)."""
     p = Path(path)
     try:
         d = json.loads(p.read_text())

@@ -204,18 +204,22 @@ def kaplan_meier(time_s: np.ndarray, failed: np.ndarray, duration_s: float, bins
 # -- every test condition, seeds and records together ---------------------------------------
 #
 # A law's per-episode outcomes on the test split form an array (seeds, conditions, episodes)
-# on common records: episode e of condition c met the same gust for every law and seed.  The
-# hierarchical bootstrap resamples both levels: the records (episodes within each condition,
-# one draw shared by every law, so that comparisons stay paired) and each law's seeds (with
-# replacement); its percentile interval covers seed-to-seed and record-to-record variation.
-# A law with one seed (a classical law, a single policy) gets an interval over records only.
+# on common records: episode e of condition c met the same gust for every law and seed, and
+# the split's conditions share their records too (episode e of every condition has one seed),
+# so outcomes correlate across conditions.  The hierarchical bootstrap resamples both levels:
+# the records (one draw of episode indices shared by every law, so that comparisons stay
+# paired, and — ``joint_records`` — by every condition, so that the correlation across
+# conditions is kept; otherwise one draw a condition) and each law's seeds (with replacement);
+# its percentile interval covers seed-to-seed and record-to-record variation.  A law with one
+# seed (a classical law, a single policy) gets an interval over records only.
 
 
 def hierarchical_bootstrap(laws: dict, statistic, n_resamples: int = 2000, seed: int = 0,
-                           confidence: float = 0.95) -> dict:
+                           confidence: float = 0.95, joint_records: bool = True) -> dict:
     """Point value and percentile interval of each entry of ``statistic(laws)`` (a mapping
     name -> float) under the resampling above.  ``laws``: name -> mapping of per-episode
-    arrays (seeds, conditions, episodes) of one shape per law (e.g. survived, rms)."""
+    arrays (seeds, conditions, episodes) of one shape per law (e.g. survived, rms);
+    ``joint_records``: the conditions share their records (one draw for all of them)."""
     shapes = {n: next(iter(v.values())).shape for n, v in laws.items()}
     ce = {s[1:] for s in shapes.values()}
     if len(ce) != 1 or any(len(s) != 3 for s in shapes.values()):
@@ -226,7 +230,7 @@ def hierarchical_bootstrap(laws: dict, statistic, n_resamples: int = 2000, seed:
     rng = np.random.default_rng(seed)
     draws = {k: [] for k in point}
     for _ in range(int(n_resamples)):
-        ep = rng.integers(0, E, size=(C, E))
+        ep = np.broadcast_to(rng.integers(0, E, size=E), (C, E)) if joint_records else rng.integers(0, E, size=(C, E))
         res = {}
         for n, arrays in laws.items():
             s = rng.integers(0, shapes[n][0], size=shapes[n][0])

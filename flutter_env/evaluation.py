@@ -36,9 +36,13 @@ class EvaluationProtocol:
     - ``ladder_episodes`` × ``ladder_duration_s``: the design-point evaluation of a law
       (``flutter-bench evaluate``'s default, the ladder).
     - ``cell_episodes`` × ``cell_duration_s``: each cell of the suite's grid.
-    - ``training_eval_*``: training's periodic evaluation, every ``training_eval_every`` steps
-      (seeds from ``training_eval_seed``, held apart from the suite's, which start at the
-      grid's seed).
+    - ``training_eval_*``: the selection records — training's periodic evaluation, every
+      ``training_eval_every`` steps, which picks a run's best checkpoint, and a hyperparameter
+      search's trial score (:mod:`benchmarks.search`): ``training_eval_episodes`` ×
+      ``training_eval_duration_s`` at the wing's design condition, seeds from
+      ``training_eval_seed`` (validation range).  The reporting horizon (60 s, the ladder's)
+      and 64 episodes: the 16 × 20 s used before could not tell candidates apart at 60 s
+      (``docs/decisions.md``).
     - ``boundary_*``: the survival curve: ``boundary_episodes`` × ``boundary_duration_s`` at
       every q̄ ratio of ``boundary_ladder`` (low, high, step), seeds from the evaluation seed +
       ``boundary_seed_offset``, then one batch at ``boundary_refine_step`` between the last
@@ -73,9 +77,9 @@ class EvaluationProtocol:
     ladder_duration_s: float = 60.0
     cell_episodes: int = 100
     cell_duration_s: float = 20.0
-    training_eval_every: int = 200_000
-    training_eval_episodes: int = 16
-    training_eval_duration_s: float = 20.0
+    training_eval_every: int = 500_000
+    training_eval_episodes: int = 64
+    training_eval_duration_s: float = 60.0
     training_eval_seed: int = 10_000
     boundary_episodes: int = 64
     boundary_duration_s: float = 10.0

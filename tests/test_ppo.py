@@ -224,3 +224,18 @@ def test_evaluate_learned_policy_keys(capsys):
     assert len(out["effective_gains_plant"]) == 15
     assert main(["evaluate", "--controller", "ppo:/no/such/run", "--json"]) == 2
     assert "policy file not found" in capsys.readouterr().err
+
+
+def test_resume_with_state_dependent_exploration_is_exact(tmp_path):
+    # Reference: the uninterrupted run.  gSDE (a search point's use_sde) draws its exploration
+    # matrix at each rollout's start from torch's generator, which the checkpoint holds
+    cfg = tmp_path / "sde.yml"
+    cfg.write_text(TINY + "  use_sde: true\n")
+    kw = dict(obs="partial", seed=4, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4,
+              checkpoint_every=1024, progress=False)
+    train(out=tmp_path / "full", **kw)
+    train(out=tmp_path / "part", _stop_at=2048, **kw)
+    train(resume=tmp_path / "part", progress=False)
+    a, b = load_learned(tmp_path / "full" / "final"), load_learned(tmp_path / "part" / "final")
+    for va, vb in zip(a.policy.state_dict().values(), b.policy.state_dict().values()):
+        np.testing.assert_array_equal(va.numpy(), vb.numpy())

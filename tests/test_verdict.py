@@ -96,3 +96,18 @@ def test_hierarchical_bootstrap_of_constant_data_has_zero_width():
     r = hierarchical_bootstrap({"x": {"v": v}}, lambda d: {"m": float(d["x"]["v"].mean())}, n_resamples=400)
     lo, hi = r["m"]["ci95"]
     assert lo < 0.5 < hi and hi - lo > 0.1
+
+
+def test_joint_record_draws_keep_the_correlation_across_conditions():
+    """Reference (analytic): conditions sharing their records with identical outcomes carry
+    one condition's information, so the mean over C of them has the standard error of one
+    condition, sqrt(p(1-p)/E); independent draws per condition would shrink it by sqrt(C)."""
+    E, C = 200, 4
+    v = np.zeros((1, C, E))
+    v[0, :, : E // 2] = 1.0  # the same records survive at every condition
+    stat = lambda d: {"m": float(d["x"]["v"].mean())}  # noqa: E731
+    joint = hierarchical_bootstrap({"x": {"v": v}}, stat, n_resamples=800)["m"]["ci95"]
+    apart = hierarchical_bootstrap({"x": {"v": v}}, stat, n_resamples=800, joint_records=False)["m"]["ci95"]
+    se = np.sqrt(0.25 / E)
+    assert joint[1] - joint[0] == pytest.approx(2 * 1.96 * se, rel=0.15)
+    assert apart[1] - apart[0] == pytest.approx(2 * 1.96 * se / np.sqrt(C), rel=0.15)

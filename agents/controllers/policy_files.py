@@ -86,6 +86,8 @@ def write_policy_folder(folder: Path, policy, algo: str, policy_name: str, polic
     spec = {"format": POLICY_FORMAT, "algo": algo, "policy": policy_name,
             "obs_dim": int(policy.observation_space.shape[0]), "action_dim": int(policy.action_space.shape[0]),
             "policy_kwargs": policy_kwargs_to_data(policy_kwargs), "normalization": normalization}
+    if getattr(policy, "use_sde", False):  # gSDE's log_std has another shape: the policy is built with it
+        spec["use_sde"] = True
     (folder / SPEC).write_text(json.dumps(spec, indent=2))
     (folder / "config.json").write_text(json.dumps(config, indent=2, default=str))
 
@@ -142,7 +144,12 @@ def build_policy(spec: dict):
         raise FlutterInputError(f"policy {name!r} is not one of {algo.name}'s: {', '.join(aliases)}")
     obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (int(spec["obs_dim"]),), np.float32)
     act_space = spaces.Box(-1.0, 1.0, (int(spec.get("action_dim", 1)),), np.float32)
-    return aliases[name](obs_space, act_space, lambda _: 0.0, **policy_kwargs_from_data(spec.get("policy_kwargs")))
+    sde = spec.get("use_sde", False)
+    if not isinstance(sde, bool):
+        raise FlutterInputError(f"use_sde must be true or false, got {sde!r}")
+    kw = {"use_sde": True} if sde else {}
+    return aliases[name](obs_space, act_space, lambda _: 0.0, **policy_kwargs_from_data(spec.get("policy_kwargs")),
+                         **kw)
 
 
 def convert_sb3_zip(folder: str | Path) -> Path:

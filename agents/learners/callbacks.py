@@ -62,6 +62,18 @@ class SnapshotCallback(BaseCallback):
     def _on_training_start(self) -> None:
         self.next_ckpt = _next(self.model.num_timesteps, self.every)
         self.last_save = time.monotonic()
+        self.rng_before_noise = None
+        if getattr(self.model, "use_sde", False):  # gSDE draws its matrix just before the rollout starts
+            import torch
+
+            policy = self.model.policy
+            draw = policy.reset_noise
+
+            def reset_noise(*args, **kwargs):
+                self.rng_before_noise = torch.get_rng_state()
+                return draw(*args, **kwargs)
+
+            policy.reset_noise = reset_noise
 
     def _on_rollout_start(self) -> None:
         n = self.model.num_timesteps
@@ -73,7 +85,7 @@ class SnapshotCallback(BaseCallback):
         from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
         if isinstance(self.model, OnPolicyAlgorithm) or n >= self.next_ckpt or stop or due:
-            self.snap = snapshot(self.model, self.vn, self.mon, self.base)
+            self.snap = snapshot(self.model, self.vn, self.mon, self.base, self.rng_before_noise)
         if n >= self.next_ckpt or stop or due:
             self.save()
             if n >= self.next_ckpt:
@@ -113,8 +125,12 @@ def score(ev: dict) -> tuple:
 
 class PeriodicEvaluation(BaseCallback):
     def __init__(self, out: Path, vn, config: dict, env_kwargs: dict, every: int, episodes: int, duration: float,
-                 seed: int, started: float, progress: "ProgressBar | None" = None, eligible=None):
+                 seed: int, started: float, progress: "ProgressBar | None" = None, eligible=None,
+                 on_evaluation=None):
         super().__init__()
+        #: ``on_evaluation(row)``: called after each evaluation's row and best/ are on disk (a
+        #: search's pruner; raising :class:`StopTraining` there stops the run)
+        self.on_evaluation = on_evaluation
         #: ``eligible()``: whether the current policy may become best/ (a curriculum's
         #: fixed-q̄ stage may not: it has not met the run's own conditions)
         self.eligible = eligible
@@ -180,13 +196,13 @@ class PeriodicEvaluation(BaseCallback):
             self.progress.bar.set_postfix(surv=f"{ev['survival_rate']:.2f}",
                                           rms=f"{(ev['td_rms_delta_deg_per_mps'] or math.nan):.4f}")
         sc = score(ev)
-        if self.eligible is not None and not self.eligible():
-            return
-        if self.best is None or sc > self.best:
+        if (self.eligible is None or self.eligible()) and (self.best is None or sc > self.best):
             self.best = sc
             save_policy(self.out / "best", self.model, vn, self.config, {"evaluation": row})
             write_text(self.best_path, json.dumps(finite_or_null({"score": list(sc), "evaluation": row}),
                                                   allow_nan=False))
+        if self.on_evaluation is not None:
+            self.on_evaluation(row)
 
     def _on_step(self) -> bool:
         return True

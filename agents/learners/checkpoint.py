@@ -53,11 +53,13 @@ def _torch_variables(model) -> list[str]:
     return list(model._get_torch_save_params()[1])
 
 
-def snapshot(model, vn, mon, base) -> dict:
+def snapshot(model, vn, mon, base, torch_rng=None) -> dict:
     """The whole training state at this instant (module docstring).  Off-policy learners add
     their replay buffer, episode counter and bare tensors; every optimiser's state is kept
     by its attribute name (``policy.optimizer`` for PPO; ``actor.optimizer``,
-    ``critic.optimizer``, ``ent_coef_optimizer`` for SAC)."""
+    ``critic.optimizer``, ``ent_coef_optimizer`` for SAC).  ``torch_rng``: the generator's
+    state to record in place of the present one (gSDE: the state before the rollout's
+    exploration matrix was drawn, so that a resume draws the same matrix)."""
     import torch
 
     params = copy.deepcopy(model.get_parameters())
@@ -68,7 +70,8 @@ def snapshot(model, vn, mon, base) -> dict:
             "last_obs": np.copy(model._last_obs),
             "last_original_obs": None if model._last_original_obs is None else np.copy(model._last_original_obs),
             "last_episode_starts": np.copy(model._last_episode_starts),
-            "ep_info_buffer": [dict(e) for e in model.ep_info_buffer], "torch_rng": torch.get_rng_state(),
+            "ep_info_buffer": [dict(e) for e in model.ep_info_buffer],
+            "torch_rng": torch.get_rng_state() if torch_rng is None else torch_rng.clone(),
             "numpy_rng": np.random.get_state(), "python_rng": random.getstate(),
             "vecnormalize": {"obs_rms": copy.deepcopy(vn.obs_rms), "ret_rms": copy.deepcopy(vn.ret_rms),
                              "returns": vn.returns.copy(), "old_obs": np.copy(vn.old_obs),

@@ -116,6 +116,9 @@ def resolve_hyperparams(hp: dict) -> dict:
         except (ValueError, SyntaxError):
             raise FlutterInputError(f"normalize must be a mapping or true/false, got {norm!r}") from None
     hp["normalize"] = {"norm_obs": True, "norm_reward": True} if norm is True else (norm or {})
+    if not isinstance(hp["normalize"], dict) or hp["normalize"].get("norm_obs", True) is not True:
+        raise FlutterInputError(f"normalize must keep norm_obs true (the policy files carry the observation "
+                                f"normalisation; the SI observations span 1e-4 to 1e3), got {hp['normalize']!r}")
     return hp
 
 

@@ -149,7 +149,8 @@ def _prepare_out(out: Path, force: bool) -> None:
 
 def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", resume: str | Path | None = None,
           force: bool = False, progress: bool = True, threads: int | None = 1,
-          on_checkpoint: Callable[[int], None] | None = None, _stop_at: int | None = None, **fields: Any) -> dict:
+          on_checkpoint: Callable[[int], None] | None = None, on_evaluation: Callable[[dict], None] | None = None,
+          _stop_at: int | None = None, **fields: Any) -> dict:
     """Train (module docstring).  Returns a summary dict (also written to summary.json).
 
     ``options``: a :class:`agents.learners.run_config.TrainConfig`, or its fields by keyword
@@ -158,7 +159,9 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
     if one is).  ``threads``: torch threads for the run (restored afterwards).  ``_stop_at``
     (tests) stops after the first checkpoint at or beyond that many steps, as an interruption
     would.  ``on_checkpoint(step)`` is called after each checkpoint is on disk (the Ray Tune
-    backend reports the run folder to Tune there).  A curriculum (``{"qbar_ratio": q,
+    backend reports the run folder to Tune there); ``on_evaluation(row)`` after each periodic
+    evaluation (a search's pruner: raising :class:`~agents.learners.callbacks.StopTraining`
+    there ends the run as interrupted, its checkpoint kept).  A curriculum (``{"qbar_ratio": q,
     "survival": s}``) trains at q̄ ratio q until a periodic evaluation survives a share >= s,
     then on the run's own q̄ distribution (:class:`agents.learners.callbacks.Curriculum`);
     only evaluations after that may make best/."""
@@ -172,7 +175,8 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
         _prepare_out(out, force)
         write_text(out / "config.json", json.dumps(cfg, indent=2, default=str))
     with torch_threads(threads):
-        summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=resume is None)
+        summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=resume is None,
+                         on_evaluation=on_evaluation)
     write_text(out / "summary.json", json.dumps(summary, indent=2))
     return summary
 
@@ -194,7 +198,7 @@ def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
 
 
 def _learn(cfg: dict, out: Path, snap0, started: float, progress: bool, on_checkpoint, _stop_at,
-           fresh: bool) -> dict:
+           fresh: bool, on_evaluation=None) -> dict:
     """Build the model (from ``snap0`` where resuming), learn to the recorded total with the
     checkpoint, evaluation (and curriculum) callbacks, and end as the module docstring says."""
     from stable_baselines3.common.callbacks import CallbackList
@@ -207,7 +211,8 @@ def _learn(cfg: dict, out: Path, snap0, started: float, progress: bool, on_check
                             _stop_at, cfg.get("checkpoint_seconds", 60.0), on_checkpoint)
     cur = cfg.get("curriculum")
     evaluation = PeriodicEvaluation(out, vn, cfg, evaluation_kwargs(cfg["env_kwargs"]), ev["every"],
-                                    ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar)
+                                    ev["episodes"], ev["duration_s"], PROTOCOL.training_eval_seed, started, bar,
+                                    on_evaluation=on_evaluation)
     callbacks = [snap, evaluation]
     if cur is not None:
         wide = {"mach": base.core.config.mach, "qbar_ratio": base.core.config.qbar_ratio}

@@ -7,7 +7,7 @@ import numpy as np
 
 from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
-from benchmarks.report.suite import paired_table
+from benchmarks.report.suite import pair_verdict, paired_table
 from benchmarks.statistics import holm, mcnemar_exact, paired_difference
 from flutter_env import markdown
 from flutter_env.evaluation import PROTOCOL
@@ -18,7 +18,8 @@ REFERENCE = "lqg-gust"
 
 def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> str:
     """Markdown: ``reference`` against every other law at ``mach`` on the same records (exact
-    McNemar, Holm over the laws; paired bootstrap interval of the rms δ difference)."""
+    McNemar, Holm over the laws; paired bootstrap interval of the rms δ difference at the
+    Bonferroni level 1 − 0.05/m for the m laws)."""
 
     eps = ladder["episodes"]
     ref = eps.get(episode_key(reference, mach, PROTOCOL.design_margin, 1.0))
@@ -27,23 +28,19 @@ def against_reference(ladder: dict, mach: float, reference: str = REFERENCE) -> 
         return ""
     a = np.array(ref["survived"], bool)
     ra = np.array([np.nan if v is None else v for v in ref["rms_delta_deg_per_mps"]], float)
+    level = 1.0 - 0.05 / len(others)
     tests, diffs = [], []
     for o in others:
         d = eps[episode_key(o, mach, PROTOCOL.design_margin, 1.0)]
         tests.append(mcnemar_exact(a, np.array(d["survived"], bool)))
         rb = np.array([np.nan if v is None else v for v in d["rms_delta_deg_per_mps"]], float)
-        diffs.append(paired_difference(ra, rb))
+        diffs.append(paired_difference(ra, rb, confidence=level))
     adj = holm([t["p_value"] for t in tests])
-    rows = []
-    for o, t, p, d in zip(others, tests, adj, diffs):
-        lo, hi = d["ci95"]
-        surv = "survives more often" if p < 0.05 and t["difference"] > 0 else (
-            "survives less often" if p < 0.05 else "tie on survival")
-        rms = "" if lo is None else ("; lower rms δ" if hi < 0 else "; higher rms δ" if lo > 0 else "; tie on rms δ")
-        ci = "–" if lo is None else f"{d['mean_difference']:+.3g} [{lo:+.3g}, {hi:+.3g}] ({d['pairs']} pairs)"
-        rows.append((o, f"{t['only_a']} / {t['only_b']}", f"{t['p_value']:.3g} ({p:.3g})", ci, surv + rms))
+    rows = [(o, f"{t['only_a']} / {t['only_b']}", f"{t['p_value']:.3g} ({p:.3g})", *pair_verdict(t, p, d))
+            for o, t, p, d in zip(others, tests, adj, diffs)]
     return "\n".join(markdown.table((f"{reference} against", f"only {reference} / only it survive",
-                                     "McNemar p (Holm)", "rms δ difference [95 % CI] (both survive)", "verdict"), rows))
+                                     "McNemar p (Holm)", f"rms δ difference [{level:.2%} CI] (both survive)",
+                                     "verdict"), rows))
 
 
 def ladder_report(ladder: dict) -> str:
@@ -68,7 +65,7 @@ def ladder_report(ladder: dict) -> str:
     for mach in sorted({r["mach"] for r in ladder["rows"]}, reverse=True):
         rows = [r for r in ladder["rows"] if r["mach"] == mach]
         res = {"episodes": ladder["episodes"]}
-        lines += ["", f"## Mach {mach:g}: paired ranking (each law against the next)", "", paired_table(res, rows)]
+        lines += ["", f"## Mach {mach:g}: paired ranking (every pair)", "", paired_table(res, rows)]
         ref = against_reference(ladder, mach)
         if ref:
             lines += ["", f"## Mach {mach:g}: {REFERENCE} against every law", "", ref]

@@ -81,10 +81,12 @@ def _stability_cells(r: dict) -> list[str]:
 
 
 def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
-    """The laws of ``rows`` (one condition) ranked by survival, then rms δ; each against the
-    next in the ranking: exact McNemar on the common records (Holm-corrected over the pairs),
-    the paired bootstrap interval of the rms δ difference over episodes both survive, and each
-    law's Kaplan–Meier median time to failure."""
+    """The laws of ``rows`` (one condition) ranked by survival, then rms δ, with each law's
+    Kaplan–Meier median time to failure; then **every pair** of them (a family fixed by the
+    laws evaluated, not by their order): exact McNemar on the common records, Holm's
+    correction over all pairs, and the paired bootstrap interval of the rms δ difference over
+    episodes both survive at the Bonferroni level 1 − α/m for the m pairs (the same family-wise
+    error as the survival tests)."""
 
     eps = results.get("episodes", {})
     data = {}
@@ -96,37 +98,41 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
         return "(fewer than two laws with per-episode data)"
     rank = sorted(data, key=lambda c: (-float(np.mean(data[c]["survived"])), _rms_mean(data[c]),
                                        -_mean_time(data[c])))
-    pairs = list(zip(rank[:-1], rank[1:]))
-    tests = [mcnemar_exact(np.array(data[a]["survived"], bool), np.array(data[b]["survived"], bool))
-             for a, b in pairs]
-    adj = holm([t["p_value"] for t in tests])
     table = []
     for i, c in enumerate(rank):
         d = data[c]
         surv = np.array(d["survived"], bool)
         t = np.array([d["duration_s"] if ft is None else ft for ft in d["failure_time_s"]])
-        km = kaplan_meier(t, ~surv, d["duration_s"])
-        med = km["median_time_to_failure_s"]
-        cells = [f"{i + 1}", c, f"{surv.mean():.0%} ({surv.sum()}/{surv.size})",
-                 _fmt(med, ".3g") if med is not None else f"> {d['duration_s']:g}"]
-        if i < len(pairs):
-            tt, p = tests[i], adj[i]
-            nxt = data[rank[i + 1]]
-            diff = paired_difference(_rms(d), _rms(nxt))
-            ci = diff["ci95"]
-            rms_sig = ci[0] is not None and (ci[0] > 0 or ci[1] < 0)
-            verdict = ("survives more often" if p < alpha and tt["difference"] > 0 else
-                       "tie on survival" + ("; lower rms δ" if rms_sig and ci[1] < 0 else
-                                            "; higher rms δ" if rms_sig else "; tie on rms δ"))
-            cells += [f"{tt['only_a']} / {tt['only_b']}", f"{tt['p_value']:.3g} ({p:.3g})",
-                      (f"{diff['mean_difference']:+.3g} [{ci[0]:+.3g}, {ci[1]:+.3g}] ({diff['pairs']} pairs)"
-                       if ci[0] is not None else "–"), verdict]
-        else:
-            cells += ["", "", "", ""]
-        table.append(cells)
-    return "\n".join(markdown.table(("rank", "controller", "survival", "KM median time to failure (s)",
-                                     "vs next: only this / only next survive", "McNemar p (Holm)",
-                                     "rms δ difference [95 % CI] over both-survive episodes", "verdict"), table))
+        med = kaplan_meier(t, ~surv, d["duration_s"])["median_time_to_failure_s"]
+        table.append([f"{i + 1}", c, f"{surv.mean():.0%} ({surv.sum()}/{surv.size})",
+                      _fmt(med, ".3g") if med is not None else f"> {d['duration_s']:g}"])
+    pairs = [(a, b) for i, a in enumerate(rank) for b in rank[i + 1:]]
+    tests = [mcnemar_exact(np.array(data[a]["survived"], bool), np.array(data[b]["survived"], bool))
+             for a, b in pairs]
+    adj = holm([t["p_value"] for t in tests])
+    level = 1.0 - alpha / len(pairs)
+    out = []
+    for (a, b), tt, p in zip(pairs, tests, adj):
+        diff = paired_difference(_rms(data[a]), _rms(data[b]), confidence=level)
+        out.append((f"{a} vs {b}", f"{tt['only_a']} / {tt['only_b']}", f"{tt['p_value']:.3g} ({p:.3g})",
+                    *pair_verdict(tt, p, diff, alpha)))
+    return "\n".join(markdown.table(("rank", "controller", "survival", "KM median time to failure (s)"), table)
+                     + ["", f"Every pair ({len(pairs)}): exact McNemar with Holm's correction over the {len(pairs)}; "
+                        f"rms δ interval at {level:.2%} (Bonferroni over the {len(pairs)})", ""]
+                     + markdown.table(("pair", "only first / only second survive", "McNemar p (Holm)",
+                                       f"rms δ difference [{level:.2%} CI] over both-survive episodes", "verdict"),
+                                      out))
+
+
+def pair_verdict(test: dict, p_holm: float, diff: dict, alpha: float = 0.05) -> tuple[str, str]:
+    """(the rms δ difference with its interval, the verdict) of a paired comparison: survival
+    first (Holm-corrected McNemar), then rms δ where the interval excludes 0."""
+    lo, hi = diff["ci95"]
+    surv = ("survives more often" if p_holm < alpha and test["difference"] > 0 else
+            "survives less often" if p_holm < alpha else "tie on survival")
+    rms = "" if lo is None else ("; lower rms δ" if hi < 0 else "; higher rms δ" if lo > 0 else "; tie on rms δ")
+    ci = "–" if lo is None else f"{diff['mean_difference']:+.3g} [{lo:+.3g}, {hi:+.3g}] ({diff['pairs']} pairs)"
+    return ci, surv + rms
 
 
 def _rms(d: dict) -> np.ndarray:
@@ -148,11 +154,12 @@ def design_ranking(results: dict) -> str:
     head = (f"Mach {cond['mach']}, q̄ = {cond['qbar_ratio']} × q̄_F, σ_w = {cond['gust']} m/s, "
             f"{results['grid']['episodes']} × {results['grid']['duration']:g} s episodes on common gust records "
             f"(seeds {results['grid']['seed']} to {results['grid']['seed'] + results['grid']['episodes'] - 1}). "
-            "Ranked by survival, then mean rms δ of the surviving episodes, then mean time to failure. Each "
-            "law is compared with the next below it on the same records: exact McNemar on survival (Holm's "
-            "correction over the pairs), and a paired bootstrap 95 % interval (over episodes) of the rms δ "
-            "difference over the episodes both survive; a difference is significant where the corrected "
-            "p < 0.05 or the interval excludes 0, a tie otherwise.")
+            "Ranked by survival, then mean rms δ of the surviving episodes, then mean time to failure (for "
+            "reading only). Every pair of the laws evaluated is compared on the same records (a family fixed "
+            "before the data): exact McNemar on survival with Holm's correction over all pairs, and a paired "
+            "bootstrap interval (over episodes) of the rms δ difference over the episodes both survive at the "
+            "Bonferroni level for the same pairs; a difference is significant where the corrected p < 0.05 or "
+            "the interval excludes 0, a tie otherwise.")
     return head + "\n\n" + paired_table(results, rows)
 
 

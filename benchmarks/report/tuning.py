@@ -1,0 +1,41 @@
+"""The tuning budget's report (:mod:`benchmarks.budget`): one row per learned family and task
+and per classical law."""
+
+from __future__ import annotations
+
+from flutter_env import markdown
+
+
+def _chosen(values: dict | None) -> str:
+    if not values:
+        return "–"
+    return ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in values.items())
+
+
+def tuning_table(rec: dict) -> str:
+    """Markdown: side, what was tuned, candidates, CPU-hours, records and the chosen values."""
+    rows = []
+    for name, v in rec["learned"].items():
+        r = v["records"]
+        c = v["chosen"] or {}
+        rows.append(("learned", name, f"{v['candidates']} ({v['complete']} complete, {v['pruned']} pruned, "
+                     f"{v['failed']} failed)", f"{v['cpu_hours']:.2f} of {v['declared_cpu_hours']:g}",
+                     f"{r['episodes']} × {r['duration_s']:g} s from seed {r['seed']} ({r['seed_range']}) per rung",
+                     f"trial {c.get('trial', '–')}: {_chosen(c.get('params'))}; selection survival "
+                     f"{c.get('survival_rate', 0):.3f}" if c else "no trial completed"))
+    for law, v in rec["classical"].items():
+        r = v["records"]
+        cpu = "–" if v["cpu_hours"] is None else f"{v['cpu_hours']:.2f}"
+        rows.append(("classical", law, str(v["candidates"]), cpu,
+                     f"{r['episodes']} × {r['duration_s']:g} s from seed {r['seed']} ({r['seed_range']}) per "
+                     "candidate and Mach number",
+                     "; ".join(f"Mach {m}: {_chosen(p)}" for m, p in v["chosen"].items())))
+    ck = rec["check"]
+    at_least = ck["every_learned_family_at_least_the_classical_side"]
+    total = "–" if ck["classical_cpu_hours"] is None else f"{ck['classical_cpu_hours']:.2f}"
+    note = (f"Classical side in all: {total} CPU-h; learned budgets declared: "
+            f"{', '.join(f'{b:g}' for b in ck['learned_declared_cpu_hours'])} CPU-h each "
+            f"(equal: {'yes' if ck['learned_budgets_equal'] else 'no'}); every learned family spent at least the "
+            f"classical side: {'–' if at_least is None else ('yes' if at_least else 'no')}.")
+    return "\n".join(markdown.table(("side", "tuned", "candidates", "CPU-hours", "records", "chosen"), rows)
+                     + ["", note])
