@@ -11,8 +11,10 @@ from its ``training_eval_seed``: the validation range). After each rung but the 
 median pruner may stop it (a trial below the median of the earlier trials at the same rung,
 once ``pruner_startup`` trials have finished). A trial's score is its run's selected
 checkpoint: the most surviving selection episodes, then the lowest rms δ of the survivors — the
-rule of the classical laws' design choices (:mod:`benchmarks.design_choice`). TPE sees the
-survival rate.
+rule of the classical laws' design choices (:mod:`benchmarks.design_choice`) — then the longest
+time survived.  TPE and the pruner see the same order as one number, J = s + f / (n + 1) for
+survival rate s, share of the episodes' time survived f and n episodes (one more survivor
+always outweighs any f), so that trials none of whose episodes survives still rank.
 
 Budget: trials stop being started once ``trials`` have been or the CPU time of the finished
 ones (this process's CPU seconds, one torch and one BLAS thread) reaches ``budget_cpu_hours``;
@@ -45,6 +47,7 @@ from benchmarks.executors import single_threaded
 from benchmarks.search_record import (
     FRESH_SEED,
     TRIALS,
+    objective,
     rank_key,
     read_events,
     selection_check,
@@ -176,21 +179,21 @@ def _study(config: SearchConfig, finished: list[dict], number: int):
     for t in finished:
         state = {"complete": optuna.trial.TrialState.COMPLETE, "pruned": optuna.trial.TrialState.PRUNED,
                  "failed": optuna.trial.TrialState.FAIL}[t["state"]]
-        value = t.get("survival_rate") if state == optuna.trial.TrialState.COMPLETE else None
+        value = t.get("objective") if state == optuna.trial.TrialState.COMPLETE else None
         study.add_trial(optuna.trial.create_trial(
             params=t["params"], distributions={k: dists[k] for k in t["params"]}, state=state,
             value=value, intermediate_values={int(k): float(v) for k, v in t["rungs"].items()}))
     return study
 
 
-def _score(run: Path) -> dict:
+def _score(run: Path, episodes: int) -> dict:
     """A trial's score: its selected checkpoint's evaluation (best_score.json), or nothing."""
     sc = read_best(run / "best_score.json")
     if sc is None:
-        return {"score": None, "survival_rate": 0.0, "td_rms_delta_deg_per_mps": None,
+        return {"score": None, "survival_rate": 0.0, "objective": 0.0, "td_rms_delta_deg_per_mps": None,
                 "td_rms_delta_rate_deg_s_per_mps": None, "best_step": None}
     row = json.loads((run / "best_score.json").read_text())["evaluation"]
-    return {"score": list(sc), "survival_rate": row["survival_rate"],
+    return {"score": list(sc), "survival_rate": row["survival_rate"], "objective": objective(row, episodes),
             "td_rms_delta_deg_per_mps": row["td_rms_delta_deg_per_mps"],
             "td_rms_delta_rate_deg_s_per_mps": row["td_rms_delta_rate_deg_s_per_mps"], "best_step": row["timesteps"]}
 
@@ -211,9 +214,11 @@ def _run_trial(config: SearchConfig, out: Path, number: int, params: dict, trial
     def on_evaluation(row: dict) -> None:
         step = int(row["timesteps"])
         cpu = cpu_before + time.process_time() - cpu0
+        value = objective(row, config.eval_episodes)
         _append(out, {"trial": number, "event": "rung", "step": step, "survival_rate": row["survival_rate"],
+                      "time_fraction": row["time_fraction"], "objective": value,
                       "td_rms_delta_deg_per_mps": row["td_rms_delta_deg_per_mps"], "cpu_s": cpu})
-        trial.report(float(row["survival_rate"]), step)
+        trial.report(value, step)
         if step < config.trial_timesteps and trial.should_prune():
             pruned.append(step)
             raise StopTraining()
@@ -223,7 +228,7 @@ def _run_trial(config: SearchConfig, out: Path, number: int, params: dict, trial
             path = run / "evaluations.jsonl"
             for line in (path.read_text().splitlines() if path.is_file() else []):
                 row = json.loads(line)
-                trial.report(float(row["survival_rate"]), int(row["timesteps"]))
+                trial.report(objective(row, config.eval_episodes), int(row["timesteps"]))
             summary = train(resume=run, progress=progress, on_evaluation=on_evaluation)
         else:
             summary = train(options, out=run, progress=progress, force=True, on_evaluation=on_evaluation)
@@ -232,7 +237,7 @@ def _run_trial(config: SearchConfig, out: Path, number: int, params: dict, trial
                                 f"kept; rerun the same command to continue")
     state = "pruned" if pruned else ("complete" if not summary.get("interrupted") else "failed")
     return {"trial": number, "event": "end", "state": state, "cpu_s": cpu_before + time.process_time() - cpu0,
-            "wall_s": time.time() - wall0, **_score(run)}
+            "wall_s": time.time() - wall0, **_score(run, config.eval_episodes)}
 
 
 def _check_folder(config: SearchConfig, out: Path) -> None:
@@ -286,7 +291,7 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
         _append(out, end)
         trials = trials_of(read_events(out))
         bar.update(1)
-        bar.set_postfix(best=f"{max((t.get('survival_rate') or 0) for t in trials.values()):.2f}")
+        bar.set_postfix(best=f"{max((t.get('objective') or 0) for t in trials.values()):.3f}")
     bar.close()
     record = tuning_record(config, out, time.time() - started)
     write_text(out / "tuning.json", json.dumps(finite_or_null(record), indent=2, allow_nan=False) + "\n")

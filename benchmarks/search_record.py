@@ -53,6 +53,11 @@ def append_event(folder: Path, event: dict) -> None:
         os.fsync(fh.fileno())
 
 
+def objective(row: dict, episodes: int) -> float:
+    """The search's one number (:mod:`benchmarks.search`): J = s + f / (n + 1)."""
+    return float(row["survival_rate"]) + float(row.get("time_fraction") or 0.0) / (int(episodes) + 1)
+
+
 def trials_of(events: list[dict]) -> dict[int, dict]:
     """Per trial number: its point, rungs (step -> survival), CPU seconds, state and score."""
     trials: dict[int, dict] = {}
@@ -61,18 +66,20 @@ def trials_of(events: list[dict]) -> dict[int, dict]:
         if ev["event"] == "start":
             t["params"] = ev["params"]
         elif ev["event"] == "rung":
-            t["rungs"][int(ev["step"])] = ev["survival_rate"]
+            t["rungs"][int(ev["step"])] = ev.get("objective", ev["survival_rate"])
             t["cpu_s"] = float(ev["cpu_s"])
         else:
-            t.update({k: ev[k] for k in ("state", "cpu_s", "score", "survival_rate", "td_rms_delta_deg_per_mps",
+            t.update({k: ev[k] for k in ("state", "cpu_s", "score", "survival_rate", "objective",
+                                         "td_rms_delta_deg_per_mps",
                                          "td_rms_delta_rate_deg_s_per_mps", "best_step", "wall_s") if k in ev})
     return trials
 
 
 def rank_key(t: dict) -> tuple:
-    """The choice rule (module docstring): most survivors, then lowest rms δ; earlier trial on a tie."""
+    """The choice rule: most survivors, then lowest rms δ, then the longest time survived; earlier trial on a tie."""
     rms = t.get("td_rms_delta_deg_per_mps")
-    return (-(t.get("survival_rate") or 0.0), rms if rms is not None else float("inf"), t["number"])
+    return (-(t.get("survival_rate") or 0.0), rms if rms is not None else float("inf"), -(t.get("objective") or 0.0),
+            t["number"])
 
 
 def tuning_record(config: SearchConfig, out: Path, wall_s: float | None = None) -> dict:
@@ -94,13 +101,14 @@ def tuning_record(config: SearchConfig, out: Path, wall_s: float | None = None) 
                        "episodes": config.eval_episodes, "duration_s": config.eval_duration,
                        "condition": "the wing's design condition (flutter_env.tasks.design_condition)",
                        "evaluations": len(done) and sum(len(t["rungs"]) for t in done)},
-           "rule": "most surviving selection episodes, then lowest rms δ of the survivors (the run's selected "
-                   "checkpoint); TPE on the survival rate, median pruning at each rung but the last",
+           "rule": "most surviving selection episodes, then lowest rms δ of the survivors, then the longest time "
+                   "survived (the run's selected checkpoint); TPE and the median pruner (each rung but the last) on "
+                   "J = survival + time share / (episodes + 1)",
            "space": space_to_data(config.space), "chosen": None, "trials": trials}
     if chosen is not None:
         _, curriculum = apply_params(config.algo, base_entry(config.algo), chosen["params"])
         rec["chosen"] = {"trial": chosen["number"], "params": chosen["params"],
-                         "survival_rate": chosen["survival_rate"],
+                         "survival_rate": chosen["survival_rate"], "objective": chosen.get("objective"),
                          "td_rms_delta_deg_per_mps": chosen["td_rms_delta_deg_per_mps"],
                          "hyperparams": str(Path("trials") / f"{chosen['number']:04d}" / "hyperparams.yml"),
                          "curriculum": curriculum if config.draws_qbar else None}
@@ -142,5 +150,5 @@ def selection_check(config: SearchConfig, out: str | Path, progress: bool = True
     return rec
 
 
-__all__ = ["FRESH_SEED", "append_event", "rank_key", "read_events", "selection_check", "trials_of",
+__all__ = ["FRESH_SEED", "append_event", "objective", "rank_key", "read_events", "selection_check", "trials_of",
            "tuning_record"]

@@ -117,10 +117,18 @@ def read_best(path: Path) -> tuple | None:
         raise FlutterInputError(f"{path} is damaged; delete it to restart the best-policy selection") from None
 
 
+def time_fraction(ev: dict) -> float:
+    """The share of the episodes' time survived: mean over episodes of min(t_fail, T) / T."""
+    d = ev["episode_data"]
+    T = float(d["duration_s"])
+    times = [T if t is None else min(float(t), T) for t in d["failure_time_s"]]
+    return sum(times) / (len(times) * T) if times else 0.0
+
+
 def score(ev: dict) -> tuple:
-    """Best model: highest survival, then lowest rms δ."""
+    """Best model: highest survival, then lowest rms δ, then the longest time survived."""
     rms = ev["td_rms_delta_deg_per_mps"]
-    return (ev["survival_rate"], -(rms if rms is not None else math.inf))
+    return (ev["survival_rate"], -(rms if rms is not None else math.inf), time_fraction(ev))
 
 
 class PeriodicEvaluation(BaseCallback):
@@ -183,7 +191,7 @@ class PeriodicEvaluation(BaseCallback):
         row = {"timesteps": n, "wall_s": time.time() - self.started, "survival_rate": ev["survival_rate"],
                "td_rms_delta_deg_per_mps": ev["td_rms_delta_deg_per_mps"],
                "td_rms_delta_rate_deg_s_per_mps": ev["td_rms_delta_rate_deg_s_per_mps"],
-               "mean_return": ev["mean_return"]}
+               "mean_return": ev["mean_return"], "time_fraction": time_fraction(ev)}
         if self.eligible is not None:
             row["stage"] = "wide" if self.eligible() else "fixed"
         with open(self.out / "evaluations.jsonl", "a") as fh:
