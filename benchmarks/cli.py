@@ -195,6 +195,8 @@ def _add_sweep(sub) -> None:
     sp.add_argument("--policies", default=None, metavar="NAME,...",
                     help="no training: judge these registered learned laws (e.g. ppo-partial,sac-partial; each a "
                          "family of one seed) against the classical laws on the split")
+    sp.add_argument("--reaggregate", action="store_true",
+                    help="no training, no evaluation: recompute --out's aggregate from its evaluations on disk")
     sp.add_argument("--out", default="out/sweep", help="folder of runs, evaluations and the aggregate report")
     sp.add_argument("--jobs", type=int_at_least("jobs", 1), default=None,
                     help="local processes, one run or evaluation each (integer >= 1; default 1)")

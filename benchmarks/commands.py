@@ -39,6 +39,7 @@ from benchmarks.suite import SuiteError, default_jobs, run_suite
 from benchmarks.sweep import judge_policies, promote, run_sweep, train_split
 from benchmarks.sweep_config import SweepConfig
 from benchmarks.tuning import TuneTrainings
+from benchmarks.verdict import reaggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.card import describe_wing
 from flutter_env.evaluation import PROTOCOL
@@ -269,6 +270,10 @@ def _judge_policies(args) -> int:
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
+    if args.reaggregate:
+        agg = reaggregate(args.out, getattr(args, "n_resamples", None) or SweepConfig().n_resamples)
+        show(agg, True) if args.json else print((Path(args.out) / "report.md").read_text())
+        return 0
     if args.policies:
         return _judge_policies(args)
     executor = trainer = None

@@ -29,6 +29,7 @@ from typing import Callable
 
 from benchmarks.report.format import ci as _ci
 from benchmarks.report.format import episode_key, fmt
+from benchmarks.report.split_design import split_design_table
 from benchmarks.report.stability import margins_table
 from benchmarks.report.suite import design_ranking, design_rows, headline
 from benchmarks.report.task_scores import tasks_report
@@ -97,6 +98,11 @@ def shipped_table() -> str:
              else _ci(poi, False)) for name, e in fams]
     return "\n".join(markdown.table(("shipped law (one seed)", "survival, mean [95 % CI, records]",
                                      "P(survives more than `lqg-gust` at a condition) [95 % CI]"), rows))
+
+
+def split_v4_block() -> str:
+    """Test split v4's conditions and power calculation (``split-design/design.json``)."""
+    return split_design_table(_json("split-design/design.json"))
 
 
 def stability_block() -> str:
@@ -212,6 +218,12 @@ BLOCKS: dict[str, Block] = {
     "verdict-shipped": Block(shipped_table, ("-m", "benchmarks.cli", "sweep", "--policies",
                                              "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors",
                                              "--out", "benchmarks/results/verdict-shipped")),
+    "split-v4": Block(split_v4_block, ("-m", "benchmarks.cli", "split-design", "--out",
+                                       "benchmarks/results/split-design")),
+    "verdict-v4": Block(lambda: verdict_table("verdict-shipped-v4/aggregate.json"),
+                        ("-m", "benchmarks.cli", "sweep", "--policies",
+                         "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors", "--split",
+                         "benchmarks/test_split_v4.json", "--out", "benchmarks/results/verdict-shipped-v4")),
     "stability": Block(stability_block, ("-m", "benchmarks.stability", "--out", "benchmarks/results/stability")),
     "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",
                                  "--learned", "FlutterGoland-v0=ppo-goland", "--out", "benchmarks/results/tasks")),

@@ -28,13 +28,17 @@ Per law, over **all** conditions (a condition where every law fails counts 0 for
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
+from benchmarks.report.verdict import profile_figure, sweep_report
 from benchmarks.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
 from flutter_env._validate import FlutterInputError
+from flutter_env.files import write_text
 
 ORACLE = " (oracle redesign)"
 ALPHA = 0.05
@@ -162,5 +166,30 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical, cond
         out["classical"][c] = out["laws"][c]
     out["tests"] = condition_tests(laws, fams, classical, names)
     return out
+
+
+def reaggregate(out: str | Path, n_resamples: int = 2000) -> dict:
+    """A finished sweep's aggregate recomputed from its evaluations on disk (no training, no
+    evaluation: ``flutter-bench sweep --reaggregate``), for a change of the statistics; its
+    families, classical laws, split and median seeds kept from ``aggregate.json``."""
+    out = Path(out)
+    try:
+        old = json.loads((out / "aggregate.json").read_text())
+        evaluations = {}
+        for name in [r for e in old["families"].values() for r in e["runs"]] + list(old["classical"]):
+            path = out / "evaluations" / f"{name.replace(ORACLE, '.oracle')}.json"
+            evaluations[name] = json.loads(path.read_text())
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise FlutterInputError(f"--reaggregate {out}: not a finished sweep's folder ({exc})") from None
+    families = {f: e["runs"] for f, e in old["families"].items()}
+    classical = [c for c in old["classical"] if not c.endswith(ORACLE)]
+    agg = aggregate(evaluations, families, classical, old["conditions"], n_resamples=n_resamples)
+    agg["split"] = old["split"]
+    if "median_seed" in old:
+        agg["median_seed"] = old["median_seed"]
+    write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
+    write_text(out / "report.md", sweep_report(agg, evaluations))
+    profile_figure(agg, out / "profile.png")
+    return agg
 
 
