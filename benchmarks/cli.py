@@ -285,8 +285,10 @@ def _add_submit(sub) -> None:
     sp.add_argument("path", help="law file (.npz or .mat: A, B, C, D, observation[, dt]) or policy folder")
     sp.add_argument("--name", required=True, help="the law's name on the card (a-z, 0-9, '.', '_', '-')")
     sp.add_argument("--out", default=None, help="card folder, new or empty (default submissions/NAME)")
-    sp.add_argument("--episodes", type=int, default=None, help="episodes a condition (default: the split's, 100)")
-    sp.add_argument("--duration", type=float, default=None, help="episode length (s; default: the split's, 20)")
+    sp.add_argument("--episodes", type=int_at_least("episodes", 1), default=None,
+                    help="episodes a condition (integer >= 1; default: the split's, 100)")
+    sp.add_argument("--duration", type=positive("duration", "s"), default=None,
+                    help="episode length (s, > 0; default: the split's, 20)")
     sp.add_argument("--no-empirical", action="store_true", help="linearised margins only (no engine batch)")
     sp.add_argument("--json", action="store_true", help="the whole card as JSON")
     sp.set_defaults(func=cmd_submit)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Sequence
 
-from flutter_env._validate import FlutterInputError, check_nonnegative, check_positive, check_range
+from flutter_env._validate import FlutterInputError, check_count, check_nonnegative, check_positive, check_range
 from flutter_env.config import EnvConfig
 
 
@@ -76,15 +76,21 @@ def typed(kind: str, check):
 
 
 def int_at_least(name: str, low: int):
+    """An integer option >= ``low`` (and at most :data:`flutter_env._validate.LIMITS`' top)."""
     def check(text: str) -> int:
         try:
             v = int(text)
         except ValueError:
             raise FlutterInputError(f"{name} must be an integer >= {low}, got {text!r}") from None
-        if v < low:
-            raise FlutterInputError(f"{name} must be an integer >= {low}, got {v}")
-        return v
+        return check_count(name, v, low)
     return typed(f"integer >= {low}", check)
+
+
+def _number(name: str, text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise FlutterInputError(f"{name} must be a real number, got {text!r}") from None
 
 
 def range_arg(name: str):
@@ -130,15 +136,16 @@ def randomise_arg(text: str | None) -> dict | None:
 
 
 def positive(name: str, unit: str = ""):
-    return typed("positive number", lambda t: check_positive(name, t, unit))
+    return typed("positive number", lambda t: check_positive(name, _number(name, t), unit))
 
 
 def nonnegative(name: str, unit: str = ""):
-    return typed("non-negative number", lambda t: check_nonnegative(name, t, unit))
+    return typed("non-negative number", lambda t: check_nonnegative(name, _number(name, t), unit))
 
 
 def mach_arg(low_open: bool):
-    return typed("Mach number", lambda t: check_range("mach", t, 0.0, 1.0, low_open=low_open, high_open=True))
+    return typed("Mach number",
+                 lambda t: check_range("mach", _number("mach", t), 0.0, 1.0, low_open=low_open, high_open=True))
 
 
 def budget_arg(text: str | None) -> int | dict | None:

@@ -178,10 +178,26 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def refuse_with_resume(args, values: dict) -> None:
+    """--resume continues a run with its recorded options: any other option of the run given with
+    it (a --seed, an --env-kwarg …) is refused, not ignored."""
+    import dataclasses
+
+    defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
+    given = [f"--{k.replace('_', '-')} {v}" for k, v in values.items() if k != "timesteps" and v != defaults.get(k)]
+    given += [f"--{k.replace('_', '-')}" for k in ("out", "task", "env_kwarg", "curriculum", "force")
+              if getattr(args, k, None)]
+    if given:
+        raise FlutterInputError(f"--resume {args.resume} continues the run with its recorded options; also given: "
+                                f"{', '.join(given)} (only --timesteps may change: leave the others out, or start "
+                                "a new run with --out)")
+
+
 def cmd_train(args) -> int:
     env_kw = {**(task(args.task).kwargs if args.task else {}), **env_kwargs_arg(args.env_kwarg)}
     values = dataclass_values(args, TrainConfig)
     if args.resume:  # the run's recorded options; only a larger budget may be given
+        refuse_with_resume(args, values)
         summary = train(resume=args.resume, timesteps=args.timesteps, progress=not args.no_progress)
     else:
         options = TrainConfig(**values, env_kwargs=env_kw, curriculum=curriculum_arg(args.curriculum))

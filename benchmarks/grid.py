@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from agents.controllers.external import check_stabilising
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_count, check_positive
@@ -124,6 +125,11 @@ def validate_grid(g: Grid) -> Grid:
 
     if not g.controllers or not g.machs or not g.ratios or not g.gusts:
         raise FlutterInputError("the grid needs at least one controller, Mach number, q̄ ratio and gust intensity")
+    for name, values in (("controllers", g.controllers), ("machs", g.machs), ("ratios", g.ratios),
+                         ("gusts", g.gusts)):
+        twice = sorted({str(v) for v in values if list(values).count(v) > 1})
+        if twice:
+            raise FlutterInputError(f"--{name} lists {', '.join(twice)} more than once: name each once")
     for c in g.controllers:
         check_controller(c)
     for m in g.machs:
@@ -147,4 +153,8 @@ def validate_grid(g: Grid) -> Grid:
     for c in dict.fromkeys(g.controllers):
         if is_learned(c):  # load once: a damaged policy fails here, not in the middle of the run
             make_controller(c, wing, g.machs[0], PROTOCOL)
+        elif c.startswith("statespace:"):  # refused as evaluate and submit refuse it: unstable in the loop
+            for m in g.machs:
+                law = make_controller(c, wing, m, PROTOCOL)
+                check_stabilising(law, wing, m, PROTOCOL.design_margin, PROTOCOL.observation_kwargs(law.observation))
     return g

@@ -150,6 +150,10 @@ def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path =
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise FlutterInputError(f"--episodes must be an integer >= 1, got {episodes!r}")
     ids = [task(t).id for t in ids]
+    if not ids:
+        raise FlutterInputError("--tasks needs at least one task id, got none; leave it out for every task")
+    if len(set(ids)) != len(ids):
+        raise FlutterInputError(f"--tasks lists a task twice: {', '.join(ids)}")
     chosen = {**LEARNED, **{task(k).id: check_controller(v) for k, v in (learned or {}).items()}}
     res = {"episodes": episodes, "seed": PROTOCOL.reporting_seed, "tasks": [], "command": command}
     for tid in tqdm(ids, desc="tasks", unit="task", disable=not progress):

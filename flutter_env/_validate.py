@@ -17,7 +17,24 @@ class FlutterInputError(ValueError):
     """Raised for an argument outside its valid range."""
 
 
-class UnknownArgumentError(FlutterInputError, TypeError):
+class FlutterTypeError(FlutterInputError, TypeError):
+    """An argument of the wrong type (text where a number is due): a ``TypeError`` as Python
+    raises for one, and a :class:`FlutterInputError`."""
+
+
+#: The declared top of every count and length a caller may ask for, by the argument's name
+#: (one place: :func:`check_count` and :func:`check_positive` refuse a value above it before
+#: any work; a larger study runs in parts).
+LIMITS: dict[str, float] = {
+    "seed": 2**32 - 1,  # numpy's and torch's seed range
+    "seeds": 1000, "episodes": 100_000, "split_episodes": 100_000, "eval_episodes": 4096, "tests": 10**6,
+    "n_envs": 4096, "num_envs": 4096, "jobs": 1024, "timesteps": 2 * 10**9, "max_episode_steps": 10**7,
+    "duration": 3600.0, "eval_duration": 3600.0,  # s
+    "band_factor": 50.0,  # the gust filter's band top in multiples of the highest mode
+}
+
+
+class UnknownArgumentError(FlutterTypeError):
     """An unexpected keyword argument: a ``TypeError`` as Python raises for one (wrappers such
     as torchrl's drop an argument only on a ``TypeError``), and a :class:`FlutterInputError`."""
 
@@ -29,7 +46,10 @@ def _fmt(value: Any) -> str:
 
 
 def check_finite(name: str, value: Any) -> float:
-    """Return ``value`` as float, raising if it is not a finite real number."""
+    """Return ``value`` as float, raising if it is not a finite real number (text is a
+    :class:`FlutterTypeError`: parse it first)."""
+    if isinstance(value, (str, bytes)):
+        raise FlutterTypeError(f"{name} must be a real number, got the text {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -40,18 +60,23 @@ def check_finite(name: str, value: Any) -> float:
 
 
 def check_positive(name: str, value: Any, unit: str = "") -> float:
-    """Return ``value`` as float if finite and > 0."""
+    """Return ``value`` as float if finite and > 0 (and at most :data:`LIMITS`' top for ``name``)."""
     v = check_finite(name, value)
-    if v <= 0.0:
+    top = LIMITS.get(name, math.inf)
+    if v <= 0.0 or v > top:
         u = f" {unit}" if unit else ""
-        raise FlutterInputError(f"{name} must be > 0{u} (valid range (0, inf)), got {_fmt(v)}")
+        raise FlutterInputError(f"{name} must be > 0{u} (valid range (0, {top:g}]), got {_fmt(v)}")
     return v
 
 
 def check_count(name: str, value: Any, low: int = 1) -> int:
-    """Return ``value`` as int if it is an integer (not a bool) >= ``low``."""
+    """Return ``value`` as int if it is an integer (not a bool) >= ``low`` (and at most
+    :data:`LIMITS`' top for ``name``)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
+    top = LIMITS.get(name)
+    if top is not None and value > top:
+        raise FlutterInputError(f"{name} must be an integer in [{low}, {int(top)}], got {value!r}")
     return int(value)
 
 

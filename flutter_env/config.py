@@ -22,6 +22,7 @@ from flutter_env._validate import (
     FlutterInputError,
     UnknownArgumentError,
     check_choice,
+    check_count,
     check_finite,
     check_nonnegative,
     check_positive,
@@ -63,6 +64,11 @@ ACTUATOR_DRAWS = ("authority", "actuator_lag", "sensor_noise")
 REALISTIC_SENSOR_NOISE = 0.05
 GUST_SCALE_RANGE = (1.0, 1e5)  # m (MIL-F-8785C's 762 m in the middle)
 DT_MAX = 0.1  # s (check_step then asks for the fastest root to be sampled 4 times a period)
+DT_MIN = 1e-5  # s: 200 times the default rate; below it a second of flight is over 1e5 steps
+QBAR_MAX = 1e6  # Pa: 14 times sea level's q̄ at Mach 1
+#: max_steps of a core that never truncates (the time limit is then the caller's: gymnasium's
+#: TimeLimit, the engine's duration)
+UNLIMITED_STEPS = 2**62
 LAG_MAX = 10.0  # s
 LOOP_GAIN_RANGE = (0.01, 100.0)  # factor between the law's command and the actuator
 LOOP_DELAY_MAX = 100  # steps of pure delay between the law's command and the actuator
@@ -165,7 +171,7 @@ class EnvConfig:
         s(self, "wing", get_wing(self.wing) if isinstance(self.wing, str) else self.wing)
         s(self, "mach", distribution("mach", self.mach, check_flight_mach))
         if self.qbar is not None:
-            s(self, "qbar", check_positive("qbar", self.qbar, "Pa"))
+            s(self, "qbar", check_range("qbar", self.qbar, 0.0, QBAR_MAX, low_open=True, unit="Pa"))
         else:
             s(self, "qbar_ratio", distribution("qbar_ratio", self.qbar_ratio, check_qbar_ratio))
         s(self, "gust", check_choice("gust", self.gust, GUST_KINDS))
@@ -174,7 +180,7 @@ class EnvConfig:
             raise FlutterInputError(f"gust_intensity must lie in [0, {GUST_INTENSITY_MAX:g}] m/s, "
                                     f"got {self.gust_intensity:.6g}")
         s(self, "gust_scale", check_range("gust_scale", self.gust_scale, *GUST_SCALE_RANGE, unit="m"))
-        s(self, "dt", check_range("dt", self.dt, 0.0, DT_MAX, low_open=True, unit="s"))
+        s(self, "dt", check_range("dt", self.dt, DT_MIN, DT_MAX, unit="s"))
         s(self, "actuator", check_choice("actuator", self.actuator, ACTUATORS))
         s(self, "authority", distribution("authority", self.authority,
                                           lambda v: check_range("authority", v, *AUTHORITY_RANGE)))
@@ -187,9 +193,8 @@ class EnvConfig:
         s(self, "divergence_penalty", check_finite("divergence_penalty", self.divergence_penalty))
         if self.initial_tip is not None:
             s(self, "initial_tip", check_range("initial_tip", self.initial_tip, 0.0, self.divergence_tip, unit="m"))
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
-            raise FlutterInputError(f"max_episode_steps must be an integer >= 1, got {self.max_steps!r}")
-        s(self, "max_steps", int(self.max_steps))
+        if not (isinstance(self.max_steps, int) and self.max_steps == UNLIMITED_STEPS):
+            s(self, "max_steps", check_count("max_episode_steps", self.max_steps))
         s(self, "limits", check_limits(self.limits))
         if self.sensors is not None:
             s(self, "sensors", check_sensors(self.sensors))
@@ -268,12 +273,14 @@ class EnvConfig:
     # -- construction --------------------------------------------------------------------
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> "EnvConfig":
-        """From the environment's keyword arguments; an unknown name is an error naming the
-        valid ones."""
+        """From the environment's keyword arguments; an unknown name is a ``TypeError`` in
+        Python's own wording ("got an unexpected keyword argument 'NAME'") naming the valid ones."""
         names = cls.argument_names()
         bad = sorted(set(kwargs) - set(names))
         if bad:
-            raise UnknownArgumentError(f"unknown environment argument(s) {', '.join(bad)}; valid: {', '.join(names)}")
+            more = f" (and {', '.join(map(repr, bad[1:]))})" if len(bad) > 1 else ""
+            raise UnknownArgumentError(f"FlutterEnv got an unexpected keyword argument {bad[0]!r}{more}: unknown "
+                                       f"environment argument(s) {', '.join(bad)}; valid: {', '.join(names)}")
         return cls(**kwargs)
 
     @classmethod

@@ -42,7 +42,7 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.batch import Batch, bind_policy
-from flutter_env.config import EnvConfig
+from flutter_env.config import UNLIMITED_STEPS, EnvConfig
 from flutter_env.distributions import Choice, Uniform
 from flutter_env.envs.core import FlutterCore
 from flutter_env.episodes import CELL_COLUMNS, Cell, CellResult, Episodes, summarise
@@ -207,7 +207,7 @@ def _group_config(config: EnvConfig, group: list[Cell], machs: list[float]) -> E
     """The core configuration of cells at ``machs``: their q̄ range and largest σ_w."""
     gust = max(c.gust_intensity for c in group) if group[0].gust_intensity > 0 else 0.0
     return config.replace(mach=machs[0] if len(machs) == 1 else Choice(*machs), gust_intensity=gust,
-                          qbar_ratio=_ratio_range([c.qbar_ratio for c in group]), max_steps=2**62)
+                          qbar_ratio=_ratio_range([c.qbar_ratio for c in group]), max_steps=UNLIMITED_STEPS)
 
 
 def _one_core(merged: EnvConfig, own: dict[float, FlutterCore]) -> bool:

@@ -68,3 +68,17 @@ def test_plant_names_and_bad_input():
         flutter_env.plant(qbar_ratio={"uniform": [1.0, 2.0]})
     with pytest.raises(TypeError, match="unknown environment argument"):
         flutter_env.plant(frameskip=4)
+
+
+@pytest.mark.parametrize("task", ["FlutterSuppression-v0", "FlutterGoland-v0"])
+def test_unknown_argument_in_pythons_wording(task):
+    """Reference: Python's own TypeError for an unexpected keyword argument. torchrl's GymEnv
+    passes ``frameskip`` and drops it only when the TypeError says "unexpected keyword argument
+    'frameskip'"; this is that client's check."""
+    import gymnasium as gym
+
+    import flutter_env  # noqa: F401  (registers the tasks)
+    with pytest.raises(TypeError) as err:
+        gym.make(task, frameskip=4)
+    assert "got an unexpected keyword argument 'frameskip'" in str(err.value)
+    assert "valid: " in str(err.value) and "\n" not in str(err.value)

@@ -228,6 +228,23 @@ def test_resume_records_every_option_and_falls_back_past_a_damaged_generation(ti
     assert evals == [json.loads(x)["timesteps"] for x in (root / "full" / "evaluations.jsonl").read_text().splitlines()]
 
 
+def test_resume_refuses_to_go_back_or_to_change_its_options(tiny_run, tmp_path, capsys):
+    # Reference: the finished run's own step (3072) and recorded seed; refused, never reinterpreted
+    from benchmarks.cli import main
+
+    root, _, _ = tiny_run
+    run = tmp_path / "run"
+    shutil.copytree(root / "full", run)
+    before = (run / "final" / "policy.safetensors").read_bytes()
+    with pytest.raises(FlutterInputError, match=r"--timesteps 1024 is below the step 3072 "):
+        train(resume=run, timesteps=1024, progress=False)
+    for extra, needle in ((["--seed", "3"], "also given: --seed 3"), (["--env-kwarg", "mach=0.7"], "--env-kwarg")):
+        assert main(["train", "--resume", str(run), *extra]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert (run / "final" / "policy.safetensors").read_bytes() == before
+
+
 def test_resume_without_checkpoint_says_so(tmp_path):
     (tmp_path / "config.json").write_text("{}")
     with pytest.raises(FlutterInputError, match="no checkpoint"):
@@ -453,6 +470,17 @@ def test_bad_episode_limit_reset_option_and_actions():
     (["train", "--task", "FlutterNope-v0"], "unknown task 'FlutterNope-v0'"),
     (["evaluate", "--controller", "statespace:/nonexistent/k.mat"], "statespace file not found"),
     (["submit", "/nonexistent/k.npz", "--name", "x"], "statespace file not found"),
+    (["submit", "/nonexistent/k.npz", "--name", "x", "--episodes", "0"], "episodes must be an integer >= 1"),
+    (["submit", "/nonexistent/k.npz", "--name", "x", "--duration", "0"], "duration must be > 0"),
+    (["tasks", "--tasks", ""], "--tasks needs at least one task id"),
+    (["tasks", "--tasks", "FlutterGoland-v0,FlutterGoland-v0"], "lists a task twice"),
+    (["run", "--quick", "--controllers", "lqr-partial,lqr-partial"], "more than once"),
+    (["evaluate", "--duration", "1e9"], "valid range (0, 3600]"),
+    (["evaluate", "--episodes", "10000000000"], "episodes must be an integer in [0, 100000]"),
+    (["gust", "--band-factor", "1e9"], "valid range (0, 50]"),
+    (["sweep", "--seeds", "1000000000"], "seeds must be an integer in [1, 1000]"),
+    (["train", "--n-envs", "10000000000"], "n_envs must be an integer in [1, 4096]"),
+    (["evaluate", "--env-kwarg", "dt=1e-7", "--episodes", "1"], "dt must lie in [1e-05, 0.1] s"),
 ])
 def test_cli_bad_options_one_line_exit_2(capsys, argv, needle):
     assert main(argv) == 2

@@ -73,3 +73,19 @@ def test_wrong_observation_size_unstable_law_and_pickles_are_refused(tmp_path):
         check_controller(f"statespace:{p}")
     with pytest.raises(FlutterInputError, match="must end in .npz or .mat"):
         check_controller(f"statespace:{tmp_path / 'k.txt'}")
+
+
+def test_every_command_refuses_an_unstable_file_law(tmp_path, capsys):
+    # Reference: the zero law above the flutter speed (open loop: unstable); run --add refuses it
+    # as evaluate and submit do, before any cell runs
+    from benchmarks.cli import main
+
+    p = tmp_path / "zero.npz"
+    np.savez(p, A=np.zeros((0, 0)), B=np.zeros((0, 12)), C=np.zeros((1, 0)), D=np.zeros((1, 12)),
+             observation="partial")
+    for argv in (["run", "--quick", "--controllers", "lqr-partial", "--add", f"statespace:{p}",
+                  "--out", str(tmp_path / "r")], ["evaluate", "--controller", f"statespace:{p}"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "is unstable" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "r").exists()

@@ -106,7 +106,8 @@ def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
     assert not (tmp_path / "s").exists()
 
 
-@pytest.mark.parametrize("edit,match", [({"version": 5}, "must be one of 1, 2, 3, 4, got 5"), ({"episodes": 0}, "episodes"),
+@pytest.mark.parametrize("edit,match", [({"version": 5}, "must be one of 1, 2, 3, 4, got 5"),
+                                        ({"episodes": 0}, "episodes"),
                                         ({"conditions": [{"name": "x", "mach": 1.2, "qbar_ratio": 1.5,
                                                           "gust_intensity": 1.0}]}, "mach"),
                                         ({"conditions": [SMALL["conditions"][0]] * 2}, "unique name"),

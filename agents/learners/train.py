@@ -194,6 +194,10 @@ def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
         raise FlutterInputError(f"{out}: the recorded options (checkpoint/config.json): {exc}") from None
     if timesteps is not None:
         cfg["timesteps"] = check_count("timesteps", timesteps)
+        done = max(int(snap0["num_timesteps"]) if snap0 is not None else 0, _finished_steps(out) or 0)
+        if cfg["timesteps"] < done:
+            raise FlutterInputError(f"--timesteps {cfg['timesteps']} is below the step {done} {out} has reached: "
+                                    f"a resumed run only goes on (valid range [{done}, inf))")
     return out, snap0, cfg
 
 

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from flutter_env.config import EnvConfig, env_config
+from flutter_env.config import UNLIMITED_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_action
 from flutter_env.envs.render import HUMAN_EVERY, RENDER_FPS, FrameRenderer, show
@@ -114,9 +114,9 @@ class FlutterSuppressionEnv(gym.Env):
         # the time limit is gymnasium's TimeLimit (max_episode_steps), not the core's
         config = kwargs.pop("config", None)
         if config is not None:
-            config = env_config(config, **kwargs).replace(max_steps=2**62)
+            config = env_config(config, **kwargs).replace(max_steps=UNLIMITED_STEPS)
         else:
-            config = EnvConfig.from_kwargs(**{"max_steps": 2**62, **kwargs})
+            config = EnvConfig.from_kwargs(**{"max_steps": UNLIMITED_STEPS, **kwargs})
         self.core = FlutterCore(1, config)
         d = self.core.obs_dim
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (d,), np.float32)
