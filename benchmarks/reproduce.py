@@ -245,12 +245,27 @@ def render_page(text: str) -> tuple[str, list[str]]:
             changed.append(name)
         return m.group(1) + body + m.group(4)
 
+    begun = re.findall(r"<!-- begin: ([a-z0-9-]+) -->", text)
+    ended = set(re.findall(r"<!-- end: ([a-z0-9-]+) -->", text))
+    open_ = [n for n in begun if n not in ended]
+    if open_ or len(begun) != len(set(begun)):
+        bad = open_ or sorted({n for n in begun if begun.count(n) > 1})
+        raise FlutterInputError(f"reproduce: block {bad[0]!r} is {'not terminated' if open_ else 'opened twice'} "
+                                f"(want <!-- begin: NAME --> ... <!-- end: NAME --> once each)")
     return MARK.sub(sub, text), changed
 
 
 def reproduce(quick: bool = True, check: bool = False, everything: bool = False, pages=PAGES) -> dict:
     """Rerun the commands (unless ``quick``; the hours-long ones only with ``everything``), then
     render every page; ``check``: write nothing, report the stale blocks."""
+    if check and not quick:
+        raise FlutterInputError("reproduce: --check writes nothing and runs no study, so it needs --quick (it "
+                                "compares the pages with the shipped result files); drop --check to rerun")
+    for rel in pages:  # the pages are rewritten in place: each must be a file of the checkout, not a link out
+        p = ROOT / rel
+        if any(q.is_symlink() for q in (p, *p.parents) if q == ROOT or ROOT in q.parents):
+            raise FlutterInputError(f"reproduce: {p} is or lies under a symbolic link: refused (a page is rewritten "
+                                    "in place, inside the checkout only)")
     ran = []
     if not quick:
         for b in BLOCKS.values():
@@ -272,7 +287,7 @@ def reproduce(quick: bool = True, check: bool = False, everything: bool = False,
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--quick", action="store_true", help="render from the shipped result files only (seconds)")
     ap.add_argument("--all", action="store_true", help="also rerun the hours-long commands (the verdict's training)")
-    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 naming every stale block")
+    ap.add_argument("--check", action="store_true", help="with --quick: write nothing; exit 1 naming every stale block")
 
 
 def main(argv=None) -> int:

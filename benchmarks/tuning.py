@@ -8,10 +8,12 @@ under ``storage`` (``--out``/tune by default; on a multi-node cluster a folder e
 mounts, or a cloud URI, as Ray requires).  A trial whose worker dies is restarted by Tune
 (``max_failures``) from its last reported checkpoint, which the project's resume continues
 bit for bit.  An interrupted sweep (Ctrl-C, a lost driver) is continued by running the same
-command again: the experiment is found by the sweep's content key and restored with
-``Tuner.restore`` (finished trials are not rerun, unfinished and errored ones continue from
-their checkpoints) — only when its ``tuner.pkl``, a pickle, carries this user's signature
-(:mod:`benchmarks.trust`), so that a sweep folder handed over runs no code.  When a trial
+command again, from the project's own data only: finished runs in ``--out`` are not rerun, and
+each unfinished one starts a fresh Tune experiment's trial from its newest checkpoint in
+``storage`` (a copy of its run folder: safetensors, JSON, ``allow_pickle=False`` npz, checked
+whole by the resume).  Tune's own state files (``tuner.pkl``, ``experiment_state-*.json``,
+searcher states: pickles, or JSON that may embed one) are written by Tune and never read back:
+``Tuner.restore`` is not used, so a sweep folder handed over runs no code.  When a trial
 finishes, the driver copies its final checkpoint into
 ``--out``/runs/<name> (to a temporary name, then renamed), so the evaluation and the report
 read the same layout as the local backend.
@@ -29,13 +31,11 @@ from typing import Sequence
 
 from agents.learners.checkpoint import atomic_dir
 from benchmarks.executors import RayExecutor, _blas_single_thread, _require_ray
-from benchmarks.sweep import TrainingJob, _train_one, run_finished
-from benchmarks.trust import sign, signed_by_user
+from benchmarks.sweep import TrainingJob, _train_one, check_run_matches, run_finished
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import write_text
 
-#: the experiment being run, by content key (so that a rerun restores it)
-STATE_FILE = "experiment.json"
+#: Tune's checkpoint folders of a trial (each a copy of the project's run folder)
+CHECKPOINT_GLOB = "checkpoint_*"
 
 
 def _trial(config: dict) -> None:
@@ -48,9 +48,11 @@ def _trial(config: dict) -> None:
 
     run = Path(tempfile.mkdtemp(prefix="flutter-trial-")) / "run"
     given = tune.get_checkpoint()
-    if given is not None:
+    if given is not None:  # a restart of this trial by Tune (max_failures)
         with given.as_directory() as d:
             shutil.copytree(d, run)
+    elif config["job"].get("start") is not None:  # a rerun of the sweep: the run's newest checkpoint
+        shutil.copytree(config["job"]["start"], run, symlinks=True)
     job = replace(TrainingJob.from_data(config["job"]), run=str(run))
 
     def report(step: int, done: bool = False) -> None:
@@ -92,49 +94,32 @@ class TuneTrainings:
         self.max_failures = int(max_failures)
         self._ray = RayExecutor(address=address, num_cpus=num_cpus)
 
-    def _state(self) -> Path:
-        return self.out / f"tune-{STATE_FILE}"
-
-    def restorable(self, previous: dict) -> bool:
-        """Whether the experiment a state record names may be restored: its ``tuner.pkl`` (a
-        pickle) exists and carries this user's signature (:mod:`benchmarks.trust`); one that
-        exists unsigned or signed otherwise is refused (never unpickled)."""
-
-        if not str(previous.get("name", "")).startswith("sweep-") or "/" in previous["name"]:
-            raise FlutterInputError(f"{self._state()}: not an experiment record of this project")
-        pkl = Path(self.storage) / previous["name"] / "tuner.pkl"
-        if not pkl.exists():
-            return False
-        if not signed_by_user(pkl, previous.get("tuner_pkl_hmac")):
-            raise FlutterInputError(f"{pkl} was not written by a sweep of yours (no valid signature in "
-                                    f"{self._state().name}): restoring it would unpickle it, so it is refused; "
-                                    f"delete {pkl.parent} to start the experiment afresh")
-        return True
-
-    def _sign_while(self, state: Path, stop) -> None:
-        """Sign ``tuner.pkl`` as soon as Tune writes it and again whenever it changes, until
-        ``stop`` (a driver lost mid-sweep leaves a signed experiment to restore)."""
-        seen = None
-        while not stop.wait(0.5):
-            try:
-                pkl = Path(self.storage) / json.loads(state.read_text())["name"] / "tuner.pkl"
-                mark = pkl.stat().st_mtime_ns if pkl.is_file() else None
-            except (OSError, ValueError, KeyError):
+    def newest_checkpoint(self, job: TrainingJob) -> str | None:
+        """The newest of the run's checkpoint folders that earlier experiments left in
+        ``storage`` (by the step its own ``checkpoint/state.json`` records; links skipped), or
+        None; a folder recorded with other settings (another sweep's run of the same name in a
+        shared storage) is skipped.  Only the project's run-folder files are read, never Tune's
+        state."""
+        best, best_step = None, -1
+        for d in Path(self.storage).glob(f"sweep-*/{Path(job.run).name}/{CHECKPOINT_GLOB}"):
+            if d.is_symlink() or not d.is_dir() or d.parent.is_symlink() or d.parent.parent.is_symlink():
                 continue
-            if mark is not None and mark != seen:
-                self._sign(state)
-                seen = mark
+            try:
+                check_run_matches(d, job)  # another sweep's run of the same name in a shared storage: skipped
+                step = int(json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"])
+            except (OSError, ValueError, KeyError, TypeError):  # FlutterInputError is a ValueError
+                continue
+            if step > best_step:
+                best, best_step = str(d), step
+        return best
 
-    def _sign(self, state: Path) -> None:
-        """Record the signature of the experiment's ``tuner.pkl`` in the state record."""
-
-        if not state.is_file():
-            return
-        rec = json.loads(state.read_text())
-        pkl = Path(self.storage) / rec["name"] / "tuner.pkl"
-        if pkl.is_file() and not pkl.is_symlink():
-            rec["tuner_pkl_hmac"] = sign(pkl)
-            write_text(state, json.dumps(rec, indent=2))
+    def _experiment_name(self, todo: Sequence[TrainingJob]) -> str:
+        """A new experiment of the sweep's content key: ``sweep-KEY-N``, N one above the
+        attempts already in ``storage`` (Tune never writes into an earlier one)."""
+        data = json.dumps([j.to_data() for j in todo], sort_keys=True, default=str)
+        key = hashlib.sha256(data.encode()).hexdigest()[:12]
+        taken = [p.name.rsplit("-", 1)[-1] for p in Path(self.storage).glob(f"sweep-{key}-*")]
+        return f"sweep-{key}-{1 + max((int(n) for n in taken if n.isdigit()), default=0)}"
 
     def run(self, jobs: Sequence[TrainingJob]) -> list[tuple[str, str]]:
         """Train every job not yet finished in ``--out``; returns (run, error) for the trials
@@ -145,39 +130,18 @@ class TuneTrainings:
         todo = [j for j in jobs if not run_finished(j.run)]
         if not todo:
             return []
-        names = sorted(j.name for j in todo)
-        state = self._state()
-        previous = json.loads(state.read_text()) if state.is_file() else None
         trainable = tune.with_resources(_trial, {"cpu": self.cpus_per_trial})
-        if previous and set(names) <= set(previous["trials"]) and self.restorable(previous):
-            tuner = tune.Tuner.restore(f"{self.storage}/{previous['name']}", trainable,
-                                       resume_unfinished=True, resume_errored=True)
-        else:
-            data = json.dumps([j.to_data() for j in todo], sort_keys=True, default=str)
-            key = hashlib.sha256(data.encode()).hexdigest()[:12]
-            name = f"sweep-{key}"
-            write_text(state, json.dumps({"name": name, "trials": names, "storage": self.storage}, indent=2))
-            tuner = tune.Tuner(
-                trainable,
-                param_space={"job": tune.grid_search([j.to_data() for j in todo])},
-                tune_config=tune.TuneConfig(trial_name_creator=lambda t: Path(t.config["job"]["run"]).name,
-                                            trial_dirname_creator=lambda t: Path(t.config["job"]["run"]).name),
-                run_config=tune.RunConfig(name=name, storage_path=self.storage, verbose=0,
-                                          failure_config=tune.FailureConfig(max_failures=self.max_failures),
-                                          checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
-        import threading
-
-        stop = threading.Event()
-        watcher = threading.Thread(target=self._sign_while, args=(state, stop), daemon=True)
-        watcher.start()
-        try:
-            results = tuner.fit()
-        finally:
-            stop.set()
-            watcher.join()
-            self._sign(state)
+        space = [{**j.to_data(), "start": self.newest_checkpoint(j)} for j in todo]
+        tuner = tune.Tuner(
+            trainable,
+            param_space={"job": tune.grid_search(space)},
+            tune_config=tune.TuneConfig(trial_name_creator=lambda t: Path(t.config["job"]["run"]).name,
+                                        trial_dirname_creator=lambda t: Path(t.config["job"]["run"]).name),
+            run_config=tune.RunConfig(name=self._experiment_name(todo), storage_path=self.storage, verbose=0,
+                                      failure_config=tune.FailureConfig(max_failures=self.max_failures),
+                                      checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
+        results = tuner.fit()
         errors = []
-        unfinished = False
         for r in results:
             job = TrainingJob.from_data(r.config["job"])
             if r.error is not None:
@@ -185,8 +149,4 @@ class TuneTrainings:
             elif r.checkpoint is not None and (r.metrics or {}).get("done"):
                 with r.checkpoint.as_directory() as d:
                     atomic_dir(Path(job.run), lambda tmp, d=d: shutil.copytree(d, tmp, dirs_exist_ok=True))
-            elif not run_finished(job.run):
-                unfinished = True
-        if not errors and not unfinished:
-            state.unlink(missing_ok=True)
         return errors

@@ -5,6 +5,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from benchmarks.reproduce import PAGES, reproduce
 
@@ -32,3 +33,26 @@ def test_generated_tables_are_current():
     assert res["stale"] == {}, f"stale generated blocks (run flutter-bench reproduce --quick): {res['stale']}"
     for rel in PAGES:
         assert (ROOT / rel).is_file()
+
+
+def test_reproduce_refuses_what_it_cannot_do_safely(tmp_path, monkeypatch):
+    # Reference: the command's contract (module docstring): --check writes nothing and runs no
+    # study; a page is rewritten in place inside the checkout; every block is terminated
+    import benchmarks.reproduce as rep
+    from benchmarks.reproduce import render_page
+    from flutter_env._validate import FlutterInputError
+
+    with pytest.raises(FlutterInputError, match="--check .* needs --quick"):
+        reproduce(quick=False, check=True)
+    with pytest.raises(FlutterInputError, match="block 'ladder' is not terminated"):
+        render_page("text\n<!-- begin: ladder -->\n| old |\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "results.md").write_text("no blocks\n")
+    root = tmp_path / "checkout"
+    root.mkdir()
+    (root / "docs").symlink_to(elsewhere)
+    monkeypatch.setattr(rep, "ROOT", root)
+    with pytest.raises(FlutterInputError, match="under a symbolic link: refused"):
+        reproduce(quick=True, pages=("docs/results.md",))
+    assert (elsewhere / "results.md").read_text() == "no blocks\n"

@@ -90,37 +90,3 @@ def test_sweep_on_ray_resumes_an_interrupted_run_to_the_same_policy(local_ray, t
         b = load_file(str(tmp_path / "ray" / "runs" / f"ppo-partial-seed{s}" / "final" / "policy.safetensors"))
         assert all((a[k] == b[k]).all() for k in a)
     assert got["families"] == ref["families"]
-
-
-def test_a_handed_tune_experiment_is_not_unpickled(tmp_path, monkeypatch):
-    # Reference: a pickle that creates a marker file when loaded; the experiment record names it
-    # but carries no signature under this user's key (benchmarks.trust)
-    import json
-    import pickle
-
-    from benchmarks.trust import sign
-    from benchmarks.tuning import TuneTrainings
-
-    monkeypatch.setenv("FLUTTER_ENV_KEY", str(tmp_path / "key"))
-    marker = tmp_path / "ran"
-
-    class Evil:
-        def __reduce__(self):
-            return (open, (str(marker), "w"))
-
-    exp = tmp_path / "out" / "tune" / "sweep-abc"
-    exp.mkdir(parents=True)
-    (exp / "tuner.pkl").write_bytes(pickle.dumps(Evil()))
-    t = TuneTrainings(tmp_path / "out")
-    record = {"name": "sweep-abc", "trials": ["ppo-partial-seed0"], "storage": t.storage}
-    with pytest.raises(FlutterInputError, match="was not written by a sweep of yours"):
-        t.restorable(record)
-    record["tuner_pkl_hmac"] = "0" * 64  # a forged checksum does not help
-    with pytest.raises(FlutterInputError, match="refused"):
-        t.restorable(record)
-    assert not marker.exists()
-    record["tuner_pkl_hmac"] = sign(exp / "tuner.pkl")  # signed by this user: restorable
-    assert t.restorable(record)
-    with pytest.raises(FlutterInputError, match="not an experiment record"):
-        t.restorable({"name": "../elsewhere"})
-    assert json.loads(json.dumps(record))
