@@ -67,8 +67,8 @@ def _against_pendulum(a1, steps: int, rounds: int = 7) -> dict:
     """Steps/s of Gymnasium's ``Pendulum-v1`` through ``gym.make`` and the ratio of this
     environment's to it, both measured in alternating rounds (the median of the rounds'
     ratios: a shared machine's speed drifts between two separate measurements)."""
-    ours = gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)
-    pend = gym.make("Pendulum-v1", max_episode_steps=10**9)
+    ours = gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**7)
+    pend = gym.make("Pendulum-v1", max_episode_steps=10**7)
     ours.reset(seed=0)
     pend.reset(seed=0)
     r_ours, r_pend = [], []
@@ -87,19 +87,19 @@ def main() -> None:
 
     res = {}
     a1 = np.zeros(1, dtype=np.float32)
-    for name, env in (("single_gym_make", gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)),
+    for name, env in (("single_gym_make", gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**7)),
                       ("single_raw", FlutterSuppressionEnv(qbar_ratio=0.8))):
         env.reset(seed=0)
         res[f"{name}_steps_per_s"] = _rate(lambda env=env: env.step(a1), args.steps, 1)
     res.update(_against_pendulum(a1, args.steps))
     for n in (16, 256):
-        venv = flutter_vec_env(n, seed=0, qbar_ratio=0.8, max_episode_steps=10**9)
+        venv = flutter_vec_env(n, seed=0, qbar_ratio=0.8, max_episode_steps=10**7)
         venv.reset()
         an = np.zeros((n, 1), dtype=np.float32)
         res[f"sb3_vecenv_{n}_env_steps_per_s"] = _rate(lambda venv=venv, an=an: venv.step(an),
                                                        max(200, args.steps // n * 8), n)
     g = gym.make_vec("FlutterSuppression-v0", num_envs=256, vectorization_mode="vector_entry_point",
-                     qbar_ratio=0.8, max_episode_steps=10**9)
+                     qbar_ratio=0.8, max_episode_steps=10**7)
     g.reset(seed=0)
     a256 = np.zeros((256, 1), dtype=np.float32)
     res["gym_vectorenv_256_env_steps_per_s"] = _rate(lambda: g.step(a256), max(200, args.steps // 32), 256)
@@ -113,7 +113,7 @@ def main() -> None:
         ends += int(fail.step(a256)[2].sum())
     res["open_loop_1.5_resets_per_step"] = ends / 500
     res.update(_render_rates(a1))
-    sync = gym.vector.SyncVectorEnv([lambda: gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**9)
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**7)
                                      for _ in range(8)])
     sync.reset(seed=0)
     a8 = np.zeros((8, 1), dtype=np.float32)

@@ -36,7 +36,7 @@ def main() -> None:
     out = {}
     for sensors in (False, True):
         law = design_mpc(m, 1.5, sensors=sensors, horizon=args.horizon)
-        venv = FlutterVecEnv(1, seed=0, observation="sensors" if sensors else "full", max_episode_steps=10**9)
+        venv = FlutterVecEnv(1, seed=0, observation="sensors" if sensors else "full", max_episode_steps=10**7)
         obs = venv.reset()
         b = law.for_env(venv)
         st = None

@@ -143,10 +143,10 @@ def check_run_matches(run: Path, job: TrainingJob) -> None:
 
     o = job.options
     want = {"algo": o.algo, "obs": o.obs, "seed": o.seed, "env": canon(o.env_kwargs), "eval every": o.eval_every,
-            "curriculum": canon(o.curriculum)}
+            "curriculum": canon(o.curriculum), "augmentation": o.augmentation.to_data()}
     have = {"algo": cfg.get("algo"), "obs": cfg.get("obs"), "seed": cfg.get("seed"),
             "env": canon(cfg.get("env_kwargs")), "eval every": (cfg.get("eval") or {}).get("every"),
-            "curriculum": canon(cfg.get("curriculum"))}
+            "curriculum": canon(cfg.get("curriculum")), "augmentation": cfg.get("augmentation")}
     if o.timesteps is not None:
         want["timesteps"], have["timesteps"] = o.timesteps, cfg.get("timesteps")
     if o.n_envs is not None:
@@ -196,6 +196,8 @@ def _evaluate_one(job: dict) -> dict:
     with single_threaded():  # the same numbers whichever executor runs the job
         if job["kind"] == "run":
             policy = load_learned(job["run"], job["name"])  # best/, else final/ (a curriculum that never widened)
+            if policy.config.get("augmentation"):  # a history or residual law: built per Mach by the registry
+                policy = f"ppo:{job['run']}"
         else:
             policy = job.get("law") or job["name"].replace(ORACLE, "")
         ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"],
@@ -210,17 +212,18 @@ def training_jobs(config: SweepConfig, out: str | Path) -> tuple[dict[str, list[
     env = dict(TRAIN_SPLIT if config.train_env is None else config.train_env)
     families: dict[str, list[str]] = {}
     jobs = []
-    for a, o in config.families:
+    for a, o, aug in config.families:
         t = config.timesteps
         steps = t.get(a) if isinstance(t, dict) else t
-        fam = f"{a}-{o}"
+        fam = f"{a}-{o}" + (f"-{aug.slug}" if aug.active else "")
         families[fam] = []
         for s in range(config.seeds):
             name = f"{fam}-seed{s}"
             families[fam].append(name)
             opts = TrainConfig(algo=a, obs=o, timesteps=steps, seed=s, n_envs=config.n_envs, env_kwargs=env,
                                eval_every=config.eval_every, checkpoint_every=config.checkpoint_every,
-                               curriculum=config.curriculum)
+                               curriculum=config.curriculum, history=aug.history, residual=aug.residual,
+                               authority=aug.authority)
             jobs.append(TrainingJob(str(Path(out) / "runs" / name), opts))
     return families, jobs
 

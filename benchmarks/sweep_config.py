@@ -8,6 +8,7 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from agents.controllers.augmented import Augmentation
 from agents.learners.algorithms import get_algorithm
 from agents.learners.run_config import CHECKPOINT_EVERY
 from benchmarks.cli_args import budget_arg
@@ -23,14 +24,19 @@ def names_arg(text: str) -> tuple[str, ...]:
     return tuple(v.strip() for v in str(text).split(",") if v.strip())
 
 
-def pairs_arg(text: str) -> tuple[tuple[str, str], ...]:
-    """``ALGO:OBS,...``: (algorithm, observation) pairs."""
+def pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
+    """``ALGO:OBS[:AUG],...``: (algorithm, observation) pairs, with the augmentation ``AUG``
+    (``hK``, ``residual-BASE[@EPS]``: :meth:`agents.controllers.augmented.Augmentation.parse`)
+    as a third entry where given."""
     out = []
     for f in str(text).split(","):
-        a, sep, o = f.strip().partition(":")
-        if not sep or not a or not o:
-            raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS (e.g. sac:partial)")
-        out.append((a, o))
+        parts = f.strip().split(":")
+        if len(parts) not in (2, 3) or not all(parts):
+            raise FlutterInputError(f"--families entry {f!r}: expected ALGO:OBS or ALGO:OBS:AUG (e.g. sac:partial, "
+                                    "ppo:partial:h4, ppo:sensors:residual-lqg-gust)")
+        if len(parts) == 3:
+            Augmentation.parse(parts[2])
+        out.append(tuple(parts))
     return tuple(out)
 
 
@@ -48,9 +54,10 @@ class SweepConfig:
         "help": "comma-separated observation modes: full, partial, sensors", "parse": names_arg, "flag": "obs",
         "shown": "partial"})
     seeds: int = field(default=5, metadata={"help": "seeds per family", "low": 1})
-    pairs: tuple[tuple[str, str], ...] | None = field(default=None, metadata={
-        "help": "comma-separated ALGO:OBS pairs instead of every --algos × --obs (e.g. "
-                "ppo:partial,sac:partial,recurrent-ppo:sensors)",
+    pairs: tuple[tuple[str, ...], ...] | None = field(default=None, metadata={
+        "help": "comma-separated ALGO:OBS[:AUG] families instead of every --algos × --obs (e.g. "
+                "ppo:partial,sac:partial,recurrent-ppo:sensors; AUG hK a history of K observations, "
+                "residual-BASE[@EPS] a correction on a classical law)",
         "parse": pairs_arg, "flag": "families", "none": "every --algos × --obs"})
     timesteps: int | dict | None = field(default=None, metadata={
         "help": "environment steps a run: an integer >= 1, or ALGO=STEPS,... per algorithm", "parse": budget_arg,
@@ -71,10 +78,10 @@ class SweepConfig:
 
     def __post_init__(self) -> None:
         if self.pairs is not None:
-            pairs = tuple((str(a), str(o)) for a, o in self.pairs)
+            pairs = tuple(tuple(str(x) for x in p) for p in self.pairs)
             object.__setattr__(self, "pairs", pairs)
-            object.__setattr__(self, "algos", tuple(dict.fromkeys(a for a, _ in pairs)))
-            object.__setattr__(self, "observations", tuple(dict.fromkeys(o for _, o in pairs)))
+            object.__setattr__(self, "algos", tuple(dict.fromkeys(p[0] for p in pairs)))
+            object.__setattr__(self, "observations", tuple(dict.fromkeys(p[1] for p in pairs)))
         object.__setattr__(self, "algos", tuple(self.algos))
         object.__setattr__(self, "observations", tuple(self.observations))
         object.__setattr__(self, "split_path", str(self.split_path))
@@ -97,9 +104,11 @@ class SweepConfig:
             raise FlutterInputError(f"duration must be > 0 s, got {self.duration!r}")
 
     @property
-    def families(self) -> list[tuple[str, str]]:
-        """(algorithm, observation) of each family, in order."""
-        return list(self.pairs) if self.pairs is not None else [(a, o) for a in self.algos for o in self.observations]
+    def families(self) -> list[tuple[str, str, Augmentation]]:
+        """(algorithm, observation, augmentation) of each family, in order."""
+        if self.pairs is None:
+            return [(a, o, Augmentation()) for a in self.algos for o in self.observations]
+        return [(p[0], p[1], Augmentation.parse(p[2] if len(p) == 3 else "")) for p in self.pairs]
 
     def to_json(self) -> dict:
         return json.loads(json.dumps(asdict(self), default=str))

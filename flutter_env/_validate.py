@@ -34,6 +34,11 @@ LIMITS: dict[str, float] = {
 }
 
 
+class FlutterStateError(FlutterInputError, RuntimeError):
+    """A call the object's state does not allow (a ``step`` after the episode ended, before
+    ``reset``): a ``RuntimeError`` as well as a :class:`FlutterInputError`."""
+
+
 class UnknownArgumentError(FlutterTypeError):
     """An unexpected keyword argument: a ``TypeError`` as Python raises for one (wrappers such
     as torchrl's drop an argument only on a ``TypeError``), and a :class:`FlutterInputError`."""
@@ -72,7 +77,9 @@ def check_positive(name: str, value: Any, unit: str = "") -> float:
 def check_count(name: str, value: Any, low: int = 1) -> int:
     """Return ``value`` as int if it is an integer (not a bool) >= ``low`` (and at most
     :data:`LIMITS`' top for ``name``)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise FlutterTypeError(f"{name} must be an integer >= {low}, got {value!r}")
+    if value < low:
         raise FlutterInputError(f"{name} must be an integer >= {low}, got {value!r}")
     top = LIMITS.get(name)
     if top is not None and value > top:
@@ -90,7 +97,10 @@ def check_nonnegative(name: str, value: Any, unit: str = "") -> float:
 
 
 def check_choice(name: str, value: Any, valid: tuple) -> Any:
-    """Return ``value`` if it is one of ``valid``."""
+    """Return ``value`` if it is one of ``valid`` (a value of another type than the choices: a
+    :class:`FlutterTypeError`)."""
+    if valid and all(isinstance(v, str) for v in valid) and not isinstance(value, str):
+        raise FlutterTypeError(f"{name} must be one of {valid}, got {value!r} of type {type(value).__name__}")
     if value not in valid:
         raise FlutterInputError(f"{name} must be one of {valid}, got {value!r}")
     return value

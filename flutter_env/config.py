@@ -93,9 +93,13 @@ def check_qbar_ratio(value: Any) -> float:
     return v
 
 
+#: the slowest flight the environment flies (about 17 m/s in sea-level air)
+MACH_MIN = 0.05
+
+
 def check_flight_mach(mach: Any) -> float:
-    """The environment flies the wing at Mach × its speed of sound: 0 < M < 1."""
-    return check_range("mach", mach, 0.0, 1.0, low_open=True, high_open=True)
+    """The environment flies the wing at Mach × its speed of sound: MACH_MIN <= M < 1."""
+    return check_range("mach", mach, MACH_MIN, 1.0, high_open=True)
 
 
 def check_limits(limits: Any) -> str | tuple[float, float] | None:

@@ -94,7 +94,7 @@ def test_same_seed_same_trajectory_and_nan_action():
 
 
 def _lqr_td(name, obs_mode, n=32, steps=10000, warm=1000):
-    venv = flutter_vec_env(n, seed=123, actuator="ideal", observation=obs_mode, max_episode_steps=10**9)
+    venv = flutter_vec_env(n, seed=123, actuator="ideal", observation=obs_mode, max_episode_steps=10**7)
     obs = venv.reset()
     model = venv.core.model(0.9)
     law = design_law(name, model)

@@ -20,8 +20,8 @@ import pytest
 import flutter_env  # noqa: F401
 from agents.controllers.learned import load_learned
 from agents.learners.checkpoint import load_checkpoint
-from agents.learners.run_config import policy_kwargs_data
 from agents.learners.train import train
+from agents.learners.zoo_yaml import policy_kwargs_data
 from benchmarks.cli import main
 from benchmarks.grid import Grid
 from benchmarks.suite import TASK_KINDS, SuiteError, run_suite, tasks
@@ -426,7 +426,7 @@ def test_out_that_is_a_file_is_one_line(capsys, tmp_path):
     ({"sensors": [], "observation": "sensors"}, "at least one"),
     ({"divergence_tip": 1e-200}, "divergence_tip must lie in"),
     ({"limits": (1e200, 1e200)}, "position limit must lie in"),
-    ({"mach": 0.0}, "mach must lie in \\(0, 1\\)"),
+    ({"mach": 0.0}, "mach must lie in \\[0.05, 1\\)"),
     ({"bogus": 1}, "unknown environment argument"),
 ])
 def test_bad_environment_arguments(kwargs, needle):

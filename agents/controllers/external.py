@@ -19,10 +19,13 @@ point (:func:`agents.certificate.certify`) must be stable, else the file is refu
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+import scipy.io
+from scipy.io.matlab import MatReadError
 
 from agents.certificate import certify
 from agents.controllers.interface import Controller, LinearizedController, lti_linearization, lti_predict
@@ -36,23 +39,95 @@ MAX_ORDER = 400
 FILE_KINDS = (".npz", ".mat")
 
 
+#: the members a law file holds, and nothing else
+MEMBERS = ("A", "B", "C", "D", "observation", "dt")
+#: the largest law file, and the most entries a member may declare (A at MAX_ORDER states)
+MAX_FILE_BYTES = 64 * 2**20
+MAX_ENTRIES = MAX_ORDER * MAX_ORDER
+#: the longest observation name a file may carry
+MAX_NAME = 16
+
+
+def _check_declared(p: Path, name: str, shape: tuple, kind: str, text_length: int = 0) -> None:
+    """Refuse a member from what its header declares, before its data are read: unknown,
+    complex, not numbers (or, for ``observation``, not text), or too large."""
+    if name not in MEMBERS:
+        raise FlutterInputError(f"statespace file {p}: unknown member {name!r}; a law file holds only "
+                                f"{', '.join(MEMBERS)}")
+    entries = int(np.prod(shape, dtype=np.float64)) if len(shape) else 1
+    if name == "observation":
+        if kind not in "US" or entries > 1 or text_length > MAX_NAME:
+            raise FlutterInputError(f"statespace file {p}: observation must be one text, one of "
+                                    f"{', '.join(OBSERVATIONS)}")
+        return
+    if kind == "c":
+        raise FlutterInputError(f"statespace file {p}: {name} is complex; a law's matrices and dt are real")
+    if kind not in "fiu":
+        raise FlutterInputError(f"statespace file {p}: {name} is not a real number array (dtype kind {kind!r})")
+    if len(shape) > 2 or entries > (1 if name == "dt" else MAX_ENTRIES):
+        raise FlutterInputError(f"statespace file {p}: {name} declares shape {tuple(shape)}; at most 2-D and "
+                                f"{1 if name == 'dt' else MAX_ENTRIES} entries ({MAX_ORDER} states at most)")
+
+
+def _read_npz(p: Path) -> dict:
+    """An ``.npz`` law file's members, each refused from its ``.npy`` header (shape, dtype)
+    before its data are decompressed; no pickle is ever read."""
+    out = {}
+    with zipfile.ZipFile(p) as z:
+        for info in z.infolist():
+            name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+            if name in out:
+                raise FlutterInputError(f"statespace file {p}: member {name!r} twice")
+            with z.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                if version not in ((1, 0), (2, 0)):
+                    raise ValueError(f"member {name!r}: .npy format version {version}")
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(f)
+                _check_declared(p, name, shape, dtype.kind, dtype.itemsize // (4 if dtype.kind == "U" else 1))
+                out[name] = np.lib.format.read_array(z.open(info), allow_pickle=False)
+    return out
+
+
+def _read_mat(p: Path) -> dict:
+    """A MATLAB ``.mat`` law file's members, each refused from the file's directory
+    (``scipy.io.whosmat``: name, shape, class) before its data are read."""
+    try:
+        listing = scipy.io.whosmat(p)
+    except NotImplementedError:
+        raise FlutterInputError(f"statespace file {p}: a MATLAB v7.3 (HDF5) file; save it with -v7") from None
+    kinds = {"double": "f", "single": "f", "char": "U",
+             **{f"{s}int{b}": "i" for s in ("", "u") for b in (8, 16, 32, 64)}}
+    for name, shape, cls in listing:
+        text = cls == "char"
+        _check_declared(p, name, (1,) if text else tuple(shape), kinds.get(cls, "O"),
+                        int(np.prod(shape)) if text else 0)
+    raw = scipy.io.loadmat(p, variable_names=[n for n, _, _ in listing])
+    raw = {k: v for k, v in raw.items() if not k.startswith("__")}
+    for k, v in raw.items():
+        if np.iscomplexobj(v):
+            raise FlutterInputError(f"statespace file {p}: {k} is complex; a law's matrices and dt are real")
+    return raw
+
+
 def read_statespace(path: str | Path) -> dict:
     """The arrays and observation of a law file (module docstring), checked: a one-line error
-    names the file and what is wrong."""
+    names the file and what is wrong; sizes and types are checked from the file's headers
+    before any member is decompressed."""
     p = Path(path).expanduser()
     if p.suffix not in FILE_KINDS:
         raise FlutterInputError(f"statespace file {p}: must end in {' or '.join(FILE_KINDS)}")
     if not p.is_file():
         raise FlutterInputError(f"statespace file not found: {p}")
+    if p.stat().st_size > MAX_FILE_BYTES:
+        raise FlutterInputError(f"statespace file {p}: {p.stat().st_size} bytes, more than the "
+                                f"{MAX_FILE_BYTES} allowed")
     try:
-        if p.suffix == ".npz":
-            with np.load(p, allow_pickle=False) as f:
-                raw = {k: f[k] for k in f.files}
-        else:
-            import scipy.io
-
-            raw = {k: v for k, v in scipy.io.loadmat(p).items() if not k.startswith("__")}
-    except (OSError, ValueError, EOFError) as exc:
+        raw = _read_npz(p) if p.suffix == ".npz" else _read_mat(p)
+    except FlutterInputError:
+        raise
+    except (OSError, ValueError, EOFError, RuntimeError, NotImplementedError, TypeError, KeyError, IndexError,
+            zipfile.BadZipFile, MatReadError) as exc:  # damaged, truncated, encrypted, another format
         raise FlutterInputError(f"statespace file {p}: not a readable {p.suffix} file ({exc})") from None
     missing = [k for k in ("A", "B", "C", "D", "observation") if k not in raw]
     if missing:

@@ -61,9 +61,16 @@ def _linear(name: str):
 
 def _learned(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None,
              path: Path | None = None, name: str | None = None) -> Controller:
+    from agents.controllers.augmented import Augmentation, augment_law
     from agents.controllers.learned import load_learned
 
-    return load_learned(path if path is not None else Path(arg).expanduser(), name)
+    policy = load_learned(path if path is not None else Path(arg).expanduser(), name)
+    try:
+        aug = Augmentation.from_data(policy.config.get("augmentation"))
+    except FlutterInputError as exc:
+        raise FlutterInputError(f"policy {policy.path}: config.json's augmentation: {exc}") from None
+    base = make_controller(aug.residual, wing, mach, protocol) if aug.residual is not None else None
+    return augment_law(policy, aug, base, name)
 
 
 def _statespace(wing, mach: float, protocol: EvaluationProtocol = PROTOCOL, arg: str | None = None) -> Controller:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents.controllers.augmented import augment_law
 from agents.controllers.learned import LearnedPolicy
 from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
 from flutter_env._validate import FlutterInputError
@@ -187,6 +188,9 @@ class PeriodicEvaluation(BaseCallback):
         vn = self.vn
         pol = LearnedPolicy(self.model.policy, vn.obs_rms.mean.copy(), vn.obs_rms.var.copy(), vn.epsilon, vn.clip_obs,
                             self.config)
+        aug = getattr(vn.venv.venv, "augmentation", None)  # VecNormalize(VecMonitor(AugmentedVecEnv))
+        if aug is not None:
+            pol = augment_law(pol, aug, vn.venv.venv.base)
         ev = run_episodes(pol, self.env_kwargs, self.episodes, self.duration, self.seed)
         row = {"timesteps": n, "wall_s": time.time() - self.started, "survival_rate": ev["survival_rate"],
                "td_rms_delta_deg_per_mps": ev["td_rms_delta_deg_per_mps"],

@@ -38,7 +38,7 @@ import numpy as np
 from stable_baselines3.common.save_util import recursive_getattr
 
 from agents.controllers.policy_files import normalization_dict, write_policy_folder
-from agents.learners.run_config import policy_kwargs_data
+from agents.learners.zoo_yaml import policy_kwargs_data
 from flutter_env._validate import FlutterInputError
 from flutter_env.files import check_inside
 
@@ -79,6 +79,8 @@ def snapshot(model, vn, mon, base, torch_rng=None) -> dict:
             "monitor": {"episode_returns": mon.episode_returns.copy(), "episode_lengths": mon.episode_lengths.copy(),
                         "episode_count": mon.episode_count},
             "batch": base.get_state()}
+    if hasattr(mon.venv, "augmentation"):  # a history or residual law's memory (agents.learners.augment_env)
+        snap["augmentation"] = mon.venv.get_state()
     lstm = getattr(model, "_last_lstm_states", None)
     if lstm is not None:  # RecurrentPPO: the actor's and critic's (h, c) at the boundary
         snap["lstm"] = [t.detach().clone() for pair in lstm for t in pair]
@@ -116,6 +118,8 @@ def apply_snapshot(model, vn, mon, base, snap: dict) -> None:
     model.num_timesteps = snap["num_timesteps"]
     model._n_updates = snap["n_updates"]
     base.set_state(snap["batch"])
+    if hasattr(mon.venv, "augmentation"):
+        mon.venv.set_state(snap["augmentation"])
     v = snap["vecnormalize"]
     vn.obs_rms, vn.ret_rms = copy.deepcopy(v["obs_rms"]), copy.deepcopy(v["ret_rms"])
     vn.returns, vn.old_obs, vn.old_reward = v["returns"].copy(), np.copy(v["old_obs"]), np.copy(v["old_reward"])
@@ -180,6 +184,8 @@ def encode(snap: dict) -> tuple[dict, dict]:
             arrays[f"rb.{k}"] = rb[k]
     for i, t in enumerate(snap.get("lstm") or []):
         arrays[f"lstm.{i}"] = t.detach().cpu().numpy()
+    for k, x in (snap.get("augmentation") or {}).items():
+        arrays[f"augmentation.{k}"] = np.asarray(x)
     meta = {"num_timesteps": int(snap["num_timesteps"]), "n_updates": int(snap["n_updates"]),
             "ep_info_buffer": [{k: float(x) if isinstance(x, (float, np.floating)) else int(x) for k, x in e.items()}
                                for e in snap["ep_info_buffer"]],
@@ -191,7 +197,8 @@ def encode(snap: dict) -> tuple[dict, dict]:
             "has_last_original_obs": snap["last_original_obs"] is not None,
             "tensors": sorted(snap.get("tensors") or {}),
             "replay_buffer": None if rb is None else {"pos": rb["pos"], "full": rb["full"]},
-            "episode_num": snap.get("episode_num"), "lstm": len(snap.get("lstm") or [])}
+            "episode_num": snap.get("episode_num"), "lstm": len(snap.get("lstm") or []),
+            "augmentation": None if snap.get("augmentation") is None else sorted(snap["augmentation"])}
     return meta, arrays
 
 
@@ -208,6 +215,8 @@ def decode(meta: dict, arrays, policy: dict, optimizer: dict) -> dict:
         extra["episode_num"] = meta["episode_num"]
     if meta.get("lstm"):
         extra["lstm"] = [torch.from_numpy(a[f"lstm.{i}"]) for i in range(int(meta["lstm"]))]
+    if meta.get("augmentation") is not None:
+        extra["augmentation"] = {k: a[f"augmentation.{k}"] for k in meta["augmentation"]}
     core_extra = {k: a[f"core.{k}"] for k in ("meas_noise", "sblocks") if f"core.{k}" in a}
     if meta["core"].get("srngs") is not None:
         core_extra["srngs"] = meta["core"]["srngs"]

@@ -6,23 +6,22 @@ from __future__ import annotations
 
 import ast
 import sys
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents.controllers.augmented import HISTORY_MAX, RESIDUAL_BASES, Augmentation
 from agents.controllers.policy_files import policy_kwargs_from_data, policy_kwargs_to_data
 from agents.learners.algorithms import ALGORITHMS, get_algorithm
+from agents.learners.zoo_yaml import ZOO_ONLY, _check_policy_kwargs, check_hyperparams, policy_kwargs_data, read_yaml
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.tasks import design_condition
 
-# rl-zoo keys that configure the run, not the algorithm's constructor
-ZOO_ONLY = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "frame_stack", "callback", "policy_kwargs",
-            "vec_env_wrapper", "env_kwargs", "noise_type", "noise_std")
 # arguments that set the flight condition: training's periodic evaluation drops them and
 # evaluates at the environment's design condition
 CONDITION_KWARGS = ("mach", "qbar_ratio", "qbar", "gust_intensity", "initial_tip")
@@ -48,60 +47,18 @@ def schedule(value: Any):
     return float(value)
 
 
-def _literal(node: ast.AST, text: str):
-    """A literal, ``dict(k=v, ...)`` or ``nn.<Activation>`` (by name) from an expression tree;
-    anything else (calls, names, subscripts, attribute chains) is refused."""
-    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
-        return node.value
-    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)) and isinstance(
-            node.operand, ast.Constant) and isinstance(node.operand.value, (int, float)):
-        return -node.operand.value if isinstance(node.op, ast.USub) else node.operand.value
-    if isinstance(node, (ast.List, ast.Tuple)):
-        return [_literal(e, text) for e in node.elts]
-    if isinstance(node, ast.Dict) and all(isinstance(k, ast.Constant) and isinstance(k.value, str) for k in node.keys):
-        return {k.value: _literal(v, text) for k, v in zip(node.keys, node.values)}
-    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args
-            and all(kw.arg is not None for kw in node.keywords)):
-        return {kw.arg: _literal(kw.value, text) for kw in node.keywords}
-    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in ("nn", "th"):
-        return node.attr
-    raise FlutterInputError(f"policy_kwargs may hold only literals, dict(...) and nn.<Activation>; "
-                            f"got {ast.get_source_segment(text, node) or ast.dump(node)!r}")
-
-
-def policy_kwargs_data(value) -> dict:
-    """policy_kwargs as data: a YAML mapping, or rl-zoo's string form ``"dict(net_arch=[64, 64],
-    activation_fn=nn.Tanh)"`` read as a syntax tree (never evaluated); activation functions by
-    name (:func:`agents.controllers.learned.policy_kwargs_to_data` checks them)."""
-    if value is None:
-        return {}
-    if isinstance(value, str):
-        try:
-            tree = ast.parse(value.strip(), mode="eval")
-        except SyntaxError as exc:
-            raise FlutterInputError(f"policy_kwargs is not an expression: {value!r} ({exc.msg})") from None
-        value = _literal(tree.body, value)
-    if not isinstance(value, dict):
-        raise FlutterInputError(f"policy_kwargs must be a mapping, got {value!r}")
-    return policy_kwargs_to_data(value)
-
-
 def load_hyperparams(path: str | Path | None = None, env_id: str = ENV_ID, algo: str = "ppo") -> dict:
     """The hyperparameter entry of ``env_id`` in an rl-zoo YAML file (default: the algorithm's
-    own), parsed as data: ``policy_kwargs`` (:func:`policy_kwargs_data`, activation classes
-    resolved by name), ``normalize`` a dict."""
-    import yaml
-
+    own), parsed as data (:func:`read_yaml`) and checked (:func:`check_hyperparams`):
+    ``policy_kwargs`` (:func:`policy_kwargs_data`, activation classes resolved by name),
+    ``normalize`` a dict."""
     p = Path(path) if path is not None else get_algorithm(algo).hyperparams
-    if not p.is_file():
-        raise FlutterInputError(f"config file not found: {p}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise FlutterInputError(f"config {p} is not valid YAML: {exc}") from None
-    if not isinstance(data, dict) or env_id not in data:
+    data = read_yaml(p)
+    if not isinstance(data, dict) or env_id not in data or not isinstance(data[env_id], dict):
         raise FlutterInputError(f"config {p} has no entry for {env_id!r}")
-    return resolve_hyperparams(dict(data[env_id]))
+    hp = resolve_hyperparams(check_hyperparams(dict(data[env_id]), algo))
+    _check_policy_kwargs(hp["policy_kwargs"], algo, hp.get("policy", "MlpPolicy"))
+    return hp
 
 
 def resolve_hyperparams(hp: dict) -> dict:
@@ -201,6 +158,14 @@ class TrainConfig:
     checkpoint_seconds: float = field(default=60.0, metadata={"help": "wall time between checkpoints (taken at the "
                                                                       "next rollout boundary)", "unit": "s"})
     curriculum: dict | None = field(default=None, metadata={"cli": False})
+    history: int = field(default=1, metadata={"help": "observations the policy reads, the present one and the "
+                                                      "previous ones with their actions (1: the present only)",
+                                              "low": 1, "high": HISTORY_MAX})
+    residual: str | None = field(default=None, metadata={"help": "learn a bounded correction on this classical law",
+                                                         "choices": tuple(RESIDUAL_BASES),
+                                                         "none": "none (the policy's action is the command)"})
+    authority: float = field(default=0.25, metadata={"help": "a residual's largest correction", "high": 1.0,
+                                                     "unit": "fraction of the command scale"})
 
     def __post_init__(self) -> None:
         get_algorithm(self.algo)
@@ -218,6 +183,15 @@ class TrainConfig:
         EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument
         object.__setattr__(self, "curriculum", check_curriculum(self.curriculum, kw))
         object.__setattr__(self, "env_kwargs", kw)
+        aug = self.augmentation
+        if aug.residual is not None and RESIDUAL_BASES[aug.residual] != self.obs:
+            raise FlutterInputError(f"residual {aug.residual!r} reads the {RESIDUAL_BASES[aug.residual]!r} "
+                                    f"observation; obs is {self.obs!r}: pass --obs {RESIDUAL_BASES[aug.residual]}")
+
+    @property
+    def augmentation(self) -> Augmentation:
+        """What the policy reads besides its observation (:mod:`agents.controllers.augmented`)."""
+        return Augmentation(history=self.history, residual=self.residual, authority=self.authority)
 
     @classmethod
     def from_run_config(cls, cfg: dict) -> "TrainConfig":
@@ -229,7 +203,8 @@ class TrainConfig:
                                                          if k != "observation"},
                        eval_every=cfg["eval"]["every"], eval_episodes=cfg["eval"]["episodes"],
                        eval_duration=cfg["eval"]["duration_s"], checkpoint_every=cfg["checkpoint_every"],
-                       checkpoint_seconds=cfg["checkpoint_seconds"], curriculum=cfg.get("curriculum"))
+                       checkpoint_seconds=cfg["checkpoint_seconds"], curriculum=cfg.get("curriculum"),
+                       **asdict(Augmentation.from_data(cfg.get("augmentation"))))
         except (KeyError, TypeError, AttributeError) as exc:
             raise FlutterInputError(f"the recorded options are damaged ({type(exc).__name__}: {exc})") from None
 
@@ -244,7 +219,7 @@ class TrainConfig:
                 "config_file": None if self.config is None else str(self.config), "command": command_line(),
                 "eval": {"every": self.eval_every, "episodes": self.eval_episodes, "duration_s": self.eval_duration},
                 "checkpoint_every": self.checkpoint_every, "checkpoint_seconds": float(self.checkpoint_seconds),
-                "curriculum": self.curriculum}
+                "curriculum": self.curriculum, "augmentation": self.augmentation.to_data()}
 
 
 def new_run_config(algo: str, obs: str, timesteps: int | None, seed: int, n_envs: int | None,

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from agents.learners.algorithms import get_algorithm
-from agents.learners.run_config import policy_kwargs_data
+from agents.learners.zoo_yaml import policy_kwargs_data, read_yaml
 from flutter_env._validate import FlutterInputError
 
 KINDS = ("log", "uniform", "int", "choice")
@@ -239,9 +239,7 @@ def base_entry(algo: str) -> dict:
     """The algorithm's shipped rl-zoo entry as data (policy_kwargs a mapping, normalize a dict)."""
     import ast
 
-    import yaml
-
-    data = yaml.safe_load(get_algorithm(algo).hyperparams.read_text())
+    data = read_yaml(get_algorithm(algo).hyperparams)
     hp = dict(next(iter(data.values())))
     hp["policy_kwargs"] = policy_kwargs_data(hp.get("policy_kwargs"))
     norm = hp.get("normalize", False)

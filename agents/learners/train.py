@@ -33,7 +33,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from agents.controllers.augmented import Augmentation
+from agents.controllers.registry import load_law
 from agents.learners.algorithms import get_algorithm
+from agents.learners.augment_env import AugmentedVecEnv
 from agents.learners.callbacks import (
     Curriculum,
     PeriodicEvaluation,
@@ -106,7 +109,9 @@ def _build(cfg: dict, out: Path, snap: dict | None):
     hp = recorded_hyperparams(cfg)
     algo_kw = algorithm_kwargs(hp)
     base = FlutterVecEnv(cfg["n_envs"], seed=cfg["seed"], **cfg["env_kwargs"])
-    mon = VecMonitor(base)
+    aug = Augmentation.from_data(cfg.get("augmentation"))
+    inner = AugmentedVecEnv(base, aug, base_law(aug, base)) if aug.active else base
+    mon = VecMonitor(inner)
     vn = VecNormalize(mon, gamma=algo_kw.get("gamma", 0.99), **dict(hp["normalize"]))
     tb = None
     try:
@@ -120,6 +125,13 @@ def _build(cfg: dict, out: Path, snap: dict | None):
     if snap is not None:
         apply_snapshot(model, vn, mon, base, snap)
     return model, vn, mon, base
+
+
+def base_law(aug: Augmentation, env):
+    """A residual's base law designed for and bound to ``env`` (None without a residual)."""
+    if aug.residual is None:
+        return None
+    return load_law(aug.residual, env)
 
 
 def _finished_steps(out: Path) -> int | None:

@@ -20,7 +20,6 @@ environment, and N copies reproduce N single environments seeded alike.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -31,7 +30,7 @@ from flutter_env.discrete import factor_rank
 from flutter_env.envs.conditions import Conditions
 from flutter_env.envs.copies import Copies
 from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
-from flutter_env.envs.dynamics import Actuator, Condition, actuator_limits, advance_actuator, make_reward
+from flutter_env.envs.dynamics import ACTION_MAX, Actuator, Condition, actuator_limits, advance_actuator, make_reward
 from flutter_env.envs.observation import OBS_BOUND, observation_map, observation_scale
 from flutter_env.envs.readout import Readout
 from flutter_env.published import DESIGN_MARGIN
@@ -244,10 +243,11 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         (n,)); returns the per-copy arrays the environments turn into observations, rewards
         and flags.  (Written for speed: one matrix product a step, few numpy calls.)"""
         a = np.asarray(actions, dtype=float).reshape(self.n)
-        if not np.isfinite(a.sum()):
-            i = int(np.flatnonzero(~np.isfinite(a))[0])
+        if not np.abs(a).max() <= ACTION_MAX:  # NaN fails the comparison too
+            i = int(np.flatnonzero(~(np.abs(a) <= ACTION_MAX))[0])
             where = f" (copy {i})" if self.n > 1 else ""
-            raise ValueError(f"action must be finite (valid range [-1, 1]), got {a[i]}{where}")
+            raise FlutterInputError(f"action must be finite and within ±{ACTION_MAX:g} (valid range [-1, 1]; beyond "
+                                    f"it clipped and counted), got {a[i]}{where}")
         clipped = np.abs(a) > 1.0
         if self._perturbed:
             a = self._perturb(a)
@@ -329,8 +329,9 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         reward × gust × observation): returns (reward, terminated, truncated, clipped,
         position_saturated, rate_saturated, tip)."""
         a = float(action)
-        if not math.isfinite(a):
-            raise ValueError(f"action must be finite (valid range [-1, 1]), got {a}")
+        if not -ACTION_MAX <= a <= ACTION_MAX:  # NaN fails the comparison too
+            raise FlutterInputError(f"action must be finite and within ±{ACTION_MAX:g} (valid range [-1, 1]; beyond "
+                                    f"it clipped and counted), got {a}")
         clipped = a > 1.0 or a < -1.0
         if self._perturbed:
             a = float(self._perturb(np.array([a]))[0])

@@ -39,6 +39,10 @@ from flutter_env.gust import GustSpec
 from flutter_env.regulator import activity_scale
 from flutter_env.spectral import default_band
 
+#: the largest action magnitude taken (and clipped to ±1, counted in ``info``); beyond it an
+#: action is an error, not a command
+ACTION_MAX = 1e3
+
 
 def check_action(action) -> float:
     """One action as a float (:func:`check_actions` for one copy; a float32 array of one value,

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from flutter_env._validate import FlutterInputError, FlutterStateError, FlutterTypeError
 from flutter_env.config import UNLIMITED_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_action
@@ -109,7 +110,8 @@ class FlutterSuppressionEnv(gym.Env):
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise FlutterInputError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                                    f"got {render_mode!r}")
         self.render_mode = render_mode
         # the time limit is gymnasium's TimeLimit (max_episode_steps), not the core's
         config = kwargs.pop("config", None)
@@ -122,6 +124,7 @@ class FlutterSuppressionEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (d,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.clipped_actions = 0
+        self._ended = False  # a step after termination or truncation is refused until reset
         self._history: list[tuple[float, float]] = []
         self._renderer = None
         self._renderer_key = None
@@ -149,14 +152,21 @@ class FlutterSuppressionEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise FlutterTypeError(f"options must be a mapping (mach, qbar_ratio) or None, "
+                                   f"got {type(options).__name__}")
         self.core.reset_one(0, self.np_random, options)
+        self._ended = False
         self.clipped_actions = 0
         self._history = []
         return self.core.observe1(), self.core.info(0)
 
     def step(self, action):
+        if self._ended:
+            raise FlutterStateError("step() after the episode ended (terminated or truncated); call reset() first")
         core = self.core
         reward, terminated, truncated, clipped, pos_sat, rate_sat, tip = core.step1(check_action(action))
+        self._ended = terminated or truncated
         self.clipped_actions += clipped
         info = core.info(0, (clipped, pos_sat, rate_sat, terminated), tip)
         info["clipped_actions"] = self.clipped_actions

@@ -17,7 +17,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from flutter_env._validate import FlutterInputError
+from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.config import MAX_EPISODE_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_actions
@@ -50,6 +50,7 @@ class _Batch:
     single environment's info in every step; by default only where an episode ends, for speed)."""
 
     def _init_batch(self, num_envs: int, kwargs: dict) -> None:
+        num_envs = check_count("num_envs", num_envs)
         kwargs = dict(kwargs)
         self.full_info = bool(kwargs.pop("full_info", False))
         mode = kwargs.pop("render_mode", None)

@@ -1,0 +1,146 @@
+"""Crafted inputs, as a careless user or an attacker would hand them: each is refused before any
+work, in one line (a FlutterInputError, a subclass of the matching built-in type), within a
+bounded memory (tracemalloc's peak)."""
+
+import tracemalloc
+
+import pytest
+
+from agents.learners.algorithms import get_algorithm
+from agents.learners.run_config import load_hyperparams
+from flutter_env._validate import FlutterInputError
+
+get_algorithm("ppo").load_class()  # imported before any memory is traced
+
+_BASE = """FlutterSuppression-v0:
+  n_envs: 8
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 128
+  batch_size: 256
+  learning_rate: lin_3e-4
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
+"""
+
+_LAUGHS = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 9)}]\n" for i in range(9))
+
+
+def _replace(key, value):
+    lines = [ln for ln in _BASE.splitlines() if not ln.strip().startswith(f"{key}:")]
+    return "\n".join(lines + [f"  {key}: {value}"]) + "\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    (_LAUGHS + _BASE, "anchors and aliases are refused"),
+    (_BASE + "  learnin_rate: 3.0e-4\n", "unknown hyperparameter.s. learnin_rate for ppo"),
+    (_replace("learning_rate", "lin_abc"), "learning_rate must be a number > 0 or 'lin_X'"),
+    (_replace("learning_rate", "-1.0"), "learning_rate"),
+    (_replace("n_steps", "0"), r"n_steps.*\[1, 100000\]"),
+    (_replace("batch_size", "'256'"), "batch_size must be an integer"),
+    (_replace("n_envs", "1.0e+10"), r"n_envs.*\[1, 4096\]"),
+    (_replace("policy", "'stable_baselines3.common.policies.ActorCriticPolicy'"), "policy must be one of"),
+    (_replace("policy_kwargs", "\"dict(features_extractor_class='FlattenExtractor')\""),
+     "unsupported key.s. features_extractor_class"),
+    (_replace("policy_kwargs", "\"dict(net_arch=[10000000, 10000000])\""), r"net_arch width.*\[1, 4096\]"),
+    (_replace("policy_kwargs", "\"__import__('os').system('touch /tmp/x')\""), "policy_kwargs may hold only"),
+    (_BASE + "  gamma: !!python/object/apply:os.system ['true']\n", "not valid YAML"),
+    ("FlutterSuppression-v0: 5\n", "has no entry for 'FlutterSuppression-v0'"),
+    ("[" * 50000 + "]" * 50000, "nested deeper than 32 levels"),
+])
+def test_a_crafted_hyperparameter_file_is_one_line_before_work(tmp_path, text, message):
+    # Reference: PyYAML's safe loader with anchors refused, stable-baselines3's constructor
+    # signatures (unknown keys) and the declared ranges (zoo_yaml.HYPERPARAM_RANGES)
+    p = tmp_path / "hp.yml"
+    p.write_text(text)
+    tracemalloc.start()
+    try:
+        with pytest.raises(FlutterInputError, match=message) as e:
+            load_hyperparams(p, algo="ppo")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert "\n" not in str(e.value) and isinstance(e.value, ValueError) and peak < 200e6, (str(e.value), peak)
+
+
+def test_the_shipped_hyperparameter_files_pass_the_checks():
+    # Reference: the same checks on every YAML the project ships (they must not refuse its own)
+    from agents.learners.algorithms import ALGORITHMS, HYPERPARAMS_DIR
+
+    for algo in ALGORITHMS:
+        assert load_hyperparams(algo=algo)["policy_kwargs"]["net_arch"]
+    assert load_hyperparams(HYPERPARAMS_DIR / "sac_fast.yml", algo="sac")["batch_size"] == 512
+
+
+def test_a_crafted_config_is_one_line_on_the_command_line(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    p = tmp_path / "hp.yml"
+    p.write_text(_LAUGHS + _BASE)
+    assert main(["train", "--config", str(p), "--timesteps", "1000", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "anchors and aliases are refused" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("kwargs, builtin, message", [
+    ({"qbar": 1e30}, ValueError, r"qbar must lie in \(0, 1e\+06\] Pa"),
+    ({"dt": 1e-300}, ValueError, r"dt must lie in \[1e-05, 0.1\] s"),
+    ({"max_steps": 10**12}, ValueError, r"max_episode_steps must be an integer in \[1, 10000000\]"),
+    ({"mach": "0.9"}, TypeError, "mach must be a real number"),
+    ({"mach": 1e-300}, ValueError, r"mach must lie in \[0.05, 1\)"),
+    ({"observation": 5}, TypeError, "observation must be one of"),
+    ({"frameskip": 2}, TypeError, "got an unexpected keyword argument 'frameskip'"),
+    ({"qbar_ratio": float("nan")}, ValueError, "qbar_ratio must be finite"),
+])
+def test_a_bad_environment_argument_is_the_matching_builtin_error(kwargs, builtin, message):
+    # Reference: Python's own conventions (TypeError for a type, ValueError for a value), and the
+    # declared ranges of flutter_env.config
+    import gymnasium as gym
+
+    import flutter_env  # noqa: F401 (registers the ids)
+
+    with pytest.raises(builtin, match=message) as e:
+        gym.make("FlutterSuppression-v0", **kwargs)
+    assert isinstance(e.value, FlutterInputError) or isinstance(e.value.__cause__, FlutterInputError)
+
+
+@pytest.mark.parametrize("num_envs, builtin", [(10**8, ValueError), (0, ValueError), ("3", TypeError)])
+def test_a_bad_number_of_copies_is_refused_before_any_allocation(num_envs, builtin):
+    import gymnasium as gym
+
+    import flutter_env  # noqa: F401
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(builtin, match="num_envs must be an integer"):
+            gym.make_vec("FlutterSuppression-v0", num_envs=num_envs)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 200e6, peak
+
+
+def test_step_refuses_what_is_not_a_command_and_a_step_after_the_end():
+    # Reference: Gymnasium's contract (step after termination is undefined: refused here, a
+    # RuntimeError); an action of 1e300 or NaN is an error, one of 2 is clipped and counted
+    import gymnasium as gym
+    import numpy as np
+
+    import flutter_env  # noqa: F401
+
+    env = gym.make("FlutterSuppression-v0").unwrapped
+    env.reset(seed=0)
+    for bad in (1e300, np.nan, -np.inf):
+        with pytest.raises(ValueError, match="action must be finite and within"):
+            env.step(np.array([bad]))
+    assert env.step(np.array([2.0]))[4]["action_clipped"]
+    with pytest.raises(TypeError, match="options must be a mapping"):
+        env.reset(options=5)
+    env.reset(seed=0)
+    while not any(env.step(np.zeros(1))[2:4]):
+        pass
+    with pytest.raises(RuntimeError, match=r"after the episode ended.*call reset\(\)"):
+        env.step(np.zeros(1))
+    env.reset(seed=0)
+    env.step(np.zeros(1))  # a reset clears it
