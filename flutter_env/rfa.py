@@ -96,6 +96,23 @@ def fit_roger(tables: AeroTables, betas: np.ndarray, *, match_steady: bool = Tru
     data = tables.full()  # (nk, n, m)
     nk, n, m = data.shape
     nl = betas.size
+    coef, _ = _least_squares(k, data, betas, match_steady, weights)
+    A = coef.reshape(nl + 3, n, m)
+    fit = RogerFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, k_fit=k,
+                   max_error=np.zeros((n, m)))
+    model = fit.evaluate(1j * k)
+    scale = np.max(np.abs(data), axis=0)
+    err = np.max(np.abs(model - data), axis=0) / np.where(scale > 0, scale, 1.0)
+    return RogerFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, k_fit=k, max_error=err)
+
+
+def _least_squares(k: np.ndarray, data: np.ndarray, betas: np.ndarray, match_steady: bool,
+                   weights: np.ndarray | None, scale: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """(coefficients (nl + 3, n m), weighted residual sum of squares) of the module docstring's
+    linear problem for lag roots ``betas``; ``scale`` divides each element's rows (its own
+    magnitude: every element weighs alike in the residual, not only in the solution)."""
+    nk, n, m = data.shape
+    nl = betas.size
     if 2 * nk < nl + 3:
         raise FlutterInputError(f"{nk} tabulated k cannot support {nl} lags: add k points")
     d = k[:, None] ** 2 + betas[None, :] ** 2
@@ -110,12 +127,61 @@ def fit_roger(tables: AeroTables, betas: np.ndarray, *, match_steady: bool = Tru
         y = y - G[:, :1] * A0[None, :]
         sol, *_ = np.linalg.lstsq(W * G[:, 1:], W * y, rcond=None)
         coef = np.vstack([A0[None, :], sol])
+        r = W * (y - G[:, 1:] @ sol)
     else:
         coef, *_ = np.linalg.lstsq(W * G, W * y, rcond=None)
-    A = coef.reshape(nl + 3, n, m)
-    fit = RogerFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, k_fit=k,
-                   max_error=np.zeros((n, m)))
-    model = fit.evaluate(1j * k)
-    scale = np.max(np.abs(data), axis=0)
-    err = np.max(np.abs(model - data), axis=0) / np.where(scale > 0, scale, 1.0)
-    return RogerFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, k_fit=k, max_error=err)
+        r = W * (y - G @ coef)
+    if scale is not None:
+        r = r / scale.reshape(1, -1)
+    return coef, float(np.sum(r * r))
+
+
+#: the most lags a fit may have
+MAX_LAGS = 8
+
+
+def parse_rfa(rfa: str | None) -> int | None:
+    """``'roger-N'`` (N lags, 1 <= N <= MAX_LAGS) as N; None: the wing's own default."""
+    if rfa is None:
+        return None
+    head, _, n = str(rfa).partition("-")
+    if head != "roger" or not n.isdigit() or not 1 <= int(n) <= MAX_LAGS:
+        raise FlutterInputError(f"rfa must be 'roger-N' with N lags in [1, {MAX_LAGS}] (roger-1: the paper's one lag "
+                                f"at the flutter reduced frequency), got {rfa!r}")
+    return int(n)
+
+
+def optimal_lags(tables: AeroTables, n_lags: int, weights: np.ndarray | None = None,
+                 match_steady: bool = True) -> np.ndarray:
+    """Lag roots β (increasing) that minimise the fit's weighted residual, each element's rows
+    divided by its largest |Q| (variable projection: the coefficients are linear in the data for
+    given β, so only β is searched): Nelder–Mead on log β from Tiffany & Adams' spread, β kept
+    within [k_1 / 4, 4 k_max] (k_1 the smallest tabulated k > 0)."""
+    from scipy.optimize import minimize
+
+    if n_lags < 1 or n_lags > MAX_LAGS:
+        raise FlutterInputError(f"n_lags must be in [1, {MAX_LAGS}], got {n_lags}")
+    k = np.asarray(tables.k_reduced, dtype=float)
+    data = tables.full()
+    scale = np.max(np.abs(data), axis=0).reshape(-1)
+    scale = np.maximum(scale, 1e-3 * scale.max())
+    lo, hi = np.log(k[k > 0].min() / 4.0), np.log(4.0 * k.max())
+
+    def roots(x: np.ndarray) -> np.ndarray:
+        """β_1 = exp(x_1) in the band, β_j = β_{j-1} (LAG_RATIO + exp(x_j)): increasing and
+        apart (coincident roots make a degenerate fit of large opposite terms)."""
+        steps = LAG_RATIO + np.exp(np.minimum(x[1:], 5.0))
+        b = np.exp(np.clip(x[0], lo, hi)) * np.cumprod(np.concatenate([[1.0], steps]))
+        return np.minimum(b, np.exp(hi) * LAG_RATIO ** np.arange(x.size))
+
+    def cost(x: np.ndarray) -> float:
+        return _least_squares(k, data, roots(x), match_steady, weights, scale)[1]
+
+    b0 = default_lags(n_lags, float(k.max()))
+    x0 = np.concatenate([[np.log(b0[0])], np.log(np.maximum(b0[1:] / b0[:-1] - LAG_RATIO, 1e-3))])
+    best = minimize(cost, x0, method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-14, "maxiter": 2000 * n_lags})
+    return roots(best.x)
+
+
+#: the least ratio of one optimised lag root to the next
+LAG_RATIO = 1.5

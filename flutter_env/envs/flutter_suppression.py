@@ -20,7 +20,7 @@ class FlutterSuppressionEnv(gym.Env):
     ## Description
 
     A cantilever high-aspect-ratio wing above its open-loop flutter dynamic pressure (default
-    1.5 × q̄_F, Newsom, Pototzky & Abel's design point) in vertical turbulence: one
+    1.5 × q̄_F, the design point of Newsom 1979: 50 % above flutter) in vertical turbulence: one
     trailing-edge surface must keep the flutter mode from diverging with little δ and δ̇.
 
     The default wing ``newsom`` is the paper's, reconstructed by the project to its published

@@ -12,7 +12,7 @@ from flutter_env._validate import FlutterInputError, check_mach
 from flutter_env.aero.tables import AeroTables
 from flutter_env.cache import cached_array, key_of
 from flutter_env.model import AeroelasticModel, fit_at_flutter
-from flutter_env.rfa import fit_roger
+from flutter_env.rfa import fit_roger, optimal_lags, parse_rfa
 from flutter_env.statespace import StructuralModel
 
 
@@ -94,17 +94,24 @@ class Wing(ABC):
     lag_mach: float = 0.0
 
     def fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
-        """The Roger fit this wing uses (its lags and row weights; β = k_F, cached).
+        """The Roger fit this wing uses (its lags and row weights; β = k_F, cached); a wing
+        whose ``rfa`` is 'roger-N' with N > 1 takes N lag roots optimised on each Mach
+        number's tables (:func:`flutter_env.rfa.optimal_lags`, cached), 'roger-1' one lag.
 
         With ``lag_mach`` set and another Mach number asked for, the lag roots are those of
         the fit at ``lag_mach`` (β = k_F there) and only the coefficient matrices are refitted."""
         weights = self.fit_weights(tb.k_reduced)
+        n = parse_rfa(getattr(self, "rfa", "") or None)
+        if n is not None and n > 1:  # 'roger-N': N lag roots optimised on this Mach number's tables
+            key = key_of("roger-optimal-v1", tb.Q_hh, tb.Q_hd, tb.Q_hg, tb.k_reduced, tb.b_ref, tb.mach, n, weights)
+            return fit_roger(tb, cached_array("betas", key, lambda: optimal_lags(tb, n, weights)), weights=weights)
+        n_lags = self.n_lags if n is None else 1
         ref = float(self.lag_mach or 0.0)
         if ref > 0.0 and abs(ref - float(tb.mach)) > 1e-12:
             tr = self.tables(ref, tb.method)
-            betas = _fit_cached(st, tr, self.sweep_at(ref), self.n_lags, self.fit_weights(tr.k_reduced)).betas
+            betas = _fit_cached(st, tr, self.sweep_at(ref), n_lags, self.fit_weights(tr.k_reduced)).betas
             return fit_roger(tb, betas, weights=weights)
-        return _fit_cached(st, tb, sw, self.n_lags, weights)
+        return _fit_cached(st, tb, sw, n_lags, weights)
 
     def check_aero(self, aero: str | None) -> str:
         aero = aero or self.default_aero

@@ -24,6 +24,7 @@ from flutter_env.aero.tables import AeroTables
 from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
 from flutter_env.cache import cached_array, key_of
 from flutter_env.geometry import ControlSurface, Mesh, MeshSpec, Planform, build_mesh
+from flutter_env.rfa import parse_rfa
 from flutter_env.statespace import StructuralModel
 from flutter_env.structure import BeamModel, Modes, beam_modes, root_bending_moment
 from flutter_env.wings.base import Wing, k_table
@@ -67,8 +68,10 @@ class BeamWing(Wing):
     fit_k_scale: float = 0.0  # > 0: Roger fit rows weighted by exp(-k / fit_k_scale)
     paper_targets: bool = False  # the card compares the wing with every published number
     lag_mach: float = 0.0  # > 0: one lag root for every Mach number, β = k_F at this Mach (Wing.fit)
+    rfa: str = ""  # '' the wing's own fit (one lag, β = k_F); 'roger-N' N lags (N > 1: optimised roots)
 
     def __post_init__(self) -> None:
+        parse_rfa(self.rfa or None)
         check_range("ea_fraction", self.ea_fraction, 0.0, 1.0, low_open=True, high_open=True)
         check_range("cg_fraction", self.cg_fraction, 0.0, 1.0, low_open=True, high_open=True)
         for name in ("EI_root", "GJ_root", "mass_root", "gyration", "speed_of_sound", "fixed_density"):

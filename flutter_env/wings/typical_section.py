@@ -23,6 +23,7 @@ import numpy as np
 from flutter_env._validate import check_positive, check_range
 from flutter_env.aero.tables import AeroTables
 from flutter_env.aero.theodorsen import sears, section_coefficients
+from flutter_env.rfa import parse_rfa
 from flutter_env.statespace import StructuralModel
 from flutter_env.wings.base import Wing, k_table
 
@@ -39,6 +40,7 @@ class TypicalSection(Wing):
     mass: float = 1.0
     flap_hinge: float = 0.6  # c, semichords aft of mid-chord
     k_values: tuple[float, ...] = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6, 0.8, 1.0)
+    rfa: str = ""  # '' the wing's own fit (n_lags below); 'roger-N' N lags (N > 1: optimised roots)
 
     name = "typical-section"
     machs = (0.0,)
@@ -49,6 +51,7 @@ class TypicalSection(Wing):
     n_lags = 2
 
     def __post_init__(self) -> None:
+        parse_rfa(self.rfa or None)
         check_range("a", self.a, -1.0, 1.0, low_open=True, high_open=True)
         check_positive("mu", self.mu)
         check_positive("r2_alpha", self.r2_alpha)
