@@ -33,9 +33,12 @@ Margins exist only where the closed loop is stable; where it is not, the result 
 reports the number of unstable open-loop poles (|z| > 1) of A_0, which the Nyquist plot of a
 stable closed loop encircles -1 that many times anticlockwise.
 
-The robust flutter boundary: the largest q̄ ratio, from the design point upward, at which the
-loop at the command meets MIL-F-9490D (GM ≥ 6 dB both ways and PM ≥ 45°); its disk version:
-the symmetric disk gain margin ≥ 6 dB (α ≥ 2/3, hence a disk phase margin ≥ 36.9°).
+The robust flutter boundary: the highest q̄ ratio up to which, from the design point upward and
+with the design fixed, the loop at the command meets MIL-F-9490D's margins as this project
+applies them (GM ≥ 6 dB both ways and PM ≥ 45° at every speed; the standard's reduced
+requirement at the limit speed is not modelled); where they fail at the design point already
+there is no boundary and the result says what the loop misses there.  Its disk version: the
+symmetric disk gain margin ≥ 6 dB (α ≥ 2/3, hence a disk phase margin ≥ 36.9°).
 """
 
 from __future__ import annotations
@@ -298,12 +301,31 @@ def law_margins(policy, core, cond=None, sensors: bool = True) -> dict:
     return out
 
 
-def margin_curve(policy, core, mach: float, ratios, tol: float = 0.005) -> dict:
+def shortfall(m: Margins, disk: bool = False) -> str:
+    """What a loop misses of the requirement, e.g. "gain margin up 0.6 dB, phase margin 13 deg"
+    ('' where it meets it; "unstable" where the loop is)."""
+    if not m.stable:
+        return "unstable"
+    if disk:
+        return "" if m.meets_disk else f"disk α {m.disk_alpha:.3f} (needs {DISK_ALPHA_REQUIRED:.3f})"
+    miss = []
+    if not _ge(m.gain_margin_up_db, GM_REQUIRED_DB):
+        miss.append(f"gain margin up {m.gain_margin_up_db:.1f} dB")
+    if not _ge(None if m.gain_margin_down_db is None else -m.gain_margin_down_db, GM_REQUIRED_DB):
+        miss.append(f"gain margin down {-m.gain_margin_down_db:.1f} dB")
+    if not _ge(m.phase_margin_deg, PM_REQUIRED_DEG):
+        miss.append(f"phase margin {m.phase_margin_deg:.0f} deg")
+    return ", ".join(miss)
+
+
+def margin_curve(policy, core, mach: float, ratios, tol: float = 0.005, design_ratio: float | None = None) -> dict:
     """The loop margins at the command over the q̄ ratios ``ratios`` (the law linearised once,
-    its design fixed), and the robust boundaries read from them (module docstring): from the
-    lowest ratio upward, the last one that meets the requirement before the first that does
-    not, refined by bisection to ``tol`` (None where the lowest ratio fails already; the last
-    ratio where none fails)."""
+    its design fixed), and the robust boundaries read from them (module docstring): from
+    ``design_ratio`` (default the lowest ratio) upward, the last ratio that meets the
+    requirement before the first that does not, refined by bisection to ``tol``; the last ratio
+    where none fails.  Where the requirement fails at ``design_ratio`` already the boundary is
+    None and ``robust_mil_status`` / ``robust_disk_status`` say what it misses there ("not met at
+    the design point: …"); otherwise they read "met up to R"."""
     lin = linearize(policy, core.obs_dim)
 
     def at(r: float) -> Margins:
@@ -313,20 +335,29 @@ def margin_curve(policy, core, mach: float, ratios, tol: float = 0.005) -> dict:
     ms = [at(r) for r in rs]
     out = {"qbar_ratio": rs, **{k: [getattr(m, k) for m in ms] for k in (
         "stable", "gain_margin_up_db", "gain_margin_down_db", "phase_margin_deg", "delay_margin_ms", "disk_alpha")}}
+    if design_ratio is not None:  # the boundary is read from the design point upward
+        d = float(design_ratio)
+        up = [(r, m) for r, m in zip(rs, ms) if r > d + 1e-12]
+        rs, ms = [d] + [r for r, _ in up], [at(d)] + [m for _, m in up]
     for key, ok in (("robust_mil_ratio", lambda m: m.meets_mil_spec), ("robust_disk_ratio", lambda m: m.meets_disk)):
         passed = [ok(m) for m in ms]
+        status = key.replace("_ratio", "_status")
         if not passed[0]:
             out[key] = None
+            where = "the design point" if design_ratio is not None else f"q̄/q̄_F = {rs[0]:g}"
+            out[status] = f"not met at {where}: {shortfall(ms[0], disk=key == 'robust_disk_ratio')}"
             continue
         j = passed.index(False) if False in passed else len(rs)
         if j == len(rs):
             out[key] = rs[-1]
+            out[status] = f"met up to {rs[-1]:.3g} (the end of the range)"
             continue
         a, b = rs[j - 1], rs[j]
         while b - a > tol:
             mid = 0.5 * (a + b)
             a, b = (mid, b) if ok(at(mid)) else (a, mid)
         out[key] = a
+        out[status] = f"met up to {a:.3g}"
     out["requirement"] = (f"MIL-F-9490D: gain margin >= {GM_REQUIRED_DB:g} dB both ways and phase margin >= "
                           f"{PM_REQUIRED_DEG:g} deg; disk: symmetric disk gain margin >= {GM_REQUIRED_DB:g} dB")
     return out

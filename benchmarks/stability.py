@@ -59,8 +59,9 @@ def linearised(name: str, law, mach: float) -> dict:
     core = _core(law, mach, PROTOCOL.design_margin)
     bound = law.for_env(core)
     out = law_margins(bound, core)
-    curve = margin_curve(bound, core, mach, PROTOCOL.ladder_ratios)
-    out.update({"robust_mil_ratio": curve["robust_mil_ratio"], "robust_disk_ratio": curve["robust_disk_ratio"]})
+    curve = margin_curve(bound, core, mach, PROTOCOL.ladder_ratios, design_ratio=PROTOCOL.design_margin)
+    out.update({k: curve[k] for k in ("robust_mil_ratio", "robust_disk_ratio", "robust_mil_status",
+                                      "robust_disk_status")})
     return out
 
 

@@ -211,3 +211,23 @@ def test_output_disk_margin_of_one_accelerometer_is_its_loop_at_a_time_margin(ne
     m = law_margins(design_lqg(newsom_models[0.9], 1.5).for_env(venv), venv.core)
     assert len(m["sensors"]) == 1 and m["sensors"][0]["stable"]
     assert m["output_disk_alpha"] == pytest.approx(m["sensors"][0]["disk_alpha"], rel=2e-3)
+
+
+def test_robust_boundary_is_read_from_the_design_point_up(wing_loop):
+    # Reference: the loop margins at the design point themselves (margins of command_loop):
+    # the boundary is None exactly where they miss the requirement there, and the status names
+    # what they miss; from a design point where they hold, the boundary is the last ratio up to
+    # which they hold (at or above that design point)
+    from agents.certificate import linearize
+    from agents.margins import margin_curve, shortfall
+
+    core, law, _ = wing_loop
+    ratios = np.round(np.arange(1.0, 3.0, 0.05), 6)
+    for design in (1.0, 1.5):
+        c = margin_curve(law, core, 0.9, ratios, design_ratio=design)
+        at = margins(command_loop(core, core.condition(0.9, design), linearize(law, core.obs_dim)))
+        if at.meets_mil_spec:
+            assert c["robust_mil_ratio"] >= design and c["robust_mil_status"].startswith("met up to")
+        else:
+            assert c["robust_mil_ratio"] is None
+            assert c["robust_mil_status"] == f"not met at the design point: {shortfall(at)}" and shortfall(at)

@@ -67,8 +67,17 @@ def _margins_row(r: dict, gain_end_db: float, delay_end_steps: int) -> tuple:
         emp_up = emp_dn = emp_dl = f"fails unperturbed ({e['nominal_survivors']}/{e['episodes']})"
     return (r["controller"], f"{r['mach']:g}", f"{_lin(c['gain_margin_up_db'], st)} / {emp_up}",
             f"{_lin(c['gain_margin_down_db'], st, '-')} / {emp_dn}", f"{_lin(c['delay_margin_ms'], st)} / {emp_dl}",
-            _lin(c["phase_margin_deg"], st), _fmt(c["disk_alpha"], ".3f"), _fmt(lin.get("robust_mil_ratio"), ".3g"),
-            _fmt(lin.get("robust_disk_ratio"), ".3g"), sens_txt)
+            _lin(c["phase_margin_deg"], st), _fmt(c["disk_alpha"], ".3f"), _boundary(lin, "mil"),
+            _boundary(lin, "disk"), sens_txt)
+
+
+def _boundary(lin: dict, kind: str) -> str:
+    """A robust boundary: its ratio, or what the loop misses at the design point (records made
+    before the status existed: the ratio alone)."""
+    r, status = lin.get(f"robust_{kind}_ratio"), lin.get(f"robust_{kind}_status")
+    if r is None and status:
+        return status
+    return _fmt(r, ".3g")
 
 
 def paper_table(paper_rows: list[dict]) -> str:
