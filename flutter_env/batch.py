@@ -182,9 +182,13 @@ def build_core(cfg: EnvConfig, custom: bool, loops: bool, cells: list[Cell], cou
     rngs = [seeding.np_random((seed if c.seed is None else int(c.seed)) + e)[0]
             for c, m in zip(cells, counts) for e in range(m)]
     core.reset_copies(rngs, [c for c, m in zip(conds, counts) for _ in range(m)], act)
+    if cfg.randomised_loop:
+        raise FlutterInputError("the evaluation engine runs each cell at one loop gain and delay: give them per cell "
+                                "(Cell.loop_gain, Cell.loop_delay), not as per-episode draws")
     if loops:
-        core.set_loops(np.repeat([cfg.loop_gain if c.loop_gain is None else c.loop_gain for c in cells], counts),
-                       np.repeat([cfg.loop_delay if c.loop_delay is None else c.loop_delay for c in cells], counts))
+        g0, d0 = cfg.nominal_loop
+        core.set_loops(np.repeat([g0 if c.loop_gain is None else c.loop_gain for c in cells], counts),
+                       np.repeat([d0 if c.loop_delay is None else c.loop_delay for c in cells], counts))
     return core
 
 

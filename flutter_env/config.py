@@ -74,6 +74,16 @@ LOOP_GAIN_RANGE = (0.01, 100.0)  # factor between the law's command and the actu
 LOOP_DELAY_MAX = 100  # steps of pure delay between the law's command and the actuator
 
 
+def check_loop_delays(value) -> "int | Choice":
+    """A loop delay, or a choice of them drawn per episode (robust training): integers of steps."""
+    if isinstance(value, (dict, list, tuple, Choice, Uniform)):
+        d = distribution("loop_delay", value, check_loop_delay)
+        if not isinstance(d, Choice):
+            raise FlutterInputError(f"loop_delay draws must be a choice of integers of steps ('0|1|2'), got {value!r}")
+        return Choice(*[int(v) for v in d.values])
+    return check_loop_delay(value)
+
+
 def check_loop_delay(value) -> int:
     """A loop delay: an integer number of steps in [0, LOOP_DELAY_MAX]."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= LOOP_DELAY_MAX:
@@ -155,8 +165,8 @@ class EnvConfig:
     obs_scale: str = "si"
     sensors: tuple[tuple[float, float], ...] | None = None
     sensor_noise: Distribution = 0.0
-    loop_gain: float = 1.0
-    loop_delay: int = 0
+    loop_gain: Distribution = 1.0
+    loop_delay: int | Choice = 0
     reward: str = "default"
     divergence_tip: float = 0.25
     divergence_penalty: float = 100.0
@@ -205,8 +215,9 @@ class EnvConfig:
         s(self, "sensor_noise", distribution("sensor_noise", self.sensor_noise,
                                              lambda v: check_range("sensor_noise", v, 0.0, SENSOR_NOISE_MAX,
                                                                    unit="m/s²")))
-        s(self, "loop_gain", check_range("loop_gain", self.loop_gain, *LOOP_GAIN_RANGE))
-        s(self, "loop_delay", check_loop_delay(self.loop_delay))
+        s(self, "loop_gain", distribution("loop_gain", self.loop_gain,
+                                          lambda v: check_range("loop_gain", v, *LOOP_GAIN_RANGE)))
+        s(self, "loop_delay", check_loop_delays(self.loop_delay))
         if self.lqr_Q is not None:
             try:
                 Q = np.asarray(self.lqr_Q, dtype=float)
@@ -243,6 +254,25 @@ class EnvConfig:
     def randomised_actuator(self) -> bool:
         """Whether any of :data:`ACTUATOR_DRAWS` is drawn per episode (domain randomisation)."""
         return any(not isinstance(getattr(self, n), float) for n in ACTUATOR_DRAWS)
+
+    @property
+    def randomised_loop(self) -> bool:
+        """Whether the loop gain or delay is drawn per episode (robust training)."""
+        return not isinstance(self.loop_gain, float) or isinstance(self.loop_delay, Choice)
+
+    @property
+    def nominal_loop(self) -> tuple[float, int]:
+        """(gain, delay steps) the laws are designed for and a fixed batch runs at: the values, or
+        1 and 0 where they are drawn (the perturbation is around the nominal loop)."""
+        if self.randomised_loop:
+            return 1.0, 0
+        return float(self.loop_gain), int(self.loop_delay)
+
+    def draw_loop(self, rng: np.random.Generator) -> tuple[float, int]:
+        """(gain, delay steps) of one episode; draws in this order, only those that are drawn."""
+        g = sample_of(self.loop_gain, rng)
+        d = int(self.loop_delay.sample(rng)) if isinstance(self.loop_delay, Choice) else int(self.loop_delay)
+        return g, d
 
     @property
     def nominal_authority(self) -> float:

@@ -52,7 +52,7 @@ def _fixed_config(wing, mach, qbar_ratio, dt, observation, actuator, env_kwargs)
     for name in ("mach", "qbar_ratio", "authority", "actuator_lag"):
         if not isinstance(getattr(cfg, name), float):
             raise FlutterInputError(f"plant: {name} must be one number (one condition), got {getattr(cfg, name)!r}")
-    if cfg.loop_delay or cfg.loop_gain != 1.0:
+    if cfg.randomised_loop or cfg.nominal_loop != (1.0, 0):
         raise FlutterInputError("plant: loop_gain and loop_delay perturb a loop, not the plant; leave them at 1, 0")
     return cfg
 

@@ -153,6 +153,11 @@ def _rms_in(key: str, meta: dict, arrays) -> object:
     return r
 
 
+#: the core's per-copy arrays a checkpoint keeps where the core has them (sensor noise, each
+#: copy's drawn actuator, the loop perturbation's buffer)
+CORE_EXTRA = ("meas_noise", "sblocks", "actuator_draws", "loop_buffer")
+
+
 def encode(snap: dict) -> tuple[dict, dict]:
     """(JSON-able scalars, arrays) of a snapshot's non-network part."""
     arrays: dict = {}
@@ -173,9 +178,9 @@ def encode(snap: dict) -> tuple[dict, dict]:
     for k in ("v", "delta", "delta_rate", "w_white", "steps", "ptr", "blocks"):
         arrays[f"core.{k}"] = core[k]
     arrays["batch.clipped_actions"], arrays["batch.episode_returns"] = b["clipped_actions"], b["episode_returns"]
-    for k in ("meas_noise", "sblocks"):
+    for k in CORE_EXTRA:
         if k in core:
-            arrays[f"core.{k}"] = core[k]
+            arrays[f"core.{k}"] = np.asarray(core[k])
     for tname, t in (snap.get("tensors") or {}).items():
         arrays[f"tensor.{tname}"] = t.detach().cpu().numpy()
     rb = snap.get("replay_buffer")
@@ -193,7 +198,8 @@ def encode(snap: dict) -> tuple[dict, dict]:
             "python_rng": [snap["python_rng"][0], list(snap["python_rng"][1]), snap["python_rng"][2]],
             "obs_rms": _rms_out(v["obs_rms"], "obs_rms", arrays), "ret_rms": _rms_out(v["ret_rms"], "ret_rms", arrays),
             "episode_count": int(m["episode_count"]),
-            "core": {"rngs": core["rngs"], "conditions": core["conditions"], "srngs": core.get("srngs")},
+            "core": {"rngs": core["rngs"], "conditions": core["conditions"], "srngs": core.get("srngs"),
+                     "loop": core.get("loop")},
             "has_last_original_obs": snap["last_original_obs"] is not None,
             "tensors": sorted(snap.get("tensors") or {}),
             "replay_buffer": None if rb is None else {"pos": rb["pos"], "full": rb["full"]},
@@ -217,9 +223,10 @@ def decode(meta: dict, arrays, policy: dict, optimizer: dict) -> dict:
         extra["lstm"] = [torch.from_numpy(a[f"lstm.{i}"]) for i in range(int(meta["lstm"]))]
     if meta.get("augmentation") is not None:
         extra["augmentation"] = {k: a[f"augmentation.{k}"] for k in meta["augmentation"]}
-    core_extra = {k: a[f"core.{k}"] for k in ("meas_noise", "sblocks") if f"core.{k}" in a}
-    if meta["core"].get("srngs") is not None:
-        core_extra["srngs"] = meta["core"]["srngs"]
+    core_extra = {k: a[f"core.{k}"] for k in CORE_EXTRA if f"core.{k}" in a}
+    for k in ("srngs", "loop"):
+        if meta["core"].get(k) is not None:
+            core_extra[k] = meta["core"][k]
     return {**extra, "policy": policy, "optimizer": optimizer, "num_timesteps": meta["num_timesteps"],
             "n_updates": meta["n_updates"], "last_obs": a["last_obs"],
             "last_original_obs": a["last_original_obs"] if meta["has_last_original_obs"] else None,

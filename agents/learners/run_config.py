@@ -24,7 +24,7 @@ from flutter_env.tasks import design_condition
 
 # arguments that set the flight condition: training's periodic evaluation drops them and
 # evaluates at the environment's design condition
-CONDITION_KWARGS = ("mach", "qbar_ratio", "qbar", "gust_intensity", "initial_tip")
+CONDITION_KWARGS = ("mach", "qbar_ratio", "qbar", "gust_intensity", "initial_tip", "loop_gain", "loop_delay")
 
 
 def command_line() -> str:

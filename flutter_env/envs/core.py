@@ -130,9 +130,10 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         self._sigma = np.full(self.n, float(cfg.gust_intensity))  # each copy's σ_w (held white noise)
         # a known loop perturbation between the law's command and the actuator (loop_gain,
         # loop_delay; each copy its own with per_copy_loops: the engine's empirical margins)
-        self._perturbed = cfg.loop_gain != 1.0 or cfg.loop_delay > 0 or bool(per_copy_loops)
-        self._lgain = np.full(self.n, float(cfg.loop_gain))
-        self._ldelay = np.full(self.n, int(cfg.loop_delay), dtype=np.int64)
+        gain, delay = cfg.nominal_loop  # drawn per episode where randomised (reset_one)
+        self._perturbed = gain != 1.0 or delay > 0 or bool(per_copy_loops) or cfg.randomised_loop
+        self._lgain = np.full(self.n, gain)
+        self._ldelay = np.full(self.n, delay, dtype=np.int64)
         self._abuf = np.zeros((self.n, LOOP_DELAY_MAX + 1 if self._perturbed else 1))
         self._uniform = False
         self._groups: list[tuple[int, int, int]] | None = None
@@ -172,6 +173,8 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         c = self._draw_condition(rng, options)
         if self._dr:
             self.set_actuator(i, *self.config.draw_actuator(rng))
+        if self.config.randomised_loop:
+            self._lgain[i], self._ldelay[i] = self.config.draw_loop(rng)
         self._begin(i, rng, c)
         self.set_condition(i, c)
 

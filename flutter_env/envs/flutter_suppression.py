@@ -82,8 +82,8 @@ class FlutterSuppressionEnv(gym.Env):
     | ``obs_scale`` | ``"si"`` | ``si`` (SI units) or ``unit``: each entry over its rms under ``lqr-partial`` |
     | ``sensors`` | 4 points | (chord fraction, span fraction) of each accelerometer |
     | ``sensor_noise`` | 0 | accelerometer white noise rms, m/s², once a step (``sensors``; 0.05 realistic); drawable |
-    | ``loop_gain`` | 1.0 | a known loop perturbation: the action is multiplied by it before the actuator (0.01–100) |
-    | ``loop_delay`` | 0 | a known loop perturbation: the action reaches the actuator this many steps late (0–100) |
+    | ``loop_gain`` | 1.0 | the action × it before the actuator (0.01–100); drawable (robust training) |
+    | ``loop_delay`` | 0 | the action this many steps late (0–100); a choice ``0|1|2`` drawn per episode |
     | ``reward`` | ``"default"`` | ``default`` or ``lqr`` |
     | ``divergence_tip`` | 0.25 | m |
     | ``divergence_penalty`` | 100.0 | |
