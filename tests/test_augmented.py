@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_ppo import TINY  # noqa: E402 - the tests folder is on the path (pytest rootdir)
+from test_ppo import TINY, assert_resume_exact  # the tests folder is on the path (pytest rootdir)
 
 from agents.controllers.augmented import Augmentation, HistoryLaw, ResidualLaw, history_linearization
 from agents.controllers.interface import LinearizedController
 from agents.controllers.registry import load_law
 from agents.learners.augment_env import AugmentedVecEnv
 from agents.learners.run_config import TrainConfig
-from agents.learners.train import train
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.sb3 import FlutterVecEnv
 
@@ -111,21 +110,12 @@ def test_training_wrapper_hands_the_policy_what_the_law_computes(aug, obs):
 def test_history_and_residual_runs_resume_exactly(tmp_path):
     # Reference: the uninterrupted run (as tests/test_ppo.py): the wrapper's memory is in the
     # checkpoint, so the resumed run's weights agree bit for bit; the folders load as laws
-    from agents.controllers.learned import load_learned
-
     cfg = tmp_path / "tiny.yml"
     cfg.write_text(TINY.replace("3072", "2048"))
     for name, kw in (("hist", dict(obs="partial", history=2)), ("res", dict(obs="sensors", residual="lqg-gust"))):
-        common = dict(seed=1, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4, checkpoint_every=1024,
-                      progress=False, **kw)
-        train(out=tmp_path / f"{name}-full", **common)
-        train(out=tmp_path / f"{name}-part", _stop_at=1024, **common)
-        train(resume=tmp_path / f"{name}-part", progress=False)
-        a, b = load_learned(tmp_path / f"{name}-full" / "final"), load_learned(tmp_path / f"{name}-part" / "final")
-        for va, vb in zip(a.policy.state_dict().values(), b.policy.state_dict().values()):
-            np.testing.assert_array_equal(va.numpy(), vb.numpy())
+        assert_resume_exact(tmp_path / name, 1024, seed=1, config=cfg, **kw)
         venv = FlutterVecEnv(1, seed=0, observation=kw["obs"])
-        law = load_law(f"ppo:{tmp_path / f'{name}-full'}", venv)
+        law = load_law(f"ppo:{tmp_path / name / 'full'}", venv)
         assert isinstance(law, HistoryLaw if name == "hist" else ResidualLaw)
         wrong = FlutterVecEnv(1, seed=0, observation="full")
         with pytest.raises(FlutterInputError, match="trained for another observation"):

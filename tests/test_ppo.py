@@ -231,11 +231,16 @@ def test_resume_with_state_dependent_exploration_is_exact(tmp_path):
     # matrix at each rollout's start from torch's generator, which the checkpoint holds
     cfg = tmp_path / "sde.yml"
     cfg.write_text(TINY + "  use_sde: true\n")
-    kw = dict(obs="partial", seed=4, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4,
-              checkpoint_every=1024, progress=False)
-    train(out=tmp_path / "full", **kw)
-    train(out=tmp_path / "part", _stop_at=2048, **kw)
-    train(resume=tmp_path / "part", progress=False)
-    a, b = load_learned(tmp_path / "full" / "final"), load_learned(tmp_path / "part" / "final")
+    assert_resume_exact(tmp_path, 2048, obs="partial", seed=4, config=cfg)
+
+
+def assert_resume_exact(root, stop_at: int, **kw) -> None:
+    """Train ``kw`` uninterrupted into root/full and interrupted at ``stop_at`` then resumed into
+    root/part; the final weights agree bit for bit (the tests' reference for an exact resume)."""
+    kw = dict(eval_every=1024, eval_episodes=2, eval_duration=0.4, checkpoint_every=1024, progress=False, **kw)
+    train(out=root / "full", **kw)
+    train(out=root / "part", _stop_at=stop_at, **kw)
+    train(resume=root / "part", progress=False)
+    a, b = load_learned(root / "full" / "final"), load_learned(root / "part" / "final")
     for va, vb in zip(a.policy.state_dict().values(), b.policy.state_dict().values()):
         np.testing.assert_array_equal(va.numpy(), vb.numpy())

@@ -45,9 +45,10 @@ def test_a_delay_of_k_steps_shifts_the_command_by_k():
 def test_robust_run_resumes_exactly(tmp_path):
     # Reference: the uninterrupted run (as tests/test_ppo.py): the drawn loops and their buffer
     # are in the checkpoint
+    from test_ppo import TINY
+
     from agents.controllers.learned import load_learned
     from agents.learners.train import train
-    from test_ppo import TINY
 
     cfg = tmp_path / "tiny.yml"
     cfg.write_text(TINY.replace("3072", "2048"))
