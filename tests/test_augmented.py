@@ -107,6 +107,7 @@ def test_training_wrapper_hands_the_policy_what_the_law_computes(aug, obs):
     assert wrapped.observation_space.shape == (aug.features_dim(m),)
 
 
+@pytest.mark.slow
 def test_history_and_residual_runs_resume_exactly(tmp_path):
     # Reference: the uninterrupted run (as tests/test_ppo.py): the wrapper's memory is in the
     # checkpoint, so the resumed run's weights agree bit for bit; the folders load as laws

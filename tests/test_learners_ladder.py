@@ -10,6 +10,8 @@ import yaml
 from agents.learners.algorithms import ALGORITHMS
 from agents.learners.train import train
 
+pytestmark = pytest.mark.slow  # trains, runs Ray or a subprocess suite (the slow lane)
+
 
 def _small_yaml(algo, tmp_path):
     hp = yaml.safe_load(ALGORITHMS[algo].hyperparams.read_text())

@@ -12,6 +12,8 @@ from agents.controllers.registry import is_learned, names, policy_path
 from agents.learners.train import train
 from flutter_env._validate import FlutterInputError
 
+pytestmark = pytest.mark.slow  # trains, runs Ray or a subprocess suite (the slow lane)
+
 SHIPPED = tuple(n for n in names() if is_learned(n))
 
 

@@ -13,6 +13,8 @@ from benchmarks.grid import Grid
 from benchmarks.suite import run_suite
 from flutter_env._validate import FlutterInputError
 
+pytestmark = pytest.mark.slow  # trains, runs Ray or a subprocess suite (the slow lane)
+
 ray = pytest.importorskip("ray")
 
 

@@ -42,6 +42,7 @@ def test_a_delay_of_k_steps_shifts_the_command_by_k():
     assert out == [0.0, 0.0, 1.0, 2.0, 3.0, 4.0]
 
 
+@pytest.mark.slow
 def test_robust_run_resumes_exactly(tmp_path):
     # Reference: the uninterrupted run (as tests/test_ppo.py): the drawn loops and their buffer
     # are in the checkpoint

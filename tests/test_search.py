@@ -67,6 +67,7 @@ def test_a_bad_search_option_is_one_line(kw, words):
         SearchConfig(**kw)
 
 
+@pytest.mark.slow
 def test_a_search_resumes_after_an_interruption_as_if_uninterrupted(tmp_path, monkeypatch):
     config = SearchConfig(task="FlutterSection-v0", **TINY)
     straight = run_search(config, tmp_path / "a", progress=False)
@@ -95,6 +96,7 @@ def test_a_search_resumes_after_an_interruption_as_if_uninterrupted(tmp_path, mo
     assert resumed["budget"]["candidates"] == 2 and resumed["records"]["seed_range"] == "validation"
 
 
+@pytest.mark.slow
 def test_a_finished_search_is_not_rerun_and_a_larger_budget_adds_trials(tmp_path):
     out = tmp_path / "s"
     config = SearchConfig(task="FlutterSection-v0", **{**TINY, "trials": 1})
@@ -116,6 +118,7 @@ def test_the_command_line_refuses_a_bad_space_file_in_one_line(tmp_path, capsys)
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_the_selection_check_compares_selected_and_final_weights_on_fresh_records(tmp_path):
     from benchmarks.search import FRESH_SEED, selection_check
 

@@ -48,6 +48,7 @@ def test_shipped_split_is_valid_and_held_out():
     assert any(c.env.qbar_ratio > 2.0 for c in split.conditions)
 
 
+@pytest.mark.slow
 def test_tiny_sweep_and_resume(tmp_path):
     sp = tmp_path / "split.json"
     sp.write_text(json.dumps(SMALL))

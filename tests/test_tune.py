@@ -13,6 +13,8 @@ from dataclasses import replace
 
 import pytest
 
+pytestmark = pytest.mark.slow  # trains, runs Ray or a subprocess suite (the slow lane)
+
 ray = pytest.importorskip("ray")
 pytest.importorskip("ray.tune")
 
