@@ -20,6 +20,7 @@ from agents.learners.run_config import TrainConfig
 from benchmarks.cli_args import dataclass_options, int_at_least, mach_arg, nonnegative, positive, range_arg
 from benchmarks.commands import (
     SWEEP_CURRICULUM,
+    cmd_compare,
     cmd_describe,
     cmd_evaluate,
     cmd_flutter,
@@ -255,6 +256,18 @@ def _add_split_design(sub) -> None:
     sp.set_defaults(func=cmd_split_design)
 
 
+def _add_compare(sub) -> None:
+    sp = sub.add_parser("compare", help="paired comparisons of two laws on common records: exact McNemar per "
+                                        "condition, Holm over all, the split's aggregate with a joint bootstrap")
+    sp.add_argument("--pair", action="append", nargs=2, required=True, metavar=("A", "B"),
+                    help="two law names (evaluation files' names); repeat for each pair of the declared family")
+    sp.add_argument("--evaluations", action="append", default=[], metavar="DIR",
+                    help="a sweep folder whose evaluations/ hold split evaluations (repeatable; searched in order)")
+    sp.add_argument("--ladder", default=None, metavar="FILE", help="a ladder.json (the reporting records)")
+    sp.add_argument("--out", default=None, help="folder for compare.json and compare.md (default: print only)")
+    sp.set_defaults(func=cmd_compare)
+
+
 def _add_promote(sub) -> None:
     sp = sub.add_parser("promote", help="copy a sweep family's median seed (by validation score) as a policy folder")
     sp.add_argument("--sweep", required=True, help="the sweep's --out folder")
@@ -296,7 +309,7 @@ def _add_submit(sub) -> None:
 
 ADDERS = (_add_modes, _add_flutter, _add_describe, _add_gust, _add_paper,
           _add_evaluate, _add_train, _add_run, _add_sweep, _add_search, _add_tuning, _add_split_design, _add_promote,
-          _add_tasks, _add_reproduce, _add_submit)
+          _add_compare, _add_tasks, _add_reproduce, _add_submit)
 
 
 def build_parser() -> argparse.ArgumentParser:

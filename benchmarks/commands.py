@@ -15,6 +15,7 @@ from agents.controllers.registry import check_controller, is_learned, make_contr
 from agents.learners.run_config import TrainConfig
 from agents.learners.search_space import space_from_data
 from agents.learners.train import train
+from benchmarks import compare
 from benchmarks import task_scores as tasks
 from benchmarks.budget import budget_record
 from benchmarks.cli_args import (
@@ -239,6 +240,15 @@ def cmd_run(args) -> int:
 
 
 # -- argument types: each names the option, the value and the valid range -------------------------
+
+def cmd_compare(args) -> int:
+    if not args.evaluations and args.ladder is None:
+        raise FlutterInputError("compare needs --evaluations DIR (split evaluations) or --ladder FILE, or both")
+    res = compare.run([tuple(p) for p in args.pair], [Path(d) for d in args.evaluations],
+                      None if args.ladder is None else Path(args.ladder), None if args.out is None else Path(args.out))
+    print(compare.report(res))
+    return 0
+
 
 def cmd_promote(args) -> int:
     show(promote(args.sweep, args.family, args.to), True)
