@@ -43,7 +43,7 @@ from flutter_env.wings import NEWSOM
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
-PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md", "docs/model.md")
+PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md", "docs/model.md", "docs/cli.md")
 MARK = re.compile(r"(<!-- begin: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end: (?P=name) -->)", re.S)
 
 
@@ -200,6 +200,32 @@ def calibration_block() -> str:
                        "", *residual_table(rows)])
 
 
+def cli_block() -> str:
+    """Every command's options as its parser declares them (name, value, help with unit, range and
+    default): the reference of ``docs/cli.md``, never written by hand."""
+    import argparse
+
+    from benchmarks.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {c.dest: c.help for c in sub._choices_actions}
+    out = []
+    for name, sp in sub.choices.items():
+        out += [f"### `flutter-bench {name}`", "", f"{helps.get(name, '')}", ""]
+        rows = []
+        for a in sp._actions:
+            if isinstance(a, argparse._HelpAction):
+                continue
+            flag = ", ".join(f"`{o}`" for o in a.option_strings) or f"`{a.dest}`"
+            value = ("" if a.nargs == 0 else " ".join(a.metavar) if isinstance(a.metavar, tuple)
+                     else a.metavar or ("{" + ",".join(map(str, a.choices)) + "}" if a.choices else a.dest.upper()))
+            text = " ".join(str(a.help or "").split()).replace("|", "\\|")
+            rows.append((flag, f"`{value}`" if value else "", text))
+        out += markdown.table(("option", "value", "meaning (unit, range, default)"), rows) if rows else ["(no options)"]
+        out.append("")
+    return "\n".join(out)
+
+
 @dataclass(frozen=True)
 class Block:
     render: Callable[[], str]
@@ -229,6 +255,7 @@ BLOCKS: dict[str, Block] = {
                                  "--learned", "FlutterGoland-v0=ppo-goland", "--out", "benchmarks/results/tasks")),
     "reference": Block(reference_block, ()),
     "calibration": Block(calibration_block, ()),
+    "cli-options": Block(cli_block, ()),
 }
 
 
