@@ -162,3 +162,26 @@ def test_sweep_families_name_their_augmentation():
     for bad in ("ppo:partial:x3", "ppo:partial:h99", "ppo:sensors:residual-mpc", "ppo:partial:h2:extra"):
         with pytest.raises(FlutterInputError, match="augmentation|expected ALGO:OBS"):
             pairs_arg(bad)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_a_new_residual_run_acts_as_its_base_law(tmp_path, algo):
+    # Reference: the base law itself (lqg-gust, same environment): a residual run's policy before
+    # any update gives a correction of exactly 0 (its last layer zeroed), so the law is the base
+    from agents.controllers.learned import LearnedPolicy
+    from agents.learners.run_config import TrainConfig
+    from agents.learners.train import _build
+
+    cfg = TrainConfig(algo=algo, obs="sensors", residual="lqg-gust", timesteps=64, n_envs=2).run_config()
+    model, vn, _, base = _build(cfg, tmp_path, None)
+    pol = LearnedPolicy(model.policy, vn.obs_rms.mean, vn.obs_rms.var, vn.epsilon, vn.clip_obs, cfg)
+    env = FlutterVecEnv(2, seed=9, observation="sensors")
+    lqg = load_law("lqg-gust", env)
+    law = ResidualLaw(pol, Augmentation(residual="lqg-gust"), lqg)
+    o = env.reset()
+    s_law = s_base = None
+    for t in range(20):
+        a, s_law = law.predict(o, s_law, np.full(2, t == 0))
+        b, s_base = lqg.predict(o, s_base, np.full(2, t == 0))
+        np.testing.assert_array_equal(a, b)
+        o, *_ = env.step(b)

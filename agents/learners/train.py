@@ -124,7 +124,27 @@ def _build(cfg: dict, out: Path, snap: dict | None):
                               policy_kwargs=hp["policy_kwargs"], tensorboard_log=tb, **algo_kw)
     if snap is not None:
         apply_snapshot(model, vn, mon, base, snap)
+    elif aug.residual is not None:
+        zero_action_head(model)
     return model, vn, mon, base
+
+
+def zero_action_head(model) -> None:
+    """A new residual run starts where its base law is: the policy's last layer (its mean action)
+    set to zero, so that the correction π(f) is 0 until learning moves it (residual policy
+    learning's initialisation); an actor's target network copied after it."""
+    import torch
+
+    pol = model.policy
+    head = getattr(pol, "action_net", None)
+    if head is None:  # SAC, TD3: the actor's mean, or the last linear layer of its Sequential
+        mu = pol.actor.mu
+        head = [m for m in mu.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
+    if getattr(pol, "actor_target", None) is not None:
+        pol.actor_target.load_state_dict(pol.actor.state_dict())
 
 
 def base_law(aug: Augmentation, env):
