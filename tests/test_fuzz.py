@@ -144,3 +144,24 @@ def test_step_refuses_what_is_not_a_command_and_a_step_after_the_end():
         env.step(np.zeros(1))
     env.reset(seed=0)
     env.step(np.zeros(1))  # a reset clears it
+
+
+def test_written_policy_files_take_the_users_mode(tmp_path):
+    # Reference: the process's umask (0666 & ~umask for a file): safetensors itself writes 0600,
+    # which would leave a policy folder handed to another user unreadable
+    import os
+
+    from agents.controllers.learned import load_learned
+    from agents.controllers.policy_files import write_policy_folder
+    from agents.controllers.registry import policy_path
+
+    pol = load_learned(policy_path("ppo-partial"))
+    norm = {"mean": pol.obs_mean.tolist(), "var": pol.obs_var.tolist(), "epsilon": pol.epsilon,
+            "clip_obs": pol.clip_obs}
+    old = os.umask(0o022)
+    try:
+        write_policy_folder(tmp_path / "p", pol.policy, "ppo", "MlpPolicy", {"net_arch": [64, 64]}, norm, {})
+    finally:
+        os.umask(old)
+    modes = {f.name: f.stat().st_mode & 0o777 for f in (tmp_path / "p").iterdir()}
+    assert set(modes.values()) == {0o644}, modes

@@ -15,6 +15,7 @@ import numpy as np
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.observation import OBS_BOUND
+from flutter_env.files import user_mode
 
 POLICY_FORMAT = "flutter_env-policy/1"
 
@@ -83,6 +84,7 @@ def write_policy_folder(folder: Path, policy, algo: str, policy_name: str, polic
     folder.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}
     save_file(state, str(folder / WEIGHTS))
+    user_mode(folder / WEIGHTS)  # safetensors writes 0600: a policy folder handed on must be readable
     spec = {"format": POLICY_FORMAT, "algo": algo, "policy": policy_name,
             "obs_dim": int(policy.observation_space.shape[0]), "action_dim": int(policy.action_space.shape[0]),
             "policy_kwargs": policy_kwargs_to_data(policy_kwargs), "normalization": normalization}

@@ -40,7 +40,7 @@ from stable_baselines3.common.save_util import recursive_getattr
 from agents.controllers.policy_files import normalization_dict, write_policy_folder
 from agents.learners.zoo_yaml import policy_kwargs_data
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import check_inside
+from flutter_env.files import check_inside, user_mode
 
 FILES = ("policy.safetensors", "optimizer.pt", "state.npz", "state.json", "config.json")
 
@@ -258,7 +258,7 @@ def atomic_dir(target: Path, write, keep_previous: bool = False) -> None:
     before is removed)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}."))
-    os.chmod(tmp, 0o755)
+    user_mode(tmp, directory=True)
     try:
         write(tmp)
         if keep_previous:
@@ -296,6 +296,7 @@ def save_checkpoint(folder: Path, config: dict, snap: dict) -> None:
 
     def write(tmp: Path) -> None:
         save_file({k: v.detach().cpu().contiguous() for k, v in snap["policy"].items()}, str(tmp / FILES[0]))
+        user_mode(tmp / FILES[0])  # safetensors writes 0600; every file of a run has the user's mode
         torch.save(snap["optimizer"], tmp / FILES[1])
         meta, arrays = encode(snap)
         np.savez(tmp / FILES[2], **arrays)
