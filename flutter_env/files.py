@@ -53,14 +53,19 @@ def write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
-def check_inside(folder: str | Path, *names: str) -> None:
+def check_inside(folder: str | Path, *names: str, written: bool = False) -> None:
     """Refuse, in one line, any of ``names`` in ``folder`` that is a link leading out of it
-    (a handed folder must not make a reader read, or a writer append to, a file elsewhere)."""
+    (a handed folder must not make a reader read, or a writer append to, a file elsewhere);
+    ``written``: the files will be written or appended to, so a hard link (the same file under
+    a name elsewhere) is refused too (a reader may share one: installers hard-link from caches)."""
     root = Path(folder).resolve()
     for name in names:
         p = Path(folder) / name
         if p.is_symlink() and not p.resolve().is_relative_to(root):
             raise FlutterInputError(f"{p} is a link to {p.resolve()}, outside {root}: refused")
+        if written and p.is_file() and not p.is_symlink() and p.stat().st_nlink > 1:  # another name elsewhere
+            raise FlutterInputError(f"{p} has {p.stat().st_nlink} hard links (it is also a file elsewhere): refused; "
+                                    "copy it in place of the link")
 
 
 def finite_or_null(obj):

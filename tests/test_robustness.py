@@ -180,6 +180,11 @@ def test_resume_refuses_a_linked_evaluation_log(tiny_run, tmp_path):
     with pytest.raises(FlutterInputError, match="outside .*: refused"):
         train(resume=run, timesteps=4096, progress=False)
     assert target.read_text() == ""
+    (run / "evaluations.jsonl").unlink()  # a hard link is the same file under two names: refused too
+    os.link(target, run / "evaluations.jsonl")
+    with pytest.raises(FlutterInputError, match="has 2 hard links .*: refused"):
+        train(resume=run, timesteps=4096, progress=False)
+    assert target.read_text() == ""
 
 
 def test_shipped_policies_are_data_only():

@@ -216,7 +216,7 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
 def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
     """(folder, snapshot, recorded config) of a run to continue (its links checked)."""
     check_inside(out, "config.json", "evaluations.jsonl", "best_score.json", "summary.json", "best", "final",
-                 "checkpoint", "checkpoint.prev")
+                 "checkpoint", "checkpoint.prev", written=True)
     if not (out / "config.json").is_file():
         raise FlutterInputError(f"--resume {out}: no config.json in that folder (not a run folder)")
     snap0, cfg = load_checkpoint(out)
