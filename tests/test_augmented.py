@@ -89,7 +89,7 @@ def test_training_wrapper_hands_the_policy_what_the_law_computes(aug, obs):
     # the commands the law gives (one feature map for both)
     venv = FlutterVecEnv(2, seed=5, observation=obs, max_episode_steps=30)
     base = load_law(aug.residual, venv) if aug.residual else None
-    wrapped = AugmentedVecEnv(venv, aug, base)
+    wrapped = AugmentedVecEnv(venv, aug, {0.9: base} if base is not None else None)
     m = venv.observation_space.shape[0]
     J = np.random.default_rng(2).normal(size=(1, aug.features_dim(m))) * 0.2
     pol = LinearPolicy(J)
@@ -185,3 +185,31 @@ def test_a_new_residual_run_acts_as_its_base_law(tmp_path, algo):
         b, s_base = lqg.predict(o, s_base, np.full(2, t == 0))
         np.testing.assert_array_equal(a, b)
         o, *_ = env.step(b)
+
+
+def test_a_residual_trains_on_the_base_designed_at_each_episodes_mach():
+    # Reference: the base law designed at each Mach number alone (as the registry designs it at
+    # evaluation): on a twin whose episodes fly at Mach 0.7 or 0.9, every copy's base action is
+    # that of the design at its own Mach, through episode ends
+    from agents.controllers.registry import make_controller
+    from agents.learners.train import base_laws
+    from flutter_env.envs.view import law_view
+
+    venv = FlutterVecEnv(6, seed=4, observation="sensors", mach={"choice": [0.7, 0.9]}, max_episode_steps=25)
+    aug = Augmentation(residual="lqg-gust")
+    bases = base_laws(aug, venv)
+    assert sorted(bases) == [0.7, 0.9]
+    wrapped = AugmentedVecEnv(venv, aug, bases)
+    view = law_view(venv)
+    alone = {m: make_controller("lqg-gust", view.wing, m).for_env(view) for m in (0.7, 0.9)}
+    states = {m: None for m in alone}
+    wrapped.reset()
+    starts = np.ones(6, dtype=bool)
+    for _ in range(60):
+        o, mach = wrapped.obs.copy(), venv.core.cond_mach.copy()
+        assert set(np.round(mach, 6)) <= {0.7, 0.9}
+        for m, law in alone.items():
+            a, states[m] = law.predict(o, states[m], starts)
+            rows = np.isclose(mach, m)
+            np.testing.assert_allclose(wrapped.base_action[rows], np.asarray(a, dtype=np.float64)[rows], atol=1e-7)
+        _, _, starts, _ = wrapped.step(np.zeros((6, 1), dtype=np.float32))

@@ -30,6 +30,7 @@ from agents.controllers.augmented import augment_law
 from agents.controllers.learned import LearnedPolicy
 from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
 from flutter_env._validate import FlutterInputError
+from flutter_env.config import EnvConfig
 from flutter_env.evaluation import run_episodes
 from flutter_env.files import finite_or_null, write_text
 
@@ -188,9 +189,11 @@ class PeriodicEvaluation(BaseCallback):
         vn = self.vn
         pol = LearnedPolicy(self.model.policy, vn.obs_rms.mean.copy(), vn.obs_rms.var.copy(), vn.epsilon, vn.clip_obs,
                             self.config)
-        aug = getattr(vn.venv.venv, "augmentation", None)  # VecNormalize(VecMonitor(AugmentedVecEnv))
-        if aug is not None:
-            pol = augment_law(pol, aug, vn.venv.venv.base)
+        wrapper = vn.venv.venv  # VecNormalize(VecMonitor(AugmentedVecEnv)) where augmented
+        aug = getattr(wrapper, "augmentation", None)
+        if aug is not None:  # a residual acts on its base designed at the evaluation's Mach
+            mach = EnvConfig.from_kwargs(**self.env_kwargs).nominal_mach
+            pol = augment_law(pol, aug, wrapper.base_for(mach) if aug.residual is not None else None)
         ev = run_episodes(pol, self.env_kwargs, self.episodes, self.duration, self.seed)
         row = {"timesteps": n, "wall_s": time.time() - self.started, "survival_rate": ev["survival_rate"],
                "td_rms_delta_deg_per_mps": ev["td_rms_delta_deg_per_mps"],

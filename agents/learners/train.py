@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.controllers.augmented import Augmentation
-from agents.controllers.registry import load_law
+from agents.controllers.registry import make_controller
 from agents.learners.algorithms import get_algorithm
 from agents.learners.augment_env import AugmentedVecEnv
 from agents.learners.callbacks import (
@@ -54,7 +54,9 @@ from agents.learners.run_config import (
     recorded_hyperparams,
 )
 from flutter_env._validate import FlutterInputError, check_count
+from flutter_env.distributions import corners_of
 from flutter_env.envs.sb3 import FlutterVecEnv
+from flutter_env.envs.view import law_view
 from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import check_inside, write_text
 
@@ -110,7 +112,7 @@ def _build(cfg: dict, out: Path, snap: dict | None):
     algo_kw = algorithm_kwargs(hp)
     base = FlutterVecEnv(cfg["n_envs"], seed=cfg["seed"], **cfg["env_kwargs"])
     aug = Augmentation.from_data(cfg.get("augmentation"))
-    inner = AugmentedVecEnv(base, aug, base_law(aug, base)) if aug.active else base
+    inner = AugmentedVecEnv(base, aug, base_laws(aug, base)) if aug.active else base
     mon = VecMonitor(inner)
     vn = VecNormalize(mon, gamma=algo_kw.get("gamma", 0.99), **dict(hp["normalize"]))
     tb = None
@@ -147,11 +149,14 @@ def zero_action_head(model) -> None:
         pol.actor_target.load_state_dict(pol.actor.state_dict())
 
 
-def base_law(aug: Augmentation, env):
-    """A residual's base law designed for and bound to ``env`` (None without a residual)."""
+def base_laws(aug: Augmentation, env) -> dict | None:
+    """A residual's base law designed at each corner of ``env``'s Mach distribution and bound to
+    ``env``, {Mach: law} (None without a residual; :mod:`agents.learners.augment_env`)."""
     if aug.residual is None:
         return None
-    return load_law(aug.residual, env)
+    view = law_view(env)
+    return {float(m): make_controller(aug.residual, view.wing, float(m)).for_env(view)
+            for m in sorted(set(corners_of(view.config.mach)))}
 
 
 def _finished_steps(out: Path) -> int | None:
