@@ -30,7 +30,8 @@ from flutter_env.files import write_text
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
-        "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
+        "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors", "ppo-partial-h4",
+        "residual-lqg-gust")
 MACHS = (0.9, 0.7)
 
 

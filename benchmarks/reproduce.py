@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from benchmarks.compare import report as compare_report
 from benchmarks.report.format import ci as _ci
 from benchmarks.report.format import episode_key, fmt
 from benchmarks.report.split_design import split_design_table
@@ -110,6 +111,11 @@ def stability_block() -> str:
     res = _json("stability/stability.json")
     return margins_table([r for r in res["rows"] if r["mach"] == 0.9], res["protocol"], res["gain_grid_db"],
                          res["delay_grid_steps"])
+
+
+def memory_block() -> str:
+    """The memory and hybrid comparisons (``memory-study/compare.json``: flutter-bench compare)."""
+    return compare_report(_json("memory-study/compare.json")).rstrip("\n")
 
 
 def tasks_block() -> str:
@@ -248,7 +254,8 @@ BLOCKS: dict[str, Block] = {
                                        "benchmarks/results/split-design")),
     "verdict-v4": Block(lambda: verdict_table("verdict-shipped-v4/aggregate.json"),
                         ("-m", "benchmarks.cli", "sweep", "--policies",
-                         "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors", "--split",
+                         "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors,ppo-partial-h4,"
+                         "residual-lqg-gust", "--split",
                          "benchmarks/test_split_v4.json", "--out", "benchmarks/results/verdict-shipped-v4")),
     "stability": Block(stability_block, ("-m", "benchmarks.stability", "--out", "benchmarks/results/stability")),
     "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",
@@ -256,6 +263,11 @@ BLOCKS: dict[str, Block] = {
     "reference": Block(reference_block, ()),
     "calibration": Block(calibration_block, ()),
     "cli-options": Block(cli_block, ()),
+    "memory-study": Block(memory_block, ("-m", "benchmarks.cli", "compare", "--pair", "ppo-partial-h4", "ppo-partial",
+                                         "--pair", "residual-lqg-gust", "lqg-gust", "--evaluations",
+                                         "benchmarks/results/verdict-shipped-v4", "--ladder",
+                                         "benchmarks/results/ladder/ladder.json", "--out",
+                                         "benchmarks/results/memory-study")),
 }
 
 

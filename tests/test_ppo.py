@@ -183,8 +183,11 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
         return
     from benchmarks.split import evaluate_on_split, load_split
 
-    root = Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "study"
-    recorded = json.loads((root / "evaluations" / f"{info['run']}.json").read_text())
+    results = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
+    study = results / "study" / "evaluations" / f"{info['run']}.json"
+    if not study.is_file():  # a family of a later study: its median seed's row on test split v4, first
+        return _promoted_on_split_v4(name, results)  # 100 records of the first condition
+    recorded = json.loads(study.read_text())
     want = recorded["rows"][0]
     split = load_split()
     split = split.only(split.names[0])
@@ -234,6 +237,23 @@ def test_resume_with_state_dependent_exploration_is_exact(tmp_path):
     cfg = tmp_path / "sde.yml"
     cfg.write_text(TINY + "  use_sde: true\n")
     assert_resume_exact(tmp_path, 2048, obs="partial", seed=4, config=cfg)
+
+
+def _promoted_on_split_v4(name: str, results: Path) -> None:
+    """Reference: the shipped verdict's evaluation of ``name`` on test split v4
+    (benchmarks/results/verdict-shipped-v4/evaluations/NAME.json): its first condition's first 100
+    records survive and fail alike, with the same rms δ, when the law is made by its name (per Mach)."""
+    from benchmarks.split import evaluate_on_split, load_split
+
+    recorded = json.loads((results / "verdict-shipped-v4" / "evaluations" / f"{name}.json").read_text())
+    split = load_split(results.parent / "test_split_v4.json")
+    split = split.only(split.names[0])
+    law = load_policy(name)
+    got = evaluate_on_split(name, law.observation, split, episodes=100)["rows"][0]["episode_data"]
+    want = recorded["rows"][0]["episode_data"]
+    assert got["seed"] == want["seed"] and got["survived"] == want["survived"][:100]
+    np.testing.assert_allclose([np.nan if v is None else v for v in got["rms_delta_deg_per_mps"]],
+                               [np.nan if v is None else v for v in want["rms_delta_deg_per_mps"][:100]], rtol=1e-6)
 
 
 def assert_resume_exact(root, stop_at: int, **kw) -> None:

@@ -142,6 +142,12 @@ register(Entry("sac-partial", "learned", _learned, POLICY_DIR / "sac-partial",
                "shipped SAC policy, partial state: the median seed of the study's sac-partial family"))
 register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
                "shipped RecurrentPPO (LSTM) policy on the accelerometers: the median seed of the study's family"))
+register(Entry("ppo-partial-h4", "learned", _learned, POLICY_DIR / "ppo-partial-h4",
+               "shipped PPO policy with memory on the partial state: the last 4 observations and 3 actions; the "
+               "validation-median seed of its 5-seed family (the sweep's recipe, 6 M steps)"))
+register(Entry("residual-lqg-gust", "learned", _learned, POLICY_DIR / "residual-lqg-gust",
+               "lqg-gust plus a learned PPO correction bounded to 0.05 of the command scale (residual RL, the base "
+               "designed at each Mach number); the validation-median seed of its 5-seed family (6 M steps)"))
 register(Entry("ppo-section", "learned", _learned, POLICY_DIR / "ppo-section",
                "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; one seed, the "
                "project's default budget of 6 M steps)"))
