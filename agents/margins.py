@@ -79,9 +79,7 @@ class Margins:
     def meets_mil_spec(self) -> bool:
         """GM ≥ 6 dB both ways and PM ≥ 45° (MIL-F-9490D); a margin that does not exist in a
         stable loop (no crossover) is infinite."""
-        return bool(self.stable and _ge(self.gain_margin_up_db, GM_REQUIRED_DB)
-                    and _ge(None if self.gain_margin_down_db is None else -self.gain_margin_down_db, GM_REQUIRED_DB)
-                    and _ge(self.phase_margin_deg, PM_REQUIRED_DEG))
+        return not shortfall(self)
 
     @property
     def meets_disk(self) -> bool:
@@ -308,7 +306,7 @@ def shortfall(m: Margins, disk: bool = False) -> str:
         return "unstable"
     if disk:
         return "" if m.meets_disk else f"disk α {m.disk_alpha:.3f} (needs {DISK_ALPHA_REQUIRED:.3f})"
-    miss = []
+    miss = []  # the requirement of Margins.meets_mil_spec, item by item
     if not _ge(m.gain_margin_up_db, GM_REQUIRED_DB):
         miss.append(f"gain margin up {m.gain_margin_up_db:.1f} dB")
     if not _ge(None if m.gain_margin_down_db is None else -m.gain_margin_down_db, GM_REQUIRED_DB):

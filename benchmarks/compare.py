@@ -42,16 +42,21 @@ def _split_file(name: str, folders: list[Path]) -> dict:
                             "(each folder's evaluations/NAME.json)")
 
 
+def _records(ep: dict) -> tuple:
+    """(survived 0/1, rms δ with NaN where failed, seed of the first record) of one cell's
+    per-episode data (a split row's or the ladder's)."""
+    return (np.asarray(ep["survived"], dtype=bool),
+            np.array([np.nan if v is None else float(v) for v in ep["rms_delta_deg_per_mps"]]), ep.get("seed"))
+
+
 def _episodes(ev: dict) -> dict:
-    """Condition → (survived 0/1, rms δ with NaN where failed, seed of the first record)."""
+    """Condition → :func:`_records` of a split evaluation."""
     out = {}
     for row in ev["rows"]:
         ep = row.get("episode_data")
         if ep is None:
             raise FlutterInputError(f"evaluation row {row.get('condition')!r} has no per-episode data")
-        out[row["condition"]] = (np.asarray(ep["survived"], dtype=bool),
-                                 np.array([np.nan if v is None else float(v) for v in ep["rms_delta_deg_per_mps"]]),
-                                 ep.get("seed"))
+        out[row["condition"]] = _records(ep)
     return out
 
 
@@ -88,6 +93,7 @@ def compare(pairs: list[tuple[str, str]], evaluations: list[Path] | None = None,
     """Every pair's tests (module docstring) on the split evaluations in ``evaluations`` and on
     the ladder file ``ladder``; Holm over all of them."""
     tests, aggregates = [], []
+    lad = None if ladder is None else json.loads(Path(ladder).read_text())
     for pair in pairs:
         if evaluations:
             ea, eb = (_episodes(_split_file(n, evaluations)) for n in pair)
@@ -97,18 +103,14 @@ def compare(pairs: list[tuple[str, str]], evaluations: list[Path] | None = None,
             tests += [_test(ea[c], eb[c], c, pair, "split") for c in names]
             aggregates.append({"a": pair[0], "b": pair[1],
                                **joint_survival_difference(ea, eb, names, n_resamples)})
-        if ladder is not None:
-            lad = json.loads(Path(ladder).read_text())
+        if lad is not None:
             for mach in sorted({r["mach"] for r in lad["rows"]}):
                 ep = []
                 for n in pair:
                     key = episode_key(n, mach, PROTOCOL.design_margin, 1.0)
                     if key not in lad["episodes"]:
                         raise FlutterInputError(f"{ladder} has no row {key!r}: run the ladder with --laws {n} --update")
-                    e = lad["episodes"][key]
-                    ep.append((np.asarray(e["survived"], dtype=bool),
-                               np.array([np.nan if v is None else float(v) for v in e["rms_delta_deg_per_mps"]]),
-                               e.get("seed")))
+                    ep.append(_records(lad["episodes"][key]))
                 tests.append(_test(ep[0], ep[1], f"Mach {mach:g}, {PROTOCOL.design_margin:g} x q̄_F", pair, "ladder"))
     for t, p in zip(tests, holm([t["p_value"] for t in tests])):
         t["p_holm"] = p

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from agents.controllers.interface import Controller, LinearizedController
+from agents.controllers.interface import Controller, LinearizedController, fresh_rows
 from flutter_env._validate import FlutterInputError, check_choice, check_count, check_range
 from flutter_env.envs.view import law_view
 
@@ -146,14 +146,6 @@ def _rows(observation) -> tuple[np.ndarray, bool]:
     return np.atleast_2d(o), o.ndim == 1
 
 
-def _starts(state, episode_start, n: int, size: int) -> np.ndarray:
-    """The copies' memory with the rows of ``episode_start`` set to zero."""
-    z = np.zeros((n, size)) if state is None else np.array(state, dtype=np.float64, copy=True).reshape(n, size)
-    if episode_start is not None:
-        z[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
-    return z
-
-
 class _Augmented(Controller):
     """What both kinds share: the policy, its name, its observation and the size check."""
 
@@ -190,7 +182,7 @@ class HistoryLaw(_Augmented):
         o, single = _rows(observation)
         n, m = o.shape
         k = self.augmentation.history
-        z = _starts(state, episode_start, n, (k - 1) * (m + 1))
+        z = fresh_rows(state, episode_start, n, (k - 1) * (m + 1))
         a, _ = self.policy.predict(history_features(z, o).astype(np.float32))
         a = np.clip(np.asarray(a, dtype=np.float32).reshape(n, 1), -1.0, 1.0)  # the applied command
         z = history_advance(z, o, a.astype(np.float64), k)
@@ -209,8 +201,6 @@ class HistoryLaw(_Augmented):
 class ResidualLaw(_Augmented):
     """A bounded learned correction on a base law (module docstring); ``base`` the base law
     bound to the environment, its memory the law's state."""
-
-    linear_time_invariant = False
 
     def __init__(self, policy, augmentation: Augmentation, base: Controller, name: str | None = None):
         super().__init__(policy, augmentation, name)

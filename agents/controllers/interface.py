@@ -45,6 +45,15 @@ class LinearizedController:
         return self.A.shape[0]
 
 
+def fresh_rows(state, episode_start, n: int, size: int) -> np.ndarray:
+    """A law's per-copy state as an (n, size) float array (a copy; zeros where ``state`` is
+    None), with the rows of the copies whose episode starts set to zero."""
+    x = np.zeros((n, size)) if state is None else np.array(state, dtype=np.float64, copy=True).reshape(n, size)
+    if episode_start is not None:
+        x[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+    return x
+
+
 def lti_predict(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, obs_unit: np.ndarray,
                 action_scale: float, observation, state=None, episode_start=None):
     """One step of a discrete LTI law on the raw observation o (the environment's entries ×
@@ -55,9 +64,7 @@ def lti_predict(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, obs_
     single = np.ndim(observation) == 1
     o = o * obs_unit
     n = o.shape[0]
-    x = np.zeros((n, A.shape[0])) if state is None else np.array(state, dtype=np.float64, copy=True).reshape(n, -1)
-    if episode_start is not None:
-        x[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+    x = fresh_rows(state, episode_start, n, A.shape[0])
     u = x @ C[0] + o @ D[0]
     new = x @ A.T + o @ B.T
     a = np.clip(u / action_scale, -1.0, 1.0)[:, None].astype(np.float32)

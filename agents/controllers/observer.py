@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from agents.controllers.h2 import h2_gains
-from agents.controllers.interface import Controller, LinearizedController
+from agents.controllers.interface import Controller, LinearizedController, fresh_rows
 from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.envs.dynamics import sample_condition
@@ -172,9 +172,7 @@ class KalmanLaw(SensorsLaw):
         if self.obs_unit is not None:
             o = o * self.obs_unit
         n = o.shape[0]
-        st = self.initial_state(n) if state is None else np.array(state, dtype=float, copy=True).reshape(n, -1)
-        if episode_start is not None:
-            st[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+        st = fresh_rows(state, episode_start, n, self.n_states)
         nz = self.Phi.shape[0]
         zhat, dprev = st[:, :nz], st[:, nz]
         y, d = o[:, :self.n_sensors], o[:, self.n_sensors]
