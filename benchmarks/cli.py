@@ -12,12 +12,23 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from typing import Sequence
 
 from agents.controllers.registry import names as controller_names
 from agents.learners.run_config import TrainConfig
-from benchmarks.cli_args import dataclass_options, int_at_least, mach_arg, nonnegative, positive, range_arg
+from benchmarks import design_choice, ladder, selection, stability
+from benchmarks.cli_args import (
+    check_out_folder,
+    dataclass_options,
+    int_at_least,
+    mach_arg,
+    nonnegative,
+    positive,
+    range_arg,
+)
 from benchmarks.commands import (
     SWEEP_CURRICULUM,
     cmd_compare,
@@ -39,13 +50,13 @@ from benchmarks.commands import (
     cmd_tuning,
 )
 from benchmarks.design_choice import OUT as DESIGN_CHOICE
-from benchmarks.grid import DEFAULT_CONTROLLERS, Grid
+from benchmarks.grid import DEFAULT_CONTROLLERS, MAX_RUN_ENV_STEPS, Grid
 from benchmarks.reproduce import add_arguments as reproduce_arguments
 from benchmarks.search import SearchConfig
 from benchmarks.sweep_config import SweepConfig
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import PROTOCOL
+from flutter_env.protocol import PROTOCOL
 from flutter_env.wings import WINGS
 
 
@@ -174,6 +185,9 @@ def _add_run(sub) -> None:
     sp.add_argument("--backend", default="local", choices=["local", "ray"],
                     help="local processes (default) | ray (tasks on a Ray cluster: the 'ray' extra)")
     sp.add_argument("--address", default=None, help="Ray cluster address (default: RAY_ADDRESS, else a local Ray)")
+    sp.add_argument("--max-env-steps", type=int_at_least("max-env-steps", 1), default=MAX_RUN_ENV_STEPS,
+                    help="refuse a grid whose env steps (every episode to its end) exceed this, before any work "
+                         f"(integer >= 1; default {MAX_RUN_ENV_STEPS:.0e}, about 13 x the default grid)")
     dataclass_options(sp, Grid, quick=Grid.QUICK)  # --machs, --ratios, --gusts, --actuator, --episodes, ...
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -284,6 +298,19 @@ def _add_tasks(sub) -> None:
     sp.set_defaults(func=cmd_tasks)
 
 
+def _add_studies(sub) -> None:
+    """The design-point studies, each its module's options and ``from_args``."""
+    for name, module, text in (
+            ("ladder", ladder, "every law at each Mach number's design point on the reporting records (200 × 60 s)"),
+            ("stability", stability, "loop margins at the design points: linearised, and measured on the engine"),
+            ("design-choice", design_choice, "the classical laws' free parameters chosen on validation records"),
+            ("selection", selection, "training runs' chosen checkpoints against their final weights on fresh "
+                                     "records")):
+        sp = sub.add_parser(name, help=text)
+        module.add_arguments(sp)
+        sp.set_defaults(func=lambda args, m=module: m.from_args(args) and 0)
+
+
 def _add_reproduce(sub) -> None:
     sp = sub.add_parser("reproduce", help="regenerate every generated table of README.md and docs/ (--quick: from "
                                           "the shipped result files; --check: fail on a stale one)")
@@ -309,7 +336,7 @@ def _add_submit(sub) -> None:
 
 ADDERS = (_add_modes, _add_flutter, _add_describe, _add_gust, _add_paper,
           _add_evaluate, _add_train, _add_run, _add_sweep, _add_search, _add_tuning, _add_split_design, _add_promote,
-          _add_compare, _add_tasks, _add_reproduce, _add_submit)
+          _add_compare, _add_tasks, _add_studies, _add_reproduce, _add_submit)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -321,23 +348,43 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: the commands whose --out names a file, not a folder
+FILE_OUTPUT = ("tuning", "design-choice")
+
+
+def _terminated(signum, frame) -> None:
+    """SIGTERM (a scheduler's or ``kill``'s stop) raised as Ctrl-C is, marked: every command's
+    orderly stop (what was kept, how to continue) then runs for it too; exit 143."""
+    stop = KeyboardInterrupt()
+    stop.signal = "SIGTERM"
+    raise stop
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # bad options (one line already printed, code 2) or --help (0)
         return int(exc.code or 0)
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminated)
     try:
+        if getattr(args, "out", None) is not None and args.command not in FILE_OUTPUT:
+            check_out_folder(args.out)
         return int(args.func(args) or 0)
     except FlutterInputError as exc:
         print(f"flutter-bench: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
-        print(f"\nflutter-bench: {exc or 'interrupted'}", file=sys.stderr)
-        return 143 if getattr(exc, "signal", None) == "SIGTERM" else 130
+        term = getattr(exc, "signal", None) == "SIGTERM"
+        print(f"\nflutter-bench: {exc or 'interrupted'}{' (SIGTERM)' if term else ''}", file=sys.stderr)
+        return 143 if term else 130
     except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as Unix tools do
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

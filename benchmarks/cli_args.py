@@ -4,10 +4,25 @@ value and the valid range (argparse ``type=`` callables, and the NAME=VALUE item
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Sequence
 
 from flutter_env._validate import FlutterInputError, check_count, check_nonnegative, check_positive, check_range
 from flutter_env.config import EnvConfig
+
+
+def check_out_folder(out: str | Path, option: str = "--out") -> Path:
+    """Every command's rule for the folder it writes: new or an existing folder, never a file, a
+    symbolic link or a path under a file; one line naming the option and the path otherwise."""
+    p = Path(out)
+    if p.is_symlink():
+        raise FlutterInputError(f"{option} {p} is a symbolic link: name the folder itself")
+    if p.exists() and not p.is_dir():
+        raise FlutterInputError(f"{option} {p} is a file, not a folder")
+    under = next((q for q in p.parents if q.exists() and not q.is_dir()), None)
+    if under is not None:
+        raise FlutterInputError(f"{option} {p} lies under {under}, which is a file, not a folder")
+    return p
 
 
 def parse_sets(items: Sequence[str] | None) -> dict:
@@ -18,6 +33,10 @@ def parse_sets(items: Sequence[str] | None) -> dict:
         k, v = item.split("=", 1)
         out[k.strip()] = v.strip()
     return out
+
+
+#: environment arguments that count (steps): their numbers are read as integers
+INTEGER_ENV_KWARGS = frozenset({"loop_delay", "max_steps"})
 
 
 def env_kwargs_arg(items: Sequence[str] | None) -> dict:
@@ -49,6 +68,12 @@ def env_kwargs_arg(items: Sequence[str] | None) -> dict:
             out[k.strip()] = vals[0] if len(vals) == 1 else tuple(vals)
         except ValueError:
             out[k.strip()] = v
+    for k in INTEGER_ENV_KWARGS.intersection(out):  # '2' or '0|1|2' steps: integers, as the argument takes
+        v = out[k]
+        if isinstance(v, list) and all(float(x).is_integer() for x in v):
+            out[k] = [int(x) for x in v]
+        elif isinstance(v, float) and v.is_integer():
+            out[k] = int(v)
     return out
 
 

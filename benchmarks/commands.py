@@ -43,8 +43,8 @@ from benchmarks.tuning import TuneTrainings
 from benchmarks.verdict import reaggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.card import describe_wing
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
+from flutter_env.protocol import PROTOCOL
 from flutter_env.summaries import flutter_summary, gust_summary
 from flutter_env.tasks import task
 from flutter_env.wings import get_wing
@@ -227,7 +227,7 @@ def cmd_run(args) -> int:
         raise FlutterInputError("--address needs --backend ray")
     try:
         res = run_suite(grid, args.out, jobs=args.jobs or default_jobs(), progress=not args.no_progress,
-                        executor=executor)
+                        executor=executor, max_env_steps=args.max_env_steps)
     except SuiteError as exc:
         print(f"flutter-bench: {exc}", file=sys.stderr)
         return 1

@@ -25,9 +25,9 @@ import numpy as np
 from benchmarks.report.format import episode_key
 from benchmarks.statistics import holm, mcnemar_exact, paired_difference
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
 from flutter_env.markdown import table
+from flutter_env.protocol import PROTOCOL
 
 ALPHA = 0.05
 

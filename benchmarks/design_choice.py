@@ -1,4 +1,4 @@
-"""The classical laws' design choices, made on validation records (``python -m benchmarks.design_choice``).
+"""The classical laws' design choices, made on validation records (``flutter-bench design-choice``).
 
 Each candidate design is built once per Mach number on the nominal model at the design point
 (the protocol's ``design_margin`` × q̄_F) and frozen, then run at that design point (σ_w =
@@ -19,7 +19,6 @@ H∞ law's (ρ, ρ_r, γ factor) over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5}.  T
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import time
@@ -30,6 +29,7 @@ import numpy as np
 from agents.certificate import certify, linearize
 from agents.controllers.h2 import design_h2
 from agents.controllers.hinf import design_hinf
+from benchmarks.cli_args import int_at_least
 from benchmarks.evaluate import law_core
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation import PROTOCOL, run_episodes
@@ -117,16 +117,18 @@ def choose(name: str, episodes: int, wing: str = "newsom", bar=None) -> dict:
     return out
 
 
-def main(argv=None) -> dict:
+def add_arguments(ap) -> None:
+    """``flutter-bench design-choice``'s options."""
+    ap.add_argument("--laws", default=",".join(LAWS), help=f"comma-separated of {', '.join(LAWS)}")
+    ap.add_argument("--episodes", type=int_at_least("episodes", 1), default=64,
+                    help="validation episodes per candidate (integer >= 1; default 64)")
+    ap.add_argument("--out", default=str(OUT), help="the JSON record (default benchmarks/results/design_choice.json)")
+
+
+def from_args(args) -> dict:
+    """Make the design choices of ``args`` (:func:`add_arguments`); write the record, print each choice."""
     from tqdm import tqdm
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--laws", default=",".join(LAWS), help=f"comma-separated of {', '.join(LAWS)}")
-    ap.add_argument("--episodes", type=int, default=64, help="validation episodes per candidate (>= 1)")
-    ap.add_argument("--out", default=str(OUT), help="JSON record")
-    args = ap.parse_args(argv)
-    if args.episodes < 1:
-        raise SystemExit(f"--episodes must be an integer >= 1, got {args.episodes}")
     laws = [n.strip() for n in args.laws.split(",") if n.strip()]
     total = sum(len(candidates(n)) for n in laws) * len(MACHS)
     record = {"rule": "linearised loop stable over q̄ 1.0-1.5 x q̄_F, then most survivors, then lowest mean rms δ of "
@@ -150,5 +152,9 @@ def main(argv=None) -> dict:
     return record
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # the study's one door is ``flutter-bench design-choice``; this spelling reaches it
+    import runpy
+    import sys
+
+    sys.argv[1:1] = ["design-choice"]
+    runpy.run_module("benchmarks.cli", run_name="__main__")

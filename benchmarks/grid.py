@@ -12,7 +12,7 @@ from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.config import DEFAULT_DT, check_flight_mach, check_qbar_ratio
 from flutter_env.episodes import CELL_COLUMNS
-from flutter_env.evaluation import PROTOCOL, EvaluationProtocol
+from flutter_env.protocol import PROTOCOL, EvaluationProtocol
 from flutter_env.wings import get_wing
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",
@@ -30,6 +30,8 @@ DEFAULT_GUSTS = (1.0, 1.83)
 
 
 SCHEMA_VERSION = 3
+#: the env steps a run may take unless ``--max-env-steps`` raises it (the default grid: 7.7e8)
+MAX_RUN_ENV_STEPS = 10_000_000_000
 
 
 MARGIN_COLUMNS = ("gain_margin_up_db", "gain_margin_down_db", "phase_margin_deg", "delay_margin_ms",

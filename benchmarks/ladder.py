@@ -1,5 +1,5 @@
 """The ladder: every law at each Mach number's design point on the reporting records
-(``python -m benchmarks.ladder``).
+(``flutter-bench ladder``).
 
 Each law is designed once (model-based laws on the nominal model at 1.5 × q̄_F, then frozen;
 learned laws as shipped) and run through the engine (:func:`benchmarks.evaluate.evaluate_cell`)
@@ -16,17 +16,17 @@ Writes ``ladder.json`` (per-episode data included) and ``ladder.md`` to ``--out`
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
 
 from agents.controllers.registry import check_controller, make_controller
+from benchmarks.cli_args import int_at_least, positive
 from benchmarks.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
 from benchmarks.report.ladder import ladder_report
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
+from flutter_env.protocol import PROTOCOL
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
@@ -81,21 +81,23 @@ def merge(old: dict, new: dict) -> dict:
     return {**old, "rows": rows, "episodes": eps}
 
 
-def main(argv=None) -> dict:
-    from tqdm import tqdm
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(ap) -> None:
+    """``flutter-bench ladder``'s options."""
     ap.add_argument("--laws", default=",".join(LAWS), help="comma-separated registered laws")
-    ap.add_argument("--episodes", type=int, default=PROTOCOL.ladder_episodes, help="episodes a law (>= 2)")
-    ap.add_argument("--duration", type=float, default=PROTOCOL.ladder_duration_s, help="episode length (s, > 0)")
-    ap.add_argument("--out", default="out/ladder", help="folder for ladder.json and ladder.md")
+    ap.add_argument("--episodes", type=int_at_least("episodes", 2), default=PROTOCOL.ladder_episodes,
+                    help=f"episodes a law (integer >= 2; default {PROTOCOL.ladder_episodes})")
+    ap.add_argument("--duration", type=positive("duration", "s"), default=PROTOCOL.ladder_duration_s,
+                    help=f"episode length (s, > 0; default {PROTOCOL.ladder_duration_s:g})")
+    ap.add_argument("--out", default="out/ladder", help="folder for ladder.json and ladder.md (default out/ladder)")
     ap.add_argument("--update", action="store_true",
                     help="rerun only --laws and replace their rows in --out's ladder.json (same records)")
-    args = ap.parse_args(argv)
-    if args.episodes < 2 or not args.duration > 0:
-        raise SystemExit(f"--episodes must be >= 2 and --duration > 0, got {args.episodes}, {args.duration}")
-    laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
 
+
+def from_args(args) -> dict:
+    """Run the ladder of ``args`` (:func:`add_arguments`); write and print its report."""
+    from tqdm import tqdm
+
+    laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
     for n in laws:
         check_controller(n)
     with tqdm(total=len(laws) * len(MACHS), desc="ladder", unit="law") as bar:
@@ -110,5 +112,9 @@ def main(argv=None) -> dict:
     return ladder
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # the study's one door is ``flutter-bench ladder``; this spelling reaches it
+    import runpy
+    import sys
+
+    sys.argv[1:1] = ["ladder"]
+    runpy.run_module("benchmarks.cli", run_name="__main__")

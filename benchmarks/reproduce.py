@@ -244,7 +244,7 @@ BLOCKS: dict[str, Block] = {
     "suite-headline": Block(suite_headline, ("-m", "benchmarks.cli", "run", "--out", "out/bench"), hours=False),
     "suite-stability": Block(suite_stability, ()),
     "suite-ranking": Block(suite_ranking, ()),
-    "ladder": Block(ladder_table, ("-m", "benchmarks.ladder", "--out", "benchmarks/results/ladder")),
+    "ladder": Block(ladder_table, ("-m", "benchmarks.cli", "ladder", "--out", "benchmarks/results/ladder")),
     "verdict": Block(verdict_table, ("-m", "benchmarks.cli", "sweep", "--families", "ppo:partial", "--seeds", "3",
                                      "--timesteps", "ppo=6000000", "--out", "benchmarks/results/verdict"), hours=True),
     "verdict-shipped": Block(shipped_table, ("-m", "benchmarks.cli", "sweep", "--policies",
@@ -257,7 +257,7 @@ BLOCKS: dict[str, Block] = {
                          "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors,ppo-partial-h4,"
                          "residual-lqg-gust", "--split",
                          "benchmarks/test_split_v4.json", "--out", "benchmarks/results/verdict-shipped-v4")),
-    "stability": Block(stability_block, ("-m", "benchmarks.stability", "--out", "benchmarks/results/stability")),
+    "stability": Block(stability_block, ("-m", "benchmarks.cli", "stability", "--out", "benchmarks/results/stability")),
     "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",
                                  "--learned", "FlutterGoland-v0=ppo-goland", "--out", "benchmarks/results/tasks")),
     "reference": Block(reference_block, ()),

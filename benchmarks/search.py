@@ -58,8 +58,8 @@ from benchmarks.search_record import append_event as _append
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.config import OBSERVATIONS, json_env_kwargs
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import check_inside, finite_or_null, write_text
+from flutter_env.protocol import PROTOCOL
 from flutter_env.tasks import task as get_task
 
 

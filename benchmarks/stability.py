@@ -1,5 +1,5 @@
 """Stability as a flutter engineer reads it, for every law: the linearised loop margins against
-the empirical ones (``python -m benchmarks.stability``).
+the empirical ones (``flutter-bench stability``).
 
 Linearised (:mod:`agents.margins`): the sampled loop broken at the actuator command at each Mach
 number's design point (1.5 × q̄_F) — gain margins up and down, phase and delay margins, the
@@ -23,7 +23,6 @@ Where the paper stands: its Q = 0 laws (``lqr-full``, ``lqr-partial``) at the de
 
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -132,19 +131,22 @@ def run(laws=LAWS, machs=MACHS, empirical_too: bool = True, bar=None) -> dict:
             "rows": rows, "paper_laws": paper_laws()}
 
 
-def main(argv=None) -> dict:
-    from tqdm import tqdm
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_arguments(ap) -> None:
+    """``flutter-bench stability``'s options."""
     ap.add_argument("--laws", default=",".join(LAWS), help="comma-separated registered laws")
     ap.add_argument("--no-empirical", action="store_true", help="the linearised margins only (seconds)")
-    ap.add_argument("--out", default="out/stability", help="folder for stability.json and stability.md")
-    args = ap.parse_args(argv)
+    ap.add_argument("--out", default="out/stability",
+                    help="folder for stability.json and stability.md (default out/stability)")
+
+
+def from_args(args) -> dict:
+    """Run the stability study of ``args`` (:func:`add_arguments`); write and print its report."""
+    from tqdm import tqdm
 
     laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
     for n in laws:
         check_controller(n)
-    with tqdm(total=len(laws) * len(MACHS), desc="margins", unit="law") as bar:
+    with np.errstate(all="ignore"), tqdm(total=len(laws) * len(MACHS), desc="margins", unit="law") as bar:
         res = run(laws, empirical_too=not args.no_empirical, bar=bar)
     out = Path(args.out)
     write_text(out / "stability.json", json.dumps(res, indent=1, default=float) + "\n")
@@ -154,6 +156,9 @@ def main(argv=None) -> dict:
     return res
 
 
-if __name__ == "__main__":
-    np.seterr(all="ignore")
-    main()
+if __name__ == "__main__":  # the study's one door is ``flutter-bench stability``; this spelling reaches it
+    import runpy
+    import sys
+
+    sys.argv[1:1] = ["stability"]
+    runpy.run_module("benchmarks.cli", run_name="__main__")

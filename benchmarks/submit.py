@@ -33,8 +33,8 @@ from benchmarks.split import SPLIT_PATH, load_split
 from benchmarks.stability import DELAY_STEPS, GAIN_DB, MACHS, empirical, linearised
 from benchmarks.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
+from flutter_env.protocol import PROTOCOL
 from flutter_env.wings import get_wing
 
 SHIPPED = Path(__file__).resolve().parent / "results" / "verdict-shipped"

@@ -45,6 +45,7 @@ from benchmarks.executors import local_executor, single_threaded
 from benchmarks.grid import (
     COLUMNS,
     MARGIN_COLUMNS,
+    MAX_RUN_ENV_STEPS,
     SCHEMA_VERSION,
     Grid,
     validate_grid,
@@ -283,16 +284,28 @@ def _run_tasks(todo: list[dict], done: dict, cells_dir: Path, ex, progress: bool
                            f"{'FAILED' if err else 'done'} ({time.perf_counter() - started:.0f} s into the run)")
             bar.set_postfix_str(f"{len(done)}/{len(todo)} tasks, last: {t['kind']} {t['controller']} M{t['mach']:g}")
             bar.update(task_work(t))
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         bar.close()
-        raise KeyboardInterrupt(f"interrupted: {len(done)} of {len(todo)} tasks are kept in {cells_dir}; "
-                                "rerun the same command to resume") from None
+        stop = KeyboardInterrupt(f"interrupted: {len(done)} of {len(todo)} tasks are kept in {cells_dir}; "
+                                 "rerun the same command to resume")
+        stop.signal = getattr(exc, "signal", None)
+        raise stop from None
     bar.close()
     return failed
 
 
+def check_budget(todo: list[dict], max_env_steps: int) -> int:
+    """The grid's env steps (every episode to its end), refused before any work above
+    ``max_env_steps``: a one-line error naming the estimate and the option that raises it."""
+    steps = sum(map(task_work, todo))
+    if steps > max_env_steps:
+        raise FlutterInputError(f"the grid needs {steps:.3g} env steps ({len(todo)} tasks), more than "
+                                f"--max-env-steps {max_env_steps:.3g}; raise --max-env-steps to run it")
+    return steps
+
+
 def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True,
-              executor=None) -> dict:
+              executor=None, max_env_steps: int = MAX_RUN_ENV_STEPS) -> dict:
     """Run (or resume) a grid; write cells, results.json, results.csv, report.md and figures.
     ``executor``: where the tasks run (:mod:`benchmarks.executors`; default: ``jobs`` local
     processes).  A task that fails does not stop the others: their cells are written, the
@@ -302,12 +315,13 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
 
     validate_grid(g)
     jobs = check_count("jobs", jobs, 1)
+    todo = tasks(g)
+    check_budget(todo, max_env_steps)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise FlutterInputError(f"--out {out} is a file, not a folder")
     cells_dir = out / "cells"
     cells_dir.mkdir(parents=True, exist_ok=True)
-    todo = tasks(g)
     done = {t["id"]: r for t in todo if (cells_dir / f"{t['id']}.json").exists()
             for r in [read_cell(cells_dir / f"{t['id']}.json", t["id"])] if r is not None}
     started = time.perf_counter()
@@ -337,7 +351,8 @@ def assemble(g: Grid, parts: list[dict]) -> dict:
         for cell in p["rows"]:
             row = {k: cell.get(k) for k in COLUMNS}
             for k in ("survival_boundary_ratio", "survival_boundary_found", "survival_boundary_ceiling_ratio",
-                      "small_signal_boundary_ratio", "robust_mil_boundary_ratio", "robust_disk_boundary_ratio"):
+                      "small_signal_boundary_ratio", "robust_mil_boundary_ratio", "robust_disk_boundary_ratio",
+                      "robust_mil_status", "robust_disk_status"):
                 row[k] = b.get(k)
             rows.append(row)
         episodes.update(p["episodes"])

@@ -15,8 +15,8 @@ from benchmarks.cli_args import budget_arg
 from benchmarks.split import SPLIT_PATH
 from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.config import OBSERVATIONS
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import write_text
+from flutter_env.protocol import PROTOCOL
 
 
 def names_arg(text: str) -> tuple[str, ...]:

@@ -1,4 +1,4 @@
-"""Reference scores of the registered tasks (``flutter-bench tasks``; ``python -m benchmarks.task_scores``).
+"""Reference scores of the registered tasks (``flutter-bench tasks``).
 
 Each task (:mod:`flutter_env.tasks`) is run as registered — its time limit (10 s), its draws per
 episode (the envelope task's Mach number, q̄ ratio and faults) — by ``episodes`` copies of its
@@ -184,18 +184,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--out", default="out/tasks", help="folder for tasks.json and tasks.md (default out/tasks)")
 
 
-def main(argv=None) -> dict:
+if __name__ == "__main__":  # the study's one door is ``flutter-bench tasks``; this spelling reaches it
+    import runpy
     import sys
 
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.task_scores", description=__doc__.splitlines()[0])
-    add_arguments(ap)
-    argv = sys.argv[1:] if argv is None else list(argv)
-    args = ap.parse_args(argv)
-    res = run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes, parse_learned(args.learned),
-              args.out, "python -m benchmarks.task_scores " + " ".join(argv))
-    print(tasks_report(res))
-    return res
-
-
-if __name__ == "__main__":
-    main()
+    sys.argv[1:1] = ["tasks"]
+    runpy.run_module("benchmarks.cli", run_name="__main__")

@@ -93,11 +93,15 @@ def design_condition(wing) -> dict:
     """The condition a law on ``wing`` is designed and validated at: the task's (Mach, q̄ ratio)
     for the easy and medium tiers' wings, {} (the environment's defaults: the paper's design
     point, Mach 0.9, 1.5 × q̄_F) for every other wing."""
+    tid = wing_task(wing)
+    return {} if tid is None else {k: TASKS[tid].kwargs[k] for k in ("mach", "qbar_ratio")}
+
+
+def wing_task(wing) -> str | None:
+    """The id of the tier task flown on ``wing`` (the paper's wing: ``FlutterSuppression-v0``'s
+    entry, None here), for the per-task entries of a hyperparameter file."""
     name = getattr(wing, "name", wing)
-    for t in TASKS.values():
-        if t.kwargs.get("wing") == name:
-            return {k: t.kwargs[k] for k in ("mach", "qbar_ratio")}
-    return {}
+    return next((t.id for t in TASKS.values() if t.kwargs.get("wing") == name), None)
 
 
 def task(task_id: str) -> Task:

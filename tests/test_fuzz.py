@@ -66,10 +66,25 @@ def test_a_crafted_hyperparameter_file_is_one_line_before_work(tmp_path, text, m
 def test_the_shipped_hyperparameter_files_pass_the_checks():
     # Reference: the same checks on every YAML the project ships (they must not refuse its own)
     from agents.learners.algorithms import ALGORITHMS, HYPERPARAMS_DIR
+    from agents.learners.zoo_yaml import read_yaml
 
     for algo in ALGORITHMS:
-        assert load_hyperparams(algo=algo)["policy_kwargs"]["net_arch"]
+        path = get_algorithm(algo).hyperparams
+        for env_id in read_yaml(path):  # every per-task entry too
+            assert load_hyperparams(path, env_id=env_id, algo=algo)["policy_kwargs"]["net_arch"]
     assert load_hyperparams(HYPERPARAMS_DIR / "sac_fast.yml", algo="sac")["batch_size"] == 512
+
+
+def test_a_run_on_a_tier_wing_reads_that_tasks_entry():
+    """rl-zoo keys entries by environment id: a run on the Goland wing reads FlutterGoland-v0's
+    (its 1-s discount horizon), every other run FlutterSuppression-v0's."""
+    from agents.learners.run_config import TrainConfig
+    from flutter_env.tasks import task
+
+    goland = TrainConfig(env_kwargs=task("FlutterGoland-v0").kwargs).run_config()
+    assert goland["hyperparams_entry"] == "FlutterGoland-v0" and goland["hyperparams"]["gamma"] == 0.998
+    section = TrainConfig(env_kwargs=task("FlutterSection-v0").kwargs).run_config()
+    assert section["hyperparams_entry"] == "FlutterSuppression-v0" and section["hyperparams"]["gamma"] == 0.99
 
 
 def test_a_crafted_config_is_one_line_on_the_command_line(tmp_path, capsys):
@@ -81,6 +96,19 @@ def test_a_crafted_config_is_one_line_on_the_command_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "anchors and aliases are refused" in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "run").exists()
+
+
+def test_a_run_above_its_env_step_budget_is_one_line_before_work(tmp_path, capsys):
+    """100 000 episodes x 600 s a cell: 9.4e12 env steps, refused by the estimate (the grid's
+    task count times each task's full-length steps, benchmarks.suite.task_work) before any folder
+    or worker exists."""
+    from benchmarks.cli import main
+
+    out = tmp_path / "bench"
+    assert main(["run", "--episodes", "100000", "--duration", "600", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "9.36e+12 env steps (26 tasks)" in err and "--max-env-steps" in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("kwargs, builtin, message", [
@@ -165,3 +193,48 @@ def test_written_policy_files_take_the_users_mode(tmp_path):
         os.umask(old)
     modes = {f.name: f.stat().st_mode & 0o777 for f in (tmp_path / "p").iterdir()}
     assert set(modes.values()) == {0o644}, modes
+
+
+@pytest.mark.parametrize("command", [["describe"], ["gust"], ["paper"], ["tasks", "--tasks", "FlutterSection-v0"],
+                                     ["run", "--quick"], ["sweep"], ["split-design"], ["search"], ["train"]])
+@pytest.mark.parametrize("where", ["file", "under-file", "symlink"])
+def test_every_command_refuses_an_out_that_is_not_a_folder(tmp_path, capsys, command, where):
+    """One output-folder rule (benchmarks.cli_args.check_out_folder): a file, a path under a file
+    or a symbolic link as --out is one line before any work, and nothing is written."""
+    from benchmarks.cli import main
+
+    (tmp_path / "keep").mkdir()
+    (tmp_path / "keep" / "precious.txt").write_text("hi")
+    (tmp_path / "link").symlink_to(tmp_path / "keep")
+    out = {"file": tmp_path / "keep" / "precious.txt", "under-file": tmp_path / "keep" / "precious.txt" / "sub",
+           "symlink": tmp_path / "link"}[where]
+    assert main(command + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(out) in err, err
+    assert sorted(p.name for p in (tmp_path / "keep").iterdir()) == ["precious.txt"]
+    assert (tmp_path / "keep" / "precious.txt").read_text() == "hi"
+
+
+def test_force_replaces_only_a_run_folder(tmp_path, capsys):
+    """``train --force`` deletes a folder only where it is a training run's (agents.learners.train.RUN_ENTRIES)."""
+    from benchmarks.cli import main
+
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.tex").write_text("years of work")
+    assert main(["train", "--timesteps", "1000", "--force", "--no-progress", "--out", str(tmp_path / "mine")]) == 2
+    assert "not a training run's" in capsys.readouterr().err
+    assert (tmp_path / "mine" / "thesis.tex").read_text() == "years of work"
+
+
+def test_a_loop_delay_on_the_command_line_is_a_count_of_steps():
+    """``--env-kwarg loop_delay=2`` and ``loop_delay=0|1|2`` (robust training's draw) reach the
+    environment as integers of steps, which is what it takes; 1.5 steps stays refused."""
+    from benchmarks.cli_args import env_kwargs_arg
+    from flutter_env.config import EnvConfig
+
+    assert env_kwargs_arg(["loop_delay=2"]) == {"loop_delay": 2}
+    drawn = env_kwargs_arg(["loop_delay=0|1|2", "mach=0.7|0.9"])
+    assert drawn == {"loop_delay": [0, 1, 2], "mach": [0.7, 0.9]}
+    EnvConfig.from_kwargs(**drawn)
+    with pytest.raises(FlutterInputError, match="loop_delay must be an integer"):
+        EnvConfig.from_kwargs(**env_kwargs_arg(["loop_delay=1.5"]))

@@ -262,7 +262,6 @@ def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
 #: the only function-local imports of the project's own modules, each with the cycle it breaks
 LOCAL_IMPORTS = {
     "agents/controllers/registry.py": "plug-ins: a law's module (torch, OSQP, SLICOT) loads when the law is made",
-    "agents/controllers/h2.py": "agents.controllers.observer imports h2 (the H2 gains inside the Kalman law)",
     "flutter_env/config.py": "flutter_env.wings imports flutter_env.config (the wings' argument checks)",
     "benchmarks/reproduce.py": "benchmarks.cli's commands run reproduce; its cli-options block reads cli's parser",
 }

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import PROTOCOL
+from flutter_env.protocol import PROTOCOL
 
 ROOT = Path(__file__).resolve().parent.parent
 

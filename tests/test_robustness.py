@@ -372,11 +372,11 @@ def _as_from_a_shell() -> None:
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_the_pool_and_kill_leaves_no_worker(tmp_path):
+def test_ctrl_c_and_sigterm_stop_the_pool_and_kill_leaves_no_worker(tmp_path):
     argv = [sys.executable, "-m", "benchmarks.cli", "run", "--controllers", "lqr-partial,open-loop", "--machs", "0.9",
             "--ratios", "1,1.25,1.5,1.75,2", "--gusts", "1", "--episodes", "4", "--duration", "30", "--jobs", "2",
             "--no-progress"]
-    for sig in (signal.SIGINT, signal.SIGKILL):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         out = tmp_path / sig.name
         proc = subprocess.Popen(argv + ["--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
                                 preexec_fn=_as_from_a_shell)
@@ -388,9 +388,10 @@ def test_ctrl_c_stops_the_pool_and_kill_leaves_no_worker(tmp_path):
         time.sleep(1.0)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)  # a generous deadline: the outcome is checked, not a timing
-        if sig == signal.SIGINT:
-            assert proc.returncode == 130, err.decode()[-800:]
+        if sig != signal.SIGKILL:  # Ctrl-C and a scheduler's stop: what was kept, how to continue
+            assert proc.returncode == (130 if sig == signal.SIGINT else 143), err.decode()[-800:]
             assert b"rerun the same command to resume" in err and b"Traceback" not in err
+            assert (b"(SIGTERM)" in err) == (sig == signal.SIGTERM)
         time.sleep(2.0)
         alive = [w for w in workers if Path(f"/proc/{w}").exists()]
         assert not alive, (sig, alive)

@@ -28,7 +28,7 @@ is the central suboptimal H∞ controller of SLICOT's SB10DD (through ``slycot``
 stabilises the sampled loop, is found by bisection; the design is done on a diagonally
 balanced state (``scipy.linalg.matrix_balance``) because the raw states span 10⁻⁴ (q) to
 10³ (q̈).  Weights (ρ, ρ_r, γ factor) per Mach number (:data:`WEIGHTS`): chosen on validation records
-by ``python -m benchmarks.design_choice`` over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5} (the
+by ``flutter-bench design-choice`` over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5} (the
 record and the earlier choice in ``docs/decisions.md``).
 
 The law is linear and time invariant: its closed-loop flutter q̄ is the sampled loop's with
@@ -48,7 +48,7 @@ from flutter_env.envs.observation import observation_on_loop, observation_scale
 from flutter_env.envs.view import law_view
 
 #: (ρ, ρ_r, γ factor) per Mach number, chosen on the validation records
-#: (``python -m benchmarks.design_choice``, ``benchmarks/results/design_choice.json``)
+#: (``flutter-bench design-choice``, ``benchmarks/results/design_choice.json``)
 WEIGHTS = {0.7: {"rho": 8.0, "rho_rate": 3.0, "gamma_factor": 5.0},
            0.9: {"rho": 4.0, "rho_rate": 1.0, "gamma_factor": 5.0}}
 RHO, RHO_RATE, GAMMA_FACTOR = (WEIGHTS[0.9][k] for k in ("rho", "rho_rate", "gamma_factor"))

@@ -38,6 +38,7 @@ from agents.controllers.policy_files import (
     policy_folder,
 )
 from flutter_env._validate import FlutterInputError
+from flutter_env.envs.view import law_view
 from flutter_env.files import check_inside
 
 
@@ -65,6 +66,18 @@ class LearnedPolicy(Controller):
     @property
     def env_kwargs(self) -> dict:
         return dict(self.config.get("env_kwargs", {}))
+
+    def for_env(self, env) -> "LearnedPolicy":
+        """The policy itself, its input checked against the environment's observation first: a
+        policy trained on another wing or observation mode is refused here, before any episode."""
+        view = law_view(env)
+        if int(self.obs_mean.size) != view.obs_dim:
+            trained = self.env_kwargs
+            raise FlutterInputError(
+                f"law {self.name!r} reads {self.obs_mean.size} observation entries (trained on wing "
+                f"{trained.get('wing', 'newsom')!r}, observation {self.observation!r}); this environment gives "
+                f"{view.obs_dim} (wing {getattr(view.wing, 'name', view.wing)!r}, observation {view.observation!r})")
+        return self
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         o = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / self._obs_sd

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from agents.controllers.h2 import h2_gains
+from agents.controllers.h2_gains import h2_gains
 from agents.controllers.interface import Controller, LinearizedController, fresh_rows
 from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError, check_positive

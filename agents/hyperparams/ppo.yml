@@ -51,3 +51,31 @@ FlutterSuppression-v0:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
+
+# FlutterGoland-v0 (the Goland wing at 1.3 x q̄_F, limits 2 deg and 200 deg/s): the entry every
+# run on the Goland wing reads (agents.learners.run_config.hyperparams_entry).  The paper wing's
+# entry learns nothing there (0 % in 6 M steps, the former ppo-goland): its discount horizon,
+# 1/(1 - gamma) = 100 steps = 0.2 s, is shorter than the Goland wing's open-loop time to
+# divergence (0.6-1.0 s: the flutter mode grows at 6.8 /s, half the paper wing's 13.2 /s, from
+# a gust-driven start), so the divergence penalty reaches almost no sampled state and the
+# return cannot tell a law that delays divergence from one that does not.  gamma 0.998 (500
+# steps = 1 s) with GAE lambda 0.98 and 512-step rollouts (1 s, one time to divergence) carry it:
+# chosen among five candidates on validation records (16 x 10 s at the task's condition, seeds
+# 10000 on; docs/decisions.md, "Goland's horizon"), the chosen one survives all 16 from 3 M
+# steps on.  Everything else is the paper wing's entry.
+FlutterGoland-v0:
+  n_envs: 64
+  n_timesteps: !!float 8e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
+  n_steps: 512
+  batch_size: 4096
+  n_epochs: 5
+  gamma: 0.998
+  gae_lambda: 0.98
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"

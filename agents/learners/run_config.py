@@ -19,8 +19,8 @@ from agents.learners.zoo_yaml import ZOO_ONLY, _check_policy_kwargs, check_hyper
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
-from flutter_env.evaluation import PROTOCOL
-from flutter_env.tasks import design_condition
+from flutter_env.protocol import PROTOCOL
+from flutter_env.tasks import design_condition, wing_task
 
 # arguments that set the flight condition: training's periodic evaluation drops them and
 # evaluates at the environment's design condition
@@ -45,6 +45,14 @@ def schedule(value: Any):
 
         return linear
     return float(value)
+
+
+def hyperparams_entry(path: str | Path | None, algo: str, env_kwargs: dict) -> str:
+    """The rl-zoo entry a run reads: that of the tier task on the run's wing where the file has
+    one (rl-zoo keys entries by environment id: ``FlutterGoland-v0``), else ``FlutterSuppression-v0``'s."""
+    tid = wing_task(env_kwargs.get("wing", "newsom"))
+    data = read_yaml(Path(path) if path is not None else get_algorithm(algo).hyperparams)
+    return tid if tid is not None and isinstance(data, dict) and tid in data else ENV_ID
 
 
 def load_hyperparams(path: str | Path | None = None, env_id: str = ENV_ID, algo: str = "ppo") -> dict:
@@ -210,8 +218,10 @@ class TrainConfig:
 
     def run_config(self) -> dict:
         """The run folder's ``config.json`` (the YAML read once, into it)."""
-        hp = load_hyperparams(self.config, algo=self.algo)
-        return {"env_id": ENV_ID, "algo": self.algo, "obs": self.obs, "seed": int(self.seed),
+        entry = hyperparams_entry(self.config, self.algo, self.env_kwargs)
+        hp = load_hyperparams(self.config, env_id=entry, algo=self.algo)
+        return {"env_id": ENV_ID, "hyperparams_entry": entry, "algo": self.algo, "obs": self.obs,
+                "seed": int(self.seed),
                 "n_envs": int(self.n_envs or hp["n_envs"]),
                 "timesteps": int(self.timesteps if self.timesteps is not None else hp["n_timesteps"]),
                 "hyperparams": {k: v for k, v in hp.items() if k not in ("policy_kwargs",)},

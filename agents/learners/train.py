@@ -57,8 +57,8 @@ from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.distributions import corners_of
 from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.envs.view import law_view
-from flutter_env.evaluation import PROTOCOL
 from flutter_env.files import check_inside, write_text
+from flutter_env.protocol import PROTOCOL
 
 
 @contextlib.contextmanager
@@ -168,10 +168,26 @@ def _finished_steps(out: Path) -> int | None:
         return None
 
 
+#: what a run folder holds: ``--force`` replaces only such a folder
+RUN_ENTRIES = frozenset({"config.json", "checkpoint", "checkpoint.prev", "best", "best_score.json", "final",
+                         "evaluations.jsonl", "summary.json", "tensorboard"})
+
+
+def _is_run(out: Path) -> bool:
+    """Whether ``out`` is a training run's folder, whole or cut short: nothing but a run's entries
+    (:data:`RUN_ENTRIES`, and the hidden temporaries of an interrupted write)."""
+    return all(p.name in RUN_ENTRIES or p.name.startswith(".") for p in out.iterdir())
+
+
 def _prepare_out(out: Path, force: bool) -> None:
-    """A new run needs an empty (or absent) folder; ``force`` clears one."""
+    """A new run needs an empty (or absent) folder; ``force`` replaces a run's folder, never
+    another (a symbolic link, or a folder holding anything else, is refused)."""
+    if out.is_symlink():
+        raise FlutterInputError(f"--out {out} is a symbolic link: name the folder itself")
     if out.exists() and not out.is_dir():
         raise FlutterInputError(f"--out {out} is a file, not a folder")
+    if not out.exists() and any(p.exists() and not p.is_dir() for p in out.parents):
+        raise FlutterInputError(f"--out {out} lies under a file, not a folder")
     if out.is_dir() and any(out.iterdir()):
         if not force:
             done = _finished_steps(out)
@@ -180,6 +196,9 @@ def _prepare_out(out: Path, force: bool) -> None:
                                         f"it, or train it further with --resume {out} --timesteps N (N > {done})")
             raise FlutterInputError(f"--out {out} is not empty: continue it with --resume {out}, or pass --force "
                                     "to replace it")
+        if not _is_run(out):
+            raise FlutterInputError(f"--out {out} holds files that are not a training run's; --force replaces only a "
+                                    "run folder: name a new or empty folder")
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
 

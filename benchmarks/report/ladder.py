@@ -10,7 +10,7 @@ from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.suite import pair_verdict, paired_table
 from benchmarks.statistics import holm, mcnemar_exact, paired_difference
 from flutter_env import markdown
-from flutter_env.evaluation import PROTOCOL
+from flutter_env.protocol import PROTOCOL
 
 #: the law every other is tested against in the ladder's report
 REFERENCE = "lqg-gust"

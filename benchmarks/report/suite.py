@@ -13,8 +13,8 @@ from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.format import margin as _margin
 from benchmarks.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
 from flutter_env import markdown, published
-from flutter_env.evaluation import DESIGN_CONDITION as DESIGN
 from flutter_env.files import write_text
+from flutter_env.protocol import DESIGN_CONDITION as DESIGN
 
 
 def design_rows(results: dict) -> tuple[list[dict], dict]:
@@ -48,6 +48,7 @@ def headline(results: dict) -> str:
     lines += markdown.table(("controller", "GM up (dB)", "GM down (dB)", "PM (deg)", "delay margin (ms)", "disk α",
                              "robust boundary 6 dB / 45°", "robust boundary, disk", "small-signal boundary",
                              "survival boundary", "max abs μ"), [_stability_cells(r) for r in rows])
+    lines += _robust_notes(rows)
     if rows:
         a = rows[0]
         own = (abs(a["allowable_delta_deg_per_mps"] - published.ALLOWABLE_RMS_DELTA_DEG) < 1e-9
@@ -66,6 +67,22 @@ def headline(results: dict) -> str:
     return "\n".join(lines)
 
 
+def _robust(r: dict, kind: str) -> str:
+    """A robust boundary's cell: the ratio, or "not met at the design point" where the loop
+    already misses the requirement there (its shortfall in the table's notes)."""
+    ratio, status = r.get(f"robust_{kind}_boundary_ratio"), r.get(f"robust_{kind}_status") or ""
+    return "not met at the design point" if ratio is None and status.startswith("not met") else _fmt(ratio, ".3g")
+
+
+def _robust_notes(rows: list[dict]) -> list[str]:
+    """What each law's loop misses at the design point, where it misses the 6 dB / 45° requirement there."""
+    notes = [f"{r['controller']}: {r['robust_mil_status'].removeprefix('not met at the design point: ')}"
+             for r in rows if (r.get("robust_mil_status") or "").startswith("not met")]
+    return ["", "Robust boundary 6 dB / 45° (MIL-F-9490D), read from the design point up with the design fixed; "
+                "where the loop misses it at the design point already, it misses there: " + "; ".join(notes) + "."
+            ] if notes else []
+
+
 def _stability_cells(r: dict) -> list[str]:
     """A design-condition row's margins and boundaries (:func:`headline`'s second table)."""
     fl = _fmt(r["survival_boundary_ratio"], ".3g") if r["survival_boundary_found"] else (
@@ -75,8 +92,7 @@ def _stability_cells(r: dict) -> list[str]:
     keys = (("gain_margin_up_db", ""), ("gain_margin_down_db", "-"), ("phase_margin_deg", ""), ("delay_margin_ms", ""))
     cells = [r["controller"]] + [_margin(r.get(k), stable, sign) for k, sign in keys]
     cells += [_fmt(r.get("disk_margin_alpha"), ".3f")]
-    cells += [_fmt(r.get(k), ".3g") for k in ("robust_mil_boundary_ratio", "robust_disk_boundary_ratio",
-                                              "small_signal_boundary_ratio")]
+    cells += [_robust(r, "mil"), _robust(r, "disk"), _fmt(r.get("small_signal_boundary_ratio"), ".3g")]
     return cells + [fl, _fmt(r["closed_loop_max_abs_eig"], ".5f")]
 
 
