@@ -200,10 +200,12 @@ def _add_sweep(sub) -> None:
     dataclass_options(sp, SweepConfig)  # --algos --obs --seeds --families --timesteps --n-envs --split ...
     sp.add_argument("--train-qbar", type=range_arg("train_qbar"), default=None,
                     help="the train split's q̄ ratio range LOW:HIGH (default 1.0:2.0)")
-    sp.add_argument("--curriculum", default=SWEEP_CURRICULUM, metavar="Q:S",
-                    help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
-                         f"train split's q̄ range (default {SWEEP_CURRICULUM})")
-    sp.add_argument("--no-curriculum", action="store_true", help="draw q̄ from the train split's range from the start")
+    either = sp.add_mutually_exclusive_group()
+    either.add_argument("--curriculum", default=None, metavar="Q:S",
+                        help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
+                             f"train split's q̄ range (default {SWEEP_CURRICULUM})")
+    either.add_argument("--no-curriculum", action="store_true",
+                        help="draw q̄ from the train split's range from the start")
     sp.add_argument("--randomise", default=None, metavar="NAME[=LOW:HIGH],...",
                     help="domain randomisation of the train split, drawn per episode: authority (default "
                          "0.8:1.2, both actuator limits), lag (0:0.01 s), noise (0:0.05 m/s², accelerometers)")

@@ -128,6 +128,13 @@ def cmd_modes(args) -> int:
 
 
 def cmd_flutter(args) -> int:
+    # a density sweep holds the airspeed, a velocity sweep the density: the other option is refused, not ignored
+    for sweep, ignored in (("density", "density"), ("velocity", "velocity")):
+        if args.sweep == sweep and getattr(args, ignored) is not None:
+            raise FlutterInputError(f"--{ignored} is what a --sweep {sweep} varies; give --"
+                                    f"{'velocity' if sweep == 'density' else 'density'} to hold the other")
+    if args.density is not None and args.velocity is not None:
+        raise FlutterInputError("--density and --velocity: a sweep holds one of them and varies the other; give one")
     wing = wing_of(args)
     out = flutter_summary(wing, args.mach, args.aero, args.method, args.sweep, args.density, args.velocity)
     show(out, args.json)
@@ -316,7 +323,7 @@ def cmd_sweep(args) -> int:
     if args.train_qbar is not None or args.randomise:
         train_env = train_split(args.train_qbar, randomise_arg(args.randomise))
     config = SweepConfig(**dataclass_values(args, SweepConfig), train_env=train_env,
-                         curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum))
+                         curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum or SWEEP_CURRICULUM))
     agg = run_sweep(config, args.out, progress=not args.no_progress, executor=executor, trainer=trainer)
     if args.json:
         show(agg, True)

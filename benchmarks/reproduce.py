@@ -297,6 +297,9 @@ def render_page(text: str) -> tuple[str, list[str]]:
 def reproduce(quick: bool = True, check: bool = False, everything: bool = False, pages=PAGES) -> dict:
     """Rerun the commands (unless ``quick``; the hours-long ones only with ``everything``), then
     render every page; ``check``: write nothing, report the stale blocks."""
+    if not (ROOT / "pyproject.toml").is_file() or not (ROOT / "README.md").is_file():
+        raise FlutterInputError(f"reproduce rewrites the pages of a checkout (README.md, docs/); {ROOT} is not one "
+                                "(an installed package): run it from a clone, after pip install -e .")
     if check and not quick:
         raise FlutterInputError("reproduce: --check writes nothing and runs no study, so it needs --quick (it "
                                 "compares the pages with the shipped result files); drop --check to rerun")

@@ -265,6 +265,11 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
     one; returns its ``tuning.json`` record."""
     from tqdm import tqdm
 
+    try:  # the 'search' extra: named before anything is written
+        import optuna  # noqa: F401
+    except ImportError:
+        raise FlutterInputError("flutter-bench search needs Optuna: pip install -e \".[search]\" (the 'search' "
+                                "extra)") from None
     out = Path(out)
     _check_folder(config, out)
     out.mkdir(parents=True, exist_ok=True)

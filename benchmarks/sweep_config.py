@@ -20,8 +20,14 @@ from flutter_env.protocol import PROTOCOL
 
 
 def names_arg(text: str) -> tuple[str, ...]:
-    """``a,b,c``: names, blanks dropped."""
-    return tuple(v.strip() for v in str(text).split(",") if v.strip())
+    """``a,b,c``: names, blanks dropped; none, or one named twice, is refused."""
+    names = tuple(v.strip() for v in str(text).split(",") if v.strip())
+    if not names:
+        raise FlutterInputError(f"expected a comma-separated list of names, got {text!r}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise FlutterInputError(f"{', '.join(twice)} listed more than once: name each once")
+    return names
 
 
 def pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
@@ -37,6 +43,9 @@ def pairs_arg(text: str) -> tuple[tuple[str, ...], ...]:
         if len(parts) == 3:
             Augmentation.parse(parts[2])
         out.append(tuple(parts))
+    twice = sorted({":".join(p) for p in out if out.count(p) > 1})
+    if twice:
+        raise FlutterInputError(f"--families lists {', '.join(twice)} more than once: name each once")
     return tuple(out)
 
 

@@ -238,3 +238,36 @@ def test_a_loop_delay_on_the_command_line_is_a_count_of_steps():
     EnvConfig.from_kwargs(**drawn)
     with pytest.raises(FlutterInputError, match="loop_delay must be an integer"):
         EnvConfig.from_kwargs(**env_kwargs_arg(["loop_delay=1.5"]))
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["flutter", "--sweep", "density", "--density", "1.0"], "--density is what a --sweep density varies"),
+    (["flutter", "--density", "1.0", "--velocity", "200"], "a sweep holds one of them"),
+    (["train", "--obs", "partial", "--env-kwarg", "observation=full", "--timesteps", "10"],
+     "contradicts --obs partial"),
+    (["sweep", "--no-curriculum", "--curriculum", "1.5:0.5"], "not allowed with argument --no-curriculum"),
+    (["sweep", "--families", "ppo:partial,ppo:partial"], "ppo:partial more than once"),
+    (["sweep", "--algos", "ppo,ppo"], "ppo listed more than once"),
+])
+def test_contradictory_or_ignored_options_are_refused_not_reinterpreted(tmp_path, capsys, argv, message):
+    from benchmarks.cli import main
+
+    assert main(argv + (["--out", str(tmp_path / "o")] if argv[0] in ("train", "sweep") else [])) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("module, argv, message", [
+    ("optuna", ["search", "--trials", "1"], "the 'search' extra"),
+    ("sb3_contrib", ["train", "--algo", "recurrent-ppo", "--obs", "sensors", "--timesteps", "10"],
+     "needs sb3-contrib: pip install sb3-contrib"),
+])
+def test_a_missing_optional_package_is_one_line_naming_it(tmp_path, capsys, monkeypatch, module, argv, message):
+    from benchmarks.cli import main
+
+    monkeypatch.setitem(__import__("sys").modules, module, None)  # the import fails, as where it is not installed
+    assert main(argv + ["--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())

@@ -47,3 +47,7 @@ def test_the_wheel_runs_outside_the_checkout(tmp_path):
                  ["tasks", "--tasks", "FlutterSection-v0", "--episodes", "2", "--out", "tasks"]):
         r = run("-m", "benchmarks.cli", *argv)
         assert r.returncode == 0, (argv, r.stderr[-1500:])
+    # reproduce rewrites a checkout's pages: from the installed package it says it needs one
+    r = run("-m", "benchmarks.cli", "reproduce", "--quick")
+    assert r.returncode == 2 and "is not one (an installed package)" in r.stderr and "Traceback" not in r.stderr, \
+        r.stderr[-800:]

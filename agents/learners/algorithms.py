@@ -25,7 +25,11 @@ class Algorithm:
 
     def load_class(self):
         module, cls = self.target.split(":")
-        return getattr(importlib.import_module(module), cls)
+        try:
+            return getattr(importlib.import_module(module), cls)
+        except ImportError:
+            package = module.replace("_", "-")
+            raise FlutterInputError(f"--algo {self.name} needs {package}: pip install {package}") from None
 
 
 ALGORITHMS: dict[str, Algorithm] = {

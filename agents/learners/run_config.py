@@ -187,6 +187,10 @@ class TrainConfig:
         check_positive("eval_duration", self.eval_duration, "s")
         check_count("checkpoint_every", self.checkpoint_every)
         check_positive("checkpoint_seconds", self.checkpoint_seconds, "s")
+        given = (self.env_kwargs or {}).get("observation", self.obs)
+        if given != self.obs:
+            raise FlutterInputError(f"--env-kwarg observation={given} contradicts --obs {self.obs}: name the "
+                                    "observation once, with --obs")
         kw = json_env_kwargs({"observation": self.obs, **(self.env_kwargs or {})})
         EnvConfig.from_kwargs(**kw)  # fail now on a bad environment argument
         object.__setattr__(self, "curriculum", check_curriculum(self.curriculum, kw))
