@@ -332,6 +332,9 @@ def _add_submit(sub) -> None:
     sp.add_argument("--duration", type=positive("duration", "s"), default=None,
                     help="episode length (s, > 0; default: the split's, 20)")
     sp.add_argument("--no-empirical", action="store_true", help="linearised margins only (no engine batch)")
+    sp.add_argument("--results", default=None, metavar="DIR",
+                    help="the shipped verdict's folder whose evaluations are reused (default: the one the package "
+                         "ships, benchmarks/results/verdict-shipped)")
     sp.add_argument("--json", action="store_true", help="the whole card as JSON")
     sp.set_defaults(func=cmd_submit)
 

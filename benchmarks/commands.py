@@ -277,7 +277,7 @@ def cmd_reproduce(args) -> int:
 
 def cmd_submit(args) -> int:
     card = submit(args.path, args.name, args.out, args.episodes, args.duration,
-                  empirical_margins=not args.no_empirical)
+                  empirical_margins=not args.no_empirical, **({"results": args.results} if args.results else {}))
     law = card["verdict"]["laws"][card["name"]]
     summary = {"card": str(Path(args.out or Path("submissions") / args.name) / "card.md"),
                "survival_mean": law["survival_mean"], "score_mean": law["score_mean"]}

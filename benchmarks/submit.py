@@ -64,10 +64,10 @@ def check_name(name: str) -> str:
     return name
 
 
-def shipped_learned(observation: str) -> list[str]:
-    """The shipped learned laws on ``observation`` whose split evaluations ship."""
+def shipped_learned(observation: str, results: Path = SHIPPED) -> list[str]:
+    """The shipped learned laws on ``observation`` whose split evaluations are in ``results``."""
     out = []
-    for f in sorted((SHIPPED / "evaluations").glob("*.json")):
+    for f in sorted((Path(results) / "evaluations").glob("*.json")):
         n = f.stem
         if "." in n or n in CLASSICAL.get(observation, ()) or entry(n).kind != "learned":
             continue
@@ -97,10 +97,15 @@ def margins(law, name: str, empirical_too: bool = True) -> list[dict]:
 
 def submit(path: str | Path, name: str, out: str | Path | None = None, episodes: int | None = None,
            duration: float | None = None, n_resamples: int = 2000, empirical_margins: bool = True,
-           split_path: str | Path = SPLIT_PATH) -> dict:
+           split_path: str | Path = SPLIT_PATH, results: str | Path = SHIPPED) -> dict:
     """The card of the module docstring (also written to ``out``); ``split_path``, ``episodes``
-    and ``duration`` other than the protocol's evaluate the shipped laws anew."""
+    and ``duration`` other than the protocol's evaluate the shipped laws anew; ``results`` the
+    folder of the shipped verdict's evaluations (``evaluations/LAW.json``) reused on its records."""
     name = check_name(name)
+    results = Path(results)
+    if not (results / "evaluations").is_dir():
+        raise FlutterInputError(f"--results {results}: no evaluations/ folder of a verdict (the shipped one: "
+                                f"{SHIPPED})")
     spec = check_controller(law_spec(path))
     wing = get_wing("newsom")
     law = make_controller(spec, wing, 0.9)
@@ -110,11 +115,11 @@ def submit(path: str | Path, name: str, out: str | Path | None = None, episodes:
     out = Path(out or Path("submissions") / name)
     _new_folder(out)
     split = load_split(split_path)
-    learned = shipped_learned(obs)
+    learned = shipped_learned(obs, results)
     classical = list(CLASSICAL[obs])
     shipped_records = Path(split_path).resolve() == SPLIT_PATH and episodes is None and duration is None
     for n in learned + classical + [c + ORACLE for c in classical if c in ORACLE_LAWS]:
-        src = SHIPPED / "evaluations" / f"{n.replace(ORACLE, '.oracle')}.json"
+        src = results / "evaluations" / f"{n.replace(ORACLE, '.oracle')}.json"
         if shipped_records and src.is_file():
             shutil.copyfile(src, out / "evaluations" / src.name)
     laws = [(name, "submission", obs, spec)] + [(p, "policy", obs) for p in learned]

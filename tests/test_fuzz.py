@@ -271,3 +271,13 @@ def test_a_missing_optional_package_is_one_line_naming_it(tmp_path, capsys, monk
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_submit_names_a_results_folder_that_holds_no_verdict(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    assert main(["submit", str(tmp_path / "k.npz"), "--name", "mine", "--results", str(tmp_path / "none"),
+                 "--out", str(tmp_path / "card")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--results" in err and "no evaluations/ folder" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "card").exists()
