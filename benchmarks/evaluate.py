@@ -48,8 +48,8 @@ def eq17_rms(model, K: np.ndarray, qbar: float, spectrum: str = "von_karman") ->
     ss = model.state_space(qbar)
     band = default_band(model.structure.natural_frequencies)
     g = GustSpec(spectrum, ss.velocity, 1.0, VON_KARMAN_SCALE, band)
-    r = rms_eq17(ss, K, ["delta", "delta_dot"], g, band)
-    return math.degrees(r["delta"]), math.degrees(r["delta_dot"]), r.psd_fraction
+    r = rms_eq17(ss, K, ["delta", "delta_rate"], g, band)
+    return math.degrees(r["delta"]), math.degrees(r["delta_rate"]), r.psd_fraction
 
 
 def linear_metrics(model, K: np.ndarray, qbar: float, scale=None, ceiling: float | None = None,

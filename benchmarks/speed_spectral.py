@@ -40,7 +40,7 @@ def main() -> None:
     res = {
         "rms_eq17_s": best_of(lambda: rms_eq17(ss, K, ["delta"], gust, band), 20),
         "rms_lyapunov_band_s": best_of(lambda: rms_lyapunov(ss, K, ["delta"], gust, band), 20),
-        "frequency_response_2000_s": best_of(lambda: frequency_response(ss, K, ["delta", "delta_dot"], om), 20),
+        "frequency_response_2000_s": best_of(lambda: frequency_response(ss, K, ["delta", "delta_rate"], om), 20),
         "von_karman_fit_first_call_s": fit_s,
     }
     res["goal_rms_s"] = 0.020

@@ -112,8 +112,8 @@ def design_point(wing, mach: float) -> DesignPoint:
     ss = d.ss
 
     def rms(gain):
-        r = rms_eq17(ss, gain, ["delta", "delta_dot"], d.gust, d.band)
-        return math.degrees(r["delta"]), math.degrees(r["delta_dot"])
+        r = rms_eq17(ss, gain, ["delta", "delta_rate"], d.gust, d.band)
+        return math.degrees(r["delta"]), math.degrees(r["delta_rate"])
 
     return DesignPoint(mach=float(mach), qbar_flutter=fp.qbar, omega_flutter=fp.omega,
                        open_loop=np.linalg.eigvals(ss.A), partial_loop=np.linalg.eigvals(ss.A + ss.B @ d.partial),

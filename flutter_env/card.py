@@ -203,9 +203,9 @@ def _input_sensitivity(models: dict) -> list[str]:
         q = published.DESIGN_MARGIN * m.flutter().qbar
         law = q0_design(m, published.DESIGN_MARGIN)
         for name, gain in (("full state", law.full), ("partial state", law.partial)):
-            a = rms_eq17(law.ss, gain, ["delta", "delta_dot"], law.gust, law.band).rms
+            a = rms_eq17(law.ss, gain, ["delta", "delta_rate"], law.gust, law.band).rms
             b = rms_tabulated_inputs(m, gain, q, law.gust, law.band)
-            d, r = math.degrees(b["rms_delta"]), math.degrees(b["rms_delta_dot"])
+            d, r = math.degrees(b["rms_delta"]), math.degrees(b["rms_delta_rate"])
             rows.append((f"{mach:g}", name, f"{math.degrees(a[0]):.4g} deg",
                          f"{d:.4g} deg ({100 * (d / math.degrees(a[0]) - 1):+.0f} %)",
                          f"{math.degrees(a[1]):.4g} deg/s",

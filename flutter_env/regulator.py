@@ -231,8 +231,8 @@ def q0_design(model, qbar_ratio: float = 1.5, scale: float | None = None) -> Q0D
 def activity_scale(model, qbar_ratio: float = 1.5, scale: float | None = None) -> ActivityScale:
     """:class:`ActivityScale` of a model (von Kármán, rms band 1.5 × highest mode)."""
     d = q0_design(model, qbar_ratio, scale)
-    r = rms_eq17(d.ss, d.partial, ["delta", "delta_dot"], d.gust, d.band)
-    d, v = math.degrees(r["delta"]), math.degrees(r["delta_dot"])
+    r = rms_eq17(d.ss, d.partial, ["delta", "delta_rate"], d.gust, d.band)
+    d, v = math.degrees(r["delta"]), math.degrees(r["delta_rate"])
     ref = published.PARTIAL_STATE
     return ActivityScale(delta=d / ref["rms_delta_deg"], rate=v / ref["rms_delta_rate_deg_s"], rms_delta_deg=d,
                          rms_delta_rate_deg_s=v)

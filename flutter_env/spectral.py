@@ -21,7 +21,7 @@ A_a P + P A_aᵀ + π G Gᵀ = 0; σ_R² = C_a P C_aᵀ over the whole axis, or 
 the frequency-limited Gramian (Gawronski): P_Ω = S P + P Sᴴ, S = (1/2π)∫_{-Ω}^{Ω}(iνI - A_a)⁻¹dν
 = V diag[(log(iΩ - λ) - log(-iΩ - λ))/(2πi)] V⁻¹.
 
-Outputs, by name: ``delta`` (rad), ``delta_dot`` (rad/s), ``q3``, ``q3_dot``, ``q3_ddot``
+Outputs, by name: ``delta`` (rad), ``delta_rate`` (rad/s), ``q3``, ``q3_dot``, ``q3_ddot``
 (modal), and any modal output the wing defines (``Wing.modal_outputs``: e.g.
 ``tip_deflection`` (m), ``root_bending_moment`` (N·m)) with ``_dot``/``_ddot`` suffixes;
 ``tip_acceleration`` is ``tip_deflection_ddot`` (m/s²).
@@ -89,7 +89,7 @@ def output_map(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str],
         if name == "delta":
             C[r] = k[0]
             continue
-        if name == "delta_dot":
+        if name == "delta_rate":
             C[r] = k[0] @ Acl
             D[r] = float(k[0] @ ss.H[:, 0])
             continue
@@ -100,7 +100,7 @@ def output_map(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str],
             if row.size != n:
                 raise FlutterInputError(f"modal output {base!r} has {row.size} entries, the model {n} modes")
         else:
-            valid = ["delta", "delta_dot", f"q1..q{n} (+_dot, _ddot)"] + [f"{m} (+_dot, _ddot)" for m in modal]
+            valid = ["delta", "delta_rate", f"q1..q{n} (+_dot, _ddot)"] + [f"{m} (+_dot, _ddot)" for m in modal]
             valid += list(ALIASES)
             raise FlutterInputError(f"unknown output {raw!r}; valid: {', '.join(valid)}")
         if order == 0:
@@ -343,5 +343,5 @@ def rms_tabulated_inputs(model, K: np.ndarray, qbar: float, gust: GustSpec, band
     phi = gust.psd(om)
     var_d = np.trapezoid(np.abs(hd) ** 2 * phi, om)
     var_r = np.trapezoid(np.abs(hr) ** 2 * phi, om)
-    return {"rms_delta": float(np.sqrt(var_d)) / gust.sigma, "rms_delta_dot": float(np.sqrt(var_r)) / gust.sigma,
+    return {"rms_delta": float(np.sqrt(var_d)) / gust.sigma, "rms_delta_rate": float(np.sqrt(var_r)) / gust.sigma,
             "band": wmax}

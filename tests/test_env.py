@@ -111,7 +111,7 @@ def _lqr_td(name, obs_mode, n=32, steps=10000, warm=1000):
     ss = model.state_space(law.qbar)
     band = default_band(model.structure.natural_frequencies)
     g = GustSpec("von_karman", ss.velocity, band=band)
-    fd = rms_eq17(ss, law.gains, ["delta", "delta_dot"], g, band)
+    fd = rms_eq17(ss, law.gains, ["delta", "delta_rate"], g, band)
     return td, ci, np.array(fd.rms), rms_sampled(ss, law.gains, g, venv.core.dt)
 
 
@@ -212,10 +212,14 @@ def test_evaluate_time_domain_keys(capsys):
     assert out["survival_rate"] == 1.0 and out["limit_fraction"] == 0.0
     lo, hi = out["td_rms_delta_ci_low"], out["td_rms_delta_ci_high"]
     assert lo <= out["td_rms_delta_deg_per_mps"] <= hi * 1.2
-    # same seed, same numbers
+    # same seed, same numbers (the process's peak memory, a measurement of the process and not of
+    # the result, grows with whatever ran before in it)
     assert main(["evaluate", "--controller", "lqr-full", "--episodes", "4", "--duration", "2", "--actuator", "ideal",
                  "--json"]) == 0
-    assert json.loads(capsys.readouterr().out) == out
+    again = json.loads(capsys.readouterr().out)
+    for o in (out, again):
+        o["engine"].pop("peak_rss_bytes")
+    assert again == out
 
 
 @pytest.mark.parametrize("mode, scale", [("partial", None), ("full", None), ("sensors", None), ("partial", "unit")])

@@ -97,7 +97,7 @@ def test_gust_record_welch_psd_matches_exact_in_band():
 def test_eq17_agrees_with_lyapunov_on_the_fitted_filter(design):
     # Reference: a second method without quadrature (frequency-limited Gramian), within 2 %
     ss, K, band, gust = design
-    outs = ["delta", "delta_dot", "q2", "tip_acceleration"]
+    outs = ["delta", "delta_rate", "q2", "tip_acceleration"]
     from flutter_env.wings import NEWSOM
 
     mo = NEWSOM.modal_outputs()
@@ -136,7 +136,7 @@ def test_white_noise_normalisation(design):
     # output H_R = 1 (the gust itself, R = w_g through a unit feedthrough) has rms σ
     ss, K, band, _ = design
     white = GustSpec("white", ss.velocity, sigma=2.0, band=band)
-    res = rms_eq17(ss, K, ["delta", "delta_dot"], white, band)
+    res = rms_eq17(ss, K, ["delta", "delta_rate"], white, band)
     assert res.psd_fraction == pytest.approx(1.0, rel=1e-12)
     om = np.linspace(1e-3, band, 20001)
     H = frequency_response(ss, K, ["delta"], om)[0]
@@ -148,7 +148,7 @@ def test_outputs_follow_their_definitions(design):
     # Reference: δ̇ = K Ẋ, tip acceleration = r·q̈ (for the paper's form q̈ is a state)
     ss, K, _, _ = design
     r = np.arange(1.0, ss.n + 1)
-    C, D = output_map(ss, K, ["delta_dot", "tip_deflection_ddot", "q3_dot"], {"tip_deflection": r})
+    C, D = output_map(ss, K, ["delta_rate", "tip_deflection_ddot", "q3_dot"], {"tip_deflection": r})
     np.testing.assert_allclose(C[0], K[0] @ closed_loop(ss, K))
     np.testing.assert_allclose(C[1], np.concatenate([np.zeros(2 * ss.n), r]), atol=1e-9)
     assert D[1] == pytest.approx(0.0) and C[2, ss.n + 2] == 1.0
@@ -195,9 +195,9 @@ def test_tabulated_input_sensitivity_reproduces_eq17_with_the_paper_inputs(newso
     Kp = partial_state(lqr_gain(ss.A, ss.B, None, 1.0), ss)
     band = default_band(m.structure.natural_frequencies)
     g = GustSpec("von_karman", ss.velocity, 1.0, 762.0, band)
-    ref = rms_eq17(ss, Kp, ["delta", "delta_dot"], g, band).rms
+    ref = rms_eq17(ss, Kp, ["delta", "delta_rate"], g, band).rms
     same = rms_tabulated_inputs(m, Kp, q, g, band, inputs="paper", n_points=8000)
     assert same["rms_delta"] == pytest.approx(ref[0], rel=2e-3)
-    assert same["rms_delta_dot"] == pytest.approx(ref[1], rel=2e-3)
+    assert same["rms_delta_rate"] == pytest.approx(ref[1], rel=2e-3)
     tab = rms_tabulated_inputs(m, Kp, q, g, band, n_points=2000)
     assert math.isfinite(tab["rms_delta"]) and abs(tab["rms_delta"] / ref[0] - 1) > 0.01

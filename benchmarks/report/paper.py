@@ -139,7 +139,7 @@ def _design_study(m, mach: float, laws: dict, mets: dict, qd: float, out: Path, 
     g = GustSpec("von_karman", ss.velocity, 1.0, VON_KARMAN_SCALE, band)
     om = np.linspace(0.5, band, 1500)
     for name, fig in (("lqr-full", 7), ("lqr-partial", 10)):
-        p = output_psd(ss, laws[name].gains, ["delta", "delta_dot"], g, om)
+        p = output_psd(ss, laws[name].gains, ["delta", "delta_rate"], g, om)
         figs[f"fig{fig}"] = plot_output_psd(
             om, {"δ (deg²/(rad/s))": p[0] * (180 / math.pi) ** 2,
                  "δ̇ ((deg/s)²/(rad/s))": p[1] * (180 / math.pi) ** 2},

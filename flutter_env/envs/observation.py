@@ -153,7 +153,7 @@ def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -
     else:
         qs = [f"q{i + 1}" for i in range(n)]
         names = ([] if obs_map.mode == "partial" else qs) + [f"{q}_dot" for q in qs] + [f"{q}_ddot" for q in qs]
-    r = rms_lyapunov(d.ss, d.partial, names + ["delta", "delta_dot"], d.gust, d.band, modal)
+    r = rms_lyapunov(d.ss, d.partial, names + ["delta", "delta_rate"], d.gust, d.band, modal)
     scale = np.asarray(r.rms, dtype=float)
     if np.any(~np.isfinite(scale)) or np.any(scale <= 0):
         raise FlutterInputError(f"obs_scale='unit': a reference rms is not positive ({scale.tolist()})")
