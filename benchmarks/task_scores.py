@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.controllers.registry import check_controller, make_controller
+from benchmarks.cli_args import int_at_least
 from benchmarks.report.task_scores import tasks_report
 from benchmarks.statistics import holm, mcnemar_exact
 from flutter_env._validate import FlutterInputError
@@ -177,7 +178,8 @@ def parse_learned(items) -> dict:
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--tasks", default=",".join(TASKS), help="comma-separated task ids (default: every task)")
-    ap.add_argument("--episodes", type=int, default=100, help="episodes a law (integer >= 1; default 100)")
+    ap.add_argument("--episodes", type=int_at_least("episodes", 1), default=100,
+                    help="episodes a law (integer >= 1; default 100)")
     ap.add_argument("--learned", action="append", default=[], metavar="ID=POLICY",
                     help="the learned law of a task (a registered name or ppo:PATH); the paper wing's tasks default "
                          "to ppo-partial")

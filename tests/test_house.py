@@ -402,3 +402,19 @@ def test_train_and_run_options_are_generated_from_their_dataclasses():
             a = dests[f.name]
             assert f.metadata["help"] in a.help, (command, f.name)
             assert a.default == (f.default if cls is TrainConfig else None), (command, f.name)  # run: --quick's too
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"observation": "sensors", "sensor_noise": (0.0, 0.05)},
+                                    {"loop_gain": (0.8, 1.2), "loop_delay": [0, 1]}])
+def test_the_cores_per_copy_state_is_the_list_select_and_extend_carry(kwargs):
+    # Reference: the core's own attributes — every array whose first axis is the copies and every
+    # per-copy list is in _PER_COPY / _PER_COPY_LISTS (what select, extend and bytes_per_copy walk),
+    # and nothing else is; 13 copies, a count no other axis has
+    import numpy as np
+
+    from flutter_env.envs.core import FlutterCore
+
+    core = FlutterCore(13, **kwargs)
+    arrays = {k for k, v in vars(core).items() if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == 13}
+    lists = {k for k, v in vars(core).items() if isinstance(v, list) and len(v) == 13}
+    assert arrays == set(core._PER_COPY) and lists == set(core._PER_COPY_LISTS)

@@ -125,7 +125,7 @@ def _p(name: str, kind: str, *values) -> Param:
 
 _PPO = (_p("learning_rate", "log", 5e-5, 3e-3), _p("lr_schedule", "choice", "constant", "linear"),
         _p("gamma", "uniform", 0.95, 0.999), _p("gae_lambda", "uniform", 0.8, 0.99),
-        _p("n_steps", "choice", 64, 128, 256), _p("minibatches", "choice", 1, 2, 4, 8),
+        _p("n_steps", "choice", 64, 128, 256, 512, 1024), _p("minibatches", "choice", 1, 2, 4, 8),
         _p("n_epochs", "int", 3, 10), _p("clip_range", "uniform", 0.1, 0.3),
         _p("net_width", "choice", 32, 64, 128, 256), _p("log_std_init", "uniform", -3.5, -0.5),
         _p("norm_reward", "choice", True, False), _p("use_sde", "choice", False, True),
