@@ -32,6 +32,7 @@ from flutter_env.engine import bind_policy
 from flutter_env.envs.vector import FlutterVectorEnv
 from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, wilson_interval
 from flutter_env.files import write_text
+from flutter_env.summaries import flutter_summary
 from flutter_env.tasks import TASKS, design_condition, task
 from flutter_env.wings import get_wing
 
@@ -111,11 +112,15 @@ def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: i
         except FlutterInputError as exc:
             rows[name] = {"not_applicable": str(exc)}
         rows[name]["wall_s"] = round(time.perf_counter() - t0, 2)
+    pk = flutter_summary(wing, mach, method="pk")  # the tables themselves, without the plant's rational fit
     top = best(rows, CLASSICAL)
     return {"id": task_id, "tier": t.tier, "summary": t.summary, "kwargs": t.kwargs, "version": t.version,
             "design_condition": design_condition(wing) or {"mach": 0.9, "qbar_ratio": PROTOCOL.design_margin},
             "flutter": {"mach": mach, "qbar_pa": fp.qbar, "velocity_m_s": fp.velocity, "omega_rad_s": fp.omega,
-                        "frequency_hz": fp.omega / (2 * math.pi), "k_reduced": fp.k_reduced},
+                        "frequency_hz": fp.omega / (2 * math.pi), "k_reduced": fp.k_reduced,
+                        "pk_qbar_pa": float(pk["qbar_pa"]), "pk_frequency_hz": float(pk["frequency_hz"]),
+                        "fit_qbar_error": float(fp.qbar / pk["qbar_pa"] - 1.0),
+                        "fit_frequency_error": float(fp.omega / (2 * math.pi) / pk["frequency_hz"] - 1.0)},
             "laws": rows, "best_classical": top, "learned": learned, "paired": paired(rows, top)}
 
 

@@ -29,6 +29,9 @@ def test_easy_task_separates_open_loop_from_lqr():
     assert "no planform" in rows["lqg-gust"]["not_applicable"]
     assert res["best_classical"] == "lqr-partial"
     assert res["flutter"]["velocity_m_s"] == pytest.approx(64.18, rel=0.01)
+    # the one-lag plant against the p-k method on the same tables (docs/model.md's table: -4.0 %)
+    f = res["flutter"]
+    assert f["fit_qbar_error"] == pytest.approx(f["qbar_pa"] / f["pk_qbar_pa"] - 1) == pytest.approx(-0.040, abs=0.002)
 
 
 def test_random_law_is_seeded():

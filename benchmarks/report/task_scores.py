@@ -16,7 +16,10 @@ def tasks_report(res: dict) -> str:
         f = t["flutter"]
         lines += [f"## {t['id']} ({t['tier']})", "", t["summary"] + ".", "",
                   f"Open-loop flutter: q̄_F = {f['qbar_pa']:.6g} Pa, U_F = {f['velocity_m_s']:.4g} m/s, "
-                  f"{f['frequency_hz']:.3g} Hz (k = {f['k_reduced']:.3g}).", ""]
+                  f"{f['frequency_hz']:.3g} Hz (k = {f['k_reduced']:.3g}): the plant's, through its rational fit."
+                  + (f" The p-k method on the same aerodynamic tables: q̄_F = {f['pk_qbar_pa']:.6g} Pa, "
+                     f"{f['pk_frequency_hz']:.3g} Hz, so the plant's q̄_F is off by {100 * f['fit_qbar_error']:+.1f} % "
+                     f"and its frequency by {100 * f['fit_frequency_error']:+.1f} %." if "pk_qbar_pa" in f else ""), ""]
         header = ("law", "survival [95 % CI]", "rms δ (deg per m/s)", "mean return", "role",
                   f"against {t['best_classical']} on the same records: only this / only it survives, McNemar p (Holm)")
         lines += markdown.table(header, [_law_cells(t, name, r) for name, r in t["laws"].items()]) + [""]
