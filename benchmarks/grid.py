@@ -74,6 +74,9 @@ COLUMNS = {
                                  "meets 6 dB both ways and 45 deg (MIL-F-9490D), design fixed (blank: not even at the "
                                  "ladder's bottom)",
     "robust_disk_boundary_ratio": "the same with a symmetric disk gain margin of 6 dB",
+    "robust_mil_status": "what the robust boundary reads: 'met up to R', or 'not met at the design point: ...' with "
+                         "the margins the loop misses there",
+    "robust_disk_status": "the same for the disk margin",
     "small_signal_boundary_ratio": "small-signal boundary (closed-loop flutter q̄), design fixed, no limit active (LQR "
                                    "laws: continuous loop; others: linearised sampled loop)",
 }

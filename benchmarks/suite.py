@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import csv
 import functools
-import hashlib
 import io
-import json
 import math
 import os
 import time
@@ -36,8 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.certificate import certify
-from agents.controllers.policy_files import SPEC, policy_folder
-from agents.controllers.registry import entry, is_learned, make_controller, policy_path
+from agents.controllers.registry import make_controller
 from agents.margins import command_loop, frequency_grid
 from benchmarks.cells import read_cell, write_cell
 from benchmarks.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
@@ -52,9 +49,8 @@ from benchmarks.grid import (
 )
 from benchmarks.report.format import episode_key
 from benchmarks.report.suite import write_report
+from benchmarks.suite_tasks import SuiteTask, check_budget, task_cost, task_work, tasks
 from flutter_env._validate import FlutterInputError, check_count
-from flutter_env.cache import key_of
-from flutter_env.config import DEFAULT_DT
 from flutter_env.engine import FollowUp, run_batch
 from flutter_env.episodes import Cell, summarise
 from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, ladder_cells, refine_ratios
@@ -62,71 +58,6 @@ from flutter_env.files import write_json, write_text
 from flutter_env.wings import get_wing
 
 DESIGN = DESIGN_CONDITION
-
-
-METRIC_VERSION = 4  # bump when a metric's code changes: every cell is then recomputed
-
-
-def content_digest(g: Grid, controller: str) -> str:
-    """What a task's result depends on besides its grid values: the controller's policy files
-    (learned laws) or law file (``statespace:``), the wing's parameters and the metrics' code
-    version."""
-
-    h = hashlib.sha256(f"metric {METRIC_VERSION}; wing {key_of(get_wing(g.wing).parameters())}".encode())
-    if controller.startswith("statespace:"):  # a law file: its bytes
-        h.update(Path(controller.partition(":")[2]).expanduser().read_bytes())
-    p = policy_path(controller)
-    if p is not None:
-        folder = p if p.is_file() or (p / "policy.json").is_file() else next(
-            (p / s for s in ("best", "final") if (p / s / "policy.json").is_file()), p)
-        for f in sorted(folder.glob("*")) if folder.is_dir() else [folder]:
-            if f.is_file():
-                h.update(f.name.encode())
-                h.update(f.read_bytes())
-    return h.hexdigest()[:16]
-
-
-def _task_id(kind: str, **kw) -> str:
-    text = json.dumps({"kind": kind, **kw}, sort_keys=True)
-    h = hashlib.sha256(text.encode()).hexdigest()[:12]
-    name = "_".join(str(v).replace(":", "-").replace("/", "-") for v in kw.values())[:80]
-    return f"{kind}_{name}_{h}"
-
-
-def task_work(t: dict) -> int:
-    """A task's env steps if every episode ran to its end (the progress bar's unit)."""
-    lo, hi, _ = PROTOCOL.boundary_ladder
-    n = int(round((hi - lo) / t["boundary_step"])) + 1 + 4
-    return (n * t["boundary_episodes"] * int(round(t["boundary_duration"] / DEFAULT_DT))
-            + len(t["ratios"]) * len(t["gusts"]) * t["episodes"] * int(round(t["duration"] / DEFAULT_DT)))
-
-
-def task_cost(t: dict) -> int:
-    """A task's relative cost per env step, for the order tasks are handed out (the costliest
-    first, so that two workers finish together): a recurrent policy's LSTM, then any network,
-    then a law with an observer, then the rest (measured: ``python -m benchmarks.speed_suite
-    --laws``)."""
-    c = t["controller"]
-    if is_learned(c):
-        spec = policy_folder(policy_path(c)) / SPEC
-        recurrent = spec.is_file() and "Lstm" in str(json.loads(spec.read_text()).get("policy", ""))
-        return 8 if recurrent else 4
-    return 2 if entry(c).kind != "linear" or c.startswith(("lqg", "h2", "hinf")) else 1
-
-
-def tasks(g: Grid) -> list[dict]:
-    """Every task of a grid, in a fixed order: one a controller and Mach number."""
-    out = [{"kind": "law", "controller": c, "mach": m, "ratios": list(g.ratios), "gusts": list(g.gusts)}
-           for c in g.controllers for m in g.machs]
-    common = {"actuator": g.actuator, "episodes": g.episodes, "duration": g.duration, "seed": g.seed,
-              "boundary_episodes": g.boundary_episodes, "boundary_duration": g.boundary_duration,
-              "boundary_step": g.boundary_step, "wing": g.wing}
-    digests = {c: content_digest(g, c) for c in dict.fromkeys(g.controllers)}
-    for t in out:
-        t.update(common)
-        t["content"] = digests[t["controller"]]
-        t["id"] = _task_id(**{k: v for k, v in t.items()})
-    return out
 
 
 # -- workers ------------------------------------------------------------------------------
@@ -139,59 +70,59 @@ def _controller(name: str, mach: float, wing: str):
     return make_controller(name, get_wing(wing), mach, PROTOCOL)
 
 
-def _grid_of(t: dict) -> Grid:
-    return Grid(controllers=(t["controller"],), machs=(t["mach"],), actuator=t["actuator"],
-                boundary_episodes=t["boundary_episodes"], boundary_duration=t["boundary_duration"],
-                boundary_step=t["boundary_step"], wing=t["wing"])
+def _grid_of(t: SuiteTask) -> Grid:
+    return Grid(controllers=(t.controller,), machs=(t.mach,), actuator=t.actuator,
+                boundary_episodes=t.boundary_episodes, boundary_duration=t.boundary_duration,
+                boundary_step=t.boundary_step, wing=t.wing)
 
 
-def run_law(t: dict) -> dict:
+def run_law(t: SuiteTask) -> dict:
     """One controller at one Mach number, one engine batch: every cell of the grid and the
     coarse survival curve side by side, then the curve's refinement and the small-signal
     boundary (:func:`benchmarks.evaluate.closed_loop_boundary`), the analytic keys of each cell
     (:func:`benchmarks.evaluate.analyse_cell`), and at the design condition the first episode's
     time history and the linearised loop's continuous-equivalent eigenvalues."""
 
-    ctrl = _controller(t["controller"], t["mach"], t["wing"])
-    wing = get_wing(t["wing"])
-    model = wing.model(t["mach"])
+    ctrl = _controller(t.controller, t.mach, t.wing)
+    wing = get_wing(t.wing)
+    model = wing.model(t.mach)
     protocol = _grid_of(t).protocol
-    fixed = {"actuator": t["actuator"], **protocol.observation_kwargs(ctrl.observation)}
-    kw = {"wing": t["wing"], "mach": t["mach"], "observation": ctrl.observation, "qbar_ratio": t["ratios"][0], **fixed}
+    fixed = {"actuator": t.actuator, **protocol.observation_kwargs(ctrl.observation)}
+    kw = {"wing": t.wing, "mach": t.mach, "observation": ctrl.observation, "qbar_ratio": t.ratios[0], **fixed}
     core = trim_core(kw)
     bound = ctrl.for_env(core)
-    cells = [Cell(r, s) for r in t["ratios"] for s in t["gusts"]]
-    ladder = ladder_cells(protocol, t["seed"])
+    cells = [Cell(r, s) for r in t.ratios for s in t.gusts]
+    ladder = ladder_cells(protocol, t.seed)
     design = [j for j, c in enumerate(cells) if c.qbar_ratio == DESIGN["qbar_ratio"] and c.gust_intensity ==
-              t["gusts"][0]] if t["mach"] == DESIGN["mach"] else []
+              t.gusts[0]] if t.mach == DESIGN["mach"] else []
     # the curve's refinement joins the batch as soon as the ladder's episodes have ended
     fine = FollowUp(tuple(range(len(cells), len(cells) + len(ladder))), lambda done: ladder_cells(
-        protocol, t["seed"], refine_ratios(protocol, {e.cell.qbar_ratio: int(e.survived.sum()) for e in done})))
-    eps, st = run_batch(bound, core.config, cells + ladder, t["episodes"], t["duration"], t["seed"],
+        protocol, t.seed, refine_ratios(protocol, {e.cell.qbar_ratio: int(e.survived.sum()) for e in done})))
+    eps, st = run_batch(bound, core.config, cells + ladder, t.episodes, t.duration, t.seed,
                         record=design[:1], bound=True, follow_up=fine)
     curve = eps[len(cells):]
     refined = sum(e.env_steps for e in curve[len(ladder):])
-    boundary = closed_loop_boundary(ctrl, t["controller"], wing, t["mach"], fixed, t["seed"], protocol,
+    boundary = closed_loop_boundary(ctrl, t.controller, wing, t.mach, fixed, t.seed, protocol,
                                     coarse={e.cell.qbar_ratio: int(e.survived.sum()) for e in curve}, bound=bound,
                                     refined_steps=refined)
     linear = is_linear_law(ctrl)
     rows, episodes = [], {}
     for c, ep in zip(cells, eps):
-        ev = analyse_cell(ctrl, t["controller"], model, bound, core, c.qbar_ratio, c.gust_intensity, PROTOCOL,
+        ev = analyse_cell(ctrl, t.controller, model, bound, core, c.qbar_ratio, c.gust_intensity, PROTOCOL,
                           analytic_boundary=False)
         rows.append(_row(t, c, ev, summarise(ep).to_json(), linear))
-        episodes[episode_key(t["controller"], t["mach"], c.qbar_ratio, c.gust_intensity)] = ep.to_json()
-    res = {"id": t["id"], "kind": t["kind"], "controller": t["controller"], "mach": t["mach"], "rows": rows,
-           "episodes": episodes, "boundary": {"controller": t["controller"], "mach": t["mach"], **boundary},
+        episodes[episode_key(t.controller, t.mach, c.qbar_ratio, c.gust_intensity)] = ep.to_json()
+    res = {"id": t.id, "kind": t.kind, "controller": t.controller, "mach": t.mach, "rows": rows,
+           "episodes": episodes, "boundary": {"controller": t.controller, "mach": t.mach, **boundary},
            "env_steps": st.env_steps}
     if design:
         c = cells[design[0]]
         h = _history(st.histories[design[0]], eps[design[0]])
-        cert = certify(bound, core, core.condition(t["mach"], c.qbar_ratio, c.gust_intensity))
+        cert = certify(bound, core, core.condition(t.mach, c.qbar_ratio, c.gust_intensity))
         s = np.log(cert.eigenvalues[np.abs(cert.eigenvalues) > 1e-300].astype(complex)) / core.dt
-        res["history"] = {**h, "mach": t["mach"], "qbar_ratio": c.qbar_ratio, "gust": c.gust_intensity,
+        res["history"] = {**h, "mach": t.mach, "qbar_ratio": c.qbar_ratio, "gust": c.gust_intensity,
                           "continuous_equivalent_eigenvalues": [[float(v.real), float(v.imag)] for v in s]}
-        res["nyquist"] = nyquist(core, core.condition(t["mach"], c.qbar_ratio, c.gust_intensity), cert.controller)
+        res["nyquist"] = nyquist(core, core.condition(t.mach, c.qbar_ratio, c.gust_intensity), cert.controller)
     return res
 
 
@@ -214,7 +145,7 @@ def _history(h: dict, ep) -> dict:
             "survived": not failed}
 
 
-def _row(t: dict, c, ev: dict, td: dict, linear: bool) -> dict:
+def _row(t: SuiteTask, c, ev: dict, td: dict, linear: bool) -> dict:
     """One row of :data:`COLUMNS` from a cell's analytic keys ``ev`` and its summary ``td``."""
     if linear:
         fd_d, fd_r = ev["rms_delta_deg_per_mps"], ev["rms_delta_rate_deg_s_per_mps"]
@@ -226,9 +157,9 @@ def _row(t: dict, c, ev: dict, td: dict, linear: bool) -> dict:
     ok = d is not None and td["survival_rate"] == 1.0
     ad, ar = ev["allowable_delta_deg_per_mps"], ev["allowable_delta_rate_deg_s_per_mps"]
     pd, pr = ev["paper_allowable_delta_deg_per_mps"], ev["paper_allowable_delta_rate_deg_s_per_mps"]
-    return {"id": t["id"], "kind": "cell", "controller": t["controller"], "mach": t["mach"],
+    return {"id": t.id, "kind": "cell", "controller": t.controller, "mach": t.mach,
             "qbar_ratio": c.qbar_ratio, "qbar_pa": ev["design_qbar_pa"], "gust_m_s": c.gust_intensity,
-            "actuator": t["actuator"], **td,
+            "actuator": t.actuator, **td,
             "fd_rms_delta_deg_per_mps": fd_d, "fd_rms_delta_rate_deg_s_per_mps": fd_r,
             "allowable_delta_deg_per_mps": ad, "allowable_delta_rate_deg_s_per_mps": ar,
             "within_allowable": bool(ok and d <= ad and rr <= ar),
@@ -246,13 +177,13 @@ def _finite(x):
 TASK_KINDS = {"law": run_law}
 
 
-def run_task(t: dict) -> dict:
+def run_task(t: SuiteTask) -> dict:
     """Run one task (a controller at a Mach number) and return its JSON-able result."""
-    if t["kind"] not in TASK_KINDS:
-        raise FlutterInputError(f"unknown task kind {t['kind']!r}; valid: {', '.join(TASK_KINDS)}")
+    if t.kind not in TASK_KINDS:
+        raise FlutterInputError(f"unknown task kind {t.kind!r}; valid: {', '.join(TASK_KINDS)}")
 
     with single_threaded():  # a result does not depend on the executor's threads
-        return TASK_KINDS[t["kind"]](t)
+        return TASK_KINDS[t.kind](t)
 
 
 # -- the run ------------------------------------------------------------------------------
@@ -261,12 +192,12 @@ class SuiteError(RuntimeError):
     """Some tasks failed; the others' cells are on disk."""
 
 
-def _run_tasks(todo: list[dict], done: dict, cells_dir: Path, ex, progress: bool, started: float, tqdm) -> list:
+def _run_tasks(todo: list[SuiteTask], done: dict, cells_dir: Path, ex, progress: bool, started: float, tqdm) -> list:
     """Run the tasks not in ``done`` (filling it, writing each cell as it finishes) under one
     progress bar of env steps and a line per task; the failures as (task id, error)."""
-    pending = sorted((t for t in todo if t["id"] not in done), key=task_cost, reverse=True)  # stable
+    pending = sorted((t for t in todo if t.id not in done), key=task_cost, reverse=True)  # stable
     # the bar counts env steps of full-length episodes (a diverged episode finishes its share early)
-    bar = tqdm(total=sum(map(task_work, todo)), initial=sum(task_work(t) for t in todo if t["id"] in done),
+    bar = tqdm(total=sum(map(task_work, todo)), initial=sum(task_work(t) for t in todo if t.id in done),
                desc="benchmark (env steps)", unit="step", unit_scale=True, disable=not progress)
     failed = []
     if progress:
@@ -275,14 +206,14 @@ def _run_tasks(todo: list[dict], done: dict, cells_dir: Path, ex, progress: bool
     try:
         for t, r, err in ex.map(run_task, pending):
             if err is not None:
-                failed.append((t["id"], err))
+                failed.append((t.id, err))
             else:
-                write_cell(cells_dir / f"{t['id']}.json", r)
-                done[t["id"]] = r
+                write_cell(cells_dir / f"{t.id}.json", r)
+                done[t.id] = r
             if progress:
-                tqdm.write(f"  [{len(done) + len(failed)}/{len(todo)}] {t['controller']} at Mach {t['mach']:g}: "
+                tqdm.write(f"  [{len(done) + len(failed)}/{len(todo)}] {t.controller} at Mach {t.mach:g}: "
                            f"{'FAILED' if err else 'done'} ({time.perf_counter() - started:.0f} s into the run)")
-            bar.set_postfix_str(f"{len(done)}/{len(todo)} tasks, last: {t['kind']} {t['controller']} M{t['mach']:g}")
+            bar.set_postfix_str(f"{len(done)}/{len(todo)} tasks, last: {t.kind} {t.controller} M{t.mach:g}")
             bar.update(task_work(t))
     except KeyboardInterrupt as exc:
         bar.close()
@@ -292,16 +223,6 @@ def _run_tasks(todo: list[dict], done: dict, cells_dir: Path, ex, progress: bool
         raise stop from None
     bar.close()
     return failed
-
-
-def check_budget(todo: list[dict], max_env_steps: int) -> int:
-    """The grid's env steps (every episode to its end), refused before any work above
-    ``max_env_steps``: a one-line error naming the estimate and the option that raises it."""
-    steps = sum(map(task_work, todo))
-    if steps > max_env_steps:
-        raise FlutterInputError(f"the grid needs {steps:.3g} env steps ({len(todo)} tasks), more than "
-                                f"--max-env-steps {max_env_steps:.3g}; raise --max-env-steps to run it")
-    return steps
 
 
 def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: bool = True,
@@ -322,8 +243,8 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
         raise FlutterInputError(f"--out {out} is a file, not a folder")
     cells_dir = out / "cells"
     cells_dir.mkdir(parents=True, exist_ok=True)
-    done = {t["id"]: r for t in todo if (cells_dir / f"{t['id']}.json").exists()
-            for r in [read_cell(cells_dir / f"{t['id']}.json", t["id"])] if r is not None}
+    done = {t.id: r for t in todo if (cells_dir / f"{t.id}.json").exists()
+            for r in [read_cell(cells_dir / f"{t.id}.json", t.id)] if r is not None}
     started = time.perf_counter()
     failed = _run_tasks(todo, done, cells_dir, executor if executor is not None else local_executor(jobs), progress,
                         started, tqdm)
@@ -334,7 +255,7 @@ def run_suite(g: Grid, out: str | Path = "out/bench", jobs: int = 1, progress: b
     if progress:
         tqdm.write(f"benchmark: every task done in {time.perf_counter() - started:.0f} s; writing results.json, "
                    "report.md and the figures")
-    results = assemble(g, [done[t["id"]] for t in todo])
+    results = assemble(g, [done[t.id] for t in todo])
     write_json(out / "results.json", results)
     write_text(out / "results.csv", to_csv(results["rows"]))
     results["headline"] = write_report(results, out)

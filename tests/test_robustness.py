@@ -326,11 +326,11 @@ def test_cells_are_keyed_by_policy_content(tmp_path):
     pol = tmp_path / "pol"
     shutil.copytree(SHIPPED, pol)
     g = _tiny(controllers=(f"ppo:{pol}",))
-    before = [t["id"] for t in tasks(g)]
+    before = [t.id for t in tasks(g)]
     w = load_file(str(pol / "policy.safetensors"))
     w["action_net.weight"] = w["action_net.weight"] * 0.5
     save_file(w, str(pol / "policy.safetensors"))
-    assert not set(before) & {t["id"] for t in tasks(g)}
+    assert not set(before) & {t.id for t in tasks(g)}
 
 
 def test_results_json_has_no_nan_tokens():
@@ -353,7 +353,7 @@ def test_a_failing_task_keeps_every_other_cell(tmp_path, monkeypatch):
     real = TASK_KINDS["law"]
 
     def broken(t):
-        if t["controller"] == "lqr-partial":
+        if t.controller == "lqr-partial":
             raise RuntimeError("boom")
         return real(t)
 

@@ -53,7 +53,7 @@ def test_rerun_is_identical_and_resumes(tiny_run, tmp_path):
     # an interrupted run (some cells written) resumes to the same results
     part = tmp_path / "part"
     (part / "cells").mkdir(parents=True)
-    ids = [t["id"] for t in tasks(_tiny())]
+    ids = [t.id for t in tasks(_tiny())]
     for i in ids[: len(ids) // 2]:
         (part / "cells" / f"{i}.json").write_text((out / "cells" / f"{i}.json").read_text())
     run_suite(_tiny(), part, jobs=2, progress=False)
