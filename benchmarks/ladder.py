@@ -31,7 +31,7 @@ from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
         "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors", "ppo-partial-h4",
-        "residual-lqg-gust")
+        "residual-lqg-gust", "ppo-partial-robust")
 MACHS = (0.9, 0.7)
 
 

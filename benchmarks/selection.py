@@ -28,8 +28,7 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.files import write_text
 from flutter_env.markdown import table
 from flutter_env.protocol import PROTOCOL
-from flutter_env.tasks import task
-from flutter_env.wings import get_wing
+from flutter_env.tasks import task, task_wing
 
 
 def _digest(folder: Path) -> str:
@@ -41,7 +40,7 @@ def compare_run(run: Path, task_id: str, episodes: int, seed: int) -> dict:
     for part in ("best", "final"):
         if not (run / part / "policy.safetensors").is_file():
             raise FlutterInputError(f"--runs {run}: no {part}/policy.safetensors (a finished training run has both)")
-    wing = get_wing(task(task_id).kwargs.get("wing", "newsom"))
+    wing = task_wing(task_id)
     mach = nominal_mach(wing)
     row = {"run": str(run), "same_weights": _digest(run / "best") == _digest(run / "final")}
     outcome = {}

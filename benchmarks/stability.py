@@ -40,7 +40,7 @@ from flutter_env.files import write_text
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",
-        "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors")
+        "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors", "ppo-partial-robust")
 MACHS = (0.9, 0.7)
 GAIN_DB = tuple(float(v) for v in range(1, 21))
 DELAY_STEPS = tuple(range(1, 21))

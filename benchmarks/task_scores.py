@@ -33,14 +33,14 @@ from flutter_env.envs.vector import FlutterVectorEnv
 from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, wilson_interval
 from flutter_env.files import write_text
 from flutter_env.summaries import flutter_summary
-from flutter_env.tasks import TASKS, design_condition, task
-from flutter_env.wings import get_wing
+from flutter_env.tasks import TASKS, design_condition, task, task_wing
 
 #: the laws every task is scored with (a law that cannot act on a task's wing is reported as such)
 LAWS = ("random", "open-loop", "lqr-partial", "lqr-full", "h2-gust", "lqg-sensors", "lqg-gust", "hinf-sensors")
 CLASSICAL = tuple(n for n in LAWS if n not in ("random", "open-loop"))
-#: the shipped learned law of the paper wing's tasks
-LEARNED = {"FlutterPaperWing-v0": "ppo-partial", "FlutterPaperEnvelope-v0": "ppo-partial"}
+#: the shipped learned law of the paper wing's tasks (on the -v1 plants: the same policy, trained on
+#: the one-lag plant and not retrained; the classical laws are designed on each task's own plant)
+LEARNED = {f"FlutterPaper{t}-v{v}": "ppo-partial" for t in ("Wing", "Envelope") for v in (0, 1)}
 
 
 class RandomLaw:
@@ -100,7 +100,7 @@ def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int
 def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: int = 100) -> dict:
     """Every law's :func:`score` on a task and its open-loop flutter point."""
     t = task(task_id)
-    wing = get_wing(t.kwargs.get("wing", "newsom"))
+    wing = task_wing(task_id)
     mach = nominal_mach(wing)
     fp = wing.model(mach).flutter()
     rows = {}

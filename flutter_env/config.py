@@ -86,6 +86,7 @@ class EnvConfig:
     ``"scaled"``, ``"paper"`` or (deg, deg/s); ``initial_tip`` is resolved (0 with a gust, 5 mm without)."""
 
     wing: Any = "newsom"
+    rfa: str = ""
     mach: Distribution = 0.9
     qbar_ratio: Distribution = 1.5
     qbar: float | None = None
@@ -119,6 +120,12 @@ class EnvConfig:
             raise FlutterInputError(f"wing must be a wing name ({', '.join(WINGS)}) or a Wing object, "
                                     f"got {self.wing!r}")
         s(self, "wing", get_wing(self.wing) if isinstance(self.wing, str) else self.wing)
+        if not isinstance(self.rfa, str):
+            raise FlutterInputError(f"rfa must be '' (the wing's own fit) or 'roger-N', got {self.rfa!r}")
+        if self.rfa:
+            if not hasattr(self.wing, "rfa"):
+                raise FlutterInputError(f"rfa: wing {self.wing.name!r} has no choice of rational fit; leave rfa ''")
+            s(self, "wing", get_wing(self.wing, rfa=self.rfa))
         s(self, "mach", distribution("mach", self.mach, check_flight_mach))
         if self.qbar is not None:
             s(self, "qbar", check_range("qbar", self.qbar, 0.0, QBAR_MAX, low_open=True, unit="Pa"))

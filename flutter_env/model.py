@@ -14,7 +14,7 @@ from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.aero.tables import AeroTables
 from flutter_env.flutter import FlutterPoint, flutter_pk, flutter_rfa
 from flutter_env.rfa import RogerFit, default_lags, fit_roger
-from flutter_env.statespace import StateSpace, StructuralModel, paper_state_space, roger_state_space
+from flutter_env.statespace import StateSpace, StructuralModel, lag_state_space, paper_state_space, roger_state_space
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,12 +53,25 @@ class AeroelasticModel:
         return float(np.sqrt(2.0 * q / self.density)), self.density
 
     def state_space(self, qbar: float, form: str = "paper") -> StateSpace:
+        """The state space at ``qbar``: 'paper' the layout [q, q̇, q̈(, lag states)], 'roger' the
+        augmented [q, q̇, x_a]; the inputs through the lag nearest the open-loop flutter reduced
+        frequency (the paper's β = k_F; the only lag of a one-lag fit)."""
         U, rho = self.flow_at(qbar)
+        if form not in ("paper", "roger"):
+            raise FlutterInputError(f"form must be 'paper' or 'roger', got {form!r}")
+        if self.fit.n_lags == 1:
+            return (paper_state_space if form == "paper" else roger_state_space)(self.structure, self.fit, U, rho)
+        j = self.input_lag
         if form == "paper":
-            return paper_state_space(self.structure, self.fit, U, rho)
-        if form == "roger":
-            return roger_state_space(self.structure, self.fit, U, rho)
-        raise FlutterInputError(f"form must be 'paper' or 'roger', got {form!r}")
+            return lag_state_space(self.structure, self.fit, U, rho, input_lag=j)
+        return roger_state_space(self.structure, self.fit, U, rho, input_lag=j)
+
+    @property
+    def input_lag(self) -> int:
+        """Index of the lag root nearest the open-loop flutter reduced frequency (0 for one lag)."""
+        if self.fit.n_lags == 1:
+            return 0
+        return int(np.argmin(np.abs(np.log(self.fit.betas / self.flutter().k_reduced))))
 
     def flutter(self, method: str = "rfa") -> FlutterPoint:
         """The open-loop flutter point by the root locus of the fit ('rfa') or p-k on the tables

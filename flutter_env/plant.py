@@ -28,14 +28,17 @@ from flutter_env.envs.dynamics import augmented_plant
 
 def _names(core: FlutterCore, n_filter: int) -> tuple[list[str], list[str]]:
     """(state names of z, names of the observation's entries)."""
-    n = core.n_plant // 3
+    n = core.n_modes
     q = [f"q{i + 1}" for i in range(n)]
-    states = q + [f"{s}_dot" for s in q] + [f"{s}_ddot" for s in q] + [f"xf{j + 1}" for j in range(n_filter)]
+    lags = [f"lag{j}" for j in range(core.n_plant - 3 * n)]  # the states of lags 2..L
+    states = q + [f"{s}_dot" for s in q] + [f"{s}_ddot" for s in q] + lags + [f"xf{j + 1}" for j in range(n_filter)]
     mode = core.obs_map.mode
     if mode == "sensors":
         obs = [f"accel{j + 1}" for j in range(core.obs_map.sensor_rows.shape[0])]
+    elif mode == "partial":
+        obs = [f"{s}_dot" for s in q] + [f"{s}_ddot" for s in q]
     else:
-        obs = ([] if mode == "partial" else q) + [f"{s}_dot" for s in q] + [f"{s}_ddot" for s in q]
+        obs = states[:core.n_plant]
     return states, [f"obs_{s}" for s in obs]
 
 

@@ -67,9 +67,11 @@ def displacement_states(ss: StateSpace) -> np.ndarray:
 
 
 def partial_state(K: np.ndarray, ss: StateSpace) -> np.ndarray:
-    """The full-state gains with the displacement gains set to zero (the paper's Table 3 law)."""
+    """The full-state gains with the displacement gains set to zero (the paper's Table 3 law);
+    on a fit with several lags the aerodynamic lag states' gains too (q̇ and q̈ are what is left)."""
     Kp = np.array(K, dtype=float).reshape(1, -1)
     Kp[0, displacement_states(ss)] = 0.0
+    Kp[0, 3 * ss.n:] = 0.0
     return Kp
 
 

@@ -93,6 +93,9 @@ def output_map(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str],
             C[r] = k[0] @ Acl
             D[r] = float(k[0] @ ss.H[:, 0])
             continue
+        if name.startswith("state") and name[5:].isdigit() and int(name[5:]) < N:  # one state of X
+            C[r, int(name[5:])] = 1.0
+            continue
         if base.startswith("q") and base[1:].isdigit() and 1 <= int(base[1:]) <= n:
             row = np.eye(n)[int(base[1:]) - 1]
         elif base in modal:
@@ -100,7 +103,8 @@ def output_map(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str],
             if row.size != n:
                 raise FlutterInputError(f"modal output {base!r} has {row.size} entries, the model {n} modes")
         else:
-            valid = ["delta", "delta_rate", f"q1..q{n} (+_dot, _ddot)"] + [f"{m} (+_dot, _ddot)" for m in modal]
+            valid = ["delta", "delta_rate", f"q1..q{n} (+_dot, _ddot)", f"state0..state{N - 1}"]
+            valid += [f"{m} (+_dot, _ddot)" for m in modal]
             valid += list(ALIASES)
             raise FlutterInputError(f"unknown output {raw!r}; valid: {', '.join(valid)}")
         if order == 0:
@@ -323,6 +327,9 @@ def rms_tabulated_inputs(model, K: np.ndarray, qbar: float, gust: GustSpec, band
     tau = tb.b_ref / U
     n = st.n
     Kr = np.asarray(K, dtype=float).reshape(-1)
+    if fit.n_lags != 1 or Kr.size != 3 * n:
+        raise FlutterInputError(f"the tabulated-input sensitivity is the paper's one-lag model's (gains on [q, q̇, "
+                                f"q̈], 3 x {n}); this model has {fit.n_lags} lags and {Kr.size} gains")
     K0, K1, K2 = Kr[:n], Kr[n:2 * n], Kr[2 * n:3 * n]
     wmax = min(float(band), float(tb.k_reduced[-1]) / tau)
     om = np.linspace(wmax * 1e-6, wmax, int(n_points))

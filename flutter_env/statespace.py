@@ -80,7 +80,8 @@ class StateSpace:
         D = np.zeros((self.n_states, 2))
         names = [f"q{i + 1}" for i in range(self.n)]
         if self.form == "paper":
-            states = names + [f"{s}_dot" for s in names] + [f"{s}_ddot" for s in names]
+            states = (names + [f"{s}_dot" for s in names] + [f"{s}_ddot" for s in names]
+                      + [f"lag{j}" for j in range(self.n_states - 3 * self.n)])
         else:
             states = names + [f"{s}_dot" for s in names] + [f"lag{j}" for j in range(self.n_states - 2 * self.n)]
         return control.ss(self.A, np.hstack([self.B, self.H]), C, D, inputs=["delta", "w_g"],
@@ -117,11 +118,12 @@ def paper_state_space(structure: StructuralModel, fit: RogerFit, velocity: float
 
 
 def roger_state_space(structure: StructuralModel, fit: RogerFit, velocity: float, density: float,
-                      inputs: str = "paper") -> StateSpace:
+                      inputs: str = "paper", input_lag: int = 0) -> StateSpace:
     """Standard Roger augmented-state realisation X = [q, q̇, x_a1 … x_aL].
 
-    ``inputs="paper"`` (one lag only): δ and w_g drive the lag state, ẋ_a += (β/τ)(D0 δ +
-    G0 w_g/U), which reproduces the paper's input model exactly.  ``"quasi-steady"``: the
+    ``inputs="paper"``: δ and w_g drive lag state ``input_lag`` (j), ẋ_aj += (β_j/τ)(D0 δ +
+    G0 w_g/U): the steady forces through the lag β_j/(τs + β_j), their derivative terms
+    neglected, which is the paper's input model exactly for one lag.  ``"quasi-steady"``: the
     steady forces q̄ D0 δ + (q̄/U) G0 w_g act directly."""
     U, rho = _check_flow(velocity, density)
     n = structure.n
@@ -144,14 +146,36 @@ def roger_state_space(structure: StructuralModel, fit: RogerFit, velocity: float
         A[sl, sl] = -(fit.betas[j] / tau) * I
         A[sl, n:2 * n] = fit.motion(3 + j)
     if inputs == "paper":
-        if nl != 1:
-            raise FlutterInputError(f"inputs='paper' needs one lag, the fit has {nl}")
-        sl = slice(2 * n, 3 * n)
-        B[sl] = (fit.betas[0] / tau) * fit.control(0)
-        H[sl] = (fit.betas[0] / tau) * fit.gust(0) / U
+        j = check_input_lag(input_lag, nl)
+        sl = slice((2 + j) * n, (3 + j) * n)
+        B[sl] = (fit.betas[j] / tau) * fit.control(0)
+        H[sl] = (fit.betas[j] / tau) * fit.gust(0) / U
     elif inputs == "quasi-steady":
         B[n:2 * n] = inv @ (qb * fit.control(0))
         H[n:2 * n] = inv @ (qb / U * fit.gust(0))
     else:
         raise FlutterInputError(f"inputs must be 'paper' or 'quasi-steady', got {inputs!r}")
     return StateSpace(A=A, B=B, H=H, n=n, form="roger", velocity=U, density=rho)
+
+
+def check_input_lag(input_lag: int, n_lags: int) -> int:
+    if not isinstance(input_lag, (int, np.integer)) or not 0 <= input_lag < n_lags:
+        raise FlutterInputError(f"input_lag must be an integer in [0, {n_lags - 1}], got {input_lag!r}")
+    return int(input_lag)
+
+
+def lag_state_space(structure: StructuralModel, fit: RogerFit, velocity: float, density: float,
+                    input_lag: int = 0) -> StateSpace:
+    """The paper's layout for any number of lags: X = [q, q̇, q̈, x_a2 … x_aL].
+
+    The Roger realisation with the paper's inputs (through lag ``input_lag``) in the states
+    z = T X_R, where q̈ = M̃⁻¹[-(K - q̄A0) q + q̄τA1 q̇ + q̄ Σ_j x_aj] (M̃ = M - q̄τ²A2) takes the
+    place of x_a1 (invertible in x_a1 for q̄ > 0): A = T A_R T⁻¹, B = T B_R, H = T H_R.  Same
+    eigenvalues and transfer functions as the Roger form; for one lag, the paper's Eq. 12
+    (:func:`paper_state_space`, to rounding)."""
+    r = roger_state_space(structure, fit, velocity, density, inputs="paper", input_lag=input_lag)
+    n, N = structure.n, r.n_states
+    T = np.eye(N)
+    T[2 * n:3 * n, :] = r.A[n:2 * n, :]  # the q̈ row of the Roger form (no input enters it)
+    A = T @ np.linalg.solve(T.T, r.A.T).T
+    return StateSpace(A=A, B=T @ r.B, H=T @ r.H, n=n, form="paper", velocity=r.velocity, density=r.density)

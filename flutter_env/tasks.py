@@ -18,7 +18,14 @@ FlutterPaperWing-v0        hard    the paper's wing at its design point (Mach 0.
 FlutterPaperEnvelope-v0    hard    the paper's wing across the train split's envelope and faults:
                                    Mach 0.7 | 0.9, q̄ ratio 1.0:2.0, authority 0.8:1.2,
                                    actuator lag 0:10 ms, accelerometer noise 0:0.05 m/s²
+Flutter*-v1                        each -v0 task on the plant of a better rational fit
+                                   (``rfa``: the section and the paper's wing roger-2, Goland
+                                   roger-4, optimised lags), whose flutter q̄ and frequency lie
+                                   within 1 % of the p-k solution of the same tables
 =========================  ======  ==========================================================
+
+The -v0 tasks keep the paper's one-lag fit (β = k_F) and their reference scores; their plants'
+flutter points are off the tables' p-k by up to -14.7 % in q̄ (Goland).
 
 The typical section is incompressible (Theodorsen): its ``mach`` (0.2) only labels the flight.
 The Goland wing's doublet-lattice tables are computed at the task's Mach number, 0.45 (U / a
@@ -35,6 +42,7 @@ from typing import Any
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import MAX_EPISODE_STEPS
+from flutter_env.wings import get_wing
 
 ENTRY_POINT = "flutter_env.envs.flutter_suppression:FlutterSuppressionEnv"
 VECTOR_ENTRY_POINT = "flutter_env.envs.vector:_vector_entry_point"
@@ -68,7 +76,20 @@ def _faults() -> dict:
     return {FAULT_ARGS[k]: {"uniform": list(v)} for k, v in FAULTS.items()}
 
 
-TASKS: dict[str, Task] = {t.id: t for t in (
+#: the fit of each task's -v1 plant: the least number of optimised lags whose state space flutters
+#: within 1 % of the p-k solution of the same tables, in q̄ and in frequency (docs/model.md)
+REFITS = {"FlutterSection-v0": "roger-2", "FlutterGoland-v0": "roger-4", "FlutterPaperWing-v0": "roger-2",
+          "FlutterPaperEnvelope-v0": "roger-2"}
+V1_CHANGE = "the plant's rational fit: {rfa}, optimised lag roots (its flutter point within 1 % of p-k)"
+
+
+def _refit(t: Task, rfa: str) -> Task:
+    """The -v1 of a -v0 task: the same arguments on the plant of the better fit."""
+    return Task(t.id.replace("-v0", "-v1"), t.tier, f"{t.summary}; the plant's fit {rfa} (optimised lags)",
+                {**t.kwargs, "rfa": rfa}, t.versions + ((1, V1_CHANGE.format(rfa=rfa)),))
+
+
+TASK_V0: dict[str, Task] = {t.id: t for t in (
     Task("FlutterSection-v0", "easy",
          "typical section with a trailing-edge flap (Theodorsen aerodynamics, one Roger lag) at 1.2 × its "
          "flutter q̄ in von Kármán gusts, the paper's actuator limits",
@@ -85,6 +106,7 @@ TASKS: dict[str, Task] = {t.id: t for t in (
          "and sensor faults drawn per episode (authority 0.8:1.2, lag 0:10 ms, noise 0:0.05 m/s²)",
          {**ENVELOPE, **_faults()}),
 )}
+TASKS: dict[str, Task] = {**TASK_V0, **{(v1 := _refit(TASK_V0[tid], rfa)).id: v1 for tid, rfa in REFITS.items()}}
 #: ids kept for their old users, and the task they name
 ALIASES = {"FlutterSuppression-v0": "FlutterPaperWing-v0"}
 
@@ -102,6 +124,12 @@ def wing_task(wing) -> str | None:
     entry, None here), for the per-task entries of a hyperparameter file."""
     name = getattr(wing, "name", wing)
     return next((t.id for t in TASKS.values() if t.kwargs.get("wing") == name), None)
+
+
+def task_wing(task_id: str):
+    """The wing a task flies, with its plant's fit (``rfa``) where the task sets one."""
+    kw = task(task_id).kwargs
+    return get_wing(kw.get("wing", "newsom"), **({"rfa": kw["rfa"]} if kw.get("rfa") else {}))
 
 
 def task(task_id: str) -> Task:

@@ -51,6 +51,8 @@ def test_reproduce_refuses_what_it_cannot_do_safely(tmp_path, monkeypatch):
     (elsewhere / "results.md").write_text("no blocks\n")
     root = tmp_path / "checkout"
     root.mkdir()
+    (root / "pyproject.toml").write_text("")  # a checkout: its project file and README
+    (root / "README.md").write_text("")
     (root / "docs").symlink_to(elsewhere)
     monkeypatch.setattr(rep, "ROOT", root)
     with pytest.raises(FlutterInputError, match="under a symbolic link: refused"):

@@ -112,10 +112,12 @@ def test_a_cell_is_the_same_whatever_shares_its_batch_and_memory_splits_change_n
     split, st = run_batch(law, cfg, [Cell(1.2, 1.0), Cell(1.5, 1.0), Cell(2.5, 1.83)], 6, 1.0, seed=5,
                           memory_budget=1)
     assert st.sub_batches == 3 and st.largest_batch == 6 and st.memory_estimate_bytes > 0
-    np.testing.assert_allclose(many[1].rms_delta_deg_per_mps, alone[0].rms_delta_deg_per_mps, rtol=1e-9)
+    # the same cell in a batch of 18 rows or of 6 (and a split batch): the rows' products may take
+    # another BLAS kernel (measured 1.4e-9 relative with numpy 2.x's OpenBLAS): equal to 1e-8
+    np.testing.assert_allclose(many[1].rms_delta_deg_per_mps, alone[0].rms_delta_deg_per_mps, rtol=1e-8)
     for a, b in zip(many, split):
         np.testing.assert_array_equal(a.failure, b.failure)
-        np.testing.assert_allclose(a.rms_delta_deg_per_mps, b.rms_delta_deg_per_mps, rtol=1e-9)
+        np.testing.assert_allclose(a.rms_delta_deg_per_mps, b.rms_delta_deg_per_mps, rtol=1e-8)
 
 
 @pytest.mark.parametrize("name, table", [("lqr-partial", True), ("hinf-sensors", True), ("rppo-sensors", False)])

@@ -54,6 +54,6 @@ def design_h2(model, qbar_ratio: float, observation: str = "sensors", rate_weigh
     qbar = check_positive("qbar_ratio", qbar_ratio) * model.flutter().qbar
     rho = rate_weight_of(name, model.mach) if rate_weight is None else check_positive("rate_weight", rate_weight,
                                                                                        "s²")
-    return KalmanLaw(name=name, gains=np.zeros((1, 3 * model.n_modes)), mach=model.mach, qbar=qbar,
+    return KalmanLaw(name=name, gains=np.zeros((1, model.state_space(qbar).n_states)), mach=model.mach, qbar=qbar,
                      observation=observation, rate_weight=rho,
                      design_noise=REALISTIC_SENSOR_NOISE if observation == "sensors" else None)

@@ -68,6 +68,7 @@ class LinearLaw(Controller):
     layout: tuple[int, ...] | None = None  # observation index of each plant state read (bound laws)
     action_scale: float = 1.0  # rad per unit action (bound laws)
     obs_unit: np.ndarray | None = None  # raw value of one unit of each observation entry (bound laws)
+    n_modes: int = 0  # modes of the design model (0: n_states / 3, the paper's one-lag layout)
 
     @property
     def n_states(self) -> int:
@@ -76,8 +77,9 @@ class LinearLaw(Controller):
     @property
     def observation(self) -> str:
         """The observation mode that holds every state the law reads: ``full`` where it reads
-        a displacement q, else ``partial`` (q̇, q̈)."""
-        return "full" if any(i < self.n_states // 3 for i in self.reads) else "partial"
+        a displacement q or a lag state, else ``partial`` (q̇, q̈)."""
+        n = self.n_modes or self.n_states // 3
+        return "full" if any(i < n or i >= 3 * n for i in self.reads) else "partial"
 
     def linearize(self, obs_dim: int) -> LinearizedController:
         """Exact: D_c[layout[i]] = K_i / action_scale for every state read (unbound: D_c = K on
@@ -256,6 +258,6 @@ def design_law(name: str, model, qbar_ratio: float = published.DESIGN_MARGIN, *,
     else:
         eig = np.linalg.eigvals(ss.A + ss.B @ K)
     reads = tuple(int(i) for i in np.flatnonzero(np.abs(K[0]) > 0))
-    return LinearLaw(name=name, gains=K, reads=reads, wing=model.wing, mach=model.mach, qbar=q,
+    return LinearLaw(name=name, gains=K, reads=reads, wing=model.wing, mach=model.mach, qbar=q, n_modes=ss.n,
                      qbar_ratio=q / qf, velocity=ss.velocity, density=ss.density, Q=Qm, R=Rv, discrete=kind,
                      dt=None if dt is None else float(dt), eigenvalues=eig)

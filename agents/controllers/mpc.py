@@ -364,7 +364,7 @@ def design_mpc(model, qbar_ratio: float, sensors: bool = False, horizon: int = D
         if objective != "track":
             raise FlutterInputError("mpc-gust tracks the lqg-gust law: objective must be 'track'")
         est = design_h2(model, qbar_ratio, "sensors")
-        n = 3 * model.n_modes
+        n = model.state_space(est.qbar).n_states
         return MPCLaw(name="mpc-gust", Q=np.zeros((n, n)), R=0.0, mach=model.mach, qbar=est.qbar, horizon=horizon,
                       estimator=est, reads="sensors", gust=True)
     est = design_lqg(model, qbar_ratio) if sensors else None

@@ -152,8 +152,14 @@ register(Entry("ppo-section", "learned", _learned, POLICY_DIR / "ppo-section",
                "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; one seed, the "
                "project's default budget of 6 M steps)"))
 register(Entry("ppo-goland", "learned", _learned, POLICY_DIR / "ppo-goland",
-               "shipped PPO policy of the medium task FlutterGoland-v0 (partial state; one seed, 6 M steps: it does "
-               "not stabilise the wing)"))
+               "shipped PPO policy of the medium task FlutterGoland-v0 (partial state; the validation-median seed of "
+               "five, 8 M steps, the task's own entry of agents/hyperparams/ppo.yml: a 1-s discount horizon)"))
+register(Entry("ppo-goland-v1", "learned", _learned, POLICY_DIR / "ppo-goland-v1",
+               "shipped PPO policy of FlutterGoland-v1 (the four-lag plant; partial state; one seed, 8 M steps, "
+               "the Goland wing's entry of agents/hyperparams/ppo.yml)"))
+register(Entry("ppo-partial-robust", "learned", _learned, POLICY_DIR / "ppo-partial-robust",
+               "PPO on the partial state trained with the loop perturbed per episode (gain 0.85-1.2, delay 0-1 "
+               "step; the range chosen on validation records), the sweep's recipe otherwise; one seed"))
 register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)
 register(Entry("statespace", "linear", _statespace,
                help="any LTI law from a .npz or .mat file of A, B, C, D and its observation: statespace:PATH"),

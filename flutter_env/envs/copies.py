@@ -44,7 +44,7 @@ class Copies:
         W = np.hstack([c.Phi, c.Gamma[:, None], c.Gamma_r[:, None], c.Gamma_w[:, None], c.L[:, :self.nr]])
         WT = np.empty((W.shape[1], self.nz + 1))
         WT[:, :self.nz] = W.T
-        WT[:, self.nz] = self.tip_row @ W[:self.n_plant // 3]
+        WT[:, self.nz] = self.tip_row @ W[:self.n_modes]
         self._WT[idx] = WT
         self._Cw[idx] = c.C_w
         self._layout_dirty = True

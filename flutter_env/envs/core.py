@@ -66,8 +66,9 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             raise FlutterInputError(f"wing {self.wing.name!r} defines no tip deflection; the environment needs one")
         self.tip_row = np.asarray(mo["tip_deflection"], dtype=float)
         n_modes = nominal.structure.n
-        self.n_plant = 3 * n_modes
-        self.obs_map = observation_map(cfg, self.wing, n_modes)
+        self.n_modes = n_modes
+        self.n_plant = (2 + nominal.fit.n_lags) * n_modes
+        self.obs_map = observation_map(cfg, self.wing, n_modes, nominal.fit.n_lags)
         if cfg.obs_scale == "unit":
             from dataclasses import replace as _replace
 
@@ -208,11 +209,11 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         state, the release displacement, the first noise block."""
         self.rngs[i] = rng
         N = self.n_plant
-        n_modes = N // 3
+        n_modes = self.n_modes
         z = c.stationary @ rng.standard_normal(self.nz)
         # initial modal displacement: random, scaled so that the modes' tip contributions
         # have root-sum-square initial_tip (no mode contributes more than initial_tip)
-        # released at rest: q̇ = 0 and q̈ = -A_22⁻¹ A_20 q, so that q⃛ = 0 (no jerk from an
+        # released at rest: q̇ = 0 and [q̈, lags] = -A_22⁻¹ A_20 q, so that their rates are 0 (no jerk from an
         # aerodynamic lag state out of step with the deflection)
         tip0 = self.config.release_tip
         q0 = rng.standard_normal(n_modes)
@@ -224,7 +225,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         if c.C_w.any():
             z[:N] = c.static_gust * float(c.C_w @ z)
         z[:n_modes] += q0
-        z[2 * n_modes:3 * n_modes] += c.release @ q0
+        z[2 * n_modes:N] += c.release @ q0
         self._v[i, :self.nz] = z
         self.delta[i] = 0.0
         self.delta_rate[i] = 0.0

@@ -67,6 +67,7 @@ class FlutterSuppressionEnv(gym.Env):
     | argument | default | meaning |
     |---|---|---|
     | ``wing`` | ``"newsom"`` | a wing name or object |
+    | ``rfa`` | ``""`` | the plant's rational fit: ``""`` the wing's own (one lag), ``"roger-N"`` N optimised lags |
     | ``mach`` | 0.9 | value, ``Uniform(lo, hi)`` or ``Choice(...)``, drawn per episode |
     | ``qbar_ratio`` | 1.5 | q̄ / open-loop flutter q̄; value, ``Uniform`` or ``Choice`` |
     | ``qbar`` | None | absolute q̄ (Pa) instead of the ratio |

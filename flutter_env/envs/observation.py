@@ -16,19 +16,22 @@ OBS_BOUND = 1e9
 
 @dataclass(frozen=True, eq=False)
 class ObservationMap:
-    """o = [C_o X, δ, δ̇] (module docstring).  ``mode`` full: C_o = I (q, q̇, q̈); partial:
-    q̇, q̈; sensors: the vertical accelerations at the sensor points, rows ``sensor_rows``
-    (n_sensors × n_modes) applied to q̈."""
+    """o = [C_o X, δ, δ̇] (module docstring) on X = [q, q̇, q̈(, the lag states of a fit with
+    ``n_lags`` > 1)].  ``mode`` full: C_o = I (the whole plant state); partial: q̇, q̈; sensors:
+    the vertical accelerations at the sensor points, rows ``sensor_rows`` (n_sensors × n_modes)
+    applied to q̈."""
 
     mode: str
     n_modes: int
     sensor_rows: np.ndarray
     #: reference scale of each entry (``obs_scale="unit"``: o = raw / scale); None: SI units
     scale: np.ndarray | None = None
+    #: lag roots of the plant's Roger fit (1: the paper's [q, q̇, q̈])
+    n_lags: int = 1
 
     @property
     def n_plant(self) -> int:
-        return 3 * self.n_modes
+        return (2 + self.n_lags) * self.n_modes
 
     @property
     def unit(self) -> np.ndarray:
@@ -38,7 +41,7 @@ class ObservationMap:
     @property
     def dim(self) -> int:
         n = self.n_modes
-        return {"full": 3 * n, "partial": 2 * n, "sensors": self.sensor_rows.shape[0]}[self.mode] + 2
+        return {"full": self.n_plant, "partial": 2 * n, "sensors": self.sensor_rows.shape[0]}[self.mode] + 2
 
     @property
     def C(self) -> np.ndarray:
@@ -47,19 +50,19 @@ class ObservationMap:
         if self.mode == "full":
             return np.eye(N)
         if self.mode == "partial":
-            return np.eye(N)[n:]
+            return np.eye(N)[n:3 * n]
         C = np.zeros((self.sensor_rows.shape[0], N))
-        C[:, 2 * n:] = self.sensor_rows
+        C[:, 2 * n:3 * n] = self.sensor_rows
         return C
 
     def layout(self) -> list[int | None]:
         """Position of each plant state in the observation (None where absent)."""
-        n = self.n_modes
+        n, N = self.n_modes, self.n_plant
         if self.mode == "full":
-            return list(range(3 * n))
+            return list(range(N))
         if self.mode == "partial":
-            return [None] * n + list(range(2 * n))
-        return [None] * (3 * n)
+            return [None] * n + list(range(2 * n)) + [None] * (N - 3 * n)
+        return [None] * N
 
     def observe(self, z: np.ndarray, delta: np.ndarray, rate: np.ndarray,
                 noise: np.ndarray | None = None) -> np.ndarray:
@@ -69,7 +72,7 @@ class ObservationMap:
         if self.mode == "sensors":
             core = z[:, 2 * n_modes:3 * n_modes] @ self.sensor_rows.T
         else:
-            core = z[:, (0 if self.mode == "full" else n_modes):3 * n_modes]
+            core = z[:, :self.n_plant] if self.mode == "full" else z[:, n_modes:3 * n_modes]
         k = core.shape[1]
         obs = np.empty((z.shape[0], k + 2), dtype=np.float32)
         obs[:, :k] = core
@@ -92,7 +95,7 @@ class ObservationMap:
         if self.mode == "sensors":
             vals = (self.sensor_rows @ z[2 * n_modes:3 * n_modes]).tolist()
         else:
-            vals = z[(0 if self.mode == "full" else n_modes):3 * n_modes].tolist()
+            vals = (z[:self.n_plant] if self.mode == "full" else z[n_modes:3 * n_modes]).tolist()
         vals.append(float(delta))
         vals.append(float(rate))
         obs = np.array(vals, dtype=np.float32)
@@ -108,10 +111,11 @@ class ObservationMap:
         return obs
 
 
-def observation_map(config, wing, n_modes: int) -> ObservationMap:
-    """The :class:`ObservationMap` of a configuration on a wing (sensor points on its planform)."""
+def observation_map(config, wing, n_modes: int, n_lags: int = 1) -> ObservationMap:
+    """The :class:`ObservationMap` of a configuration on a wing (sensor points on its planform)
+    whose plant's fit has ``n_lags`` lag roots."""
     if config.observation != "sensors":
-        return ObservationMap(config.observation, n_modes, np.zeros((0, n_modes)))
+        return ObservationMap(config.observation, n_modes, np.zeros((0, n_modes)), n_lags=n_lags)
     if not hasattr(wing, "planform"):
         raise FlutterInputError(f"wing {wing.name!r} has no planform to place accelerometers on; the 'sensors' "
                                 "observation needs one (valid here: full, partial)")
@@ -121,7 +125,7 @@ def observation_map(config, wing, n_modes: int) -> ObservationMap:
         y = check_finite("sensor span fraction", sf) * pf.semispan
         pts.append((float(pf.x_at(np.array([y]), cf)[0]), y))
     z, _ = wing.modes.evaluate(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
-    return ObservationMap("sensors", n_modes, np.asarray(z).T)
+    return ObservationMap("sensors", n_modes, np.asarray(z).T, n_lags=n_lags)
 
 
 def observation_on_loop(obs_map: ObservationMap, dt: float, N: int) -> np.ndarray:
@@ -153,6 +157,8 @@ def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -
     else:
         qs = [f"q{i + 1}" for i in range(n)]
         names = ([] if obs_map.mode == "partial" else qs) + [f"{q}_dot" for q in qs] + [f"{q}_ddot" for q in qs]
+        if obs_map.mode == "full":
+            names += [f"state{i}" for i in range(3 * n, obs_map.n_plant)]  # the lag states
     r = rms_lyapunov(d.ss, d.partial, names + ["delta", "delta_rate"], d.gust, d.band, modal)
     scale = np.asarray(r.rms, dtype=float)
     if np.any(~np.isfinite(scale)) or np.any(scale <= 0):

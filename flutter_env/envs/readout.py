@@ -44,11 +44,11 @@ class Readout:
 
     def tip_deflections(self) -> np.ndarray:
         """Tip deflection (m) of every copy."""
-        return self._v[:, :self.n_plant // 3] @ self.tip_row
+        return self._v[:, :self.n_modes] @ self.tip_row
 
     def tip_deflection(self, i: int) -> float:
         """Tip deflection (m) of copy ``i``."""
-        return float(self._v[i, :self.n_plant // 3] @ self.tip_row)
+        return float(self._v[i, :self.n_modes] @ self.tip_row)
 
     def info(self, i: int, flags: tuple | None = None, tip: float | None = None) -> dict:
         """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate

@@ -43,7 +43,7 @@ class FrameRenderer:
         else:
             pf = wing.planform
             self._section = False
-        n_modes = core.n_plant // 3
+        n_modes = core.n_modes
         self.tip_lim = core.divergence_tip
         self.d_lim = core.position_limit
         self.deflection_scale = 0.25 * core.divergence_tip  # colour range ± this (m)
@@ -128,7 +128,7 @@ class FrameRenderer:
     def frame(self, i: int, history: list[tuple[float, float]]) -> np.ndarray:
         core = self.core
         img = self.background.copy()
-        n_modes = core.n_plant // 3
+        n_modes = core.n_modes
         d = core.z[i, :n_modes] @ self._shapes
         idx = np.clip(np.round((d / self.deflection_scale + 1.0) * 127.5), 0, 255).astype(np.int64)
         img[self._rows, self._cols] = self._lut[idx]

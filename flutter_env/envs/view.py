@@ -29,7 +29,7 @@ class LawView:
     command_scale: float  # rad of deflection an action of 1 asks for
     position_limit: float  # rad
     rate_limit: float  # rad/s
-    n_plant: int  # plant states 3n
+    n_plant: int  # plant states: 3n, (2 + L) n with L > 1 lags
     nz: int  # states of the sampled condition (plant, gust filter, padding)
     layout: tuple  # position of each plant state in the observation (None where absent)
     model: Callable[[float], Any]
