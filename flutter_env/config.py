@@ -123,6 +123,9 @@ class EnvConfig:
         if not isinstance(self.rfa, str):
             raise FlutterInputError(f"rfa must be '' (the wing's own fit) or 'roger-N', got {self.rfa!r}")
         if self.rfa:
+            if self.rfa.startswith("ms-"):
+                raise FlutterInputError(f"rfa: the environment's plant needs a Roger fit ('roger-N'), got {self.rfa!r} "
+                                        "(a minimum-state fit gives the flutter analysis only)")
             if not hasattr(self.wing, "rfa"):
                 raise FlutterInputError(f"rfa: wing {self.wing.name!r} has no choice of rational fit; leave rfa ''")
             s(self, "wing", get_wing(self.wing, rfa=self.rfa))

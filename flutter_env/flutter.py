@@ -22,6 +22,7 @@ from scipy.optimize import brentq
 
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.aero.tables import AeroTables
+from flutter_env.minimum_state import MinimumStateFit, minimum_state_space
 from flutter_env.rfa import RogerFit
 from flutter_env.statespace import StructuralModel, paper_state_space, roger_state_space
 
@@ -62,6 +63,8 @@ def system_eigenvalues(structure: StructuralModel, fit: RogerFit, velocity: floa
                        form: str = "paper") -> np.ndarray:
     """Open-loop eigenvalues (1/s) of the (2 + n_lags) n-state model at (U, ρ); the paper's
     form for one lag, the augmented Roger form otherwise."""
+    if isinstance(fit, MinimumStateFit):
+        return minimum_state_space(structure, fit, velocity, density).eigenvalues()
     if form == "paper" and fit.n_lags == 1:
         ss = paper_state_space(structure, fit, velocity, density)
     else:

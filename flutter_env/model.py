@@ -59,6 +59,9 @@ class AeroelasticModel:
         U, rho = self.flow_at(qbar)
         if form not in ("paper", "roger"):
             raise FlutterInputError(f"form must be 'paper' or 'roger', got {form!r}")
+        if not hasattr(self.fit, "n_lags"):
+            raise FlutterInputError("rfa: the plant and the laws need a Roger fit ('roger-N'); a minimum-state fit "
+                                    "('ms-M') gives the flutter analysis only (flutter_env.minimum_state)")
         if self.fit.n_lags == 1:
             return (paper_state_space if form == "paper" else roger_state_space)(self.structure, self.fit, U, rho)
         j = self.input_lag

@@ -136,19 +136,24 @@ def _least_squares(k: np.ndarray, data: np.ndarray, betas: np.ndarray, match_ste
     return coef, float(np.sum(r * r))
 
 
-#: the most lags a fit may have
+#: the most lags a Roger fit may have, and the most aerodynamic states of a minimum-state fit
 MAX_LAGS = 8
+MAX_STATES = 24
 
 
-def parse_rfa(rfa: str | None) -> int | None:
-    """``'roger-N'`` (N lags, 1 <= N <= MAX_LAGS) as N; None: the wing's own default."""
+def parse_rfa(rfa: str | None) -> tuple[str, int] | None:
+    """``'roger-N'`` (N lags, 1 <= N <= MAX_LAGS) as ('roger', N), ``'ms-M'`` (Karpel's
+    minimum-state form, M aerodynamic states, 1 <= M <= MAX_STATES) as ('ms', M); None: the
+    wing's own default."""
     if rfa is None:
         return None
     head, _, n = str(rfa).partition("-")
-    if head != "roger" or not n.isdigit() or not 1 <= int(n) <= MAX_LAGS:
+    top = {"roger": MAX_LAGS, "ms": MAX_STATES}.get(head)
+    if top is None or not n.isdigit() or not 1 <= int(n) <= top:
         raise FlutterInputError(f"rfa must be 'roger-N' with N lags in [1, {MAX_LAGS}] (roger-1: the paper's one lag "
-                                f"at the flutter reduced frequency), got {rfa!r}")
-    return int(n)
+                                f"at the flutter reduced frequency) or 'ms-M' with M aerodynamic states in "
+                                f"[1, {MAX_STATES}], got {rfa!r}")
+    return head, int(n)
 
 
 def optimal_lags(tables: AeroTables, n_lags: int, weights: np.ndarray | None = None,

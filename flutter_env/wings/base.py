@@ -11,6 +11,8 @@ import numpy as np
 from flutter_env._validate import FlutterInputError, check_mach
 from flutter_env.aero.tables import AeroTables
 from flutter_env.cache import cached_array, key_of
+from flutter_env.flutter import flutter_pk
+from flutter_env.minimum_state import fit_minimum_state, flutter_weights
 from flutter_env.model import AeroelasticModel, fit_at_flutter
 from flutter_env.rfa import fit_roger, optimal_lags, parse_rfa
 from flutter_env.statespace import StructuralModel
@@ -96,12 +98,19 @@ class Wing(ABC):
     def fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
         """The Roger fit this wing uses (its lags and row weights; β = k_F, cached); a wing
         whose ``rfa`` is 'roger-N' with N > 1 takes N lag roots optimised on each Mach
-        number's tables (:func:`flutter_env.rfa.optimal_lags`, cached), 'roger-1' one lag.
+        number's tables (:func:`flutter_env.rfa.optimal_lags`, cached), 'roger-1' one lag,
+        'ms-M' Karpel's minimum-state fit (:mod:`flutter_env.minimum_state`, its roots cached).
 
         With ``lag_mach`` set and another Mach number asked for, the lag roots are those of
         the fit at ``lag_mach`` (β = k_F there) and only the coefficient matrices are refitted."""
         weights = self.fit_weights(tb.k_reduced)
-        n = parse_rfa(getattr(self, "rfa", "") or None)
+        kind, n = parse_rfa(getattr(self, "rfa", "") or None) or ("roger", None)
+        if kind == "ms":  # 'ms-M': Karpel's form, weighted towards the tables' p-k flutter frequency
+            w = flutter_weights(tb.k_reduced, flutter_pk(st, tb, **sw).k_reduced)
+            key = key_of("minimum-state-v1", tb.Q_hh, tb.Q_hd, tb.Q_hg, tb.k_reduced, tb.b_ref, tb.mach, n, w)
+            betas = cached_array("betas", key,
+                                 lambda: fit_minimum_state(tb, n, weights=w, search_evaluations=600).betas)
+            return fit_minimum_state(tb, n, betas=betas, weights=w)
         if n is not None and n > 1:  # 'roger-N': N lag roots optimised on this Mach number's tables
             key = key_of("roger-optimal-v1", tb.Q_hh, tb.Q_hd, tb.Q_hg, tb.k_reduced, tb.b_ref, tb.mach, n, weights)
             return fit_roger(tb, cached_array("betas", key, lambda: optimal_lags(tb, n, weights)), weights=weights)
