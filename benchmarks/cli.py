@@ -23,6 +23,7 @@ from benchmarks import design_choice, ladder, selection, stability
 from benchmarks.cli_args import (
     check_out_folder,
     dataclass_options,
+    flight_mach_arg,
     int_at_least,
     mach_arg,
     nonnegative,
@@ -56,6 +57,7 @@ from benchmarks.search import SearchConfig
 from benchmarks.sweep_config import SweepConfig
 from benchmarks.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
+from flutter_env.arguments import MACH_MIN
 from flutter_env.protocol import PROTOCOL
 from flutter_env.wings import WINGS
 
@@ -129,7 +131,7 @@ def _add_evaluate(sub) -> None:
     wing_args(sp)
     sp.add_argument("--controller", default="lqr-partial",
                     help=f"{' | '.join(controller_names())} | ppo:PATH | statespace:PATH (default lqr-partial)")
-    sp.add_argument("--mach", type=mach_arg(True), default=0.9, help="Mach number in (0, 1)")
+    sp.add_argument("--mach", type=flight_mach_arg(), default=0.9, help=f"Mach number in [{MACH_MIN:g}, 1)")
     sp.add_argument("--qbar-ratio", type=positive("qbar_ratio"), default=PROTOCOL.design_margin,
                     help="dynamic pressure / open-loop flutter q̄ (> 0)")
     sp.add_argument("--episodes", type=int_at_least("episodes", 0), default=PROTOCOL.ladder_episodes,

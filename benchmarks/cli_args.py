@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Sequence
 
 from flutter_env._validate import FlutterInputError, check_count, check_nonnegative, check_positive, check_range
+from flutter_env.arguments import check_flight_mach
 from flutter_env.config import EnvConfig
 
 
@@ -171,6 +172,11 @@ def nonnegative(name: str, unit: str = ""):
 def mach_arg(low_open: bool):
     return typed("Mach number",
                  lambda t: check_range("mach", _number("mach", t), 0.0, 1.0, low_open=low_open, high_open=True))
+
+
+def flight_mach_arg():
+    """A Mach number the environment flies a wing at (MACH_MIN <= M < 1)."""
+    return typed("Mach number", lambda t: check_flight_mach(_number("mach", t)))
 
 
 def budget_arg(text: str | None) -> int | dict | None:

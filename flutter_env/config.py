@@ -79,6 +79,22 @@ from flutter_env.distributions import (
 from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
 
 
+def _with_fit(wing, rfa: Any):
+    """``wing`` with its plant's rational fit ``rfa`` ('' the wing's own; 'roger-N')."""
+    from flutter_env.wings import get_wing
+
+    if not isinstance(rfa, str):
+        raise FlutterInputError(f"rfa must be '' (the wing's own fit) or 'roger-N', got {rfa!r}")
+    if not rfa:
+        return wing
+    if rfa.startswith("ms-"):
+        raise FlutterInputError(f"rfa: the environment's plant needs a Roger fit ('roger-N'), got {rfa!r} "
+                                "(a minimum-state fit gives the flutter analysis only)")
+    if not hasattr(wing, "rfa"):
+        raise FlutterInputError(f"rfa: wing {wing.name!r} has no choice of rational fit; leave rfa ''")
+    return get_wing(wing, rfa=rfa)
+
+
 @dataclass(frozen=True, eq=False)
 class EnvConfig:
     """Every argument of ``FlutterSuppression-v0`` (the environment's docstring has the
@@ -120,15 +136,7 @@ class EnvConfig:
             raise FlutterInputError(f"wing must be a wing name ({', '.join(WINGS)}) or a Wing object, "
                                     f"got {self.wing!r}")
         s(self, "wing", get_wing(self.wing) if isinstance(self.wing, str) else self.wing)
-        if not isinstance(self.rfa, str):
-            raise FlutterInputError(f"rfa must be '' (the wing's own fit) or 'roger-N', got {self.rfa!r}")
-        if self.rfa:
-            if self.rfa.startswith("ms-"):
-                raise FlutterInputError(f"rfa: the environment's plant needs a Roger fit ('roger-N'), got {self.rfa!r} "
-                                        "(a minimum-state fit gives the flutter analysis only)")
-            if not hasattr(self.wing, "rfa"):
-                raise FlutterInputError(f"rfa: wing {self.wing.name!r} has no choice of rational fit; leave rfa ''")
-            s(self, "wing", get_wing(self.wing, rfa=self.rfa))
+        s(self, "wing", _with_fit(self.wing, self.rfa))
         s(self, "mach", distribution("mach", self.mach, check_flight_mach))
         if self.qbar is not None:
             s(self, "qbar", check_range("qbar", self.qbar, 0.0, QBAR_MAX, low_open=True, unit="Pa"))

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from flutter_env._validate import FlutterInputError, check_positive
+from flutter_env._validate import FlutterInputError, check_range
 from flutter_env.aero.tables import AeroTables
 from flutter_env.minimum_state import MinimumStateFit, minimum_state_space
 from flutter_env.rfa import RogerFit
@@ -87,12 +87,18 @@ def root_locus(structure: StructuralModel, fit: RogerFit, qbars: np.ndarray, *, 
     return np.array(out)
 
 
+#: the airspeeds and densities a flutter sweep may hold fixed (a smaller airspeed's q̄ = ½ρU²
+#: loses its precision; Mach 0.05 at the stratosphere's 295 m/s is 14.8 m/s)
+VELOCITY_MIN, VELOCITY_MAX = 0.1, 3000.0
+DENSITY_MIN, DENSITY_MAX = 0.0, 100.0
+
+
 def _sweep_args(velocity: float | None, density: float | None) -> tuple[str, float]:
     if (velocity is None) == (density is None):
         raise FlutterInputError("give exactly one of velocity (match-point sweep) or density (airspeed sweep)")
-    if velocity is not None:
-        return "density", check_positive("velocity", velocity, "m/s")
-    return "velocity", check_positive("density", density, "kg/m^3")
+    if velocity is not None:  # a match-point airspeed (a wing's is Mach x its speed of sound)
+        return "density", check_range("velocity", velocity, VELOCITY_MIN, VELOCITY_MAX, unit="m/s")
+    return "velocity", check_range("density", density, DENSITY_MIN, DENSITY_MAX, low_open=True, unit="kg/m^3")
 
 
 def _find_crossing(g, q_start: float, n_grid: int = 120, max_doublings: int = 40) -> tuple[float, float]:

@@ -258,6 +258,24 @@ def test_contradictory_or_ignored_options_are_refused_not_reinterpreted(tmp_path
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["evaluate", "--controller", "lqr-partial", "--mach", "1e-300"], "mach must lie in [0.05, 1), got 1e-300"),
+    (["flutter", "--wing", "newsom", "--mach", "1e-300"], "velocity must lie in [0.1, 3000] m/s"),
+    (["flutter", "--wing", "goland-dlm", "--density", "1e-300", "--sweep", "velocity"], None),
+])
+def test_a_vanishing_flight_condition_is_one_line(capsys, argv, message):
+    # Reference: the flow's declared ranges (a Mach number whose airspeed squared underflows
+    # divided by zero before it was checked)
+    from benchmarks.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    if message is None:  # a tiny but representable density: flutter is found or refused in one line
+        assert code in (0, 2) and (code == 0 or len(err.splitlines()) == 1), err
+        return
+    assert code == 2 and message in err and len(err.splitlines()) == 1, err
+
+
 @pytest.mark.parametrize("module, argv, message", [
     ("optuna", ["search", "--trials", "1"], "the 'search' extra"),
     ("sb3_contrib", ["train", "--algo", "recurrent-ppo", "--obs", "sensors", "--timesteps", "10"],

@@ -257,8 +257,27 @@ def test_resume_refuses_to_go_back_or_to_change_its_options(tiny_run, tmp_path, 
 
 def test_resume_without_checkpoint_says_so(tmp_path):
     (tmp_path / "config.json").write_text("{}")
+    (tmp_path / "evaluations.jsonl").write_text('{"timesteps": 1024}\n')  # something was learned, nothing kept
     with pytest.raises(FlutterInputError, match="no checkpoint"):
         train(resume=tmp_path, progress=False)
+
+
+def test_a_run_killed_before_its_first_checkpoint_resumes_from_the_start(tiny_run, tmp_path):
+    # Reference: the uninterrupted run of the same options (the fixture's): a folder holding only
+    # its config.json (a kill between it and the first checkpoint) resumes from step 0 to the
+    # same final weights and the same evaluation rows
+    root, kw, full = tiny_run
+    run = tmp_path / "killed"
+    run.mkdir()
+    shutil.copy2(root / "full" / "config.json", run / "config.json")
+    train(resume=run, progress=False)
+    assert (run / "final" / "policy.safetensors").read_bytes() == (root / "full" / "final" /
+                                                                   "policy.safetensors").read_bytes()
+
+    def rows(p):
+        return [{k: v for k, v in json.loads(line).items() if k != "wall_s"} for line in p.read_text().splitlines()]
+
+    assert rows(run / "evaluations.jsonl") == rows(root / "full" / "evaluations.jsonl")
 
 
 @pytest.mark.slow
@@ -471,7 +490,7 @@ def test_bad_episode_limit_reset_option_and_actions():
     (["flutter", "--set", "n_span=abc"], "n_span must be int"),
     (["flutter", "--set", "name=x"], "name cannot be overridden"),
     (["evaluate", "--env-kwarg", "bogus=1", "--episodes", "1"], "unknown environment argument"),
-    (["evaluate", "--mach", "0"], "mach must lie in (0, 1)"),
+    (["evaluate", "--mach", "0"], "mach must lie in [0.05, 1)"),
     (["flutter", "--wing", "newsom-air", "--mach", "0.3"], "no flutter exists in the searched range"),
     (["evaluate", "--env-kwarg", "wing=5", "--episodes", "1"], "wing must be a wing name"),
     (["sweep", "--timesteps", "ppo=inf", "--seeds", "1"], "STEPS an integer >= 1"),

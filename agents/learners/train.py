@@ -231,7 +231,7 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
         _prepare_out(out, force)
         write_text(out / "config.json", json.dumps(cfg, indent=2, default=str))
     with torch_threads(threads):
-        summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=resume is None,
+        summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=snap0 is None,
                          on_evaluation=on_evaluation)
     write_text(out / "summary.json", json.dumps(summary, indent=2))
     return summary
@@ -243,7 +243,14 @@ def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
                  "checkpoint", "checkpoint.prev", written=True)
     if not (out / "config.json").is_file():
         raise FlutterInputError(f"--resume {out}: no config.json in that folder (not a run folder)")
-    snap0, cfg = load_checkpoint(out)
+    if _killed_before_first_checkpoint(out):  # nothing learned was kept: the recorded run from its start
+        print(f"note: {out} holds no checkpoint yet (stopped before the first); starting it from step 0",
+              file=sys.stderr)
+        snap0, cfg = None, json.loads((out / "config.json").read_text())
+        if not isinstance(cfg, dict):
+            raise FlutterInputError(f"--resume {out}: config.json is not a JSON object")
+    else:
+        snap0, cfg = load_checkpoint(out)
     try:  # the recorded options, validated as a new run's are (a damaged value is one line, not a traceback)
         TrainConfig.from_run_config(cfg)
     except FlutterInputError as exc:
@@ -255,6 +262,15 @@ def _resume(out: Path, timesteps: int | None) -> tuple[Path, dict, dict]:
             raise FlutterInputError(f"--timesteps {cfg['timesteps']} is below the step {done} {out} has reached: "
                                     f"a resumed run only goes on (valid range [{done}, inf))")
     return out, snap0, cfg
+
+
+def _killed_before_first_checkpoint(out: Path) -> bool:
+    """A run folder with its config.json and nothing else a run writes (no checkpoint generation,
+    no evaluation row, no best/ or final/, no summary)."""
+    if any((out / d).exists() for d in ("checkpoint", "checkpoint.prev", "best", "final", "summary.json")):
+        return False
+    ev = out / "evaluations.jsonl"
+    return not ev.exists() or not ev.read_text().strip()
 
 
 def _learn(cfg: dict, out: Path, snap0, started: float, progress: bool, on_checkpoint, _stop_at,
