@@ -30,7 +30,7 @@ class EvaluationProtocol:
     - ``cell_episodes`` × ``cell_duration_s``: each cell of the suite's grid.
     - ``training_eval_*``: the selection records — training's periodic evaluation, every
       ``training_eval_every`` steps, which picks a run's best checkpoint, and a hyperparameter
-      search's trial score (:mod:`benchmarks.search`): ``training_eval_episodes`` ×
+      search's trial score (:mod:`benchmarks.studies.search`): ``training_eval_episodes`` ×
       ``training_eval_duration_s`` at the wing's design condition, seeds from
       ``training_eval_seed`` (validation range).  The reporting horizon (60 s, the ladder's)
       and 64 episodes: the 16 × 20 s used before could not tell candidates apart at 60 s

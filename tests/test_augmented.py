@@ -147,8 +147,8 @@ def test_residual_on_another_observation_or_base_is_refused():
 
 def test_sweep_families_name_their_augmentation():
     # Reference: Augmentation.parse is slug's inverse; a family ALGO:OBS:AUG trains with it
-    from benchmarks.sweep import training_jobs
-    from benchmarks.sweep_config import SweepConfig, pairs_arg
+    from benchmarks.studies.sweep import training_jobs
+    from benchmarks.studies.sweep_config import SweepConfig, pairs_arg
 
     for aug in (Augmentation(history=4), Augmentation(residual="lqg-gust"),
                 Augmentation(residual="h2-gust", authority=0.1)):

@@ -154,7 +154,7 @@ def test_evaluate_prints_a_table_of_the_same_fields(capsys):
 def test_one_range_syntax():
     # LOW:HIGH is a range everywhere (--env-kwarg, --train-qbar, --randomise, --curriculum);
     # a,b stays a pair (limits) and, for a drawable argument, the same range
-    from benchmarks.cli_args import env_kwargs_arg, range_arg
+    from benchmarks.cli.args import env_kwargs_arg, range_arg
     from flutter_env.config import EnvConfig, Uniform
 
     kw = env_kwargs_arg(["qbar_ratio=1.0:2.0", "authority=0.8,1.2", "limits=12,1200"])

@@ -1,4 +1,4 @@
-"""flutter-bench compare: paired tests of two laws on common records (benchmarks/compare.py)."""
+"""flutter-bench compare: paired tests of two laws on common records (benchmarks/studies/compare.py)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from benchmarks.compare import compare, joint_survival_difference
+from benchmarks.studies.compare import compare, joint_survival_difference
 from flutter_env._validate import FlutterInputError
 
 

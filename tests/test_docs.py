@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks.reproduce import PAGES, reproduce
+from benchmarks.studies.reproduce import PAGES, reproduce
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,8 +38,8 @@ def test_generated_tables_are_current():
 def test_reproduce_refuses_what_it_cannot_do_safely(tmp_path, monkeypatch):
     # Reference: the command's contract (module docstring): --check writes nothing and runs no
     # study; a page is rewritten in place inside the checkout; every block is terminated
-    import benchmarks.reproduce as rep
-    from benchmarks.reproduce import render_page
+    import benchmarks.studies.reproduce as rep
+    from benchmarks.studies.reproduce import render_page
     from flutter_env._validate import FlutterInputError
 
     with pytest.raises(FlutterInputError, match="--check .* needs --quick"):

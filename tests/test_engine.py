@@ -1,6 +1,6 @@
 """The evaluation engine (flutter_env.engine) and the paired statistics it feeds.
 
-References: the per-cell path it replaced (``benchmarks.speed_suite.reference_cell``: one
+References: the per-cell path it replaced (``benchmarks.timing.speed_suite.reference_cell``: one
 stable-baselines3 twin per cell stepped with ``predict``), run on the same seeds; analytic
 results for the statistics (an exponential time to failure, the binomial form of McNemar's
 test, Holm's procedure by hand).
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from agents.controllers.registry import make_controller
-from benchmarks.speed_suite import reference_cell
+from benchmarks.timing.speed_suite import reference_cell
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.engine import FollowUp, bytes_per_copy, run_batch
@@ -230,7 +230,7 @@ def test_read_boundary_reports_where_the_curve_is_not_monotone():
 
 def test_kaplan_meier_of_an_exponential_time_to_failure():
     # Reference: T ~ Exp(λ) censored at D: median ln 2 / λ, constant hazard λ
-    from benchmarks.statistics import kaplan_meier
+    from benchmarks.measure.statistics import kaplan_meier
 
     lam, D = 0.2, 10.0
     t = np.random.default_rng(0).exponential(1 / lam, 4000)
@@ -244,7 +244,7 @@ def test_kaplan_meier_of_an_exponential_time_to_failure():
 def test_mcnemar_holm_and_the_paired_difference_by_hand():
     from scipy.stats import binomtest
 
-    from benchmarks.statistics import holm, mcnemar_exact, paired_difference
+    from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 
     a = np.array([1] * 30 + [1] * 9 + [0] * 2 + [0] * 9, bool)
     b = np.array([1] * 30 + [0] * 9 + [1] * 2 + [0] * 9, bool)

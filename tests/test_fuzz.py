@@ -100,7 +100,7 @@ def test_a_crafted_config_is_one_line_on_the_command_line(tmp_path, capsys):
 
 def test_a_run_above_its_env_step_budget_is_one_line_before_work(tmp_path, capsys):
     """100 000 episodes x 600 s a cell: 9.4e12 env steps, refused by the estimate (the grid's
-    task count times each task's full-length steps, benchmarks.suite.task_work) before any folder
+    task count times each task's full-length steps, benchmarks.studies.suite.task_work) before any folder
     or worker exists."""
     from benchmarks.cli import main
 
@@ -199,7 +199,7 @@ def test_written_policy_files_take_the_users_mode(tmp_path):
                                      ["run", "--quick"], ["sweep"], ["split-design"], ["search"], ["train"]])
 @pytest.mark.parametrize("where", ["file", "under-file", "symlink"])
 def test_every_command_refuses_an_out_that_is_not_a_folder(tmp_path, capsys, command, where):
-    """One output-folder rule (benchmarks.cli_args.check_out_folder): a file, a path under a file
+    """One output-folder rule (benchmarks.cli.args.check_out_folder): a file, a path under a file
     or a symbolic link as --out is one line before any work, and nothing is written."""
     from benchmarks.cli import main
 
@@ -229,7 +229,7 @@ def test_force_replaces_only_a_run_folder(tmp_path, capsys):
 def test_a_loop_delay_on_the_command_line_is_a_count_of_steps():
     """``--env-kwarg loop_delay=2`` and ``loop_delay=0|1|2`` (robust training's draw) reach the
     environment as integers of steps, which is what it takes; 1.5 steps stays refused."""
-    from benchmarks.cli_args import env_kwargs_arg
+    from benchmarks.cli.args import env_kwargs_arg
     from flutter_env.config import EnvConfig
 
     assert env_kwargs_arg(["loop_delay=2"]) == {"loop_delay": 2}

@@ -263,7 +263,8 @@ def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
 LOCAL_IMPORTS = {
     "agents/controllers/registry.py": "plug-ins: a law's module (torch, OSQP, SLICOT) loads when the law is made",
     "flutter_env/config.py": "flutter_env.wings imports flutter_env.config (the wings' argument checks)",
-    "benchmarks/reproduce.py": "benchmarks.cli's commands run reproduce; its cli-options block reads cli's parser",
+    "benchmarks/studies/reproduce.py": "benchmarks.cli's commands run reproduce; its cli-options block reads "
+                                       "cli's parser",
 }
 
 
@@ -309,7 +310,7 @@ def test_no_circle_between_suite_and_report_or_learned_and_learners():
                     todo.append(b)
         return seen
 
-    assert "benchmarks.suite" not in reach("benchmarks.report.suite")
+    assert "benchmarks.studies.suite" not in reach("benchmarks.report.suite")
     learners = [m for m in graph if m.startswith("agents.learners")]
     assert not any(m in reach("agents.controllers.learned") for m in learners if m != "agents.learners.algorithms")
 
@@ -339,12 +340,12 @@ def test_reports_read_data_not_the_commands_that_made_it():
     # Reference: the layout (benchmarks/report/ holds every report; a report is a function of the
     # data its command wrote); the paper's study is the one report that computes its own numbers
     # (``flutter-bench paper`` is a report of the model, with no data file between)
-    allowed = {"benchmarks.statistics"}
+    allowed = {"benchmarks.measure.statistics"}
     bad = []
     for f in sorted((ROOT / "benchmarks" / "report").glob("*.py")):
         for mod, _ in _imports(f):
             if mod.startswith("benchmarks.") and not mod.startswith("benchmarks.report") and mod not in allowed \
-                    and not (f.name == "paper.py" and mod == "benchmarks.evaluate"):
+                    and not (f.name == "paper.py" and mod == "benchmarks.measure.evaluate"):
                 bad.append(f"{f.name} imports {mod}")
     assert not bad, bad
 
@@ -391,7 +392,7 @@ def test_train_and_run_options_are_generated_from_their_dataclasses():
 
     from agents.learners.run_config import TrainConfig
     from benchmarks.cli import build_parser
-    from benchmarks.grid import Grid
+    from benchmarks.studies.grid import Grid
 
     parsers = build_parser()._subparsers._group_actions[0].choices
     for command, cls in (("train", TrainConfig), ("run", Grid)):

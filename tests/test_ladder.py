@@ -1,4 +1,4 @@
-"""The ladder and the stability scripts on tiny counts (benchmarks.ladder, benchmarks.stability).
+"""The ladder and the stability scripts on tiny counts (benchmarks.studies.ladder, benchmarks.studies.stability).
 
 References: their own contract — every law at every Mach number on the same reporting records
 (identical seeds, so a law compared with itself ties exactly), the lqg-gust comparison table,
@@ -10,8 +10,8 @@ import pytest
 
 
 def test_tiny_ladder_on_common_reporting_records():
-    from benchmarks.ladder import run_ladder
     from benchmarks.report.ladder import ladder_report
+    from benchmarks.studies.ladder import run_ladder
     from flutter_env.evaluation import PROTOCOL
 
     lad = run_ladder(("lqr-partial", "lqg-gust"), machs=(0.9,), episodes=4, duration=0.5)
@@ -23,7 +23,7 @@ def test_tiny_ladder_on_common_reporting_records():
 
 
 def test_empirical_margin_is_the_last_passing_grid_point():
-    from benchmarks.stability import _last_passing
+    from benchmarks.studies.stability import _last_passing
 
     assert _last_passing([1, 2, 3, 4], [True, True, False, True]) == (2, False)
     assert _last_passing([1, 2, 3], [False, True, True]) == (None, False)
@@ -31,7 +31,7 @@ def test_empirical_margin_is_the_last_passing_grid_point():
 
 
 def test_empirical_margins_of_a_law_in_one_batch(monkeypatch):
-    import benchmarks.stability as st
+    import benchmarks.studies.stability as st
     from agents.controllers.registry import make_controller
     from flutter_env.wings import get_wing
 

@@ -168,7 +168,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     if task_id is not None:
         # Reference: the task's recorded reference score of this policy
         # (benchmarks/results/tasks/tasks.json, the same records)
-        from benchmarks.task_scores import score
+        from benchmarks.studies.task_scores import score
 
         res = json.loads((Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "tasks" /
                           "tasks.json").read_text())
@@ -181,7 +181,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
         res = run_episodes(pol, {"observation": pol.observation}, episodes=4, duration=5.0, seed=77)
         assert res["survival_rate"] == 1.0
         return
-    from benchmarks.split import evaluate_on_split, load_split
+    from benchmarks.measure.split import evaluate_on_split, load_split
 
     results = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
     study = results / "study" / "evaluations" / f"{info['run']}.json"
@@ -193,7 +193,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     split = split.only(split.names[0])
     import torch
 
-    from benchmarks.executors import _blas_single_thread
+    from benchmarks.running.executors import _blas_single_thread
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as the study's evaluation tasks ran (a saturating law amplifies ulps)
@@ -243,7 +243,7 @@ def _promoted_on_split_v4(name: str, results: Path) -> None:
     """Reference: the shipped verdict's evaluation of ``name`` on test split v4
     (benchmarks/results/verdict-shipped-v4/evaluations/NAME.json): its first condition's first 100
     records survive and fail alike, with the same rms δ, when the law is made by its name (per Mach)."""
-    from benchmarks.split import evaluate_on_split, load_split
+    from benchmarks.measure.split import evaluate_on_split, load_split
 
     recorded = json.loads((results / "verdict-shipped-v4" / "evaluations" / f"{name}.json").read_text())
     split = load_split(results.parent / "test_split_v4.json")

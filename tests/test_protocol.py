@@ -4,7 +4,7 @@ References: the protocol's own contract — the training, validation and reporti
 are disjoint; every figure's default records lie in the range its role names (the suite, the
 ladder and the test split: reporting; training's periodic evaluation and the design choices:
 validation); the classical laws' constants are the choices recorded on validation records
-(benchmarks/results/design_choice.json, written by python -m benchmarks.design_choice).
+(benchmarks/results/design_choice.json, written by python -m benchmarks.studies.design_choice).
 """
 
 import json
@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_seed_ranges_are_disjoint_and_each_default_is_in_its_range():
-    from benchmarks.grid import Grid
-    from benchmarks.split import load_split
+    from benchmarks.measure.split import load_split
+    from benchmarks.studies.grid import Grid
 
     p = PROTOCOL
     assert p.training_seeds[1] <= p.validation_seeds[0] and p.validation_seeds[1] <= p.reporting_seeds[0]
@@ -56,7 +56,7 @@ def test_classical_constants_are_the_choices_recorded_on_validation_records():
 
 
 def test_choice_rule_is_survivors_then_rms():
-    from benchmarks.design_choice import rank_key
+    from benchmarks.studies.design_choice import rank_key
 
     rows = [{"survivors": 10, "rms_delta_deg_per_mps": 4.0}, {"survivors": 12, "rms_delta_deg_per_mps": 5.0},
             {"survivors": 12, "rms_delta_deg_per_mps": 4.5}, {"survivors": 0, "rms_delta_deg_per_mps": None}]

@@ -137,7 +137,7 @@ def test_bad_randomisation_is_refused(kwargs, needle):
 
 
 def test_sweep_train_split_randomise():
-    from benchmarks.sweep import train_split
+    from benchmarks.studies.sweep import train_split
 
     env = train_split((1.0, 1.6), ["authority", "noise"])
     assert env["qbar_ratio"] == {"uniform": [1.0, 1.6]} and env["authority"] == {"uniform": [0.8, 1.2]}

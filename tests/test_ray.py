@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from benchmarks.grid import Grid
-from benchmarks.suite import run_suite
+from benchmarks.studies.grid import Grid
+from benchmarks.studies.suite import run_suite
 from flutter_env._validate import FlutterInputError
 
 pytestmark = pytest.mark.slow  # trains, runs Ray or a subprocess suite (the slow lane)
@@ -31,7 +31,7 @@ def _grid():
 
 
 def test_ray_backend_gives_the_local_results(local_ray, tmp_path):
-    from benchmarks.executors import RayExecutor
+    from benchmarks.running.executors import RayExecutor
 
     run_suite(_grid(), tmp_path / "local", jobs=1, progress=False)
     run_suite(_grid(), tmp_path / "ray", progress=False, executor=RayExecutor())
@@ -39,7 +39,7 @@ def test_ray_backend_gives_the_local_results(local_ray, tmp_path):
 
 
 def test_a_killed_worker_is_retried(local_ray, tmp_path):
-    from benchmarks.executors import RayExecutor
+    from benchmarks.running.executors import RayExecutor
 
     def _die_once(item):  # local, so that Ray ships it by value to its workers
         import os as _os
@@ -57,7 +57,7 @@ def test_a_killed_worker_is_retried(local_ray, tmp_path):
 
 
 def test_without_ray_the_backend_names_the_extra(monkeypatch):
-    from benchmarks.executors import RayExecutor
+    from benchmarks.running.executors import RayExecutor
 
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(FlutterInputError, match=r"\[ray\]"):
@@ -71,9 +71,9 @@ def test_sweep_on_ray_resumes_an_interrupted_run_to_the_same_policy(local_ray, t
     from safetensors.torch import load_file
 
     from agents.learners.train import train
-    from benchmarks.executors import RayExecutor
-    from benchmarks.sweep import TRAIN_SPLIT, run_sweep
-    from benchmarks.sweep_config import SweepConfig
+    from benchmarks.running.executors import RayExecutor
+    from benchmarks.studies.sweep import TRAIN_SPLIT, run_sweep
+    from benchmarks.studies.sweep_config import SweepConfig
 
     split = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
              "conditions": [{"name": "a", "mach": 0.9, "qbar_ratio": 1.2, "gust_intensity": 1.0, "env": {}}]}

@@ -23,8 +23,8 @@ from agents.learners.checkpoint import load_checkpoint
 from agents.learners.train import train
 from agents.learners.zoo_yaml import policy_kwargs_data
 from benchmarks.cli import main
-from benchmarks.grid import Grid
-from benchmarks.suite import TASK_KINDS, SuiteError, run_suite, tasks
+from benchmarks.studies.grid import Grid
+from benchmarks.studies.suite import TASK_KINDS, SuiteError, run_suite, tasks
 from flutter_env._validate import FlutterInputError
 from flutter_env.cache import cached_array, key_of
 from flutter_env.envs.sb3 import flutter_vec_env
@@ -523,8 +523,8 @@ def test_fuzz_cli_options_never_traceback(capsys, tmp_path, monkeypatch):
     # random bad values for every numeric option of every command: exit 2, one line, before
     # any work (the work itself is replaced by a tripwire)
     import agents.learners.train as train_mod
-    import benchmarks.evaluate as evaluate_mod
-    import benchmarks.suite as suite_mod
+    import benchmarks.measure.evaluate as evaluate_mod
+    import benchmarks.studies.suite as suite_mod
 
     def tripwire(*a, **k):
         raise AssertionError("a bad value reached the work")
@@ -586,7 +586,7 @@ def _die_once(item):
 def test_a_killed_worker_is_rerun_not_a_hang(tmp_path):
     # Reference: the same tasks run serially; a worker SIGKILLed mid-task loses its task, which
     # the executor reruns in a rebuilt pool
-    from benchmarks.executors import ProcessExecutor
+    from benchmarks.running.executors import ProcessExecutor
 
     items = [(None, 1), (str(tmp_path / "m"), 2), (None, 3)]
     got = sorted((it[1], res, err) for it, res, err in ProcessExecutor(2).map(_die_once, items))

@@ -1,4 +1,4 @@
-"""The hyperparameter search (benchmarks.search, agents.learners.search_space): the space's
+"""The hyperparameter search (benchmarks.studies.search, agents.learners.search_space): the space's
 checks, a point's rl-zoo entry, and a search's resume after an interruption — the reference is
 the same search run without interruption (same points, same scores, no trial run twice)."""
 
@@ -7,10 +7,10 @@ import math
 
 import pytest
 
-import benchmarks.search as search
+import benchmarks.studies.search as search
 from agents.learners.search_space import SPACES, Param, apply_params, space_from_data
 from benchmarks.cli import main
-from benchmarks.search import SearchConfig, base_entry, read_events, run_search, trials_of
+from benchmarks.studies.search import SearchConfig, base_entry, read_events, run_search, trials_of
 from flutter_env._validate import FlutterInputError
 
 TINY = dict(trials=2, startup_trials=1, trial_timesteps=2048, rungs=2, n_envs=8, eval_episodes=2, eval_duration=0.5)
@@ -120,7 +120,7 @@ def test_the_command_line_refuses_a_bad_space_file_in_one_line(tmp_path, capsys)
 
 @pytest.mark.slow
 def test_the_selection_check_compares_selected_and_final_weights_on_fresh_records(tmp_path):
-    from benchmarks.search import FRESH_SEED, selection_check
+    from benchmarks.studies.search import FRESH_SEED, selection_check
 
     config = SearchConfig(task="FlutterSection-v0", **{**TINY, "trials": 1, "rungs": 2})
     run_search(config, tmp_path, progress=False)
@@ -140,8 +140,8 @@ def test_a_yaml_without_observation_normalisation_is_refused_in_one_line():
 def test_the_budget_record_sets_each_search_against_the_classical_side(tmp_path):
     """Reference: the sums by hand — two classical laws of 0.5 and 0.25 CPU-h (in cpu_s per Mach
     number) are 0.75 CPU-h; a search of 1 CPU-h spent passes, one of 0.5 fails."""
-    from benchmarks.budget import budget_record
     from benchmarks.report.tuning import tuning_table
+    from benchmarks.running.budget import budget_record
 
     cand = [{"params": {"rate_weight": 1e-6}}]
     design = {"seed": 20000, "seed_range": "validation", "episodes": 64, "duration_s": 60.0, "qbar_ratio": 1.5,

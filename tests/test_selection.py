@@ -1,7 +1,7 @@
-"""Checkpoint selection against the final weights (benchmarks.selection).
+"""Checkpoint selection against the final weights (benchmarks.studies.selection).
 
 Reference: a second method inside the project — each policy's survival on the task's records is
-the task scorer's (benchmarks.task_scores.score) run on the same folder and seeds, and the
+the task scorer's (benchmarks.studies.task_scores.score) run on the same folder and seeds, and the
 McNemar counts are the paired outcomes' own."""
 
 import numpy as np
@@ -9,8 +9,8 @@ import pytest
 
 from agents.controllers.registry import make_controller
 from agents.learners.train import train
-from benchmarks.selection import run
-from benchmarks.task_scores import score
+from benchmarks.studies.selection import run
+from benchmarks.studies.task_scores import score
 from flutter_env._validate import FlutterInputError
 from flutter_env.tasks import task
 from flutter_env.wings import get_wing

@@ -1,12 +1,20 @@
-"""Test split v4's design (benchmarks.split_design): the eligibility rule and the power
+"""Test split v4's design (benchmarks.studies.split_design): the eligibility rule and the power
 calculation — the formula against a Monte Carlo of the exact McNemar test it sizes."""
 
 import numpy as np
 import pytest
 
-from benchmarks.split import Split
-from benchmarks.split_design import BAND, CANDIDATES, GROUPS, REFERENCE_LAWS, choose, design_split, episodes_for_power
-from benchmarks.statistics import mcnemar_exact
+from benchmarks.measure.split import Split
+from benchmarks.measure.statistics import mcnemar_exact
+from benchmarks.studies.split_design import (
+    BAND,
+    CANDIDATES,
+    GROUPS,
+    REFERENCE_LAWS,
+    choose,
+    design_split,
+    episodes_for_power,
+)
 from flutter_env._validate import FlutterInputError
 
 

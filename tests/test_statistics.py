@@ -1,4 +1,4 @@
-"""Aggregate statistics (benchmarks.statistics).
+"""Aggregate statistics (benchmarks.measure.statistics).
 
 References: the interquartile mean's definition (scipy.stats.trim_mean at 25 %), a
 degenerate bootstrap (no seed-to-seed variation: the interval is the point), and the
@@ -8,7 +8,13 @@ probability of improvement's values for dominating and identical laws.
 import numpy as np
 import pytest
 
-from benchmarks.statistics import iqm, iqm_ci, normalised_scores, performance_profile, probability_of_improvement
+from benchmarks.measure.statistics import (
+    iqm,
+    iqm_ci,
+    normalised_scores,
+    performance_profile,
+    probability_of_improvement,
+)
 from flutter_env._validate import FlutterInputError
 
 

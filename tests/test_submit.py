@@ -7,8 +7,8 @@ import pytest
 
 from agents.controllers.linear import design_law
 from benchmarks.cli import main
-from benchmarks.split import load_split
-from benchmarks.submit import submit
+from benchmarks.measure.split import load_split
+from benchmarks.studies.submit import submit
 from flutter_env.wings import NEWSOM
 
 

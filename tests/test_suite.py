@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from benchmarks.grid import COLUMNS, Grid
-from benchmarks.suite import run_suite, tasks
+from benchmarks.studies.grid import COLUMNS, Grid
+from benchmarks.studies.suite import run_suite, tasks
 from flutter_env._validate import FlutterInputError
 
 

@@ -10,9 +10,9 @@ from dataclasses import replace
 
 import pytest
 
-from benchmarks.split import SPLIT_PATH, load_split
-from benchmarks.sweep import run_sweep
-from benchmarks.sweep_config import SweepConfig
+from benchmarks.measure.split import SPLIT_PATH, load_split
+from benchmarks.studies.sweep import run_sweep
+from benchmarks.studies.sweep_config import SweepConfig
 from flutter_env._validate import FlutterInputError
 
 SMALL = {"version": 1, "episodes": 2, "duration_s": 0.4, "seed": 70000,
@@ -70,7 +70,7 @@ def test_tiny_sweep_and_resume(tmp_path):
         run_sweep(replace(cfg, episodes=3, n_resamples=2000), out, progress=False)
     # the family's median seed by validation score, promoted to a policy folder that loads as a law
     from agents.controllers.learned import load_learned
-    from benchmarks.sweep import promote
+    from benchmarks.studies.sweep import promote
 
     assert agg["median_seed"]["ppo-partial"]["run"] in fam["runs"]
     info = promote(out, "ppo-partial", tmp_path / "policy")
@@ -82,7 +82,7 @@ def test_tiny_sweep_and_resume(tmp_path):
 
 def test_median_seed_is_chosen_by_validation_score(tmp_path):
     # Reference: the order written into each run's best_score.json (survival, then -rms δ, then return)
-    from benchmarks.sweep import median_seeds
+    from benchmarks.studies.sweep import median_seeds
 
     scores = {"r0": ([0.5, -4.0], 10.0), "r1": ([1.0, -5.0], 1.0), "r2": ([0.0, None], 50.0),
               "r3": ([1.0, -4.2], 2.0), "r4": ([0.5, -4.0], 11.0)}

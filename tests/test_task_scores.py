@@ -1,9 +1,9 @@
-"""Reference scores of the tasks (benchmarks.task_scores)."""
+"""Reference scores of the tasks (benchmarks.studies.task_scores)."""
 
 import pytest
 
 from agents.controllers.registry import make_controller
-from benchmarks.task_scores import RandomLaw, score, task_scores
+from benchmarks.studies.task_scores import RandomLaw, score, task_scores
 from flutter_env.evaluation import run_episodes
 from flutter_env.wings import NEWSOM
 
@@ -45,7 +45,7 @@ def test_random_law_is_seeded():
 def test_task_laws_are_compared_pairwise_on_the_same_records():
     # Reference: the exact McNemar test on the per-episode outcomes both laws ran on the same
     # records (copy i seeded seed + i): the open loop survives none of the episodes the LQR law survives
-    from benchmarks.statistics import mcnemar_exact
+    from benchmarks.measure.statistics import mcnemar_exact
 
     res = task_scores("FlutterSection-v0", laws=("open-loop", "lqr-partial"), episodes=6)
     c = res["paired"]["open-loop"]

@@ -1,17 +1,17 @@
-"""The verdict over every test condition (benchmarks.verdict).
+"""The verdict over every test condition (benchmarks.studies.verdict).
 
 References: hand-computed aggregates of small synthetic evaluations (a condition where every
 law fails counts 0 for every law; the rms δ score against the best surviving law), the exact
-McNemar test for one seed (benchmarks.statistics.mcnemar_exact), Holm's correction, and a
+McNemar test for one seed (benchmarks.measure.statistics.mcnemar_exact), Holm's correction, and a
 bootstrap of constant data (an interval of zero width at the value).
 """
 
 import numpy as np
 import pytest
 
+from benchmarks.measure.statistics import hierarchical_bootstrap, mcnemar_exact, paired_sign_test
 from benchmarks.report.verdict import verdict_report
-from benchmarks.statistics import hierarchical_bootstrap, mcnemar_exact, paired_sign_test
-from benchmarks.verdict import ORACLE, aggregate
+from benchmarks.studies.verdict import ORACLE, aggregate
 
 CONDITIONS = ("a", "b", "dead")
 

@@ -12,7 +12,7 @@
 #       --conf-file agents/hyperparams/ppo.yml
 #
 # trains with them (rl-zoo steps a DummyVecEnv of single environments; `flutter-bench train`
-# reads the same entry and steps the batched twin, measured by `python -m benchmarks.speed_train`).  Add
+# reads the same entry and steps the batched twin, measured by `python -m benchmarks.timing.speed_train`).  Add
 # `--env-kwargs observation:"'full'"` for the full-state agent.
 #
 # Why these values:

@@ -5,7 +5,7 @@
 # sac.yml's values (the reasons are there) but for speed: 16 copies with one gradient step per
 # 16 environment steps and minibatches of 512 (the same 32 replayed samples per environment
 # step as sac.yml's 8 copies x 256), and fused Adam.  2.7 k steps/s against sac.yml's 1.3 k
-# (python -m benchmarks.speed_train: sac_fast_yml_steps_per_s);
+# (python -m benchmarks.timing.speed_train: sac_fast_yml_steps_per_s);
 # not the default: one seed trained on the train split with the curriculum learned worse than
 # sac.yml's five (README, "Train your own agent").
 FlutterSuppression-v0:

@@ -1,14 +1,14 @@
-"""The ladder's report (:mod:`benchmarks.ladder`): survival and rms at each Mach number's design
+"""The ladder's report (:mod:`benchmarks.studies.ladder`): survival and rms at each Mach number's design
 point, the paired ranking, and the reference law against every other on the same records."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.suite import pair_verdict, paired_table
-from benchmarks.statistics import holm, mcnemar_exact, paired_difference
 from flutter_env import markdown
 from flutter_env.protocol import PROTOCOL
 

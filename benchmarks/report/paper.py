@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.controllers.linear import design_law, torsion_mode, weight_sweeps
-from benchmarks.evaluate import linear_metrics
+from benchmarks.measure.evaluate import linear_metrics
 from flutter_env import markdown, published
 from flutter_env.calibration import published_roots, root_table
 from flutter_env.files import write_text

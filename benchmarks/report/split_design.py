@@ -1,4 +1,4 @@
-"""Test split v4's design record (:mod:`benchmarks.split_design`) as a table."""
+"""Test split v4's design record (:mod:`benchmarks.studies.split_design`) as a table."""
 
 from __future__ import annotations
 

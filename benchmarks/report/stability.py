@@ -1,4 +1,4 @@
-"""The stability study's report (:mod:`benchmarks.stability`): the linearised loop margins
+"""The stability study's report (:mod:`benchmarks.studies.stability`): the linearised loop margins
 against the empirical ones, and where the paper's Q = 0 laws stand."""
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def stability_report(res: dict) -> str:
 
 
 def margins_table(rows: list[dict], p: dict, gain_grid_db, delay_grid_steps) -> str:
-    """The linearised-against-empirical table of ``rows`` (:func:`benchmarks.stability.run`'s)
+    """The linearised-against-empirical table of ``rows`` (:func:`benchmarks.studies.stability.run`'s)
     under protocol ``p``, the empirical margins read over ``gain_grid_db`` (dB) and
     ``delay_grid_steps`` (2-ms steps)."""
     lines = [f"At each Mach number's design point ({p['design_margin']} × q̄_F). Linearised: the sampled loop broken at "

@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.measure.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
 from benchmarks.report.figures import all_figures
 from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.format import margin as _margin
-from benchmarks.statistics import holm, kaplan_meier, mcnemar_exact, paired_difference
 from flutter_env import markdown, published
 from flutter_env.files import write_text
 from flutter_env.protocol import DESIGN_CONDITION as DESIGN

@@ -1,4 +1,4 @@
-"""The tasks' reference scores as Markdown (:mod:`benchmarks.task_scores`): one table per task."""
+"""The tasks' reference scores as Markdown (:mod:`benchmarks.studies.task_scores`): one table per task."""
 
 from __future__ import annotations
 

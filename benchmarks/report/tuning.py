@@ -1,4 +1,4 @@
-"""The tuning budget's report (:mod:`benchmarks.budget`): one row per learned family and task
+"""The tuning budget's report (:mod:`benchmarks.running.budget`): one row per learned family and task
 and per classical law."""
 
 from __future__ import annotations

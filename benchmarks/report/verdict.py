@@ -1,4 +1,4 @@
-"""The verdict's report (:mod:`benchmarks.verdict`): the aggregate over every test condition, the
+"""The verdict's report (:mod:`benchmarks.studies.verdict`): the aggregate over every test condition, the
 per-condition tests, the performance profile; a sweep's report and a submission's card."""
 
 from __future__ import annotations

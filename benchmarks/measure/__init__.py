@@ -1,0 +1,1 @@
+"""The measuring code: one evaluation path, the statistics, the test split."""

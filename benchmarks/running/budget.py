@@ -1,0 +1,73 @@
+"""The tuning budget of both sides in one record (``flutter-bench tuning``): per learned family
+and task its search's ``tuning.json`` (:mod:`benchmarks.studies.search`), per classical law its design
+choice (:mod:`benchmarks.studies.design_choice`): candidates tried, CPU-hours, the records used and the
+chosen values.  The rule the record checks: every learned family's search spent at least the
+classical side's CPU time (all its laws together), and the learned families' budgets are equal
+(the declared CPU-hours of every search one number)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Sequence
+
+from flutter_env._validate import FlutterInputError
+from flutter_env.files import finite_or_null
+
+SCHEMA_VERSION = 1
+
+
+def _read(path: Path, what: str) -> dict:
+    try:
+        d = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise FlutterInputError(f"{what} {path}: cannot read it as JSON ({exc})") from None
+    if not isinstance(d, dict):
+        raise FlutterInputError(f"{what} {path}: not a JSON object")
+    return d
+
+
+def classical_side(design_choice: dict) -> dict:
+    """Per classical law: candidates, CPU-hours (None where the record predates its timing),
+    records and the choice per Mach number."""
+    out = {}
+    for law, per in design_choice.get("laws", {}).items():
+        cpu = [m.get("cpu_s") for m in per.values()]
+        out[law] = {"candidates": sum(len(m["candidates"]) for m in per.values()),
+                    "cpu_hours": None if None in cpu else sum(cpu) / 3600,
+                    "records": {"seed": design_choice["seed"], "seed_range": design_choice["seed_range"],
+                                "episodes": design_choice["episodes"], "duration_s": design_choice["duration_s"],
+                                "qbar_ratio": design_choice["qbar_ratio"], "per": "candidate and Mach number"},
+                    "chosen": {mach: m["chosen"] for mach, m in per.items()}}
+    return out
+
+
+def learned_side(search: dict) -> dict:
+    b = search["budget"]
+    return {"family": search["family"], "task": search["task"], "candidates": b["candidates"],
+            "complete": b["complete"], "pruned": b["pruned"], "failed": b["failed"], "cpu_hours": b["cpu_hours"],
+            "declared_cpu_hours": b["declared_cpu_hours"], "trial_timesteps": b["trial_timesteps"],
+            "records": search["records"], "chosen": search["chosen"]}
+
+
+def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> dict:
+    """The record of the module docstring."""
+    learned = {}
+    for s in searches:
+        rec = _read(Path(s) / "tuning.json", "search record")
+        if rec.get("side") != "learned" or "budget" not in rec:
+            raise FlutterInputError(f"{s}/tuning.json is not a search's tuning record")
+        learned[f"{rec['family']} @ {rec['task'] or 'FlutterPaperWing-v0'}"] = {"search": str(s), **learned_side(rec)}
+    classical = classical_side(_read(Path(design_choice), "design choice record"))
+    known = [v["cpu_hours"] for v in classical.values()]
+    total = None if None in known else sum(known)
+    declared = sorted({v["declared_cpu_hours"] for v in learned.values()})
+    check = {"classical_cpu_hours": total, "learned_declared_cpu_hours": declared,
+             "learned_budgets_equal": len(declared) <= 1,
+             "every_learned_family_at_least_the_classical_side": None if total is None else all(
+                 v["cpu_hours"] >= total for v in learned.values())}
+    return finite_or_null({"schema_version": SCHEMA_VERSION, "learned": learned, "classical": classical,
+                           "check": check})
+
+
+__all__ = ["budget_record", "classical_side"]
