@@ -263,6 +263,8 @@ def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
 LOCAL_IMPORTS = {
     "agents/controllers/registry.py": "plug-ins: a law's module (torch, OSQP, SLICOT) loads when the law is made",
     "flutter_env/config.py": "flutter_env.wings imports flutter_env.config (the wings' argument checks)",
+    "benchmarks/cli/__init__.py": "the entry point loads the commands when called: the studies' configs import "
+                                  "benchmarks.cli.args, and the commands import the studies",
     "benchmarks/studies/reproduce.py": "benchmarks.cli's commands run reproduce; its cli-options block reads "
                                        "cli's parser",
 }

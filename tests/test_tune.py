@@ -53,9 +53,9 @@ def _same_policies(a, b) -> bool:
 
 
 def test_tune_trials_give_the_serial_policies(local_ray, reference, tmp_path):
+    from benchmarks.running.tuning import TuneTrainings
     from benchmarks.studies.sweep import training_jobs
     from benchmarks.studies.sweep_config import SweepConfig
-    from benchmarks.studies.tuning import TuneTrainings
 
     _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
     assert TuneTrainings(tmp_path).run(jobs) == []
@@ -64,9 +64,9 @@ def test_tune_trials_give_the_serial_policies(local_ray, reference, tmp_path):
 
 
 def test_a_killed_trial_resumes_from_its_checkpoint(local_ray, reference, tmp_path):
+    from benchmarks.running.tuning import TuneTrainings
     from benchmarks.studies.sweep import training_jobs
     from benchmarks.studies.sweep_config import SweepConfig
-    from benchmarks.studies.tuning import TuneTrainings
 
     _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
     jobs[1] = replace(jobs[1], exit_after=512)  # seed 1's worker dies after its first checkpoint
@@ -100,9 +100,9 @@ def _plant_payloads(storage, marker) -> int:
 def test_an_interrupted_sweep_continues_from_its_own_checkpoints_only(local_ray, reference, tmp_path):
     # Reference: the serial trainings; and a marker file that any unpickling of Tune's state
     # would create (the three payload kinds of a handed-over or tampered storage)
+    from benchmarks.running.tuning import TuneTrainings
     from benchmarks.studies.sweep import training_jobs
     from benchmarks.studies.sweep_config import SweepConfig
-    from benchmarks.studies.tuning import TuneTrainings
 
     _, jobs = training_jobs(SweepConfig(("ppo",), ("partial",), 2, **KW), tmp_path)
     jobs[1] = replace(jobs[1], stop_at=1024)  # seed 1 stops after a checkpoint: the sweep ends unfinished

@@ -29,6 +29,7 @@ from benchmarks.report.paper import build_report
 from benchmarks.report.tuning import tuning_table
 from benchmarks.running.budget import budget_record
 from benchmarks.running.executors import ProcessExecutor, RayExecutor
+from benchmarks.running.tuning import TuneTrainings
 from benchmarks.studies import compare
 from benchmarks.studies import task_scores as tasks
 from benchmarks.studies.grid import DEFAULT_CONTROLLERS, Grid, validate_grid
@@ -39,7 +40,6 @@ from benchmarks.studies.submit import submit
 from benchmarks.studies.suite import SuiteError, default_jobs, run_suite
 from benchmarks.studies.sweep import judge_policies, promote, run_sweep, train_split
 from benchmarks.studies.sweep_config import SweepConfig
-from benchmarks.studies.tuning import TuneTrainings
 from benchmarks.studies.verdict import reaggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.card import describe_wing

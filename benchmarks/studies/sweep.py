@@ -234,7 +234,7 @@ def run_sweep(config: SweepConfig, out: str | Path, progress: bool = True, execu
     processes, or Ray tasks with ``--backend ray``); default: one at a time in this process,
     with progress bars.  ``trainer``: where the trainings run instead, when given (an object
     whose ``run(jobs)`` returns the failed (run, error) pairs:
-    :class:`benchmarks.studies.tuning.TuneTrainings`, Ray Tune trials)."""
+    :class:`benchmarks.running.tuning.TuneTrainings`, Ray Tune trials)."""
 
     split = load_split(config.split_path)
     out = Path(out)
