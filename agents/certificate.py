@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.controllers.interface import LinearizedController, finite_difference_jacobian
+from flutter_env.analysis.regulator import damping_ratio, flutter_mode
 from flutter_env.envs.dynamics import loop_matrix
 from flutter_env.envs.observation import observation_on_loop
-from flutter_env.evaluation import bisect_boundary
-from flutter_env.regulator import damping_ratio, flutter_mode
+from flutter_env.evaluation.runs import bisect_boundary
 
 __all__ = ["Certificate", "certify", "finite_difference_jacobian", "linearize", "linearized_boundary",
            "linearized_rms", "observation_jacobian"]

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_positive, check_range
-from flutter_env.distributions import Choice, Uniform, distribution
+from flutter_env.evaluation.distributions import Choice, Uniform, distribution
 
 OBSERVATIONS = ("full", "partial", "sensors")
 OBS_SCALES = ("si", "unit")

@@ -28,6 +28,7 @@ from flutter_env._validate import (
     check_positive,
     check_range,
 )
+from flutter_env.analysis.gust import GUST_KINDS, VON_KARMAN_SCALE
 from flutter_env.arguments import (  # the declared ranges and single-argument checks
     ACTUATOR_DRAWS,
     ACTUATORS,
@@ -64,7 +65,7 @@ from flutter_env.arguments import (  # the declared ranges and single-argument c
     check_qbar_ratio,
     check_sensors,
 )
-from flutter_env.distributions import (
+from flutter_env.evaluation.distributions import (
     Choice,
     Distribution,
     Uniform,
@@ -76,7 +77,6 @@ from flutter_env.distributions import (
     nominal_of,
     sample_of,
 )
-from flutter_env.gust import GUST_KINDS, VON_KARMAN_SCALE
 
 
 def _with_fit(wing, rfa: Any):

@@ -1,6 +1,6 @@
 """Calibrate the ``newsom`` wing to the paper's published numbers.
 
-Targets and tolerances: :mod:`flutter_env.calibration` (modes 1 and 5, the root-locus
+Targets and tolerances: :mod:`flutter_env.aeroelastic.calibration` (modes 1 and 5, the root-locus
 flutter points at Mach 0.9 and 0.7, every root of Table 1 at both Mach numbers, the
 partial-state flutter-mode damping of Table 3, and the rms control activity of both Q = 0
 laws at Mach 0.9).  The planform, the tunnel gas (Freon-12), the mesh and the control
@@ -28,8 +28,8 @@ import warnings
 import numpy as np
 from scipy.optimize import least_squares
 
-from flutter_env.calibration import compare_with_paper, residual_table, residual_vector
-from flutter_env.files import write_text
+from flutter_env.aeroelastic.calibration import compare_with_paper, residual_table, residual_vector
+from flutter_env.records.files import write_text
 from flutter_env.wings.newsom import NEWSOM
 
 #: fitted parameters: (lower, upper, log-scaled)

@@ -8,7 +8,7 @@ import pytest
 from flutter_env._validate import FlutterInputError
 from flutter_env.aero.dlm import lift_coefficient, panel_aic
 from flutter_env.aero.theodorsen import flap_coefficients, section_coefficients, theodorsen
-from flutter_env.geometry import ControlSurface, MeshSpec, Planform, build_mesh
+from flutter_env.aeroelastic.geometry import ControlSurface, MeshSpec, Planform, build_mesh
 
 
 def test_theodorsen_against_jones_approximation():
@@ -118,7 +118,7 @@ def test_strip_rigid_pitch_lift_equals_two_pi():
     # Reference: strip theory's steady lift of a rigid wing at incidence α is 2π α q̄ S
     # (each strip carries the two-dimensional lift-curve slope).
     from flutter_env.aero.strip import strip_tables
-    from flutter_env.structure import modes_from_arrays
+    from flutter_env.aeroelastic.structure import modes_from_arrays
 
     pf = Planform(3.0, 1.0, 0.5, 0.0)
     pts = np.array([[x, y] for x in np.linspace(0, 1, 6) for y in np.linspace(0, 3, 6)])

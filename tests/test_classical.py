@@ -92,7 +92,7 @@ def test_lqg_innovation_is_white(lqg):
 
 def test_lqg_survives_with_ideal_actuator_and_realistic_noise(lqg):
     from flutter_env.config import REALISTIC_SENSOR_NOISE
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
 
     r = run_episodes(lqg, {"observation": "sensors", "actuator": "ideal", "sensor_noise": REALISTIC_SENSOR_NOISE},
                      8, 5.0, 0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchmarks.cli import main
-from flutter_env.cache import cached_array, key_of
+from flutter_env.records.cache import cached_array, key_of
 
 
 def _run(capsys, *argv):

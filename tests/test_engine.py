@@ -1,4 +1,4 @@
-"""The evaluation engine (flutter_env.engine) and the paired statistics it feeds.
+"""The evaluation engine (flutter_env.evaluation.engine) and the paired statistics it feeds.
 
 References: the per-cell path it replaced (``benchmarks.timing.speed_suite.reference_cell``: one
 stable-baselines3 twin per cell stepped with ``predict``), run on the same seeds; analytic
@@ -16,10 +16,10 @@ from agents.controllers.registry import make_controller
 from benchmarks.timing.speed_suite import reference_cell
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.engine import FollowUp, bytes_per_copy, run_batch
 from flutter_env.envs.core import FlutterCore
-from flutter_env.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, summarise
-from flutter_env.evaluation import read_boundary
+from flutter_env.evaluation.engine import FollowUp, bytes_per_copy, run_batch
+from flutter_env.evaluation.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, summarise
+from flutter_env.evaluation.runs import read_boundary
 from flutter_env.wings import NEWSOM
 
 
@@ -211,7 +211,7 @@ def test_bad_batches_are_refused_before_any_step():
     with pytest.raises(FlutterInputError, match="at least one cell"):
         run_batch(law, cfg, [], 2, 1.0)
     with pytest.raises(FlutterInputError, match="Mach number must be fixed"):
-        from flutter_env.distributions import Choice
+        from flutter_env.evaluation.distributions import Choice
 
         run_batch(law, EnvConfig.from_kwargs(mach=Choice(0.7, 0.9)), [Cell(1.5)], 2, 1.0)
 

@@ -10,10 +10,10 @@ import pytest
 import flutter_env  # noqa: F401  (registers FlutterSuppression-v0)
 from agents.controllers.linear import design_law
 from flutter_env._validate import FlutterInputError
+from flutter_env.analysis.gust import GustSpec
+from flutter_env.analysis.spectral import default_band, rms_eq17, rms_sampled
 from flutter_env.envs import FlutterSuppressionEnv
 from flutter_env.envs.sb3 import flutter_vec_env
-from flutter_env.gust import GustSpec
-from flutter_env.spectral import default_band, rms_eq17, rms_sampled
 
 
 @pytest.mark.parametrize("obs", ["full", "partial", "sensors"])

@@ -2,7 +2,7 @@
 
 import pytest
 
-from flutter_env.flutter import flutter_pk
+from flutter_env.aeroelastic.flutter import flutter_pk
 from flutter_env.wings import GOLAND, NEWSOM, TypicalSection
 
 

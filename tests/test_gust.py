@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import quad
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.gust import dryden_filter, dryden_psd, filter_variance, von_karman_filter, von_karman_psd
+from flutter_env.analysis.gust import dryden_filter, dryden_psd, filter_variance, von_karman_filter, von_karman_psd
 
 
 @pytest.mark.parametrize("velocity", [0.7 * 152.88, 0.9 * 152.88, 0.9 * 295.07])

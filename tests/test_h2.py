@@ -105,7 +105,7 @@ def test_full_information_cost_is_the_riccati_trace_and_bounds_the_estimator_law
 
 def test_lqg_gust_survives_and_beats_lqg_sensors_on_rms(m9):
     from agents.controllers.observer import design_lqg
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
 
     kw = {"observation": "sensors", "sensor_noise": 0.05}
     h2 = run_episodes(design_h2(m9, 1.5, "sensors"), kw, 8, 5.0, 20_000)

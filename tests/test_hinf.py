@@ -75,7 +75,7 @@ def test_linearization_is_exact(bound):
 
 def test_stable_loop_and_survival_with_the_ideal_actuator(law):
     from agents.certificate import certify
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
 
     unbound, _ = law
     venv = _env(observation="sensors")

@@ -16,9 +16,9 @@ from agents.controllers.registry import check_controller, entry, make_controller
 from agents.learners.run_config import new_run_config
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.distributions import Choice, Uniform
 from flutter_env.envs.core import FlutterCore
 from flutter_env.envs.observation import OBS_BOUND
+from flutter_env.evaluation.distributions import Choice, Uniform
 from flutter_env.wings import NEWSOM
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -227,7 +227,7 @@ def test_wilson_interval_matches_scipy():
     # Reference: scipy.stats.binomtest(...).proportion_ci(method="wilson")
     from scipy.stats import binomtest
 
-    from flutter_env.evaluation import wilson_interval
+    from flutter_env.evaluation.runs import wilson_interval
 
     for k, n in ((0, 16), (12, 16), (16, 16), (5, 8)):
         ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
@@ -242,7 +242,7 @@ def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
     from dataclasses import replace
 
     from agents.controllers.registry import make_controller
-    from flutter_env.evaluation import PROTOCOL, survival_curve, wilson_interval
+    from flutter_env.evaluation.runs import PROTOCOL, survival_curve, wilson_interval
     from flutter_env.wings import NEWSOM
 
     law = make_controller("open-loop", NEWSOM, 0.9)
@@ -354,10 +354,10 @@ def test_reports_read_data_not_the_commands_that_made_it():
 
 def test_tables_are_rendered_by_the_one_helper():
     # Reference: GitHub's pipe-table syntax (header, rule, one line per row) written by hand;
-    # no module outside flutter_env.markdown writes a table's rule itself
+    # no module outside flutter_env.records.markdown writes a table's rule itself
     import re
 
-    from flutter_env import markdown
+    from flutter_env.records import markdown
 
     assert markdown.table(("a", "b"), [(1, "x"), ("", 2.5)]) == ["| a | b |", "|---|---|", "| 1 | x |", "|  | 2.5 |"]
     with pytest.raises(ValueError, match="row 1 has 1 cells, expected 2"):

@@ -12,7 +12,7 @@ import pytest
 def test_tiny_ladder_on_common_reporting_records():
     from benchmarks.report.ladder import ladder_report
     from benchmarks.studies.ladder import run_ladder
-    from flutter_env.evaluation import PROTOCOL
+    from flutter_env.evaluation.runs import PROTOCOL
 
     lad = run_ladder(("lqr-partial", "lqg-gust"), machs=(0.9,), episodes=4, duration=0.5)
     assert lad["records"]["seed_range"] == "reporting" and lad["records"]["seed"] == PROTOCOL.reporting_seed
@@ -38,7 +38,7 @@ def test_empirical_margins_of_a_law_in_one_batch(monkeypatch):
     monkeypatch.setattr(st, "GAIN_DB", (3.0, 30.0))
     monkeypatch.setattr(st, "DELAY_STEPS", (1, 40))
     law = make_controller("lqr-partial", get_wing("newsom"), 0.9)
-    from flutter_env.evaluation import PROTOCOL, wilson_interval
+    from flutter_env.evaluation.runs import PROTOCOL, wilson_interval
 
     e = st.empirical(law, 0.9, episodes=6, duration=1.0)
     s = e["survivors"]  # nominal, +3, +30 dB, -3, -30 dB, 1 and 40 steps of delay

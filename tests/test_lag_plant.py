@@ -1,5 +1,5 @@
 """The environment's plant on a fit with several lags: the paper's layout [q, q̇, q̈] with the
-remaining lag states after it (flutter_env.statespace.lag_state_space), the -v1 tasks built on
+remaining lag states after it (flutter_env.aeroelastic.statespace.lag_state_space), the -v1 tasks built on
 it, and the laws designed on it."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from flutter_env._validate import FlutterInputError
+from flutter_env.aeroelastic.statespace import lag_state_space, paper_state_space, roger_state_space
 from flutter_env.config import EnvConfig
 from flutter_env.envs.vector import FlutterVectorEnv
-from flutter_env.statespace import lag_state_space, paper_state_space, roger_state_space
 from flutter_env.tasks import TASKS, task_wing
 from flutter_env.wings import get_wing
 

@@ -44,7 +44,7 @@ def test_offpolicy_policy_loads_as_a_law_with_a_certificate(tmp_path):
     from agents.certificate import certify
     from agents.controllers.learned import load_learned
     from flutter_env.envs.sb3 import flutter_vec_env
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
 
     cfg = _small_yaml("sac", tmp_path)
     train(algo="sac", obs="partial", timesteps=600, seed=0, n_envs=2, config=cfg, out=tmp_path / "r",

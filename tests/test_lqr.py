@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from agents.controllers.linear import LinearLaw, design_law, weight_sweeps
-from flutter_env.gust import GustSpec
-from flutter_env.regulator import lqr_gain, partial_state, stability_interval
-from flutter_env.spectral import default_band, rms_eq17, rms_sampled
+from flutter_env.analysis.gust import GustSpec
+from flutter_env.analysis.regulator import lqr_gain, partial_state, stability_interval
+from flutter_env.analysis.spectral import default_band, rms_eq17, rms_sampled
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +81,7 @@ def test_dlqr_law_stable_and_reflects(newsom_models):
     m = newsom_models[0.9]
     law = design_law("lqr-full", m, dt=0.002, discrete="dlqr")
     assert np.abs(law.eigenvalues).max() < 1
-    from flutter_env.discrete import zoh
+    from flutter_env.analysis.discrete import zoh
 
     ss = m.state_space(law.qbar)
     z_ol = np.linalg.eigvals(zoh(ss.A, ss.B, 0.002)[0])

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from agents.margins import BrokenLoop, command_loop, law_margins, margins, robust_boundary
-from flutter_env.discrete import zoh
+from flutter_env.analysis.discrete import zoh
 
 
 def _lag(a: float, k: float, dt: float = 0.01, delay: int = 0) -> BrokenLoop:
@@ -191,7 +191,7 @@ def test_loop_perturbation_arguments_recover_the_linearised_margins(newsom_model
 def test_loop_perturbation_arguments_are_checked():
     from flutter_env._validate import FlutterInputError
     from flutter_env.config import EnvConfig
-    from flutter_env.episodes import Cell
+    from flutter_env.evaluation.episodes import Cell
 
     for kw, match in (({"loop_gain": 0.0}, "loop_gain"), ({"loop_delay": 2.5}, "loop_delay"),
                       ({"loop_delay": 101}, "loop_delay")):

@@ -1,4 +1,4 @@
-"""Karpel's minimum-state fit (flutter_env.minimum_state): an analytic function of its own form
+"""Karpel's minimum-state fit (flutter_env.aeroelastic.minimum_state): an analytic function of its own form
 recovered, and the fitted flutter points against the p-k solution of the same tables."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import pytest
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.aero.tables import AeroTables
-from flutter_env.flutter import flutter_rfa
-from flutter_env.minimum_state import fit_minimum_state, flutter_weights, minimum_state_space
+from flutter_env.aeroelastic.flutter import flutter_rfa
+from flutter_env.aeroelastic.minimum_state import fit_minimum_state, flutter_weights, minimum_state_space
 from flutter_env.wings import get_wing
 
 

@@ -1,8 +1,8 @@
 """The default wing ``newsom`` against the paper's published numbers, and the air variant.
 
-Reference: the paper's published numbers (:mod:`flutter_env.published`: modes, flutter
+Reference: the paper's published numbers (:mod:`flutter_env.aeroelastic.published`: modes, flutter
 points, Tables 1 and 3, the rms control activity), with the tolerances of
-:mod:`flutter_env.calibration`.  A target the calibration does not meet is listed in
+:mod:`flutter_env.aeroelastic.calibration`.  A target the calibration does not meet is listed in
 ``NEWSOM_MISSES`` with its measured value and held to that value, so that a regression fails.
 """
 
@@ -13,7 +13,13 @@ import numpy as np
 import pytest
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.calibration import compare_with_paper, design_point, pair_roots, published_roots, split_roots
+from flutter_env.aeroelastic.calibration import (
+    compare_with_paper,
+    design_point,
+    pair_roots,
+    published_roots,
+    split_roots,
+)
 from flutter_env.wings import NEWSOM, NEWSOM_AIR
 from flutter_env.wings.newsom import FREON12_SPEED_OF_SOUND, NEWSOM_MISSES
 

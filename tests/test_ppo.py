@@ -160,7 +160,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     # A policy trained at the design point survives it; a sweep family's median seed (promoted,
     # trained across the envelope) is the one the shipped study judged: reference, its row of
     # the first test-split condition in benchmarks/results/study/evaluations/
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
 
     pol = load_policy(name)
     info = _promoted(name)

@@ -1,4 +1,4 @@
-"""One design protocol, three disjoint record ranges (flutter_env.evaluation.EvaluationProtocol).
+"""One design protocol, three disjoint record ranges (flutter_env.evaluation.runs.EvaluationProtocol).
 
 References: the protocol's own contract — the training, validation and reporting seed ranges
 are disjoint; every figure's default records lie in the range its role names (the suite, the
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
 
 ROOT = Path(__file__).resolve().parent.parent
 

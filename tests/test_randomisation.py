@@ -10,9 +10,9 @@ import pytest
 import flutter_env  # noqa: F401  (registers FlutterSuppression-v0)
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.distributions import Uniform
 from flutter_env.envs.core import FlutterCore
 from flutter_env.envs.sb3 import flutter_vec_env
+from flutter_env.evaluation.distributions import Uniform
 
 DR = dict(authority=(0.8, 1.2), actuator_lag=(0.0, 0.01), sensor_noise=(0.0, 0.05), observation="sensors",
           qbar_ratio=1.5, max_episode_steps=120)
@@ -97,7 +97,7 @@ def test_authority_is_the_same_actuator_as_scaled_limits_for_a_linear_law():
     # the same actuator for a law that commands deflections (δ = clip(u, ±δ_max) either way;
     # equal to the rounding of a = u / δ_c, float32 observations)
     from agents.controllers.registry import make_controller
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
     from flutter_env.wings import get_wing
 
     law = make_controller("lqr-partial", get_wing("newsom"), 0.9)

@@ -1,5 +1,5 @@
 """Rational fits that match the aerodynamic tables: Roger with several lag roots chosen by
-optimisation (flutter_env.rfa.optimal_lags), the wing's ``rfa`` choice, and each task wing's
+optimisation (flutter_env.aeroelastic.rfa.optimal_lags), the wing's ``rfa`` choice, and each task wing's
 fitted flutter point against the direct p-k of the same tables."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import pytest
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.aero.tables import AeroTables
-from flutter_env.flutter import flutter_rfa
-from flutter_env.rfa import _least_squares, default_lags, fit_roger, optimal_lags
+from flutter_env.aeroelastic.flutter import flutter_rfa
+from flutter_env.aeroelastic.rfa import _least_squares, default_lags, fit_roger, optimal_lags
 from flutter_env.wings import get_wing
 
 

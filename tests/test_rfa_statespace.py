@@ -5,8 +5,8 @@ import pytest
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.aero.tables import AeroTables
-from flutter_env.rfa import fit_roger
-from flutter_env.statespace import StructuralModel, paper_state_space, roger_state_space
+from flutter_env.aeroelastic.rfa import fit_roger
+from flutter_env.aeroelastic.statespace import StructuralModel, paper_state_space, roger_state_space
 from flutter_env.wings import TypicalSection
 
 

@@ -75,7 +75,7 @@ def test_bad_loop_draws_are_one_line(kw, msg):
 
 def test_the_engine_and_the_plant_refuse_drawn_loops():
     import flutter_env
-    from flutter_env.evaluation import run_episodes
+    from flutter_env.evaluation.runs import run_episodes
 
     with pytest.raises(FlutterInputError, match="per-episode draws"):
         run_episodes("lqr-partial", {"observation": "partial", **ROBUST}, 1, 0.1, 0)

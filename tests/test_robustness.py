@@ -26,8 +26,8 @@ from benchmarks.cli import main
 from benchmarks.studies.grid import Grid
 from benchmarks.studies.suite import TASK_KINDS, SuiteError, run_suite, tasks
 from flutter_env._validate import FlutterInputError
-from flutter_env.cache import cached_array, key_of
 from flutter_env.envs.sb3 import flutter_vec_env
+from flutter_env.records.cache import cached_array, key_of
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "agents" / "policies" / "ppo-partial"
@@ -353,7 +353,7 @@ def test_cells_are_keyed_by_policy_content(tmp_path):
 
 
 def test_results_json_has_no_nan_tokens():
-    from flutter_env.files import finite_or_null
+    from flutter_env.records.files import finite_or_null
 
     assert finite_or_null({"a": [1.0, float("nan"), float("inf")], "b": np.float64("nan")}) == {
         "a": [1.0, None, None], "b": None}
@@ -420,7 +420,7 @@ def test_ctrl_c_and_sigterm_stop_the_pool_and_kill_leaves_no_worker(tmp_path):
 
 def test_cache_entry_that_is_a_directory_is_replaced_and_no_tmp_is_left(tmp_path, monkeypatch):
     monkeypatch.setenv("FLUTTER_ENV_CACHE", str(tmp_path))
-    from flutter_env.cache import entry_key
+    from flutter_env.records.cache import entry_key
 
     key = key_of("dir", 1)
     (tmp_path / f"t-{entry_key(key)[:32]}.npz").mkdir()

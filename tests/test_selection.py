@@ -53,8 +53,8 @@ def test_selection_refuses_a_folder_that_is_not_a_finished_run(tmp_path):
 def test_a_policy_on_another_wings_observation_is_refused_when_bound(tmp_path):
     """A policy trained on the section's 6-entry observation, bound to the paper wing's 12: one
     line naming both, before any episode (it used to fail inside the first forward pass)."""
-    from flutter_env.engine import bind_policy
     from flutter_env.envs.core import FlutterCore
+    from flutter_env.evaluation.engine import bind_policy
 
     law = make_controller("ppo-section", get_wing("typical-section-flap"), 0.2)
     with pytest.raises(FlutterInputError, match="reads 6 observation entries.*this environment gives 12"):

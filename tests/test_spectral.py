@@ -9,9 +9,10 @@ from scipy.integrate import quad
 from scipy.signal import welch
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.discrete import check_step, discretize, psd_factor, stationary_covariance, van_loan
-from flutter_env.gust import GustProcess, GustSpec, dryden_filter, filter_variance
-from flutter_env.spectral import (
+from flutter_env.aeroelastic.structure import BeamShapes, assemble, root_bending_moment, uniform_beam
+from flutter_env.analysis.discrete import check_step, discretize, psd_factor, stationary_covariance, van_loan
+from flutter_env.analysis.gust import GustProcess, GustSpec, dryden_filter, filter_variance
+from flutter_env.analysis.spectral import (
     augment_with_filter,
     closed_loop,
     default_band,
@@ -20,7 +21,6 @@ from flutter_env.spectral import (
     rms_eq17,
     rms_lyapunov,
 )
-from flutter_env.structure import BeamShapes, assemble, root_bending_moment, uniform_beam
 
 
 def _stabilising_law(ss):
@@ -185,9 +185,9 @@ def test_tabulated_input_sensitivity_reproduces_eq17_with_the_paper_inputs(newso
     # differs (the sensitivity the card reports)
     import math
 
-    from flutter_env.gust import GustSpec
-    from flutter_env.regulator import lqr_gain, partial_state
-    from flutter_env.spectral import default_band, rms_eq17, rms_tabulated_inputs
+    from flutter_env.analysis.gust import GustSpec
+    from flutter_env.analysis.regulator import lqr_gain, partial_state
+    from flutter_env.analysis.spectral import default_band, rms_eq17, rms_tabulated_inputs
 
     m = newsom_models[0.9]
     q = 1.5 * m.flutter().qbar

@@ -11,7 +11,7 @@ from agents.controllers.external import check_stabilising
 from agents.controllers.linear import design_law
 from agents.controllers.registry import check_controller, make_controller
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import run_episodes
+from flutter_env.evaluation.runs import run_episodes
 from flutter_env.wings import NEWSOM
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.structure import beam_modes, modes_from_arrays, uniform_beam
+from flutter_env.aeroelastic.structure import beam_modes, modes_from_arrays, uniform_beam
 from flutter_env.wings import GOLAND
 
 
@@ -30,7 +30,7 @@ def test_goland_natural_frequencies_within_1_percent():
 
 def test_modes_are_mass_normalised_and_clamped():
     md = GOLAND.modes
-    from flutter_env.structure import assemble
+    from flutter_env.aeroelastic.structure import assemble
 
     M, K = assemble(GOLAND.beam)
     v = md.shapes.nodal[3:]

@@ -4,7 +4,7 @@ import pytest
 
 from agents.controllers.registry import make_controller
 from benchmarks.studies.task_scores import RandomLaw, score, task_scores
-from flutter_env.evaluation import run_episodes
+from flutter_env.evaluation.runs import run_episodes
 from flutter_env.wings import NEWSOM
 
 

@@ -39,7 +39,7 @@ from agents.controllers.policy_files import (
 )
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.view import law_view
-from flutter_env.files import check_inside
+from flutter_env.records.files import check_inside
 
 
 class LearnedPolicy(Controller):

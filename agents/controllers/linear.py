@@ -30,14 +30,14 @@ from typing import Sequence
 import numpy as np
 
 from agents.controllers.interface import Controller, LinearizedController
-from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.batch import as_slice
-from flutter_env.discrete import zoh
+from flutter_env.aeroelastic import published
+from flutter_env.analysis.discrete import zoh
+from flutter_env.analysis.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.analysis.regulator import dlqr_gain, lqr_gain, mode_weight, partial_state
+from flutter_env.analysis.spectral import default_band, rms_eq17
 from flutter_env.envs.view import law_view
-from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.regulator import dlqr_gain, lqr_gain, mode_weight, partial_state
-from flutter_env.spectral import default_band, rms_eq17
+from flutter_env.evaluation.batch import as_slice
 
 LAW_NAMES = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqr")
 

@@ -15,7 +15,7 @@ import numpy as np
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.observation import OBS_BOUND
-from flutter_env.files import user_mode
+from flutter_env.records.files import user_mode
 
 POLICY_FORMAT = "flutter_env-policy/1"
 

@@ -17,7 +17,7 @@ from typing import Callable
 
 from agents.controllers.interface import Controller
 from flutter_env._validate import FlutterInputError
-from flutter_env.protocol import PROTOCOL, EvaluationProtocol
+from flutter_env.evaluation.protocol import PROTOCOL, EvaluationProtocol
 
 POLICY_DIR = Path(__file__).resolve().parent.parent / "policies"
 

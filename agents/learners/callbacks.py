@@ -5,7 +5,7 @@
    ``every`` steps (``stop_at``: stop after the first checkpoint at or past that step, as an
    interruption would; tests of resuming);
 2. :class:`PeriodicEvaluation` — every ``every`` steps evaluates the current policy on fixed
-   seeds (:func:`flutter_env.evaluation.run_episodes`), appends a line to
+   seeds (:func:`flutter_env.evaluation.runs.run_episodes`), appends a line to
    ``evaluations.jsonl`` and keeps the best policy in ``best/`` (highest survival, then
    lowest rms δ);
 3. :class:`Curriculum` — where the run has one, widens the q̄ ratio from its fixed start to
@@ -31,8 +31,8 @@ from agents.controllers.learned import LearnedPolicy
 from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.evaluation import run_episodes
-from flutter_env.files import finite_or_null, write_text
+from flutter_env.evaluation.runs import run_episodes
+from flutter_env.records.files import finite_or_null, write_text
 
 
 class StopTraining(Exception):

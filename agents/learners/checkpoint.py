@@ -40,7 +40,7 @@ from stable_baselines3.common.save_util import recursive_getattr
 from agents.controllers.policy_files import normalization_dict, write_policy_folder
 from agents.learners.zoo_yaml import policy_kwargs_data
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import check_inside, user_mode
+from flutter_env.records.files import check_inside, user_mode
 
 FILES = ("policy.safetensors", "optimizer.pt", "state.npz", "state.json", "config.json")
 

@@ -19,7 +19,7 @@ from agents.learners.zoo_yaml import ZOO_ONLY, _check_policy_kwargs, check_hyper
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.tasks import design_condition, wing_task
 
 # arguments that set the flight condition: training's periodic evaluation drops them and

@@ -54,11 +54,11 @@ from agents.learners.run_config import (
     recorded_hyperparams,
 )
 from flutter_env._validate import FlutterInputError, check_count
-from flutter_env.distributions import corners_of
 from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.envs.view import law_view
-from flutter_env.files import check_inside, write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.distributions import corners_of
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import check_inside, write_text
 
 
 @contextlib.contextmanager

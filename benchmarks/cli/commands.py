@@ -42,10 +42,10 @@ from benchmarks.studies.sweep import judge_policies, promote, run_sweep, train_s
 from benchmarks.studies.sweep_config import SweepConfig
 from benchmarks.studies.verdict import reaggregate
 from flutter_env._validate import FlutterInputError
-from flutter_env.card import describe_wing
-from flutter_env.files import write_text
-from flutter_env.protocol import PROTOCOL
-from flutter_env.summaries import flutter_summary, gust_summary
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.card import describe_wing
+from flutter_env.records.files import write_text
+from flutter_env.records.summaries import flutter_summary, gust_summary
 from flutter_env.tasks import task
 from flutter_env.wings import get_wing
 

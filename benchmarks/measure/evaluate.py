@@ -7,12 +7,12 @@ flutter-mode damping, the effective gains and the linearised stationary rms.  Li
 the frequency-domain keys of the continuous law (:func:`linear_metrics`: closed-loop
 eigenvalues, the flutter-mode damping, the stability interval in q̄ with the gains fixed, and
 rms δ, δ̇ per unit gust by Eq. 17 — von Kármán, L = 762 m, band 1.5 × the highest mode — and
-white noise).  The time-domain keys come from the engine (:mod:`flutter_env.engine`):
+white noise).  The time-domain keys come from the engine (:mod:`flutter_env.evaluation.engine`):
 :func:`evaluate_cell` (``flutter-bench evaluate``) runs one cell, the suite all cells of a
 law at a Mach number in one batch.
 
 :func:`closed_loop_boundary` gives the boundaries of a law with its design fixed: the survival
-boundary read from the survival curve (:func:`flutter_env.evaluation.survival_curve`) and the
+boundary read from the survival curve (:func:`flutter_env.evaluation.runs.survival_curve`) and the
 small-signal (closed-loop flutter) boundary: analytic for the LQR laws (root locus of the
 continuous loop), the linearised sampled loop for the others.
 """
@@ -28,13 +28,13 @@ from agents.certificate import certify, linearized_boundary, linearized_rms
 from agents.controllers.interface import Controller
 from agents.controllers.linear import design_law
 from agents.margins import command_loop, margin_curve, margins
-from flutter_env.engine import run_batch
+from flutter_env.analysis.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.analysis.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval
+from flutter_env.analysis.spectral import default_band, rms_eq17
 from flutter_env.envs.core import FlutterCore
-from flutter_env.episodes import Cell, summarise
-from flutter_env.evaluation import PROTOCOL, EvaluationProtocol, bind_policy, survival_curve
-from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.regulator import activity_scale, damping_ratio, flutter_mode, stability_interval
-from flutter_env.spectral import default_band, rms_eq17
+from flutter_env.evaluation.engine import run_batch
+from flutter_env.evaluation.episodes import Cell, summarise
+from flutter_env.evaluation.runs import PROTOCOL, EvaluationProtocol, bind_policy, survival_curve
 
 
 def _pairs(eigs: np.ndarray) -> list[list[float]]:
@@ -203,7 +203,7 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
     active): Eq. 17's continuous loop for the LQR laws, the linearised sampled loop otherwise.
     ``coarse``: the ladder's survivor counts from a batch already run (``bound``: the law bound
     to the environment of ``env_kwargs``, used as it is); with ``refined_steps`` they include
-    the refinement (:func:`flutter_env.evaluation.survival_curve`)."""
+    the refinement (:func:`flutter_env.evaluation.runs.survival_curve`)."""
     model = wing.model(mach)
     qf = model.flutter().qbar
     kw = {"wing": getattr(wing, "name", wing), "mach": mach, "observation": controller.observation,

@@ -13,8 +13,8 @@ from agents.controllers.registry import make_controller
 from benchmarks import BENCHMARKS_DIR
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import ACTUATOR_DRAWS, EnvConfig
-from flutter_env.engine import run_batch
-from flutter_env.episodes import Cell, summarise
+from flutter_env.evaluation.engine import run_batch
+from flutter_env.evaluation.episodes import Cell, summarise
 from flutter_env.wings import get_wing
 
 SPLIT_PATH = BENCHMARKS_DIR / "test_split.json"

@@ -5,4 +5,4 @@ figures (:mod:`~benchmarks.report.suite`, :mod:`~benchmarks.report.figures`), th
 (:mod:`~benchmarks.report.ladder`), the stability study's (:mod:`~benchmarks.report.stability`),
 the tasks' (:mod:`~benchmarks.report.task_scores`), the verdict's, a sweep's and a submission card's
 (:mod:`~benchmarks.report.verdict`) and the paper's study (:mod:`~benchmarks.report.paper`).
-Tables go through :func:`flutter_env.markdown.table`."""
+Tables go through :func:`flutter_env.records.markdown.table`."""

@@ -9,8 +9,8 @@ import numpy as np
 
 from flutter_env.config import EnvConfig
 from flutter_env.envs.dynamics import actuator_limits
-from flutter_env.plots import pyplot, save_figure
-from flutter_env.protocol import DESIGN_CONDITION as DESIGN
+from flutter_env.evaluation.protocol import DESIGN_CONDITION as DESIGN
+from flutter_env.records.plots import pyplot, save_figure
 
 
 def _by_law(results: dict, mach: float, bounds: list[dict]):

@@ -9,8 +9,8 @@ from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.suite import pair_verdict, paired_table
-from flutter_env import markdown
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records import markdown
 
 #: the law every other is tested against in the ladder's report
 REFERENCE = "lqg-gust"

@@ -4,7 +4,7 @@ Writes ``report.md`` (with PNG figures) and ``report.json`` (every number) repro
 Fig. 1 (planform), Fig. 2 (fit), Figs. 3–4 (open-loop root loci), Tables 1–3 (eigenvalues
 at the design condition), Figs. 5–6 and 8–9 (closed-loop root loci, full and partial
 state), Figs. 7 and 10 (δ, δ̇ PSDs), Figs. 11–12 (rms δ against R and Q), each beside the
-paper's published numbers (:mod:`flutter_env.published`).  Every comparison sentence is
+paper's published numbers (:mod:`flutter_env.aeroelastic.published`).  Every comparison sentence is
 generated from the numbers.
 
 The design condition is 1.5 × the open-loop flutter q̄ (root locus of the rational fit)
@@ -21,14 +21,15 @@ import numpy as np
 
 from agents.controllers.linear import design_law, torsion_mode, weight_sweeps
 from benchmarks.measure.evaluate import linear_metrics
-from flutter_env import markdown, published
-from flutter_env.calibration import published_roots, root_table
-from flutter_env.files import write_text
-from flutter_env.flutter import root_locus
-from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.plots import plot_fit, plot_output_psd, plot_planform, plot_root_locus, plot_sweeps
-from flutter_env.regulator import ActivityScale, activity_scale, closed_loop_locus
-from flutter_env.spectral import default_band, output_psd
+from flutter_env.aeroelastic import published
+from flutter_env.aeroelastic.calibration import published_roots, root_table
+from flutter_env.aeroelastic.flutter import root_locus
+from flutter_env.analysis.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.analysis.regulator import ActivityScale, activity_scale, closed_loop_locus
+from flutter_env.analysis.spectral import default_band, output_psd
+from flutter_env.records import markdown
+from flutter_env.records.files import write_text
+from flutter_env.records.plots import plot_fit, plot_output_psd, plot_planform, plot_root_locus, plot_sweeps
 
 
 def _diff(ours: float, ref: float) -> str:

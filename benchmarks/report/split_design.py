@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from flutter_env import markdown
+from flutter_env.records import markdown
 
 
 def split_design_table(rec: dict) -> str:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from benchmarks.report.format import fmt as _fmt
-from flutter_env import markdown
+from flutter_env.records import markdown
 
 
 def _emp(v, beyond: bool, end, unit_scale: float = 1.0, sign: str = "", first=1.0) -> str:

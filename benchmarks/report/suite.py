@@ -12,9 +12,10 @@ from benchmarks.report.figures import all_figures
 from benchmarks.report.format import episode_key
 from benchmarks.report.format import fmt as _fmt
 from benchmarks.report.format import margin as _margin
-from flutter_env import markdown, published
-from flutter_env.files import write_text
-from flutter_env.protocol import DESIGN_CONDITION as DESIGN
+from flutter_env.aeroelastic import published
+from flutter_env.evaluation.protocol import DESIGN_CONDITION as DESIGN
+from flutter_env.records import markdown
+from flutter_env.records.files import write_text
 
 
 def design_rows(results: dict) -> tuple[list[dict], dict]:

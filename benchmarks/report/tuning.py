@@ -3,7 +3,7 @@ and per classical law."""
 
 from __future__ import annotations
 
-from flutter_env import markdown
+from flutter_env.records import markdown
 
 
 def _chosen(values: dict | None) -> str:

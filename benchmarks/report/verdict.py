@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from benchmarks.report.format import ci as _ci
 from benchmarks.report.stability import margins_table
-from flutter_env import markdown
-from flutter_env.plots import pyplot, save_figure
+from flutter_env.records import markdown
+from flutter_env.records.plots import pyplot, save_figure
 
 
 def verdict_report(agg: dict, evaluations: dict) -> str:

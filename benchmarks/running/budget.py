@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Sequence
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import finite_or_null
+from flutter_env.records.files import finite_or_null
 
 SCHEMA_VERSION = 1
 

@@ -10,7 +10,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from flutter_env.files import finite_or_null, write_json
+from flutter_env.records.files import finite_or_null, write_json
 
 
 def _checksum(result: dict) -> str:

@@ -25,9 +25,9 @@ import numpy as np
 from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import write_text
-from flutter_env.markdown import table
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
+from flutter_env.records.markdown import table
 
 ALPHA = 0.05
 

@@ -33,8 +33,8 @@ from benchmarks import BENCHMARKS_DIR
 from benchmarks.cli.args import int_at_least
 from benchmarks.measure.evaluate import law_core
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import PROTOCOL, run_episodes
-from flutter_env.files import write_text
+from flutter_env.evaluation.runs import PROTOCOL, run_episodes
+from flutter_env.records.files import write_text
 from flutter_env.wings import get_wing
 
 OUT = BENCHMARKS_DIR / "results" / "design_choice.json"

@@ -8,11 +8,11 @@ from dataclasses import dataclass, field, replace
 
 from agents.controllers.external import check_stabilising
 from agents.controllers.registry import check_controller, is_learned, make_controller
-from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_count, check_positive
+from flutter_env.aeroelastic import published
 from flutter_env.config import DEFAULT_DT, check_flight_mach, check_qbar_ratio
-from flutter_env.episodes import CELL_COLUMNS
-from flutter_env.protocol import PROTOCOL, EvaluationProtocol
+from flutter_env.evaluation.episodes import CELL_COLUMNS
+from flutter_env.evaluation.protocol import PROTOCOL, EvaluationProtocol
 from flutter_env.wings import get_wing
 
 DEFAULT_CONTROLLERS = ("open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "lqg-sensors", "hinf-sensors",

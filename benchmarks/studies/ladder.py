@@ -25,8 +25,8 @@ from benchmarks.cli.args import int_at_least, positive
 from benchmarks.measure.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
 from benchmarks.report.ladder import ladder_report
-from flutter_env.files import write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",

@@ -36,11 +36,11 @@ from benchmarks.report.stability import margins_table
 from benchmarks.report.suite import design_ranking, design_rows, headline
 from benchmarks.report.task_scores import tasks_report
 from benchmarks.studies.compare import report as compare_report
-from flutter_env import markdown
 from flutter_env._validate import FlutterInputError
-from flutter_env.calibration import compare_with_paper, residual_table
-from flutter_env.evaluation import wilson_interval
-from flutter_env.files import write_text
+from flutter_env.aeroelastic.calibration import compare_with_paper, residual_table
+from flutter_env.evaluation.runs import wilson_interval
+from flutter_env.records import markdown
+from flutter_env.records.files import write_text
 from flutter_env.wings import NEWSOM
 
 ROOT = BENCHMARKS_DIR.parent

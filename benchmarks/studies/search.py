@@ -6,7 +6,7 @@ environment arguments). Each trial draws a point of the family's space
 (:mod:`agents.learners.search_space`) with Optuna's TPE (``startup_trials`` random points
 first), trains it for ``trial_timesteps`` with seed ``seed`` and evaluates it ``rungs`` times
 on the protocol's selection records (``training_eval_episodes`` × ``training_eval_duration_s``
-of :class:`~flutter_env.evaluation.EvaluationProtocol` at the wing's design condition, seeds
+of :class:`~flutter_env.evaluation.runs.EvaluationProtocol` at the wing's design condition, seeds
 from its ``training_eval_seed``: the validation range). After each rung but the last, Optuna's
 median pruner may stop it (a trial below the median of the earlier trials at the same rung,
 once ``pruner_startup`` trials have finished). A trial's score is its run's selected
@@ -58,8 +58,8 @@ from benchmarks.studies.search_record import append_event as _append
 from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.config import OBSERVATIONS, json_env_kwargs
-from flutter_env.files import check_inside, finite_or_null, write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import check_inside, finite_or_null, write_text
 from flutter_env.tasks import task as get_task
 
 

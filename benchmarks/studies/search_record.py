@@ -13,8 +13,8 @@ from agents.learners.run_config import evaluation_kwargs
 from agents.learners.search_space import apply_params, base_entry, space_to_data
 from benchmarks.running.executors import single_threaded
 from flutter_env._validate import FlutterInputError
-from flutter_env.evaluation import PROTOCOL, run_episodes
-from flutter_env.files import finite_or_null, write_text
+from flutter_env.evaluation.runs import PROTOCOL, run_episodes
+from flutter_env.records.files import finite_or_null, write_text
 
 if TYPE_CHECKING:
     from benchmarks.studies.search import SearchConfig

@@ -1,7 +1,7 @@
 """Does checkpoint selection pick better weights than the last ones? (``flutter-bench selection``)
 
 A run's ``best/`` is the checkpoint its periodic evaluation chose (the protocol's selection
-records: validation seeds, :data:`flutter_env.protocol.PROTOCOL`'s ``training_eval_*``); its
+records: validation seeds, :data:`flutter_env.evaluation.protocol.PROTOCOL`'s ``training_eval_*``); its
 ``final/`` is the weights at the end.  Both are scored on the same fresh reporting records of a
 task, as the task is registered (:func:`benchmarks.studies.task_scores.score`: ``episodes`` copies seeded
 ``seed + i``, one episode each), and compared per run by the exact McNemar test on the paired
@@ -25,9 +25,9 @@ from benchmarks.cli.args import int_at_least
 from benchmarks.measure.statistics import holm, mcnemar_exact
 from benchmarks.studies.task_scores import nominal_mach, score
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import write_text
-from flutter_env.markdown import table
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
+from flutter_env.records.markdown import table
 from flutter_env.tasks import task, task_wing
 
 

@@ -35,8 +35,8 @@ from scipy import stats
 
 from benchmarks.measure.split import SPLIT_SCHEMA, Split, SplitCondition, evaluate_on_split
 from flutter_env._validate import FlutterInputError, check_count
-from flutter_env.files import write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
 
 #: the reference laws and the observation each reads
 REFERENCE_LAWS = (("lqr-partial", "partial"), ("lqg-gust", "sensors"), ("ppo-partial", "partial"))

@@ -33,10 +33,10 @@ from agents.margins import law_margins, margin_curve
 from benchmarks.measure.evaluate import law_core
 from benchmarks.report.stability import stability_report
 from flutter_env.config import EnvConfig
-from flutter_env.engine import run_batch
-from flutter_env.episodes import Cell
-from flutter_env.evaluation import PROTOCOL, wilson_interval
-from flutter_env.files import write_text
+from flutter_env.evaluation.engine import run_batch
+from flutter_env.evaluation.episodes import Cell
+from flutter_env.evaluation.runs import PROTOCOL, wilson_interval
+from flutter_env.records.files import write_text
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",

@@ -34,8 +34,8 @@ from benchmarks.report.verdict import card_markdown
 from benchmarks.studies.stability import DELAY_STEPS, GAIN_DB, MACHS, empirical, linearised
 from benchmarks.studies.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
 from flutter_env.wings import get_wing
 
 SHIPPED = BENCHMARKS_DIR / "results" / "verdict-shipped"

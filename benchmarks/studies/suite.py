@@ -4,10 +4,10 @@ A run is a grid.  A *condition* is (Mach, q̄ ratio, gust intensity, actuator); 
 one controller at one condition: ``episodes`` episodes of ``duration`` seconds, episode i
 seeded ``seed + i`` at every condition, so that every controller meets the same gust records
 (common random numbers).  The work is one task per controller and Mach number, one batch of
-the evaluation engine (:mod:`flutter_env.engine`) holding every q̄ ratio × gust intensity of
+the evaluation engine (:mod:`flutter_env.evaluation.engine`) holding every q̄ ratio × gust intensity of
 the grid and the coarse survival curve over the protocol's q̄ ladder side by side (and
 recording the design condition's first episode for the figures), then the curve's refinement
-(:func:`flutter_env.evaluation.survival_curve`), with the small-signal boundary beside it.
+(:func:`flutter_env.evaluation.runs.survival_curve`), with the small-signal boundary beside it.
 The law is designed (bound) once per task, on the nominal environment, and frozen.
 
 Each task's result is written atomically to ``DIR/cells/<id>.json`` as it finishes; a
@@ -51,10 +51,10 @@ from benchmarks.studies.grid import (
 )
 from benchmarks.studies.suite_tasks import SuiteTask, check_budget, task_cost, task_work, tasks
 from flutter_env._validate import FlutterInputError, check_count
-from flutter_env.engine import FollowUp, run_batch
-from flutter_env.episodes import Cell, summarise
-from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, ladder_cells, refine_ratios
-from flutter_env.files import write_json, write_text
+from flutter_env.evaluation.engine import FollowUp, run_batch
+from flutter_env.evaluation.episodes import Cell, summarise
+from flutter_env.evaluation.runs import DESIGN_CONDITION, PROTOCOL, ladder_cells, refine_ratios
+from flutter_env.records.files import write_json, write_text
 from flutter_env.wings import get_wing
 
 DESIGN = DESIGN_CONDITION

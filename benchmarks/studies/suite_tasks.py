@@ -13,9 +13,9 @@ from agents.controllers.policy_files import SPEC, policy_folder
 from agents.controllers.registry import entry, is_learned, policy_path
 from benchmarks.studies.grid import Grid
 from flutter_env._validate import FlutterInputError
-from flutter_env.cache import key_of
 from flutter_env.config import DEFAULT_DT
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.cache import key_of
 from flutter_env.wings import get_wing
 
 METRIC_VERSION = 4  # bump when a metric's code changes: every cell is then recomputed

@@ -51,8 +51,8 @@ from benchmarks.studies.sweep_config import SweepConfig
 from benchmarks.studies.verdict import ORACLE, aggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.files import write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
 from flutter_env.tasks import ENVELOPE, FAULT_ARGS, FAULTS
 from flutter_env.wings import get_wing
 

@@ -15,8 +15,8 @@ from benchmarks.cli.args import budget_arg
 from benchmarks.measure.split import SPLIT_PATH
 from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.config import OBSERVATIONS
-from flutter_env.files import write_text
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import write_text
 
 
 def names_arg(text: str) -> tuple[str, ...]:

@@ -28,11 +28,11 @@ from benchmarks.cli.args import int_at_least
 from benchmarks.measure.statistics import holm, mcnemar_exact
 from benchmarks.report.task_scores import tasks_report
 from flutter_env._validate import FlutterInputError
-from flutter_env.engine import bind_policy
 from flutter_env.envs.vector import FlutterVectorEnv
-from flutter_env.evaluation import DESIGN_CONDITION, PROTOCOL, wilson_interval
-from flutter_env.files import write_text
-from flutter_env.summaries import flutter_summary
+from flutter_env.evaluation.engine import bind_policy
+from flutter_env.evaluation.runs import DESIGN_CONDITION, PROTOCOL, wilson_interval
+from flutter_env.records.files import write_text
+from flutter_env.records.summaries import flutter_summary
 from flutter_env.tasks import TASKS, design_condition, task, task_wing
 
 #: the laws every task is scored with (a law that cannot act on a task's wing is reported as such)

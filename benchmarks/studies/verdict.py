@@ -38,7 +38,7 @@ from scipy import stats
 from benchmarks.measure.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
 from benchmarks.report.verdict import profile_figure, sweep_report
 from flutter_env._validate import FlutterInputError
-from flutter_env.files import write_text
+from flutter_env.records.files import write_text
 
 ORACLE = " (oracle redesign)"
 ALPHA = 0.05

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from benchmarks.timing._timing import best_of
-from flutter_env.flutter import flutter_rfa, root_locus
+from flutter_env.aeroelastic.flutter import flutter_rfa, root_locus
 from flutter_env.wings import NEWSOM
 
 

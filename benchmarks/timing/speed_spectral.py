@@ -16,8 +16,8 @@ import numpy as np
 import scipy.linalg
 
 from benchmarks.timing._timing import best_of, print_results
-from flutter_env.gust import GustSpec, fit_von_karman_normalised
-from flutter_env.spectral import default_band, frequency_response, rms_eq17, rms_lyapunov
+from flutter_env.analysis.gust import GustSpec, fit_von_karman_normalised
+from flutter_env.analysis.spectral import default_band, frequency_response, rms_eq17, rms_lyapunov
 from flutter_env.wings import NEWSOM
 
 

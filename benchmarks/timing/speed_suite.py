@@ -42,10 +42,10 @@ from benchmarks.studies.grid import Grid
 from benchmarks.studies.suite import default_jobs, run_suite
 from benchmarks.timing._timing import print_results
 from flutter_env.config import DEFAULT_DT
-from flutter_env.engine import bind_policy
 from flutter_env.envs.core import FlutterCore
 from flutter_env.envs.sb3 import FlutterVecEnv
-from flutter_env.evaluation import PROTOCOL, bisect_boundary, run_episodes, wilson_interval
+from flutter_env.evaluation.engine import bind_policy
+from flutter_env.evaluation.runs import PROTOCOL, bisect_boundary, run_episodes, wilson_interval
 from flutter_env.wings import get_wing
 
 

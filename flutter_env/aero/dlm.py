@@ -17,7 +17,7 @@ import numpy as np
 
 from flutter_env._validate import check_array_finite, check_k_table, check_mach, check_positive
 from flutter_env.aero.tables import AeroTables
-from flutter_env.geometry import Mesh, full_span_aerogrid
+from flutter_env.aeroelastic.geometry import Mesh, full_span_aerogrid
 
 
 def _import_dlm():

@@ -17,7 +17,7 @@ import numpy as np
 from flutter_env._validate import check_k_table, check_mach, check_positive
 from flutter_env.aero.tables import AeroTables
 from flutter_env.aero.theodorsen import sears, section_coefficients
-from flutter_env.geometry import ControlSurface, Planform
+from flutter_env.aeroelastic.geometry import ControlSurface, Planform
 
 
 def _strip_forces(planform: Planform, modes, y: np.ndarray, wts: np.ndarray, k: np.ndarray, b_ref: float,

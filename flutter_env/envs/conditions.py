@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from flutter_env import published
 from flutter_env._validate import FlutterInputError
-from flutter_env.discrete import factor_rank
+from flutter_env.aeroelastic import published
+from flutter_env.analysis.discrete import factor_rank
+from flutter_env.analysis.regulator import activity_scale
 from flutter_env.envs.dynamics import Condition, sample_condition
-from flutter_env.regulator import activity_scale
 
 
 @functools.lru_cache(maxsize=32)
@@ -43,7 +43,7 @@ class Conditions:
 
     def activity_scale(self):
         """The wing's partial-state LQR activity relative to the paper's, at the nominal
-        Mach number and the design margin (:func:`flutter_env.regulator.activity_scale`)."""
+        Mach number and the design margin (:func:`flutter_env.analysis.regulator.activity_scale`)."""
         if self._scale is None:
             self._scale = activity_scale(self.model(self.config.nominal_mach), published.DESIGN_MARGIN,
                                          self.config.gust_scale)

@@ -25,15 +25,15 @@ from typing import Any
 import numpy as np
 
 from flutter_env._validate import FlutterInputError
+from flutter_env.aeroelastic.published import DESIGN_MARGIN
+from flutter_env.analysis.discrete import factor_rank
 from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
-from flutter_env.discrete import factor_rank
 from flutter_env.envs.conditions import Conditions
 from flutter_env.envs.copies import Copies
 from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
 from flutter_env.envs.dynamics import ACTION_MAX, Actuator, Condition, actuator_limits, advance_actuator, make_reward
 from flutter_env.envs.observation import OBS_BOUND, observation_map, observation_scale
 from flutter_env.envs.readout import Readout
-from flutter_env.published import DESIGN_MARGIN
 
 __all__ = ["OBS_BOUND", "Condition", "FlutterCore"]
 

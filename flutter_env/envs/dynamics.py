@@ -32,12 +32,19 @@ from typing import Any
 
 import numpy as np
 
-from flutter_env import published
 from flutter_env._validate import FlutterInputError
-from flutter_env.discrete import check_step, factor_rank, psd_factor, ramp_hold, stationary_covariance, van_loan
-from flutter_env.gust import GustSpec
-from flutter_env.regulator import activity_scale
-from flutter_env.spectral import default_band
+from flutter_env.aeroelastic import published
+from flutter_env.analysis.discrete import (
+    check_step,
+    factor_rank,
+    psd_factor,
+    ramp_hold,
+    stationary_covariance,
+    van_loan,
+)
+from flutter_env.analysis.gust import GustSpec
+from flutter_env.analysis.regulator import activity_scale
+from flutter_env.analysis.spectral import default_band
 
 #: the largest action magnitude taken (and clipped to ±1, counted in ``info``); beyond it an
 #: action is an error, not a command
@@ -150,7 +157,7 @@ class Actuator:
 def actuator_limits(config, model) -> tuple[float, float, object | None]:
     """(position limit rad, rate limit rad/s, activity scale or None) of a configuration:
     the paper's 12 deg and 1200 deg/s ('paper'), those × the wing's activity scale
-    ('scaled', :func:`flutter_env.regulator.activity_scale` at the nominal Mach and the
+    ('scaled', :func:`flutter_env.analysis.regulator.activity_scale` at the nominal Mach and the
     design margin), 'auto' (the default: the paper's own where both of the wing's ratios
     lie in [0.8, 1.25], as on ``newsom``, else scaled), or (deg, deg/s) given."""
 
@@ -226,7 +233,7 @@ class Condition:
     release: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # q̈₀ = release @ q₀
     static_gust: np.ndarray = field(default_factory=lambda: np.zeros(0))  # X* = static_gust w_g (A X* + H w_g = 0)
     gust_intensity: float = 1.0  # σ_w (m/s) the noise matrices L, stationary (and held white noise) carry
-    noise_rank: int = 0  # non-zero columns of L (:func:`flutter_env.discrete.factor_rank`)
+    noise_rank: int = 0  # non-zero columns of L (:func:`flutter_env.analysis.discrete.factor_rank`)
 
     @property
     def n_states(self) -> int:
@@ -243,7 +250,7 @@ class AugmentedPlant:
     forming filter x_f' = A_f x_f + B_f n, w_g = C_f x_f; no filter without a coloured gust)."""
 
     qbar: float  # Pa
-    ss: Any  # flutter_env.statespace.StateSpace of the wing at q̄
+    ss: Any  # flutter_env.aeroelastic.statespace.StateSpace of the wing at q̄
     A: np.ndarray
     B: np.ndarray
     H_w: np.ndarray

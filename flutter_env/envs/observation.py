@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_finite
-from flutter_env.regulator import q0_design
-from flutter_env.spectral import rms_lyapunov
+from flutter_env.analysis.regulator import q0_design
+from flutter_env.analysis.spectral import rms_lyapunov
 
 OBS_BOUND = 1e9
 
@@ -145,7 +145,7 @@ def observation_scale(obs_map: ObservationMap, wing, model, qbar_ratio: float) -
     """Reference scale of each observation entry: its stationary rms per m/s of von Kármán gust
     (L = 762 m) with the ``lqr-partial`` law (Q = 0 LQR, displacement gains zeroed) at
     ``qbar_ratio`` × q̄_F, by the Lyapunov solve of the filter-augmented loop over the rms band
-    (:func:`flutter_env.spectral.rms_lyapunov`); for q_i, q̇_i, q̈_i, each sensor's
+    (:func:`flutter_env.analysis.spectral.rms_lyapunov`); for q_i, q̇_i, q̈_i, each sensor's
     acceleration, δ and δ̇ as the observation holds them."""
 
     d = q0_design(model, qbar_ratio)

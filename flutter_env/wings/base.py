@@ -10,12 +10,12 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_mach
 from flutter_env.aero.tables import AeroTables
-from flutter_env.cache import cached_array, key_of
-from flutter_env.flutter import flutter_pk
-from flutter_env.minimum_state import fit_minimum_state, flutter_weights
-from flutter_env.model import AeroelasticModel, fit_at_flutter
-from flutter_env.rfa import fit_roger, optimal_lags, parse_rfa
-from flutter_env.statespace import StructuralModel
+from flutter_env.aeroelastic.flutter import flutter_pk
+from flutter_env.aeroelastic.minimum_state import fit_minimum_state, flutter_weights
+from flutter_env.aeroelastic.model import AeroelasticModel, fit_at_flutter
+from flutter_env.aeroelastic.rfa import fit_roger, optimal_lags, parse_rfa
+from flutter_env.aeroelastic.statespace import StructuralModel
+from flutter_env.records.cache import cached_array, key_of
 
 
 class Wing(ABC):
@@ -98,8 +98,8 @@ class Wing(ABC):
     def fit(self, st: StructuralModel, tb: AeroTables, sw: dict):
         """The Roger fit this wing uses (its lags and row weights; β = k_F, cached); a wing
         whose ``rfa`` is 'roger-N' with N > 1 takes N lag roots optimised on each Mach
-        number's tables (:func:`flutter_env.rfa.optimal_lags`, cached), 'roger-1' one lag,
-        'ms-M' Karpel's minimum-state fit (:mod:`flutter_env.minimum_state`, its roots cached).
+        number's tables (:func:`flutter_env.aeroelastic.rfa.optimal_lags`, cached), 'roger-1' one lag,
+        'ms-M' Karpel's minimum-state fit (:mod:`flutter_env.aeroelastic.minimum_state`, its roots cached).
 
         With ``lag_mach`` set and another Mach number asked for, the lag roots are those of
         the fit at ``lag_mach`` (β = k_F there) and only the coefficient matrices are refitted."""

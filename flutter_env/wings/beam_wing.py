@@ -6,7 +6,7 @@ Spanwise properties follow the local chord: with η = y/s and c(η) the streamwi
     I_α(η) = m(η) (r_α c⊥)²,   e_cg(η) = (cg_fraction - ea_fraction) c⊥,   c⊥ = c cos Λ_ea
 
 The elastic axis lies at the chord fraction ``ea_fraction`` (its sweep Λ_ea follows from
-the planform); cross sections are normal to it (see :mod:`flutter_env.structure`).
+the planform); cross sections are normal to it (see :mod:`flutter_env.aeroelastic.structure`).
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from flutter_env._validate import FlutterInputError, check_positive, check_range
 from flutter_env.aero.dlm import generalized_forces, panel_aic
 from flutter_env.aero.strip import strip_tables
 from flutter_env.aero.tables import AeroTables
-from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
-from flutter_env.cache import cached_array, key_of
-from flutter_env.geometry import ControlSurface, Mesh, MeshSpec, Planform, build_mesh
-from flutter_env.rfa import parse_rfa
-from flutter_env.statespace import StructuralModel
-from flutter_env.structure import BeamModel, Modes, beam_modes, root_bending_moment
+from flutter_env.aeroelastic.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
+from flutter_env.aeroelastic.geometry import ControlSurface, Mesh, MeshSpec, Planform, build_mesh
+from flutter_env.aeroelastic.rfa import parse_rfa
+from flutter_env.aeroelastic.statespace import StructuralModel
+from flutter_env.aeroelastic.structure import BeamModel, Modes, beam_modes, root_bending_moment
+from flutter_env.records.cache import cached_array, key_of
 from flutter_env.wings.base import Wing, k_table
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
+from flutter_env.aeroelastic.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
 from flutter_env.wings.beam_wing import BeamWing
 
 GOLAND = BeamWing(

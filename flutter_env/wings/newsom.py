@@ -6,7 +6,7 @@ project to every number the paper publishes: the natural modes (5 modes, 5.92 to
 the root-locus flutter points at Mach 0.9 and 0.7, every open-loop eigenvalue at the design
 point (Table 1), the partial-state law's flutter-mode damping (Table 3) and the rms control
 activity of its two Q = 0 laws.  What it reaches and misses is the residual table on its
-card (``flutter-bench describe``, computed by :mod:`flutter_env.calibration`); the
+card (``flutter-bench describe``, computed by :mod:`flutter_env.aeroelastic.calibration`); the
 calibration is ``scripts/calibrate_newsom.py``.  Choices, each with its reason:
 
 * **Tunnel gas: Freon-12** (the heavy gas of transonic dynamics tunnels of the paper's era),
@@ -99,7 +99,7 @@ NEWSOM = BeamWing(
     b_ref=0.0, sweep_mode="density", aero="dlm", fit_k_scale=0.2, lag_mach=0.9, paper_targets=True,
 )
 
-#: Targets of :mod:`flutter_env.calibration` that ``newsom`` misses, with the value it
+#: Targets of :mod:`flutter_env.aeroelastic.calibration` that ``newsom`` misses, with the value it
 #: gives (measured by ``scripts/calibrate_newsom.py``; the tests hold the wing to them).
 #: The flutter frequency is the main miss: it rises from Mach 0.9 to 0.7 by 1.25 on this
 #: wing against the paper's 72.5/70.0 = 1.036 (the earlier air wing: 1.12), and the fit

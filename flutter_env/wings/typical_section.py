@@ -23,8 +23,8 @@ import numpy as np
 from flutter_env._validate import check_positive, check_range
 from flutter_env.aero.tables import AeroTables
 from flutter_env.aero.theodorsen import sears, section_coefficients
-from flutter_env.rfa import parse_rfa
-from flutter_env.statespace import StructuralModel
+from flutter_env.aeroelastic.rfa import parse_rfa
+from flutter_env.aeroelastic.statespace import StructuralModel
 from flutter_env.wings.base import Wing, k_table
 
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 from flutter_env._validate import FlutterInputError, check_mach, check_positive
-from flutter_env.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
-from flutter_env.flutter import flutter_pk, flutter_rfa
-from flutter_env.gust import VON_KARMAN_SCALE, GustSpec, filter_variance, max_band_error
-from flutter_env.plots import plot_gust_filter
-from flutter_env.spectral import default_band
+from flutter_env.aeroelastic.atmosphere import SEA_LEVEL_DENSITY, SEA_LEVEL_SPEED_OF_SOUND
+from flutter_env.aeroelastic.flutter import flutter_pk, flutter_rfa
+from flutter_env.analysis.gust import VON_KARMAN_SCALE, GustSpec, filter_variance, max_band_error
+from flutter_env.analysis.spectral import default_band
+from flutter_env.records.plots import plot_gust_filter
 
 
 def flutter_summary(wing, mach: float | None = None, aero: str | None = None, method: str = "rfa",

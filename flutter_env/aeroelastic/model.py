@@ -12,9 +12,15 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_positive
 from flutter_env.aero.tables import AeroTables
-from flutter_env.flutter import FlutterPoint, flutter_pk, flutter_rfa
-from flutter_env.rfa import RogerFit, default_lags, fit_roger
-from flutter_env.statespace import StateSpace, StructuralModel, lag_state_space, paper_state_space, roger_state_space
+from flutter_env.aeroelastic.flutter import FlutterPoint, flutter_pk, flutter_rfa
+from flutter_env.aeroelastic.rfa import RogerFit, default_lags, fit_roger
+from flutter_env.aeroelastic.statespace import (
+    StateSpace,
+    StructuralModel,
+    lag_state_space,
+    paper_state_space,
+    roger_state_space,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,7 +67,7 @@ class AeroelasticModel:
             raise FlutterInputError(f"form must be 'paper' or 'roger', got {form!r}")
         if not hasattr(self.fit, "n_lags"):
             raise FlutterInputError("rfa: the plant and the laws need a Roger fit ('roger-N'); a minimum-state fit "
-                                    "('ms-M') gives the flutter analysis only (flutter_env.minimum_state)")
+                                    "('ms-M') gives the flutter analysis only (flutter_env.aeroelastic.minimum_state)")
         if self.fit.n_lags == 1:
             return (paper_state_space if form == "paper" else roger_state_space)(self.structure, self.fit, U, rho)
         j = self.input_lag

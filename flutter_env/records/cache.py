@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from flutter_env.files import atomic_write
+from flutter_env.records.files import atomic_write
 
 
 def cache_dir() -> Path | None:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.rfa import RogerFit
+from flutter_env.aeroelastic.rfa import RogerFit
 
 
 @dataclass(frozen=True, eq=False)

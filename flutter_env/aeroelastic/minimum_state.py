@@ -22,8 +22,8 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.aero.tables import AeroTables
-from flutter_env.rfa import MAX_STATES, _least_squares
-from flutter_env.statespace import StateSpace, StructuralModel
+from flutter_env.aeroelastic.rfa import MAX_STATES, _least_squares
+from flutter_env.aeroelastic.statespace import StateSpace, StructuralModel
 
 
 @dataclass(frozen=True, eq=False)

@@ -58,7 +58,7 @@ from benchmarks.studies.sweep_config import SweepConfig
 from benchmarks.studies.task_scores import add_arguments as task_arguments
 from flutter_env._validate import FlutterInputError
 from flutter_env.arguments import MACH_MIN
-from flutter_env.protocol import PROTOCOL
+from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.wings import WINGS
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from flutter_env._validate import check_choice, check_nonnegative, check_positive
-from flutter_env.discrete import discretize, psd_factor, stationary_covariance
+from flutter_env.analysis.discrete import discretize, psd_factor, stationary_covariance
 
 VON_KARMAN_SCALE = 762.0  # m, the paper's characteristic gust length
 _A = 1.339
@@ -228,7 +228,7 @@ def max_band_error(f: RationalFilter, spec: GustSpec, n: int = 4000) -> float:
 
 @dataclass(frozen=True, eq=False)
 class GustProcess:
-    """A forming filter sampled exactly at step dt (:mod:`flutter_env.discrete`):
+    """A forming filter sampled exactly at step dt (:mod:`flutter_env.analysis.discrete`):
 
         x_{k+1} = Φ x_k + L ξ_k,  ξ_k ~ N(0, I),   w_g,k = C x_k
 

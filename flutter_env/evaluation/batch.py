@@ -1,4 +1,4 @@
-"""One sub-batch of the evaluation engine (:mod:`flutter_env.engine`) stepped to its end.
+"""One sub-batch of the evaluation engine (:mod:`flutter_env.evaluation.engine`) stepped to its end.
 
 Every episode of the batch's cells is a copy of one :class:`FlutterCore`, ordered by cell; the
 law acts on all copies at once.  A copy whose episode ends (divergence, a non-finite action, or
@@ -24,7 +24,7 @@ from gymnasium.utils import seeding
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.envs.core import FlutterCore
-from flutter_env.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, Episodes
+from flutter_env.evaluation.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, Episodes
 
 #: the ended copies a batch carries (rested, their results kept) before it is compacted: at most
 #: this share of its rows, so that at most about 1/8 of a step's work is spent on ended episodes

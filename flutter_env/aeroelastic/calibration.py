@@ -24,9 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_env import markdown, published
-from flutter_env.regulator import flutter_mode, q0_design
-from flutter_env.spectral import rms_eq17
+from flutter_env.aeroelastic import published
+from flutter_env.analysis.regulator import flutter_mode, q0_design
+from flutter_env.analysis.spectral import rms_eq17
+from flutter_env.records import markdown
 
 #: (kind, tolerance): kind 'rel' compares value/paper - 1, 'abs' value - paper
 TOLERANCES = {"frequency": ("rel", 0.01), "flutter_qbar": ("rel", 0.02), "flutter_omega": ("rel", 0.03),

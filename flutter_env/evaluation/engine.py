@@ -4,7 +4,7 @@ A *batch* is one law over a list of *cells* (q̄ ratio, gust intensity σ_w and,
 the actuator's authority, lag, the sensors' noise and the Mach number), each cell
 ``episodes`` episodes of ``duration`` s.  Cells at several Mach numbers share one core where
 it holds each Mach number's sizes, limits and scales, each row acting by the law of its Mach
-number (:class:`flutter_env.batch.RowLaws`; a network: one forward over every row).
+number (:class:`flutter_env.evaluation.batch.RowLaws`; a network: one forward over every row).
 Episode e of every cell is seeded ``seed + e`` (common random numbers: the same gust record
 whatever the cell and whatever else shares the batch).  All episodes are copies of one
 :class:`flutter_env.envs.core.FlutterCore`, ordered by cell so that the step takes one stacked
@@ -12,7 +12,7 @@ matrix product per stretch of cells of equal size (:meth:`FlutterCore.run_order`
 on all copies with one ``predict`` (linear laws and observers as matrix products with per-copy
 states, learned laws as one network forward).  A copy whose episode ends (divergence, or a
 non-finite action: a failure of the law, counted) is rested and dropped from the batch at
-its next compaction (:mod:`flutter_env.batch`).  A :class:`FollowUp` adds cells chosen from
+its next compaction (:mod:`flutter_env.evaluation.batch`).  A :class:`FollowUp` adds cells chosen from
 the episodes of others (the survival curve's refinement from its coarse ladder) to the same
 running batch: its copies are the same episodes as in a batch of their own.
 
@@ -41,11 +41,11 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from flutter_env._validate import FlutterInputError, check_count, check_positive
-from flutter_env.batch import Batch, bind_policy
 from flutter_env.config import UNLIMITED_STEPS, EnvConfig
-from flutter_env.distributions import Choice, Uniform
 from flutter_env.envs.core import FlutterCore
-from flutter_env.episodes import CELL_COLUMNS, Cell, CellResult, Episodes, summarise
+from flutter_env.evaluation.batch import Batch, bind_policy
+from flutter_env.evaluation.distributions import Choice, Uniform
+from flutter_env.evaluation.episodes import CELL_COLUMNS, Cell, CellResult, Episodes, summarise
 
 DEFAULT_MEMORY_BUDGET = 2 * 1024**3  # bytes
 
@@ -296,7 +296,7 @@ def _fits(part: _Part, loops: bool, cells: list[Cell], gust: bool, mach: float) 
 
 def _step_chunk(part: _Part, mach: float, cells: list[Cell], episodes: int, n_steps: int, seed: int,
                 record: list[int], progress, stats: BatchStats, follow_up: FollowUp | None):
-    """Step a sub-batch (:class:`flutter_env.batch.Batch`) until every episode has ended, the
+    """Step a sub-batch (:class:`flutter_env.evaluation.batch.Batch`) until every episode has ended, the
     follow-up's cells joining when the cells they follow have ended; returns the cells'
     Episodes, the recorded histories, the follow-up's Episodes and its cells that could not
     join (None: it was not asked or not yet chosen).  ``mach``: that of cells that name none."""
@@ -337,6 +337,6 @@ def _histories(hist: dict, dt: float) -> dict:
                  "w_g_m_s": [h[2] for h in v]} for kk, v in hist.items()}
 
 
-#: the engine's API: run_batch and its records (re-exported from :mod:`flutter_env.episodes`)
+#: the engine's API: run_batch and its records (re-exported from :mod:`flutter_env.evaluation.episodes`)
 __all__ = ["CELL_COLUMNS", "BatchStats", "Cell", "CellResult", "Episodes", "FollowUp", "bind_policy", "check_cells",
            "run_batch", "summarise"]

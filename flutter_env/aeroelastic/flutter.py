@@ -22,9 +22,9 @@ from scipy.optimize import brentq
 
 from flutter_env._validate import FlutterInputError, check_range
 from flutter_env.aero.tables import AeroTables
-from flutter_env.minimum_state import MinimumStateFit, minimum_state_space
-from flutter_env.rfa import RogerFit
-from flutter_env.statespace import StructuralModel, paper_state_space, roger_state_space
+from flutter_env.aeroelastic.minimum_state import MinimumStateFit, minimum_state_space
+from flutter_env.aeroelastic.rfa import RogerFit
+from flutter_env.aeroelastic.statespace import StructuralModel, paper_state_space, roger_state_space
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Closed-loop response to gusts: frequency responses, rms by the paper's Eq. 17, and the
 same rms by a Lyapunov solve of the filter-augmented loop.
 
-With the plant Ẋ = A X + B δ + H w_g (:mod:`flutter_env.statespace`) and a linear law
+With the plant Ẋ = A X + B δ + H w_g (:mod:`flutter_env.aeroelastic.statespace`) and a linear law
 δ = K X (K a 1 × N row; a partial-state law has zeros where it does not read), the closed
 loop is Ẋ = (A + B K) X + H w_g.  An output R = C X + D w_g has
 
@@ -37,9 +37,9 @@ import numpy as np
 import scipy.linalg
 
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.discrete import discretize
-from flutter_env.gust import GustSpec, RationalFilter
-from flutter_env.statespace import StateSpace
+from flutter_env.aeroelastic.statespace import StateSpace
+from flutter_env.analysis.discrete import discretize
+from flutter_env.analysis.gust import GustSpec, RationalFilter
 
 ALIASES = {"tip_acceleration": "tip_deflection_ddot"}
 
@@ -283,7 +283,7 @@ def output_psd(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str], gus
 def rms_sampled(ss: StateSpace, K: np.ndarray, gust: GustSpec, dt: float) -> float:
     """rms of δ at the sample instants for the continuous gains applied through a
     zero-order hold at step ``dt`` (δ_k = K X_k held over the step), in the filtered gust:
-    the plant and filter are sampled exactly (:func:`flutter_env.discrete.discretize`) and
+    the plant and filter are sampled exactly (:func:`flutter_env.analysis.discrete.discretize`) and
     the stationary covariance solves P = A_d P A_dᵀ + Q_d."""
 
     f = gust.filter()

@@ -9,13 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
-from flutter_env import markdown, published
-from flutter_env.calibration import compare_with_paper, design_point, published_roots, residual_table
-from flutter_env.files import write_text
-from flutter_env.flutter import root_locus
-from flutter_env.plots import plot_fit, plot_paper_roots, plot_planform, plot_root_locus
-from flutter_env.regulator import ActivityScale, activity_scale, q0_design
-from flutter_env.spectral import rms_eq17, rms_tabulated_inputs
+from flutter_env.aeroelastic import published
+from flutter_env.aeroelastic.calibration import compare_with_paper, design_point, published_roots, residual_table
+from flutter_env.aeroelastic.flutter import root_locus
+from flutter_env.analysis.regulator import ActivityScale, activity_scale, q0_design
+from flutter_env.analysis.spectral import rms_eq17, rms_tabulated_inputs
+from flutter_env.records import markdown
+from flutter_env.records.files import write_text
+from flutter_env.records.plots import plot_fit, plot_paper_roots, plot_planform, plot_root_locus
 
 
 def describe_wing(wing, out: str | Path | None = None) -> dict:
@@ -119,7 +120,7 @@ def _fit_section(wing, models: dict, card: dict, lines: list[str]) -> None:
               "The control and gust columns' errors do not enter the state space: the paper's form keeps only "
               "their k = 0 terms (fitted exactly, behind the lag root) and neglects the forces from the "
               "derivatives of δ and w_g. The rms control activity with the tabulated columns instead (a "
-              "sensitivity, `flutter_env.spectral.rms_tabulated_inputs`):", ""]
+              "sensitivity, `flutter_env.analysis.spectral.rms_tabulated_inputs`):", ""]
 
 
 def _activity_section(models: dict, card: dict, lines: list[str]) -> None:

@@ -3,7 +3,7 @@
 :class:`EvaluationProtocol` names the numbers every evaluator takes — design margin, episode
 counts and lengths, seed ranges, the survival ladder, allowables — once, so that the CLI, the
 suite, training and the law registry evaluate alike and ``results.json`` records them.  It sits
-at the bottom of the library: reading it imports no runner (:mod:`flutter_env.evaluation` holds
+at the bottom of the library: reading it imports no runner (:mod:`flutter_env.evaluation.runs` holds
 those).
 """
 
@@ -14,8 +14,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from flutter_env import published
 from flutter_env._validate import FlutterInputError
+from flutter_env.aeroelastic import published
 from flutter_env.arguments import REALISTIC_SENSOR_NOISE
 
 

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_env import published
 from flutter_env._validate import FlutterInputError, check_positive
-from flutter_env.gust import VON_KARMAN_SCALE, GustSpec
-from flutter_env.spectral import default_band, rms_eq17
-from flutter_env.statespace import StateSpace
+from flutter_env.aeroelastic import published
+from flutter_env.aeroelastic.statespace import StateSpace
+from flutter_env.analysis.gust import VON_KARMAN_SCALE, GustSpec
+from flutter_env.analysis.spectral import default_band, rms_eq17
 
 
 def _weights(N: int, Q: np.ndarray | float | None, R: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:

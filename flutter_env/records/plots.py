@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flutter_env.files import atomic_write
-from flutter_env.gust import dryden_psd
+from flutter_env.analysis.gust import dryden_psd
+from flutter_env.records.files import atomic_write
 
 
 def pyplot():

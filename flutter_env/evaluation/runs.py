@@ -1,7 +1,7 @@
 """The episode runs and survival curve every evaluator shares (the protocol's numbers:
-:mod:`flutter_env.protocol`, re-exported here).
+:mod:`flutter_env.evaluation.protocol`, re-exported here).
 
-Every time-domain number goes through the engine (:func:`flutter_env.engine.run_batch`):
+Every time-domain number goes through the engine (:func:`flutter_env.evaluation.engine.run_batch`):
 :func:`run_episodes` is one cell of it (training's periodic evaluation, quick checks), and
 :func:`survival_curve` runs a law over a ladder of q̄ ratios in one batch and reads the
 survival boundary from the curve.
@@ -19,9 +19,9 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
-from flutter_env.engine import bind_policy, run_batch
-from flutter_env.episodes import Cell, summarise
-from flutter_env.protocol import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol, detectable_difference
+from flutter_env.evaluation.engine import bind_policy, run_batch
+from flutter_env.evaluation.episodes import Cell, summarise
+from flutter_env.evaluation.protocol import DESIGN_CONDITION, PROTOCOL, EvaluationProtocol, detectable_difference
 
 __all__ = ["DESIGN_CONDITION", "PROTOCOL", "EvaluationProtocol",
            "bind_policy", "detectable_difference", "ladder_cells", "read_boundary", "refine_ratios",
@@ -38,7 +38,7 @@ def _config(env_kwargs: dict | EnvConfig) -> EnvConfig:
 
 def run_episodes(policy: Any, env_kwargs: dict, episodes: int = 10, duration: float = 10.0, seed: int = 0,
                  record: int = 0) -> dict:
-    """Time-domain metrics (:data:`flutter_env.episodes.CELL_COLUMNS`) of a policy over
+    """Time-domain metrics (:data:`flutter_env.evaluation.episodes.CELL_COLUMNS`) of a policy over
     ``episodes`` episodes of ``duration`` s at the condition of ``env_kwargs`` (episode e
     seeded ``seed + e``), one cell of the engine; ``record`` > 0 keeps the first episode's δ,
     tip deflection and gust histories (up to that many steps) for plots."""

@@ -1,0 +1,2 @@
+"""The evaluation engine: the protocol's numbers, the batched episodes, their records and
+summaries, the drawn distributions."""
