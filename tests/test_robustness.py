@@ -444,6 +444,19 @@ def test_cache_write_failure_warns_and_leaves_no_tmp(tmp_path, monkeypatch):
 
 # -- bad input ---------------------------------------------------------------------------------------
 
+@pytest.mark.parametrize("text", ["{bad", "\xff\xfe", '{"x": NaN}'])
+def test_a_damaged_aggregate_is_one_line_naming_the_file(capsys, tmp_path, text):
+    # Reference: the contract of flutter_env.records.files.read_json (strict, UTF-8 JSON or one
+    # line naming the file), on the file a user hands promote
+    (tmp_path / "sweep").mkdir()
+    (tmp_path / "sweep" / "aggregate.json").write_bytes(text.encode("latin-1"))
+    assert main(["promote", "--sweep", str(tmp_path / "sweep"), "--family", "ppo-partial", "--to",
+                 str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "aggregate.json: not a JSON file" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "p").exists()
+
+
 def test_out_that_is_a_file_is_one_line(capsys, tmp_path):
     f = tmp_path / "file"
     f.write_text("")

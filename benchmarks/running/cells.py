@@ -10,7 +10,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from flutter_env.records.files import finite_or_null, write_json
+from flutter_env.records.files import finite_or_null, read_json, write_json
 
 
 def _checksum(result: dict) -> str:
@@ -27,7 +27,7 @@ def read_cell(path: Path, task_id: str) -> dict | None:
     """A stored result, or None where the file is unreadable, altered or another task's; a bad
     file is moved aside to ``cells/.damaged/`` (the task is then run again)."""
     try:
-        data = json.loads(path.read_text())
+        data = read_json(path)
         r = data["result"]
         if data["checksum"] != _checksum(r) or r.get("id") != task_id:
             raise ValueError("checksum or task id differs")

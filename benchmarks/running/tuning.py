@@ -33,6 +33,7 @@ from agents.learners.checkpoint import atomic_dir
 from benchmarks.running.executors import RayExecutor, _blas_single_thread, _require_ray
 from benchmarks.studies.sweep import TrainingJob, _train_one, check_run_matches, run_finished
 from flutter_env._validate import FlutterInputError
+from flutter_env.records.files import read_json
 
 #: Tune's checkpoint folders of a trial (each a copy of the project's run folder)
 CHECKPOINT_GLOB = "checkpoint_*"
@@ -106,7 +107,7 @@ class TuneTrainings:
                 continue
             try:
                 check_run_matches(d, job)  # another sweep's run of the same name in a shared storage: skipped
-                step = int(json.loads((d / "checkpoint" / "state.json").read_text())["num_timesteps"])
+                step = int(read_json(d / "checkpoint" / "state.json")["num_timesteps"])
             except (OSError, ValueError, KeyError, TypeError):  # FlutterInputError is a ValueError
                 continue
             if step > best_step:

@@ -26,7 +26,7 @@ from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 from flutter_env.records.markdown import table
 
 ALPHA = 0.05
@@ -37,7 +37,7 @@ def _split_file(name: str, folders: list[Path]) -> dict:
     for f in folders:
         p = Path(f) / "evaluations" / f"{slug}.json"
         if p.is_file():
-            return json.loads(p.read_text())
+            return read_json(p)
     raise FlutterInputError(f"no split evaluation of {name!r} in {', '.join(str(f) for f in folders)} "
                             "(each folder's evaluations/NAME.json)")
 
@@ -93,7 +93,7 @@ def compare(pairs: list[tuple[str, str]], evaluations: list[Path] | None = None,
     """Every pair's tests (module docstring) on the split evaluations in ``evaluations`` and on
     the ladder file ``ladder``; Holm over all of them."""
     tests, aggregates = [], []
-    lad = None if ladder is None else json.loads(Path(ladder).read_text())
+    lad = None if ladder is None else read_json(Path(ladder))
     for pair in pairs:
         if evaluations:
             ea, eb = (_episodes(_split_file(n, evaluations)) for n in pair)

@@ -34,7 +34,7 @@ from benchmarks.cli.args import int_at_least
 from benchmarks.measure.evaluate import law_core
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.runs import PROTOCOL, run_episodes
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 from flutter_env.wings import get_wing
 
 OUT = BENCHMARKS_DIR / "results" / "design_choice.json"
@@ -139,7 +139,7 @@ def from_args(args) -> dict:
               "qbar_ratio": PROTOCOL.design_margin, "sensor_noise_m_s2": PROTOCOL.sensor_noise, "laws": {}}
     out = Path(args.out)
     if out.is_file():  # choices of laws not rerun are kept
-        kept = json.loads(out.read_text()).get("laws", {})
+        kept = read_json(out).get("laws", {})
         record["laws"] = {n: v for n, v in kept.items() if n not in laws}
     with tqdm(total=total, desc="design choices", unit="design") as bar:
         for n in laws:

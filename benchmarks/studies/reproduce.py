@@ -40,7 +40,7 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.aeroelastic.calibration import compare_with_paper, residual_table
 from flutter_env.evaluation.runs import wilson_interval
 from flutter_env.records import markdown
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 from flutter_env.wings import NEWSOM
 
 ROOT = BENCHMARKS_DIR.parent
@@ -53,7 +53,7 @@ def _json(rel: str) -> dict:
     p = RESULTS / rel
     if not p.is_file():
         raise FlutterInputError(f"reproduce: {p} is missing; run its command first (flutter-bench reproduce)")
-    return json.loads(p.read_text())
+    return read_json(p)
 
 
 def ladder_table() -> str:
@@ -151,7 +151,7 @@ def reference_block() -> str:
     for f in sorted(ev_dir.glob("*.json")):
         if ".oracle" in f.name:
             continue
-        ev = json.loads(f.read_text())
+        ev = read_json(f)
         for r in ev["rows"]:
             by_law.setdefault(f.stem, []).append((f"split: {r['condition']}", r["episode_data"]))
     rows = [cells for law, sets in by_law.items() for cells in _episode_rows(law, sets)]
@@ -194,7 +194,7 @@ def suite_ranking() -> str:
 
 def save_suite_extract(results_json: str | Path = "out/bench/results.json") -> Path:
     """Write :func:`suite_extract` of a run's results.json into ``benchmarks/results/``."""
-    return write_text(RESULTS / SUITE_EXTRACT, json.dumps(suite_extract(json.loads(Path(results_json).read_text())),
+    return write_text(RESULTS / SUITE_EXTRACT, json.dumps(suite_extract(read_json(Path(results_json))),
                                                           indent=1, sort_keys=True) + "\n")
 
 

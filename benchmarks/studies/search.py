@@ -59,7 +59,7 @@ from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.config import OBSERVATIONS, json_env_kwargs
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import check_inside, finite_or_null, write_text
+from flutter_env.records.files import check_inside, finite_or_null, read_json, write_text
 from flutter_env.tasks import task as get_task
 
 
@@ -192,7 +192,7 @@ def _score(run: Path, episodes: int) -> dict:
     if sc is None:
         return {"score": None, "survival_rate": 0.0, "objective": 0.0, "td_rms_delta_deg_per_mps": None,
                 "td_rms_delta_rate_deg_s_per_mps": None, "best_step": None}
-    row = json.loads((run / "best_score.json").read_text())["evaluation"]
+    row = read_json(run / "best_score.json")["evaluation"]
     return {"score": list(sc), "survival_rate": row["survival_rate"], "objective": objective(row, episodes),
             "td_rms_delta_deg_per_mps": row["td_rms_delta_deg_per_mps"],
             "td_rms_delta_rate_deg_s_per_mps": row["td_rms_delta_rate_deg_s_per_mps"], "best_step": row["timesteps"]}
@@ -248,7 +248,7 @@ def _check_folder(config: SearchConfig, out: Path) -> None:
     rec = out / "search.json"
     if rec.is_file():
         try:
-            old = SearchConfig.from_json(json.loads(rec.read_text()))
+            old = SearchConfig.from_json(read_json(rec))
         except ValueError:
             raise FlutterInputError(f"{rec} is not JSON; the search folder is damaged") from None
         if old.key() != config.key():

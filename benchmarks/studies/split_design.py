@@ -36,7 +36,7 @@ from scipy import stats
 from benchmarks.measure.split import SPLIT_SCHEMA, Split, SplitCondition, evaluate_on_split
 from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 
 #: the reference laws and the observation each reads
 REFERENCE_LAWS = (("lqr-partial", "partial"), ("lqg-gust", "sensors"), ("ppo-partial", "partial"))
@@ -204,7 +204,7 @@ def main_run(out: str | Path, episodes: int, tests: int, use: int | None, progre
     """``flutter-bench split-design``: evaluate, choose, write ``split.json`` and ``design.json``."""
     out = Path(out)
     surv_path = out / "validation.json"
-    old = json.loads(surv_path.read_text()) if surv_path.is_file() else {}
+    old = read_json(surv_path) if surv_path.is_file() else {}
     same = old.get("episodes") == episodes and old.get("seed") == VALIDATION_SEED
     kept = {k: v for k, v in (old.get("by_candidate") or {}).items() if same}  # the same definition, records
     todo = [c for c in CANDIDATES if _key(c) not in kept]

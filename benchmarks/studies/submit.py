@@ -35,7 +35,7 @@ from benchmarks.studies.stability import DELAY_STEPS, GAIN_DB, MACHS, empirical,
 from benchmarks.studies.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 from flutter_env.wings import get_wing
 
 SHIPPED = BENCHMARKS_DIR / "results" / "verdict-shipped"
@@ -72,7 +72,7 @@ def shipped_learned(observation: str, results: Path = SHIPPED) -> list[str]:
         n = f.stem
         if "." in n or n in CLASSICAL.get(observation, ()) or entry(n).kind != "learned":
             continue
-        if json.loads(f.read_text()).get("observation") == observation:
+        if read_json(f).get("observation") == observation:
             out.append(n)
     return out
 

@@ -16,6 +16,7 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.config import DEFAULT_DT
 from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.cache import key_of
+from flutter_env.records.files import read_json
 from flutter_env.wings import get_wing
 
 METRIC_VERSION = 4  # bump when a metric's code changes: every cell is then recomputed
@@ -63,7 +64,7 @@ def task_cost(t: SuiteTask) -> int:
     c = t.controller
     if is_learned(c):
         spec = policy_folder(policy_path(c)) / SPEC
-        recurrent = spec.is_file() and "Lstm" in str(json.loads(spec.read_text()).get("policy", ""))
+        recurrent = spec.is_file() and "Lstm" in str(read_json(spec).get("policy", ""))
         return 8 if recurrent else 4
     return 2 if entry(c).kind != "linear" or c.startswith(("lqg", "h2", "hinf")) else 1
 

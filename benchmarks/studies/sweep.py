@@ -52,7 +52,7 @@ from benchmarks.studies.verdict import ORACLE, aggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 from flutter_env.tasks import ENVELOPE, FAULT_ARGS, FAULTS
 from flutter_env.wings import get_wing
 
@@ -101,7 +101,7 @@ def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Seque
 def run_finished(run: str | Path) -> bool:
     """Whether a run folder holds a finished (not interrupted) training."""
     summary = Path(run) / "summary.json"
-    return summary.is_file() and not json.loads(summary.read_text()).get("interrupted")
+    return summary.is_file() and not read_json(summary).get("interrupted")
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ def check_run_matches(run: Path, job: TrainingJob) -> None:
     is the job's (algorithm, observation, seed, budget, copies, environment, evaluation cadence,
     curriculum); otherwise a one-line error names the difference (never a silent reuse)."""
     try:
-        cfg = json.loads((run / "config.json").read_text())
+        cfg = read_json(run / "config.json")
     except (OSError, ValueError) as exc:
         raise FlutterInputError(f"{run}/config.json is unreadable ({exc}); remove the run folder") from None
 
@@ -189,7 +189,7 @@ def _evaluate_one(job: dict) -> dict:
 
     path = Path(job["path"])
     if path.is_file():
-        ev = json.loads(path.read_text())
+        ev = read_json(path)
         check_reusable(ev, job, path)
         return ev
 
@@ -341,7 +341,7 @@ def validation_score(run: str | Path) -> tuple:
     sc = read_best(path)
     if sc is None:
         return (-math.inf, -math.inf, -math.inf)
-    return sc + (float(json.loads(path.read_text())["evaluation"].get("mean_return", -math.inf)),)
+    return sc + (float(read_json(path)["evaluation"].get("mean_return", -math.inf)),)
 
 
 def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
@@ -367,7 +367,7 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     agg_path = out / "aggregate.json"
     if not agg_path.is_file():
         raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first)")
-    agg = json.loads(agg_path.read_text())
+    agg = read_json(agg_path)
     med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
     if family not in med:
         raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")
@@ -375,7 +375,7 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     src = out / "runs" / run / "best"
     if not (src / "policy.safetensors").is_file():
         raise FlutterInputError(f"{src}: no policy.safetensors")
-    cfg = json.loads((src / "config.json").read_text())
+    cfg = read_json(src / "config.json")
     cfg["promoted_from"] = {"sweep": str(out), "family": family, "run": run,
                             "validation_score": med[family]["validation_score"],
                             "ranking_by_validation": med[family]["ranking_by_validation"]}

@@ -38,7 +38,7 @@ from scipy import stats
 from benchmarks.measure.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
 from benchmarks.report.verdict import profile_figure, sweep_report
 from flutter_env._validate import FlutterInputError
-from flutter_env.records.files import write_text
+from flutter_env.records.files import read_json, write_text
 
 ORACLE = " (oracle redesign)"
 ALPHA = 0.05
@@ -174,11 +174,11 @@ def reaggregate(out: str | Path, n_resamples: int = 2000) -> dict:
     families, classical laws, split and median seeds kept from ``aggregate.json``."""
     out = Path(out)
     try:
-        old = json.loads((out / "aggregate.json").read_text())
+        old = read_json(out / "aggregate.json")
         evaluations = {}
         for name in [r for e in old["families"].values() for r in e["runs"]] + list(old["classical"]):
             path = out / "evaluations" / f"{name.replace(ORACLE, '.oracle')}.json"
-            evaluations[name] = json.loads(path.read_text())
+            evaluations[name] = read_json(path)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise FlutterInputError(f"--reaggregate {out}: not a finished sweep's folder ({exc})") from None
     families = {f: e["runs"] for f, e in old["families"].items()}

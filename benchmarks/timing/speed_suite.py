@@ -28,7 +28,6 @@ against (``tests/test_engine.py``) and the baseline it is timed against.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import tempfile
 import time
@@ -46,6 +45,7 @@ from flutter_env.envs.core import FlutterCore
 from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.evaluation.engine import bind_policy
 from flutter_env.evaluation.runs import PROTOCOL, bisect_boundary, run_episodes, wilson_interval
+from flutter_env.records.files import read_json
 from flutter_env.wings import get_wing
 
 
@@ -138,14 +138,14 @@ def floor_of(run: Path, costs: dict) -> dict:
     twin = next(v for k, v in costs.items() if k.startswith("twin_N") and k.endswith("_us_per_copy_step"))
     cpu = 0.0
     for f in sorted((run / "cells").glob("*.json")):
-        r = json.loads(f.read_text())["result"]
+        r = read_json(f)["result"]
         cpu += r["env_steps"] * (twin + costs[f"predict_{r['controller']}_us_per_copy_step"]) * 1e-6
     return {"floor_cpu_s": cpu}
 
 
 def _suite_env_steps(out: Path) -> int:
     """Env steps a finished suite run took (``results.json`` → ``env_steps``: every batch's)."""
-    return int(json.loads((out / "results.json").read_text())["env_steps"])
+    return int(read_json(out / "results.json")["env_steps"])
 
 
 def time_suite(grid, jobs: int) -> dict:

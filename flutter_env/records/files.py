@@ -85,3 +85,19 @@ def finite_or_null(obj):
 def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:
     """Strict JSON (non-finite values as null, keys sorted), atomically (:func:`atomic_write`)."""
     return write_text(path, json.dumps(finite_or_null(obj), indent=indent, sort_keys=True, allow_nan=False))
+
+
+def read_json(path: str | Path):
+    """The JSON value of a file, or one line naming the file: unreadable, not UTF-8, or not JSON
+    (``NaN`` and ``Infinity`` tokens refused: the project writes strict JSON)."""
+    p = Path(path)
+
+    def no_constant(token: str):
+        raise ValueError(f"the non-standard token {token}")
+
+    try:
+        return json.loads(p.read_text(encoding="utf-8"), parse_constant=no_constant)
+    except OSError as exc:
+        raise FlutterInputError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
+        raise FlutterInputError(f"{p}: not a JSON file ({exc})") from None
