@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 from typing import Sequence
 
+from agents.controllers.registry import check_controller
 from flutter_env._validate import FlutterInputError, check_count, check_nonnegative, check_positive, check_range
 from flutter_env.arguments import check_flight_mach
 from flutter_env.config import EnvConfig
@@ -172,6 +173,11 @@ def nonnegative(name: str, unit: str = ""):
 def mach_arg(low_open: bool):
     return typed("Mach number",
                  lambda t: check_range("mach", _number("mach", t), 0.0, 1.0, low_open=low_open, high_open=True))
+
+
+def registered_laws(text: str) -> tuple[str, ...]:
+    """A comma-separated ``--laws`` list, each name checked against the registry before any work."""
+    return tuple(check_controller(n.strip()) for n in text.split(",") if n.strip())
 
 
 def flight_mach_arg():

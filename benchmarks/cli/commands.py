@@ -44,7 +44,7 @@ from benchmarks.studies.verdict import reaggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.card import describe_wing
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import write_text
 from flutter_env.records.summaries import flutter_summary, gust_summary
 from flutter_env.tasks import task
 from flutter_env.wings import get_wing
@@ -338,7 +338,7 @@ def cmd_search(args) -> int:
     space = ()
     if args.space:
         try:
-            data = read_json(Path(args.space))
+            data = json.loads(Path(args.space).read_text())
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise FlutterInputError(f"--space {args.space}: cannot read a JSON search space ({exc})") from None
         space = space_from_data(args.algo, data)

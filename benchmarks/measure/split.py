@@ -4,6 +4,7 @@ once per Mach number and frozen, or redesigned per condition for the oracle rows
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,6 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.config import ACTUATOR_DRAWS, EnvConfig
 from flutter_env.evaluation.engine import run_batch
 from flutter_env.evaluation.episodes import Cell, summarise
-from flutter_env.records.files import read_json
 from flutter_env.wings import get_wing
 
 SPLIT_PATH = BENCHMARKS_DIR / "test_split.json"
@@ -141,7 +141,7 @@ def load_split(path: str | Path = SPLIT_PATH) -> Split:
     a learned law's action asks for the same deflection)."""
     p = Path(path)
     try:
-        d = read_json(p)
+        d = json.loads(p.read_text())
     except (OSError, ValueError) as exc:
         raise FlutterInputError(f"test split {p}: cannot read it as JSON ({exc})") from None
     return Split.from_json(d, f"test split {p}")

@@ -7,18 +7,19 @@ classical side's CPU time (all its laws together), and the learned families' bud
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Sequence
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.records.files import finite_or_null, read_json
+from flutter_env.records.files import finite_or_null
 
 SCHEMA_VERSION = 1
 
 
 def _read(path: Path, what: str) -> dict:
     try:
-        d = read_json(Path(path))
+        d = json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise FlutterInputError(f"{what} {path}: cannot read it as JSON ({exc})") from None
     if not isinstance(d, dict):

@@ -20,8 +20,8 @@ import json
 import time
 from pathlib import Path
 
-from agents.controllers.registry import check_controller, make_controller
-from benchmarks.cli.args import int_at_least, positive
+from agents.controllers.registry import make_controller
+from benchmarks.cli.args import int_at_least, positive, registered_laws
 from benchmarks.measure.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
 from benchmarks.report.ladder import ladder_report
@@ -97,9 +97,7 @@ def from_args(args) -> dict:
     """Run the ladder of ``args`` (:func:`add_arguments`); write and print its report."""
     from tqdm import tqdm
 
-    laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
-    for n in laws:
-        check_controller(n)
+    laws = registered_laws(args.laws)
     with tqdm(total=len(laws) * len(MACHS), desc="ladder", unit="law") as bar:
         ladder = run_ladder(laws, episodes=args.episodes, duration=args.duration, bar=bar)
     out = Path(args.out)

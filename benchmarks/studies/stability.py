@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.controllers.registry import check_controller, make_controller
+from agents.controllers.registry import make_controller
 from agents.margins import law_margins, margin_curve
+from benchmarks.cli.args import registered_laws
 from benchmarks.measure.evaluate import law_core
 from benchmarks.report.stability import stability_report
 from flutter_env.config import EnvConfig
@@ -143,9 +144,7 @@ def from_args(args) -> dict:
     """Run the stability study of ``args`` (:func:`add_arguments`); write and print its report."""
     from tqdm import tqdm
 
-    laws = tuple(n.strip() for n in args.laws.split(",") if n.strip())
-    for n in laws:
-        check_controller(n)
+    laws = registered_laws(args.laws)
     with np.errstate(all="ignore"), tqdm(total=len(laws) * len(MACHS), desc="margins", unit="law") as bar:
         res = run(laws, empirical_too=not args.no_empirical, bar=bar)
     out = Path(args.out)

@@ -134,7 +134,7 @@ def check_run_matches(run: Path, job: TrainingJob) -> None:
     is the job's (algorithm, observation, seed, budget, copies, environment, evaluation cadence,
     curriculum); otherwise a one-line error names the difference (never a silent reuse)."""
     try:
-        cfg = read_json(run / "config.json")
+        cfg = json.loads((run / "config.json").read_text())
     except (OSError, ValueError) as exc:
         raise FlutterInputError(f"{run}/config.json is unreadable ({exc}); remove the run folder") from None
 

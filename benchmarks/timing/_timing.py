@@ -16,6 +16,15 @@ def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
     return best
 
 
+def rate(step: Callable[[], object], n_steps: int, per_call: int) -> float:
+    """Items a second of ``n_steps`` calls of ``step`` (after one warm call), ``per_call`` items each."""
+    step()
+    t = time.perf_counter()
+    for _ in range(n_steps):
+        step()
+    return n_steps * per_call / (time.perf_counter() - t)
+
+
 def print_results(res: dict, as_json: bool, unit: str = "") -> None:
     """Print a speed script's results as JSON or aligned lines (floats × 1e3 for ``unit='ms'``)."""
     import json

@@ -25,16 +25,9 @@ import gymnasium as gym
 import numpy as np
 
 import flutter_env  # noqa: F401
+from benchmarks.timing._timing import rate
 from flutter_env.envs import FlutterSuppressionEnv
 from flutter_env.envs.sb3 import flutter_vec_env
-
-
-def _rate(step, n_steps: int, per_call: int) -> float:
-    step()  # warm
-    t = time.perf_counter()
-    for _ in range(n_steps):
-        step()
-    return n_steps * per_call / (time.perf_counter() - t)
 
 
 def _render_rates(a1) -> dict:
@@ -73,8 +66,8 @@ def _against_pendulum(a1, steps: int, rounds: int = 7) -> dict:
     pend.reset(seed=0)
     r_ours, r_pend = [], []
     for _ in range(rounds):
-        r_ours.append(_rate(lambda: ours.step(a1), max(1000, steps // rounds), 1))
-        r_pend.append(_rate(lambda: pend.step(a1), max(1000, steps // rounds), 1))
+        r_ours.append(rate(lambda: ours.step(a1), max(1000, steps // rounds), 1))
+        r_pend.append(rate(lambda: pend.step(a1), max(1000, steps // rounds), 1))
     return {"pendulum_v1_gym_make_steps_per_s": float(np.median(r_pend)),
             "single_over_pendulum": float(np.median(np.array(r_ours) / np.array(r_pend)))}
 
@@ -90,23 +83,23 @@ def main() -> None:
     for name, env in (("single_gym_make", gym.make("FlutterSuppression-v0", qbar_ratio=0.8, max_episode_steps=10**7)),
                       ("single_raw", FlutterSuppressionEnv(qbar_ratio=0.8))):
         env.reset(seed=0)
-        res[f"{name}_steps_per_s"] = _rate(lambda env=env: env.step(a1), args.steps, 1)
+        res[f"{name}_steps_per_s"] = rate(lambda env=env: env.step(a1), args.steps, 1)
     res.update(_against_pendulum(a1, args.steps))
     for n in (16, 256):
         venv = flutter_vec_env(n, seed=0, qbar_ratio=0.8, max_episode_steps=10**7)
         venv.reset()
         an = np.zeros((n, 1), dtype=np.float32)
-        res[f"sb3_vecenv_{n}_env_steps_per_s"] = _rate(lambda venv=venv, an=an: venv.step(an),
+        res[f"sb3_vecenv_{n}_env_steps_per_s"] = rate(lambda venv=venv, an=an: venv.step(an),
                                                        max(200, args.steps // n * 8), n)
     g = gym.make_vec("FlutterSuppression-v0", num_envs=256, vectorization_mode="vector_entry_point",
                      qbar_ratio=0.8, max_episode_steps=10**7)
     g.reset(seed=0)
     a256 = np.zeros((256, 1), dtype=np.float32)
-    res["gym_vectorenv_256_env_steps_per_s"] = _rate(lambda: g.step(a256), max(200, args.steps // 32), 256)
+    res["gym_vectorenv_256_env_steps_per_s"] = rate(lambda: g.step(a256), max(200, args.steps // 32), 256)
     # open loop at 1.5 x q̄_F: episodes end every few hundred steps, so resets dominate
     fail = flutter_vec_env(256, seed=0, qbar_ratio=1.5)
     fail.reset()
-    res["sb3_vecenv_256_open_loop_1.5_env_steps_per_s"] = _rate(lambda: fail.step(a256), max(200, args.steps // 32),
+    res["sb3_vecenv_256_open_loop_1.5_env_steps_per_s"] = rate(lambda: fail.step(a256), max(200, args.steps // 32),
                                                                 256)
     ends = 0
     for _ in range(500):
@@ -117,7 +110,7 @@ def main() -> None:
                                      for _ in range(8)])
     sync.reset(seed=0)
     a8 = np.zeros((8, 1), dtype=np.float32)
-    res["sync_vector_env_8_env_steps_per_s"] = _rate(lambda: sync.step(a8), max(200, args.steps // 8), 8)
+    res["sync_vector_env_8_env_steps_per_s"] = rate(lambda: sync.step(a8), max(200, args.steps // 8), 8)
     res["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     res["goal_single"] = 30000
     res["goal_single_over_pendulum"] = 1.0

@@ -14,21 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 import numpy as np
 
+from benchmarks.timing._timing import rate
 from flutter_env.envs import FlutterSuppressionEnv
 from flutter_env.envs.vector import FlutterVectorEnv
 from flutter_env.tasks import TASKS, task
-
-
-def _rate(step, n_steps: int, per_call: int) -> float:
-    step()
-    t = time.perf_counter()
-    for _ in range(n_steps):
-        step()
-    return n_steps * per_call / (time.perf_counter() - t)
 
 
 def measure(task_id: str, steps: int) -> dict:
@@ -47,8 +39,8 @@ def measure(task_id: str, steps: int) -> dict:
     a256 = np.zeros((256, 1), dtype=np.float32)
     core = env.core
     return {"task": task_id, "n_plant": int(core.n_plant), "nz": int(core.nz),
-            "single_steps_per_s": round(_rate(one, steps, 1)),
-            "batched_256_env_steps_per_s": round(_rate(lambda: venv.step(a256), max(50, steps // 64), 256))}
+            "single_steps_per_s": round(rate(one, steps, 1)),
+            "batched_256_env_steps_per_s": round(rate(lambda: venv.step(a256), max(50, steps // 64), 256))}
 
 
 def main(argv=None) -> None:

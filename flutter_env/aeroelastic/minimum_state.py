@@ -22,7 +22,7 @@ import numpy as np
 
 from flutter_env._validate import FlutterInputError
 from flutter_env.aero.tables import AeroTables
-from flutter_env.aeroelastic.rfa import MAX_STATES, _least_squares
+from flutter_env.aeroelastic.rfa import MAX_STATES, _least_squares, element_scale, relative_errors
 from flutter_env.aeroelastic.statespace import StateSpace, StructuralModel
 
 
@@ -51,18 +51,18 @@ class MinimumStateFit:
 
     def evaluate(self, p: np.ndarray | complex) -> np.ndarray:
         """Q(p) for complex p (array), (np, n, n + 2)."""
-        p = np.atleast_1d(np.asarray(p, dtype=complex))
-        t = p[:, None] / (p[:, None] + self.betas[None, :])
-        lag = np.einsum("rj,lj,jc->lrc", self.D, t, self.E)
-        return self.A[0][None] + self.A[1][None] * p[:, None, None] + self.A[2][None] * (p**2)[:, None, None] + lag
+        return _value(self.A, self.D, self.E, self.betas, p)
 
     def motion(self, i: int) -> np.ndarray:
         return self.A[i][:, :self.n_modes]
 
 
-def _scale(data: np.ndarray) -> np.ndarray:
-    s = np.max(np.abs(data), axis=0)
-    return np.maximum(s, 1e-3 * s.max())
+def _value(A: np.ndarray, D: np.ndarray, E: np.ndarray, betas: np.ndarray, p) -> np.ndarray:
+    """Q(p) of the module docstring's form, (np, n, n + 2)."""
+    p = np.atleast_1d(np.asarray(p, dtype=complex))
+    t = p[:, None] / (p[:, None] + betas[None, :])
+    lag = np.einsum("rj,lj,jc->lrc", D, t, E)
+    return A[0][None] + A[1][None] * p[:, None, None] + A[2][None] * (p**2)[:, None, None] + lag
 
 
 def _solve(G: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -137,7 +137,7 @@ def fit_minimum_state(tables: AeroTables, n_states: int, *, betas: np.ndarray | 
     if 2 * (nk - 1) * n < 2 * n + n_states:
         raise FlutterInputError(f"{nk} tabulated k cannot support {n_states} aerodynamic states: add k points")
     wk = np.ones(nk) if weights is None else np.asarray(weights, dtype=float)
-    w = wk[:, None, None] / _scale(data)[None]
+    w = wk[:, None, None] / element_scale(data)[None]
     if betas is None:
         kpos = k[k > 0]
         g0 = np.geomspace(kpos.min() / 2.0, 2.0 * k.max(), n_states)
@@ -150,11 +150,8 @@ def fit_minimum_state(tables: AeroTables, n_states: int, *, betas: np.ndarray | 
     if betas.size != n_states or np.any(~np.isfinite(betas)) or np.any(betas <= 0):
         raise FlutterInputError(f"betas must be {n_states} finite roots > 0, got {betas.tolist()}")
     A, D, E, _ = _alternate(k, data, w, betas, 4 * iterations)
-    fit = MinimumStateFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, D=D, E=E, k_fit=k,
-                          max_error=np.zeros((n, c)))
-    err = np.max(np.abs(fit.evaluate(1j * k) - data), axis=0) / np.where(_scale(data) > 0, _scale(data), 1.0)
     return MinimumStateFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, D=D, E=E, k_fit=k,
-                           max_error=err)
+                           max_error=relative_errors(_value(A, D, E, betas, 1j * k), data))
 
 
 def minimum_state_space(structure: StructuralModel, fit: MinimumStateFit, velocity: float,

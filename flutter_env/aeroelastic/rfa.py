@@ -100,9 +100,7 @@ def fit_roger(tables: AeroTables, betas: np.ndarray, *, match_steady: bool = Tru
     A = coef.reshape(nl + 3, n, m)
     fit = RogerFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, k_fit=k,
                    max_error=np.zeros((n, m)))
-    model = fit.evaluate(1j * k)
-    scale = np.max(np.abs(data), axis=0)
-    err = np.max(np.abs(model - data), axis=0) / np.where(scale > 0, scale, 1.0)
+    err = relative_errors(fit.evaluate(1j * k), data)
     return RogerFit(mach=tables.mach, b_ref=tables.b_ref, betas=betas, A=A, k_fit=k, max_error=err)
 
 
@@ -134,6 +132,19 @@ def _least_squares(k: np.ndarray, data: np.ndarray, betas: np.ndarray, match_ste
     if scale is not None:
         r = r / scale.reshape(1, -1)
     return coef, float(np.sum(r * r))
+
+
+def element_scale(data: np.ndarray) -> np.ndarray:
+    """Each element's largest |Q| over the tabulated k, floored at 1e-3 of the largest (the
+    divisor that makes every element weigh alike in a fit's residual)."""
+    s = np.max(np.abs(data), axis=0)
+    return np.maximum(s, 1e-3 * s.max())
+
+
+def relative_errors(model: np.ndarray, data: np.ndarray) -> np.ndarray:
+    """Per element: max |fit - data| over the tabulated k, over the element's largest |data|."""
+    scale = np.max(np.abs(data), axis=0)
+    return np.max(np.abs(model - data), axis=0) / np.where(scale > 0, scale, 1.0)
 
 
 #: the most lags a Roger fit may have, and the most aerodynamic states of a minimum-state fit
@@ -168,8 +179,7 @@ def optimal_lags(tables: AeroTables, n_lags: int, weights: np.ndarray | None = N
         raise FlutterInputError(f"n_lags must be in [1, {MAX_LAGS}], got {n_lags}")
     k = np.asarray(tables.k_reduced, dtype=float)
     data = tables.full()
-    scale = np.max(np.abs(data), axis=0).reshape(-1)
-    scale = np.maximum(scale, 1e-3 * scale.max())
+    scale = element_scale(data).reshape(-1)
     lo, hi = np.log(k[k > 0].min() / 4.0), np.log(4.0 * k.max())
 
     def roots(x: np.ndarray) -> np.ndarray:
