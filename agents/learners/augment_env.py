@@ -57,7 +57,7 @@ class AugmentedVecEnv(VecEnvWrapper):
         """Every copy's base action from the design nearest its episode's Mach (each design's
         state carried for every copy; a copy's rows of another design are unused and reset at
         its next episode)."""
-        self.keys = np.abs(self.venv.core.cond_mach[:, None] - self.machs[None, :]).argmin(axis=1)
+        self.keys = np.abs(self.venv.core.per_copy.mach[:, None] - self.machs[None, :]).argmin(axis=1)
         a = np.zeros((o.shape[0], 1))
         for j, m in enumerate(self.machs):
             aj, self.base_states[j] = self.bases[float(m)].predict(o, state=self.base_states[j], episode_start=starts)

@@ -32,7 +32,7 @@ from agents.learners.checkpoint import save_checkpoint, save_policy, snapshot
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation.runs import run_episodes
-from flutter_env.records.files import finite_or_null, write_text
+from flutter_env.records.files import finite_or_null, write_record, write_text
 
 
 class StopTraining(Exception):
@@ -214,8 +214,7 @@ class PeriodicEvaluation(BaseCallback):
         if (self.eligible is None or self.eligible()) and (self.best is None or sc > self.best):
             self.best = sc
             save_policy(self.out / "best", self.model, vn, self.config, {"evaluation": row})
-            write_text(self.best_path, json.dumps(finite_or_null({"score": list(sc), "evaluation": row}),
-                                                  allow_nan=False))
+            write_record(self.best_path, finite_or_null({"score": list(sc), "evaluation": row}), indent=None)
         if self.on_evaluation is not None:
             self.on_evaluation(row)
 

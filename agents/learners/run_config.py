@@ -20,6 +20,7 @@ from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive, check_range
 from flutter_env.config import EnvConfig, check_qbar_ratio, json_env_kwargs
 from flutter_env.evaluation.protocol import PROTOCOL
+from flutter_env.records.files import SCHEMA_VERSION
 from flutter_env.tasks import design_condition, wing_task
 
 # arguments that set the flight condition: training's periodic evaluation drops them and
@@ -224,7 +225,8 @@ class TrainConfig:
         """The run folder's ``config.json`` (the YAML read once, into it)."""
         entry = hyperparams_entry(self.config, self.algo, self.env_kwargs)
         hp = load_hyperparams(self.config, env_id=entry, algo=self.algo)
-        return {"env_id": ENV_ID, "hyperparams_entry": entry, "algo": self.algo, "obs": self.obs,
+        return {"schema_version": SCHEMA_VERSION, "env_id": ENV_ID, "hyperparams_entry": entry, "algo": self.algo,
+                "obs": self.obs,
                 "seed": int(self.seed),
                 "n_envs": int(self.n_envs or hp["n_envs"]),
                 "timesteps": int(self.timesteps if self.timesteps is not None else hp["n_timesteps"]),

@@ -58,7 +58,7 @@ from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.envs.view import law_view
 from flutter_env.evaluation.distributions import corners_of
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import check_inside, write_text
+from flutter_env.records.files import check_inside, write_record, write_text
 
 
 @contextlib.contextmanager
@@ -233,7 +233,7 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
     with torch_threads(threads):
         summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=snap0 is None,
                          on_evaluation=on_evaluation)
-    write_text(out / "summary.json", json.dumps(summary, indent=2))
+    write_record(out / "summary.json", summary, indent=2)
     return summary
 
 

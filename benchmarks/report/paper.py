@@ -13,7 +13,6 @@ at each Mach number, on the wing's density sweep at the match-point airspeed.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from flutter_env.analysis.gust import VON_KARMAN_SCALE, GustSpec
 from flutter_env.analysis.regulator import ActivityScale, activity_scale, closed_loop_locus
 from flutter_env.analysis.spectral import default_band, output_psd
 from flutter_env.records import markdown
-from flutter_env.records.files import write_text
+from flutter_env.records.files import write_record, write_text
 from flutter_env.records.plots import plot_fit, plot_output_psd, plot_planform, plot_root_locus, plot_sweeps
 
 
@@ -79,7 +78,7 @@ def build_report(wing, out: str | Path, machs: tuple[float, ...] = (0.9, 0.7), p
     md += ["", "## Figures", ""] + [f"**Fig. {k[3:]}**\n\n![{v}]({v})\n" for k, v in sorted(
         figs.items(), key=lambda kv: int(kv[0][3:]))]
     data["figures"] = figs
-    write_text(out / "report.json", json.dumps(data, indent=2, default=float))
+    write_record(out / "report.json", data, indent=2, default=float)
     write_text(out / "report.md", "\n".join(md) + "\n")
     bar.update(steps - bar.n)
     bar.close()

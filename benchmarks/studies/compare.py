@@ -17,7 +17,6 @@ A claim "A beats B" at a condition is a corrected p < 0.05 with A's survival the
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import read_record, write_record, write_text
 from flutter_env.records.markdown import table
 
 ALPHA = 0.05
@@ -37,7 +36,7 @@ def _split_file(name: str, folders: list[Path]) -> dict:
     for f in folders:
         p = Path(f) / "evaluations" / f"{slug}.json"
         if p.is_file():
-            return read_json(p)
+            return read_record(p)
     raise FlutterInputError(f"no split evaluation of {name!r} in {', '.join(str(f) for f in folders)} "
                             "(each folder's evaluations/NAME.json)")
 
@@ -93,7 +92,7 @@ def compare(pairs: list[tuple[str, str]], evaluations: list[Path] | None = None,
     """Every pair's tests (module docstring) on the split evaluations in ``evaluations`` and on
     the ladder file ``ladder``; Holm over all of them."""
     tests, aggregates = [], []
-    lad = None if ladder is None else read_json(Path(ladder))
+    lad = None if ladder is None else read_record(Path(ladder))
     for pair in pairs:
         if evaluations:
             ea, eb = (_episodes(_split_file(n, evaluations)) for n in pair)
@@ -140,6 +139,6 @@ def report(res: dict) -> str:
 def run(pairs, evaluations, ladder, out: Path | None, n_resamples: int = 2000) -> dict:
     res = compare(pairs, evaluations, ladder, n_resamples)
     if out is not None:
-        write_text(Path(out) / "compare.json", json.dumps(res, indent=1, default=float) + "\n")
+        write_record(Path(out) / "compare.json", res, default=float)
         write_text(Path(out) / "compare.md", report(res))
     return res

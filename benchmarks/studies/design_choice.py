@@ -20,7 +20,6 @@ H∞ law's (ρ, ρ_r, γ factor) over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5}.  T
 from __future__ import annotations
 
 import itertools
-import json
 import time
 from pathlib import Path
 
@@ -34,7 +33,7 @@ from benchmarks.cli.args import int_at_least
 from benchmarks.measure.evaluate import law_core
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.runs import PROTOCOL, run_episodes
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import read_record, write_record
 from flutter_env.wings import get_wing
 
 OUT = BENCHMARKS_DIR / "results" / "design_choice.json"
@@ -139,12 +138,12 @@ def from_args(args) -> dict:
               "qbar_ratio": PROTOCOL.design_margin, "sensor_noise_m_s2": PROTOCOL.sensor_noise, "laws": {}}
     out = Path(args.out)
     if out.is_file():  # choices of laws not rerun are kept
-        kept = read_json(out).get("laws", {})
+        kept = read_record(out).get("laws", {})
         record["laws"] = {n: v for n, v in kept.items() if n not in laws}
     with tqdm(total=total, desc="design choices", unit="design") as bar:
         for n in laws:
             record["laws"][n] = choose(n, args.episodes, bar=bar)
-    write_text(out, json.dumps(record, indent=1) + "\n")
+    write_record(out, record)
     for n, per in record["laws"].items():
         for mach, d in per.items():
             best = min(d["candidates"], key=rank_key)

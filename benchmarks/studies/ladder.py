@@ -16,7 +16,6 @@ Writes ``ladder.json`` (per-episode data included) and ``ladder.md`` to ``--out`
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -26,7 +25,7 @@ from benchmarks.measure.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
 from benchmarks.report.ladder import ladder_report
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import read_record, write_record, write_text
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
@@ -102,8 +101,8 @@ def from_args(args) -> dict:
         ladder = run_ladder(laws, episodes=args.episodes, duration=args.duration, bar=bar)
     out = Path(args.out)
     if args.update and (out / "ladder.json").is_file():
-        ladder = merge(read_json(out / "ladder.json"), ladder)
-    write_text(out / "ladder.json", json.dumps(ladder, indent=1) + "\n")
+        ladder = merge(read_record(out / "ladder.json"), ladder)
+    write_record(out / "ladder.json", ladder)
     text = ladder_report(ladder)
     write_text(out / "ladder.md", text)
     print(text)

@@ -36,11 +36,12 @@ from benchmarks.report.stability import margins_table
 from benchmarks.report.suite import design_ranking, design_rows, headline
 from benchmarks.report.task_scores import tasks_report
 from benchmarks.studies.compare import report as compare_report
+from benchmarks.studies.grid import SCHEMA_VERSION as GRID_SCHEMA_VERSION
 from flutter_env._validate import FlutterInputError
 from flutter_env.aeroelastic.calibration import compare_with_paper, residual_table
 from flutter_env.evaluation.runs import wilson_interval
 from flutter_env.records import markdown
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import SCHEMA_VERSION, read_json, read_record, write_text
 from flutter_env.wings import NEWSOM
 
 ROOT = BENCHMARKS_DIR.parent
@@ -49,11 +50,11 @@ PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md", "
 MARK = re.compile(r"(<!-- begin: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end: (?P=name) -->)", re.S)
 
 
-def _json(rel: str) -> dict:
+def _json(rel: str, version: int = SCHEMA_VERSION) -> dict:
     p = RESULTS / rel
     if not p.is_file():
         raise FlutterInputError(f"reproduce: {p} is missing; run its command first (flutter-bench reproduce)")
-    return read_json(p)
+    return read_record(p, version)
 
 
 def ladder_table() -> str:
@@ -151,7 +152,7 @@ def reference_block() -> str:
     for f in sorted(ev_dir.glob("*.json")):
         if ".oracle" in f.name:
             continue
-        ev = read_json(f)
+        ev = read_record(f)
         for r in ev["rows"]:
             by_law.setdefault(f.stem, []).append((f"split: {r['condition']}", r["episode_data"]))
     rows = [cells for law, sets in by_law.items() for cells in _episode_rows(law, sets)]
@@ -173,7 +174,7 @@ def suite_extract(results: dict) -> dict:
 
 
 def _suite() -> dict:
-    return _json(SUITE_EXTRACT)
+    return _json(SUITE_EXTRACT, GRID_SCHEMA_VERSION)  # the suite's results.json's own version
 
 
 def suite_headline() -> str:

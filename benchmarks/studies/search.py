@@ -59,7 +59,15 @@ from flutter_env import ENV_ID
 from flutter_env._validate import FlutterInputError, check_count, check_positive
 from flutter_env.config import OBSERVATIONS, json_env_kwargs
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import check_inside, finite_or_null, read_json, write_text
+from flutter_env.records.files import (
+    check_inside,
+    check_version,
+    finite_or_null,
+    read_json,
+    read_record,
+    write_record,
+    write_text,
+)
 from flutter_env.tasks import task as get_task
 
 
@@ -135,7 +143,7 @@ class SearchConfig:
     @classmethod
     def from_json(cls, d: dict) -> "SearchConfig":
         try:
-            kw = dict(d)
+            kw = {k: v for k, v in check_version(d, "search.json").items() if k != "schema_version"}
             kw["space"] = space_from_data(kw["algo"], kw.get("space") or {}, ())
             return cls(**kw)
         except (KeyError, TypeError) as exc:
@@ -192,7 +200,7 @@ def _score(run: Path, episodes: int) -> dict:
     if sc is None:
         return {"score": None, "survival_rate": 0.0, "objective": 0.0, "td_rms_delta_deg_per_mps": None,
                 "td_rms_delta_rate_deg_s_per_mps": None, "best_step": None}
-    row = read_json(run / "best_score.json")["evaluation"]
+    row = read_record(run / "best_score.json")["evaluation"]
     return {"score": list(sc), "survival_rate": row["survival_rate"], "objective": objective(row, episodes),
             "td_rms_delta_deg_per_mps": row["td_rms_delta_deg_per_mps"],
             "td_rms_delta_rate_deg_s_per_mps": row["td_rms_delta_rate_deg_s_per_mps"], "best_step": row["timesteps"]}
@@ -273,7 +281,7 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
     out = Path(out)
     _check_folder(config, out)
     out.mkdir(parents=True, exist_ok=True)
-    write_text(out / "search.json", json.dumps(config.to_json(), indent=2) + "\n")
+    write_record(out / "search.json", config.to_json(), indent=2)
     started = time.time()
     trials = trials_of(read_events(out))
     bar = tqdm(total=config.trials, initial=sum(t["state"] != "running" for t in trials.values()),

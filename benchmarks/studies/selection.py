@@ -15,7 +15,6 @@ Writes ``selection.json`` and ``selection.md`` to ``--out``.
 from __future__ import annotations
 
 import hashlib
-import json
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ from benchmarks.measure.statistics import holm, mcnemar_exact
 from benchmarks.studies.task_scores import nominal_mach, score
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_text
+from flutter_env.records.files import write_record, write_text
 from flutter_env.records.markdown import table
 from flutter_env.tasks import task, task_wing
 
@@ -95,7 +94,7 @@ def add_arguments(ap) -> None:
 def from_args(args) -> dict:
     task(args.task)
     res = run(args.runs, args.task, args.episodes, args.seed)
-    write_text(Path(args.out) / "selection.json", json.dumps(res, indent=1) + "\n")
+    write_record(Path(args.out) / "selection.json", res)
     text = report(res)
     write_text(Path(args.out) / "selection.md", text)
     print(text)

@@ -36,7 +36,7 @@ from scipy import stats
 from benchmarks.measure.split import SPLIT_SCHEMA, Split, SplitCondition, evaluate_on_split
 from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import read_json, write_record
 
 #: the reference laws and the observation each reads
 REFERENCE_LAWS = (("lqr-partial", "partial"), ("lqg-gust", "sensors"), ("ppo-partial", "partial"))
@@ -211,11 +211,11 @@ def main_run(out: str | Path, episodes: int, tests: int, use: int | None, progre
     if todo:
         new = evaluate_candidates(episodes, progress, tuple(todo))
         kept.update({_key(c): {law: new[law][c["name"]] for law, _ in REFERENCE_LAWS} for c in todo})
-        write_text(surv_path, json.dumps({"episodes": episodes, "seed": VALIDATION_SEED, "by_candidate": kept}))
+        write_record(surv_path, {"episodes": episodes, "seed": VALIDATION_SEED, "by_candidate": kept}, indent=None)
     survived = {law: {c["name"]: kept[_key(c)][law] for c in CANDIDATES} for law, _ in REFERENCE_LAWS}
     split, record = design_split(survived, tests, use)
-    write_text(out / "split.json", json.dumps(split, indent=1) + "\n")
-    write_text(out / "design.json", json.dumps(record, indent=1) + "\n")
+    write_record(out / "split.json", split)
+    write_record(out / "design.json", record)
     return record
 
 

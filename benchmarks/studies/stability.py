@@ -23,7 +23,6 @@ Where the paper stands: its Q = 0 laws (``lqr-full``, ``lqr-partial``) at the de
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,7 @@ from flutter_env.config import EnvConfig
 from flutter_env.evaluation.engine import run_batch
 from flutter_env.evaluation.episodes import Cell
 from flutter_env.evaluation.runs import PROTOCOL, wilson_interval
-from flutter_env.records.files import write_text
+from flutter_env.records.files import write_record, write_text
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",
@@ -148,7 +147,7 @@ def from_args(args) -> dict:
     with np.errstate(all="ignore"), tqdm(total=len(laws) * len(MACHS), desc="margins", unit="law") as bar:
         res = run(laws, empirical_too=not args.no_empirical, bar=bar)
     out = Path(args.out)
-    write_text(out / "stability.json", json.dumps(res, indent=1, default=float) + "\n")
+    write_record(out / "stability.json", res, default=float)
     text = stability_report(res)
     write_text(out / "stability.md", text)
     print(text)

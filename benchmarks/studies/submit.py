@@ -20,7 +20,6 @@ Writes ``card.json`` and ``card.md`` (and ``evaluations/``) to ``--out`` (defaul
 
 from __future__ import annotations
 
-import json
 import re
 import shutil
 from pathlib import Path
@@ -35,7 +34,7 @@ from benchmarks.studies.stability import DELAY_STEPS, GAIN_DB, MACHS, empirical,
 from benchmarks.studies.sweep import CLASSICAL, ORACLE, ORACLE_LAWS, judge
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import read_record, write_record, write_text
 from flutter_env.wings import get_wing
 
 SHIPPED = BENCHMARKS_DIR / "results" / "verdict-shipped"
@@ -72,7 +71,7 @@ def shipped_learned(observation: str, results: Path = SHIPPED) -> list[str]:
         n = f.stem
         if "." in n or n in CLASSICAL.get(observation, ()) or entry(n).kind != "learned":
             continue
-        if read_json(f).get("observation") == observation:
+        if read_record(f).get("observation") == observation:
             out.append(n)
     return out
 
@@ -131,7 +130,7 @@ def submit(path: str | Path, name: str, out: str | Path | None = None, episodes:
     card = {"schema": CARD_SCHEMA, "version": CARD_VERSION, "name": name, "law": spec, "observation": obs,
             "protocol": PROTOCOL.to_json(), "records": agg["split"], "verdict": agg, "margins": rows,
             "command": f"flutter-bench submit {path} --name {name}"}
-    write_text(out / "card.json", json.dumps(card, indent=1, default=float) + "\n")
+    write_record(out / "card.json", card, default=float)
     write_text(out / "card.md", card_markdown(card, evaluations, GAIN_DB, DELAY_STEPS))
     return card
 

@@ -52,7 +52,7 @@ from benchmarks.studies.verdict import ORACLE, aggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_json, write_text
+from flutter_env.records.files import read_json, read_record, write_record, write_text
 from flutter_env.tasks import ENVELOPE, FAULT_ARGS, FAULTS
 from flutter_env.wings import get_wing
 
@@ -189,7 +189,7 @@ def _evaluate_one(job: dict) -> dict:
 
     path = Path(job["path"])
     if path.is_file():
-        ev = read_json(path)
+        ev = read_record(path)
         check_reusable(ev, job, path)
         return ev
 
@@ -202,7 +202,7 @@ def _evaluate_one(job: dict) -> dict:
             policy = job.get("law") or job["name"].replace(ORACLE, "")
         ev = evaluate_on_split(policy, job["obs"], job["split"], episodes=job["episodes"], duration=job["duration"],
                                oracle=job["kind"] == "oracle")
-    write_text(path, json.dumps(ev, indent=2))
+    write_record(path, ev, indent=2)
     return ev
 
 
@@ -261,7 +261,7 @@ def run_sweep(config: SweepConfig, out: str | Path, progress: bool = True, execu
                 config.n_resamples)
     evaluations = agg.pop("_evaluations")
     agg["median_seed"] = median_seeds(out, families)
-    write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
+    write_record(out / "aggregate.json", agg, indent=2, default=float)
     write_text(out / "report.md", sweep_report(agg, evaluations))
     profile_figure(agg, out / "profile.png")
     return agg
@@ -325,7 +325,7 @@ def judge_policies(policies: Sequence[str], out: str | Path, split_path: str | P
     agg = judge(out, [(p, "policy", obs[p]) for p in policies], {p: [p] for p in policies}, classical, split,
                 split_path, episodes, duration, executor, n_resamples)
     evaluations = agg.pop("_evaluations")
-    write_text(out / "aggregate.json", json.dumps(agg, indent=2, default=float))
+    write_record(out / "aggregate.json", agg, indent=2, default=float)
     write_text(out / "report.md", sweep_report(agg, evaluations))
     profile_figure(agg, out / "profile.png")
     return agg
@@ -367,7 +367,7 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     agg_path = out / "aggregate.json"
     if not agg_path.is_file():
         raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first)")
-    agg = read_json(agg_path)
+    agg = read_record(agg_path)
     med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
     if family not in med:
         raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")

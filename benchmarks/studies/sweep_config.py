@@ -16,7 +16,7 @@ from benchmarks.measure.split import SPLIT_PATH
 from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.config import OBSERVATIONS
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_text
+from flutter_env.records.files import write_record
 
 
 def names_arg(text: str) -> tuple[str, ...]:
@@ -125,7 +125,7 @@ class SweepConfig:
     def record(self, out: Path) -> None:
         """Write ``sweep.json`` (this configuration) into ``out``, atomically; the runs' and the
         evaluations' own records decide what a rerun may reuse."""
-        write_text(Path(out) / "sweep.json", json.dumps(self.to_json(), indent=2) + "\n")
+        write_record(Path(out) / "sweep.json", self.to_json(), indent=2)
 
 
 __all__ = ["SweepConfig", "names_arg", "pairs_arg"]

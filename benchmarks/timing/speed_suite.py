@@ -22,7 +22,7 @@ Prints, measured in this process on this machine:
    engine and on the per-cell path.
 
 The per-cell path lives here, not in the library: it is the reference the engine is tested
-against (``tests/test_engine.py``) and the baseline it is timed against.
+against (``tests/evaluation/test_engine.py``) and the baseline it is timed against.
 """
 
 from __future__ import annotations

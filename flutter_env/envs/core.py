@@ -30,6 +30,7 @@ from flutter_env.analysis.discrete import factor_rank
 from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
 from flutter_env.envs.conditions import Conditions
 from flutter_env.envs.copies import Copies
+from flutter_env.envs.copy_state import CopyState
 from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
 from flutter_env.envs.dynamics import ACTION_MAX, Actuator, Condition, actuator_limits, advance_actuator, make_reward
 from flutter_env.envs.observation import OBS_BOUND, observation_map, observation_scale
@@ -85,18 +86,9 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         self._allocate(cfg, au, per_copy_actuators, per_copy_loops)
 
     def _allocate(self, cfg: EnvConfig, au: float, per_copy_actuators: bool, per_copy_loops: bool) -> None:
-        """Every per-copy array of the core (sized from ``nz``, ``nr`` and the observation)."""
-        nz = self.nz
-        nr = self.nr
-        self._v = np.zeros((self.n, nz + 3 + nr))  # [z | δ_start, δ_end - δ_start, w_white | ξ]
-        # [Φ, Γ, Γ_r, Γ_w, L]ᵀ per copy, and one more column giving the new tip deflection
-        self._WT = np.zeros((self.n, nz + 3 + nr, nz + 1))
-        self.delta = np.zeros(self.n)
-        self.delta_rate = np.zeros(self.n)
-        self.w_white = np.zeros(self.n)
-        self.steps = np.zeros(self.n, dtype=np.int64)
-        self.cond: list[Condition | None] = [None] * self.n
-        self.rngs: list[np.random.Generator | None] = [None] * self.n
+        """The per-copy record (:class:`CopyState`, sized from ``nz``, ``nr`` and the observation)
+        and the settings that decide which of its parts a step uses."""
+        n, nz, nr = self.n, self.nz, self.nr
         self._nw = 1 if self.gust == "white" else 0  # one more normal a step for held white noise
         # one normal a sensor a step for the accelerometers' noise (sensors observation only)
         n_sens = self.obs_map.sensor_rows.shape[0]
@@ -107,44 +99,58 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         # per_copy_actuators: each copy's actuator and sensor noise set by the caller
         # (:meth:`reset_copies`; the evaluation engine's test conditions), the nominal kept for the laws
         self._dr = cfg.randomised_actuator or bool(per_copy_actuators)
-        self.actuators: list[Actuator] = [self.actuator] * self.n
-        self.draws = np.tile([au, cfg.nominal_lag, cfg.nominal_sensor_noise], (self.n, 1))
-        self._pos = np.full(self.n, self.actuator.position_limit)
-        self._rlim = np.full(self.n, self.actuator.rate_limit * cfg.dt)
-        self._rate = np.full(self.n, self.actuator.rate_limit)  # rad/s, each copy's
-        self._alpha = np.full(self.n, self.actuator.alpha)
-        self._lagged = np.full(self.n, self.actuator.lag > 0)
-        self._noise = np.full((self.n, 1), self.sensor_noise)
-        self.meas_noise = np.zeros((self.n, self.obs_map.dim))
-        self._blocks = np.zeros((self.n, NOISE_BLOCK, self.nr + self._nw))
-        # the sensors' noise comes from a generator of its own, seeded from the copy's
-        # generator's state at reset without drawing from it: the gust records are the same
-        # with and without sensor noise (common random numbers)
-        self._sblocks = np.zeros((self.n, NOISE_BLOCK, self._ns))
-        self.srngs: list[np.random.Generator | None] = [None] * self.n
-        self._ptr = np.zeros(self.n, dtype=np.int64)
-        self._Cw = np.zeros((self.n, self.nz))
-        # each copy's condition as arrays (the vector infos)
-        self.cond_mach = np.zeros(self.n)
-        self.cond_qbar = np.zeros(self.n)
-        self.cond_qbar_ratio = np.zeros(self.n)
-        self._sigma = np.full(self.n, float(cfg.gust_intensity))  # each copy's σ_w (held white noise)
         # a known loop perturbation between the law's command and the actuator (loop_gain,
         # loop_delay; each copy its own with per_copy_loops: the engine's empirical margins)
         gain, delay = cfg.nominal_loop  # drawn per episode where randomised (reset_one)
         self._perturbed = gain != 1.0 or delay > 0 or bool(per_copy_loops) or cfg.randomised_loop
-        self._lgain = np.full(self.n, gain)
-        self._ldelay = np.full(self.n, delay, dtype=np.int64)
-        self._abuf = np.zeros((self.n, LOOP_DELAY_MAX + 1 if self._perturbed else 1))
+        act = self.actuator
+        # the sensors' noise comes from a generator of its own, seeded from the copy's
+        # generator's state at reset without drawing from it: the gust records are the same
+        # with and without sensor noise (common random numbers)
+        self.per_copy = CopyState(
+            v=np.zeros((n, nz + 3 + nr)), delta=np.zeros(n), delta_rate=np.zeros(n), w_white=np.zeros(n),
+            steps=np.zeros(n, dtype=np.int64), ptr=np.zeros(n, dtype=np.int64),
+            blocks=np.zeros((n, NOISE_BLOCK, nr + self._nw)), sblocks=np.zeros((n, NOISE_BLOCK, self._ns)),
+            meas_noise=np.zeros((n, self.obs_map.dim)),
+            draws=np.tile([au, cfg.nominal_lag, cfg.nominal_sensor_noise], (n, 1)),
+            loop_gain=np.full(n, gain), loop_delay=np.full(n, delay, dtype=np.int64),
+            loop_buffer=np.zeros((n, LOOP_DELAY_MAX + 1 if self._perturbed else 1)),
+            WT=np.zeros((n, nz + 3 + nr, nz + 1)), C_w=np.zeros((n, nz)), mach=np.zeros(n), qbar=np.zeros(n),
+            qbar_ratio=np.zeros(n), gust_intensity=np.full(n, float(cfg.gust_intensity)),
+            position_limit=np.full(n, act.position_limit), rate_step=np.full(n, act.rate_limit * cfg.dt),
+            rate_limit=np.full(n, act.rate_limit), alpha=np.full(n, act.alpha), lagged=np.full(n, act.lag > 0),
+            sensor_noise=np.full((n, 1), self.sensor_noise),
+            cond=[None] * n, rngs=[None] * n, srngs=[None] * n, actuators=[act] * n)
         self._uniform = False
         self._groups: list[tuple[int, int, int]] | None = None
         self._layout_dirty = True
         self._sync = True
 
+    # -- the per-copy record's entries other layers read ---------------------------------
+    @property
+    def delta(self) -> np.ndarray:
+        """Each copy's surface deflection δ (rad)."""
+        return self.per_copy.delta
+
+    @property
+    def delta_rate(self) -> np.ndarray:
+        """Each copy's deflection rate δ̇ (rad/s)."""
+        return self.per_copy.delta_rate
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Steps each copy has taken in its episode."""
+        return self.per_copy.steps
+
+    @property
+    def cond(self) -> list:
+        """Each copy's installed condition."""
+        return self.per_copy.cond
+
     @property
     def z(self) -> np.ndarray:
         """The sampled state [X, x_f] of every copy (a view)."""
-        return self._v[:, :self.nz]
+        return self.per_copy.v[:, :self.nz]
 
     @property
     def position_limit(self) -> float:
@@ -170,12 +176,12 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         """Start copy ``i``'s episode: draws, in this order, the condition (where randomised),
         the stationary gust state, the release displacement, then the first noise block."""
         if self._ns:
-            self.srngs[i] = derived_rng(rng)
+            self.per_copy.srngs[i] = derived_rng(rng)
         c = self._draw_condition(rng, options)
         if self._dr:
             self.set_actuator(i, *self.config.draw_actuator(rng))
         if self.config.randomised_loop:
-            self._lgain[i], self._ldelay[i] = self.config.draw_loop(rng)
+            self.per_copy.loop_gain[i], self.per_copy.loop_delay[i] = self.config.draw_loop(rng)
         self._begin(i, rng, c)
         self.set_condition(i, c)
 
@@ -193,7 +199,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             raise FlutterInputError("reset_copies: per-copy actuators need a core built with per_copy_actuators=True")
         for i, (rng, c) in enumerate(zip(rngs, conditions)):
             if self._ns:
-                self.srngs[i] = derived_rng(rng)
+                self.per_copy.srngs[i] = derived_rng(rng)
             if actuators is not None:
                 self.set_actuator(i, *actuators[i])
             self._begin(i, rng, c)
@@ -202,12 +208,13 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             by.setdefault(id(c), []).append(i)
         for idx in by.values():
             self._install(np.asarray(idx), conditions[idx[0]])
-        self._sync = bool(np.all(self._ptr == self._ptr[0]))
+        self._sync = bool(np.all(self.per_copy.ptr == self.per_copy.ptr[0]))
 
     def _begin(self, i: int, rng: np.random.Generator, c: Condition) -> None:
         """:meth:`reset_one` after the draws of the condition and actuator: the stationary gust
         state, the release displacement, the first noise block."""
-        self.rngs[i] = rng
+        s = self.per_copy
+        s.rngs[i] = rng
         N = self.n_plant
         n_modes = self.n_modes
         z = c.stationary @ rng.standard_normal(self.nz)
@@ -226,21 +233,15 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             z[:N] = c.static_gust * float(c.C_w @ z)
         z[:n_modes] += q0
         z[2 * n_modes:N] += c.release @ q0
-        self._v[i, :self.nz] = z
-        self.delta[i] = 0.0
-        self.delta_rate[i] = 0.0
-        self.w_white[i] = 0.0
-        self.steps[i] = 0
-        self._abuf[i] = 0.0
+        s.v[i, :self.nz] = z
+        s.delta[i] = 0.0
+        s.delta_rate[i] = 0.0
+        s.w_white[i] = 0.0
+        s.steps[i] = 0
+        s.loop_buffer[i] = 0.0
         if self._ns:
-            self.meas_noise[i, :self._ns] = self._noise[i, 0] * self.srngs[i].standard_normal(self._ns)
+            s.meas_noise[i, :self._ns] = s.sensor_noise[i, 0] * s.srngs[i].standard_normal(self._ns)
         self._refill(i)
-
-    #: the per-copy arrays and lists, in the order :meth:`select` keeps them
-    _PER_COPY = ("_v", "_WT", "delta", "delta_rate", "w_white", "steps", "draws", "_pos", "_rlim", "_rate", "_alpha",
-                 "_lagged", "_noise", "meas_noise", "_blocks", "_sblocks", "_ptr", "_Cw", "cond_mach", "cond_qbar",
-                 "cond_qbar_ratio", "_sigma", "_lgain", "_ldelay", "_abuf")
-    _PER_COPY_LISTS = ("cond", "rngs", "srngs", "actuators")
 
     def step(self, actions: np.ndarray) -> dict:
         """The one transition: advance every copy one step with actions in [-1, 1] (shape
@@ -255,13 +256,14 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         clipped = np.abs(a) > 1.0
         if self._perturbed:
             a = self._perturb(a)
-        d0 = self.delta
+        s = self.per_copy
+        d0 = s.delta
         nz = self.nz
-        v = self._v
+        v = s.v
         if self._dr:
-            d1, start, ramp, rate_sat = advance_actuator(self.config.actuator, d0, a, self._limits[0], self._pos,
-                                                         self._rlim, self._alpha, self._lagged)
-            pos_sat = np.abs(d1) >= self._pos * (1 - 1e-12)
+            d1, start, ramp, rate_sat = advance_actuator(self.config.actuator, d0, a, self._limits[0], s.position_limit,
+                                                         s.rate_step, s.alpha, s.lagged)
+            pos_sat = np.abs(d1) >= s.position_limit * (1 - 1e-12)
         else:
             d1, start, ramp, rate_sat = self.actuator.advance(d0, a)
             pos_sat = np.abs(d1) >= self.position_limit * (1 - 1e-12)
@@ -271,22 +273,22 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         ze = self._transition(v)
         z = ze[:, :nz]
         v[:, :nz] = z
-        self.delta_rate = (d1 - d0) / self.dt
-        self.delta = d1
-        self.steps += 1
-        if self._ptr[0] >= NOISE_BLOCK or not self._sync:
-            for i in np.flatnonzero(self._ptr >= NOISE_BLOCK):
+        s.delta_rate = (d1 - d0) / self.dt
+        s.delta = d1
+        s.steps += 1
+        if s.ptr[0] >= NOISE_BLOCK or not self._sync:
+            for i in np.flatnonzero(s.ptr >= NOISE_BLOCK):
                 self._refill(int(i))
-            self._sync = bool(np.all(self._ptr == self._ptr[0]))
+            self._sync = bool(np.all(s.ptr == s.ptr[0]))
         tip = ze[:, nz]
         # NaN anywhere reaches q within a step; a NaN tip fails the comparison
         diverged = ~(np.abs(tip) <= self.divergence_tip)
-        reward = self.reward_fn.batch(z[:, :self.n_plant], tip, self.delta, self.delta_rate)
+        reward = self.reward_fn.batch(z[:, :self.n_plant], tip, s.delta, s.delta_rate)
         any_div = diverged.any()
         if any_div:
             reward = np.where(diverged, -self.reward_fn.penalty, reward)
-        if int(self.steps.max()) >= self.max_steps:
-            truncated = (self.steps >= self.max_steps) & ~diverged
+        if int(s.steps.max()) >= self.max_steps:
+            truncated = (s.steps >= self.max_steps) & ~diverged
         else:
             truncated = np.zeros(self.n, dtype=bool)
         return {"reward": reward, "terminated": diverged, "truncated": truncated, "tip": tip,
@@ -298,33 +300,35 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         condition's [Φ Γ Γ_r Γ_w L | tip row]ᵀ, by the fewest products the layout allows."""
         if self._layout_dirty:
             self._refresh_layout()
+        WT = self.per_copy.WT
         if self._uniform:
-            return v @ self._WT[0]
+            return v @ WT[0]
         if self._groups is None:
-            return np.matmul(v[:, None, :], self._WT)[:, 0, :]
+            return np.matmul(v[:, None, :], WT)[:, 0, :]
         k = self.nz + 1
         ze = np.empty((self.n, k))
         for a, b, r in self._groups:
             if b - a == r:
-                np.matmul(v[a:b], self._WT[a], out=ze[a:b])
+                np.matmul(v[a:b], WT[a], out=ze[a:b])
             else:  # (b - a) / r runs of r copies, each its own matrix
-                np.matmul(v[a:b].reshape(-1, r, v.shape[1]), self._WT[a:b:r], out=ze[a:b].reshape(-1, r, k))
+                np.matmul(v[a:b].reshape(-1, r, v.shape[1]), WT[a:b:r], out=ze[a:b].reshape(-1, r, k))
         return ze
 
     def _draw(self, v: np.ndarray) -> None:
         """This step's noise of every copy into its input columns of ``v`` (gust, held white
         noise) and the accelerometers' noise."""
         nz = self.nz
-        p = int(self._ptr[0])
-        xi = self._blocks[:, p] if self._sync else self._blocks[np.arange(self.n), self._ptr]
-        self._ptr += 1
+        s = self.per_copy
+        p = int(s.ptr[0])
+        xi = s.blocks[:, p] if self._sync else s.blocks[np.arange(self.n), s.ptr]
+        s.ptr += 1
         if self._nw:
-            w_white = self._sigma * xi[:, self.nr]
+            w_white = s.gust_intensity * xi[:, self.nr]
             v[:, nz + 2] = w_white
-            self.w_white = w_white
+            s.w_white = w_white
         if self._ns:
-            self.meas_noise[:, :self._ns] = self._noise * (
-                self._sblocks[:, p] if self._sync else self._sblocks[np.arange(self.n), self._ptr - 1])
+            s.meas_noise[:, :self._ns] = s.sensor_noise * (
+                s.sblocks[:, p] if self._sync else s.sblocks[np.arange(self.n), s.ptr - 1])
         v[:, nz + 3:] = xi[:, :self.nr]
 
     def step1(self, action: float) -> tuple:
@@ -339,32 +343,33 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         clipped = a > 1.0 or a < -1.0
         if self._perturbed:
             a = float(self._perturb(np.array([a]))[0])
-        d0 = float(self.delta[0])
+        s = self.per_copy
+        d0 = float(s.delta[0])
         nz = self.nz
-        v = self._v[0]
-        act = self.actuators[0]
+        v = s.v[0]
+        act = s.actuators[0]
         d1, start, ramp, rate_sat = act.advance_scalar(d0, a)
         v[nz] = start
         v[nz + 1] = ramp
         pos_sat = abs(d1) >= act.position_limit * (1 - 1e-12)
-        p = int(self._ptr[0])
-        xi = self._blocks[0, p]
-        self._ptr[0] = p + 1
+        p = int(s.ptr[0])
+        xi = s.blocks[0, p]
+        s.ptr[0] = p + 1
         if self._nw:
-            w = float(self._sigma[0]) * float(xi[self.nr])
+            w = float(s.gust_intensity[0]) * float(xi[self.nr])
             v[nz + 2] = w
-            self.w_white[0] = w
+            s.w_white[0] = w
         if self._ns:
-            self.meas_noise[0, :self._ns] = float(self._noise[0, 0]) * self._sblocks[0, p]
+            s.meas_noise[0, :self._ns] = float(s.sensor_noise[0, 0]) * s.sblocks[0, p]
         v[nz + 3:] = xi[:self.nr]
-        ze = v.dot(self._WT[0])  # the same BLAS product as @, without the matmul ufunc's cost
+        ze = v.dot(s.WT[0])  # the same BLAS product as @, without the matmul ufunc's cost
         z = ze[:nz]
         v[:nz] = z
         rate = (d1 - d0) / self.dt
-        self.delta_rate[0] = rate
-        self.delta[0] = d1
-        steps = int(self.steps[0]) + 1
-        self.steps[0] = steps
+        s.delta_rate[0] = rate
+        s.delta[0] = d1
+        steps = int(s.steps[0]) + 1
+        s.steps[0] = steps
         if p + 1 >= NOISE_BLOCK:
             self._refill(0)
         tip = float(ze[nz])

@@ -22,46 +22,51 @@ class Readout:
     def observe(self) -> np.ndarray:
         """Observations of every copy; with ``sensor_noise`` the accelerometers read
         q̈-derived accelerations plus white noise of that rms, drawn once a step."""
+        s = self.per_copy
         if self._ns:
-            return self.obs_map.observe(self.z, self.delta, self.delta_rate, self.meas_noise)
-        return self.obs_map.observe(self.z, self.delta, self.delta_rate)
+            return self.obs_map.observe(self.z, s.delta, s.delta_rate, s.meas_noise)
+        return self.obs_map.observe(self.z, s.delta, s.delta_rate)
 
     def observe1(self) -> np.ndarray:
         """Observation of copy 0 as float32 (the single environment's path)."""
+        s = self.per_copy
         if self._ns:
-            return self.obs_map.observe_one(self._v[0], self.delta[0], self.delta_rate[0], self.meas_noise[0])
-        return self.obs_map.observe_one(self._v[0], self.delta[0], self.delta_rate[0])
+            return self.obs_map.observe_one(s.v[0], s.delta[0], s.delta_rate[0], s.meas_noise[0])
+        return self.obs_map.observe_one(s.v[0], s.delta[0], s.delta_rate[0])
 
     def gust_at(self, i: int) -> float:
         """w_g (m/s) of copy ``i``."""
-        return float(self.w_white[i]) if self.gust == "white" else float(self._Cw[i].dot(self._v[i, :self.nz]))
+        s = self.per_copy
+        return float(s.w_white[i]) if self.gust == "white" else float(s.C_w[i].dot(s.v[i, :self.nz]))
 
     def gusts(self) -> np.ndarray:
         """w_g (m/s) of every copy."""
+        s = self.per_copy
         if self.gust == "white":
-            return self.w_white.copy()
-        return np.einsum("ij,ij->i", self._Cw, self._v[:, :self.nz])
+            return s.w_white.copy()
+        return np.einsum("ij,ij->i", s.C_w, s.v[:, :self.nz])
 
     def tip_deflections(self) -> np.ndarray:
         """Tip deflection (m) of every copy."""
-        return self._v[:, :self.n_modes] @ self.tip_row
+        return self.per_copy.v[:, :self.n_modes] @ self.tip_row
 
     def tip_deflection(self, i: int) -> float:
         """Tip deflection (m) of copy ``i``."""
-        return float(self._v[i, :self.n_modes] @ self.tip_row)
+        return float(self.per_copy.v[i, :self.n_modes] @ self.tip_row)
 
     def info(self, i: int, flags: tuple | None = None, tip: float | None = None) -> dict:
         """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate
         saturated, terminated) of the step just taken, ``tip`` its tip deflection (m) as the step
         computed it (the one its termination read; else from the state).  (Built with few calls:
         the single environment asks for it every step.)"""
-        c = self.cond[i]
+        s = self.per_copy
+        c = s.cond[i]
         tip = self.tip_deflection(i) if tip is None else tip
-        d = {"delta": float(self.delta[i]), "delta_rate": float(self.delta_rate[i]), "w_g": self.gust_at(i),
-             "state": self._v[i, :self.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
+        d = {"delta": float(s.delta[i]), "delta_rate": float(s.delta_rate[i]), "w_g": self.gust_at(i),
+             "state": s.v[i, :self.n_plant].copy(), "tip_deflection": tip, "mach": c.mach, "qbar": c.qbar,
              "qbar_ratio": c.qbar_ratio}
         if self._dr:
-            d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, self.draws[i])))
+            d.update(zip(("authority", "actuator_lag", "sensor_noise"), map(float, s.draws[i])))
         if flags is not None:
             clipped, pos_sat, rate_sat, terminated = flags
             d["action_clipped"], d["position_saturated"], d["rate_saturated"] = (bool(clipped), bool(pos_sat),
@@ -78,11 +83,12 @@ class Readout:
     def at_limits(self, tol: float = 1e-9) -> np.ndarray:
         """Whether each copy's deflection sits at its position limit or (limited actuator) its
         rate at its rate limit, to relative ``tol`` (each copy's own actuator)."""
-        lim = np.abs(self.delta) >= self._pos * (1 - tol)
+        s = self.per_copy
+        lim = np.abs(s.delta) >= s.position_limit * (1 - tol)
         if self.actuator.kind == "limited":
-            lim |= np.abs(self.delta_rate) >= self._rate * (1 - tol)
+            lim |= np.abs(s.delta_rate) >= s.rate_limit * (1 - tol)
         return lim
 
     def bytes_per_copy(self) -> int:
         """Bytes one copy holds in the per-copy arrays."""
-        return int(sum(getattr(self, n).nbytes // max(self.n, 1) for n in self._PER_COPY))
+        return self.per_copy.bytes_per_copy()

@@ -85,7 +85,8 @@ class _Batch:
         self.episode_returns[:] = state["episode_returns"]
 
     def _reset_copy(self, i: int, seed: int | None) -> None:
-        rng = seeding.np_random(seed)[0] if seed is not None or self.core.rngs[i] is None else self.core.rngs[i]
+        own = self.core.per_copy.rngs[i]
+        rng = seeding.np_random(seed)[0] if seed is not None or own is None else own
         self.core.reset_one(i, rng, self._reset_options)
         self.clipped_actions[i] = 0
         self.episode_returns[i] = 0.0
@@ -234,11 +235,11 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         core = self.core
         n = self.num_envs
         res = {"delta": core.delta.copy(), "delta_rate": core.delta_rate.copy(), "w_g": core.gusts(),
-               "tip_deflection": core.tip_deflections(), "mach": core.cond_mach.copy(),
-               "qbar": core.cond_qbar.copy(), "qbar_ratio": core.cond_qbar_ratio.copy(),
+               "tip_deflection": core.tip_deflections(), "mach": core.per_copy.mach.copy(),
+               "qbar": core.per_copy.qbar.copy(), "qbar_ratio": core.per_copy.qbar_ratio.copy(),
                "clipped_actions": self.clipped_actions.copy()}
         if self.full_info:
-            res["state"] = core._v[:, :core.n_plant].copy()
+            res["state"] = core.per_copy.v[:, :core.n_plant].copy()
         ones = np.ones(n, dtype=bool)
         for k in list(res):
             res[f"_{k}"] = ones

@@ -3,7 +3,6 @@ figures when a folder is given."""
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -15,7 +14,7 @@ from flutter_env.aeroelastic.flutter import root_locus
 from flutter_env.analysis.regulator import ActivityScale, activity_scale, q0_design
 from flutter_env.analysis.spectral import rms_eq17, rms_tabulated_inputs
 from flutter_env.records import markdown
-from flutter_env.records.files import write_text
+from flutter_env.records.files import write_record, write_text
 from flutter_env.records.plots import plot_fit, plot_paper_roots, plot_planform, plot_root_locus
 
 
@@ -44,8 +43,8 @@ def describe_wing(wing, out: str | Path | None = None) -> dict:
     card["markdown"] = "\n".join(lines)
     if out is not None:
         write_text(Path(out) / "card.md", card["markdown"])
-        write_text(Path(out) / "card.json", json.dumps({k: v for k, v in card.items() if k != "markdown"},
-                                                       indent=2, default=float))
+        write_record(Path(out) / "card.json", {k: v for k, v in card.items() if k != "markdown"}, indent=2,
+                     default=float)
     return card
 
 

@@ -87,6 +87,36 @@ def write_json(path: str | Path, obj, indent: int | None = 2) -> Path:
     return write_text(path, json.dumps(finite_or_null(obj), indent=indent, sort_keys=True, allow_nan=False))
 
 
+#: the schema version of every JSON record the project writes, unless its module declares its own
+#: (the suite's ``results.json``: :data:`benchmarks.studies.grid.SCHEMA_VERSION`)
+SCHEMA_VERSION = 1
+
+
+def write_record(path: str | Path, record: dict, version: int = SCHEMA_VERSION, indent: int | None = 1,
+                 default=None) -> Path:
+    """A JSON record with ``schema_version`` as its first key, atomically (:func:`atomic_write`);
+    a version the record already carries is kept."""
+    data = {"schema_version": record.get("schema_version", version), **record}
+    return write_text(path, json.dumps(data, indent=indent, default=default) + "\n")
+
+
+def check_version(data, path: str | Path, version: int = SCHEMA_VERSION):
+    """``data`` as read from ``path``, refused in one line where it is not a JSON object or a newer
+    ``schema_version`` than this code reads (a record without one predates the field: version 0)."""
+    if not isinstance(data, dict):
+        raise FlutterInputError(f"{path}: not a JSON object (a record is one)")
+    v = data.get("schema_version", 0)
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= version:
+        raise FlutterInputError(f"{path}: schema_version {v!r} is not one this code reads (valid: 0 to {version}); "
+                                "written by a newer flutter_env?")
+    return data
+
+
+def read_record(path: str | Path, version: int = SCHEMA_VERSION) -> dict:
+    """:func:`read_json` of a record, its schema version checked (:func:`check_version`)."""
+    return check_version(read_json(path), path, version)
+
+
 def read_json(path: str | Path):
     """The JSON value of a file, or one line naming the file: unreadable, not UTF-8, or not JSON
     (``NaN`` and ``Infinity`` tokens refused: the project writes strict JSON)."""

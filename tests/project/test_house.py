@@ -21,7 +21,7 @@ from flutter_env.envs.observation import OBS_BOUND
 from flutter_env.evaluation.distributions import Choice, Uniform
 from flutter_env.wings import NEWSOM
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _imports(path: Path) -> list[tuple[str, list[str]]]:
@@ -107,9 +107,9 @@ def test_non_finite_state_observed_alike_in_both_paths():
     core = FlutterCore(2, observation="full")
     core.reset_one(0, seeding.np_random(0)[0])
     core.reset_one(1, seeding.np_random(1)[0])
-    core._v[:, 0] = np.nan
-    core._v[:, 1] = np.inf
-    core._v[:, 2] = -np.inf
+    core.per_copy.v[:, 0] = np.nan
+    core.per_copy.v[:, 1] = np.inf
+    core.per_copy.v[:, 2] = -np.inf
     batch, one = core.observe()[0], core.observe1()
     np.testing.assert_array_equal(batch, one)
     assert batch[0] == OBS_BOUND and batch[1] == OBS_BOUND and batch[2] == -OBS_BOUND
@@ -409,15 +409,26 @@ def test_train_and_run_options_are_generated_from_their_dataclasses():
 
 @pytest.mark.parametrize("kwargs", [{}, {"observation": "sensors", "sensor_noise": (0.0, 0.05)},
                                     {"loop_gain": (0.8, 1.2), "loop_delay": [0, 1]}])
-def test_the_cores_per_copy_state_is_the_list_select_and_extend_carry(kwargs):
-    # Reference: the core's own attributes — every array whose first axis is the copies and every
-    # per-copy list is in _PER_COPY / _PER_COPY_LISTS (what select, extend and bytes_per_copy walk),
-    # and nothing else is; 13 copies, a count no other axis has
+def test_the_cores_per_copy_state_is_one_record(kwargs):
+    # Reference: the core's own attributes — no array whose first axis is the copies and no
+    # per-copy list lies outside its CopyState record, and every field of the record has the
+    # copies on its first axis (what select, extend and bytes_per_copy walk); 13 copies, a count
+    # no other axis has.  select and extend keep every field.
     import numpy as np
 
+    from flutter_env.envs.copy_state import CopyState
     from flutter_env.envs.core import FlutterCore
 
     core = FlutterCore(13, **kwargs)
-    arrays = {k for k, v in vars(core).items() if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == 13}
-    lists = {k for k, v in vars(core).items() if isinstance(v, list) and len(v) == 13}
-    assert arrays == set(core._PER_COPY) and lists == set(core._PER_COPY_LISTS)
+    stray = {k for k, v in vars(core).items() if (isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == 13)
+             or (isinstance(v, list) and len(v) == 13)}
+    assert stray == set()
+    rec = core.per_copy
+    assert all(getattr(rec, k).shape[0] == 13 for k in CopyState.array_names())
+    assert all(len(getattr(rec, k)) == 13 for k in CopyState.list_names())
+    kept = rec.select(np.array([4, 2]))
+    assert kept.n == 2 and all(getattr(kept, k).shape[0] == 2 for k in CopyState.array_names())
+    np.testing.assert_array_equal(kept.WT[1], rec.WT[2])
+    both = kept.extend(rec)
+    assert both.n == 15 and all(len(getattr(both, k)) == 15 for k in CopyState.array_names() + CopyState.list_names())
+    assert core.bytes_per_copy() == sum(getattr(rec, k).nbytes // 13 for k in CopyState.array_names())

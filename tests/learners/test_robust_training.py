@@ -21,10 +21,11 @@ def test_loop_draws_are_per_episode_and_follow_the_seed():
     a, b, c = (FlutterVecEnv(8, seed=s, **ROBUST) for s in (3, 3, 4))
     for v in (a, b, c):
         v.reset()
-    np.testing.assert_array_equal(a.core._lgain, b.core._lgain)
-    np.testing.assert_array_equal(a.core._ldelay, b.core._ldelay)
-    assert not np.array_equal(a.core._lgain, c.core._lgain)
-    assert np.all((a.core._lgain >= 0.5) & (a.core._lgain <= 2.0)) and set(a.core._ldelay) <= {0, 1, 2, 3}
+    np.testing.assert_array_equal(a.core.per_copy.loop_gain, b.core.per_copy.loop_gain)
+    np.testing.assert_array_equal(a.core.per_copy.loop_delay, b.core.per_copy.loop_delay)
+    assert not np.array_equal(a.core.per_copy.loop_gain, c.core.per_copy.loop_gain)
+    gain, delay = a.core.per_copy.loop_gain, a.core.per_copy.loop_delay
+    assert np.all((gain >= 0.5) & (gain <= 2.0)) and set(delay) <= {0, 1, 2, 3}
     assert EnvConfig.from_kwargs(**ROBUST).nominal_loop == (1.0, 0)
     assert EnvConfig.from_kwargs(loop_gain=1.5, loop_delay=2).nominal_loop == (1.5, 2)
 
@@ -34,7 +35,7 @@ def test_a_delay_of_k_steps_shifts_the_command_by_k():
     # the action of k steps before (zero before the episode)
     v = FlutterVecEnv(1, seed=0, loop_delay={"choice": [2]})
     v.reset()
-    assert v.core._ldelay[0] == 2
+    assert v.core.per_copy.loop_delay[0] == 2
     out = []
     for t in range(6):
         v.core.steps[:] = t
@@ -44,9 +45,9 @@ def test_a_delay_of_k_steps_shifts_the_command_by_k():
 
 @pytest.mark.slow
 def test_robust_run_resumes_exactly(tmp_path):
-    # Reference: the uninterrupted run (as tests/test_ppo.py): the drawn loops and their buffer
+    # Reference: the uninterrupted run (as tests/learners/test_ppo.py): the drawn loops and their buffer
     # are in the checkpoint
-    from test_ppo import TINY
+    from training_helpers import TINY  # tests/training_helpers.py
 
     from agents.controllers.learned import load_learned
     from agents.learners.train import train

@@ -125,7 +125,7 @@ def test_lqr_full_state_survives_and_matches_frequency_domain():
 def test_lqr_partial_state_survives_and_matches_sampled_loop():
     # Reference: the sampled-data loop's rms (discrete Lyapunov) — the continuous Eq. 17 value
     # is 8.4 % higher because the partial-state law's flutter mode keeps only ζ ≈ 0.015 on
-    # this wing and the 2 ms hold shifts it (see tests/test_lqr.py); δ̇ is compared with Eq. 17
+    # this wing and the 2 ms hold shifts it (see tests/analysis/test_lqr.py); δ̇ is compared with Eq. 17
     # (its finite-difference estimate is what the environment reports)
     td, ci, fd, sampled = _lqr_td("lqr-partial", "partial")
     assert td[0] == pytest.approx(sampled, rel=0.05), (td, sampled, ci)

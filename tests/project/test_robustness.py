@@ -29,7 +29,7 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.envs.sb3 import flutter_vec_env
 from flutter_env.records.cache import cached_array, key_of
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "agents" / "policies" / "ppo-partial"
 TINY = """
 FlutterSuppression-v0:

@@ -118,7 +118,7 @@ def test_checkpoint_state_restores_the_draws():
     b = flutter_vec_env(2, seed=0, **DR)
     b.reset()
     b.set_state(state)
-    np.testing.assert_array_equal(b.core.draws, a.core.draws)
+    np.testing.assert_array_equal(b.core.per_copy.draws, a.core.per_copy.draws)
     for k in range(100, 250):
         oa = a.step(acts[k])[0]
         ob = b.step(acts[k])[0]
@@ -156,7 +156,7 @@ def test_curriculum_widens_after_survival_and_resumes_exactly(tmp_path):
     # make best/
     import json
 
-    from test_ppo import TINY  # the PPO tests' tiny hyperparameters (constant learning rate)
+    from training_helpers import TINY  # tests/training_helpers.py
 
     from agents.controllers.learned import load_learned
     from agents.learners.train import train
@@ -195,4 +195,4 @@ def test_curriculum_and_redraw_bad_input():
         core.redraw(gust="none")
     core.redraw(qbar_ratio=1.5)
     core.reset_one(0, np.random.default_rng(0))
-    assert core.cond_qbar_ratio[0] == pytest.approx(1.5)
+    assert core.per_copy.qbar_ratio[0] == pytest.approx(1.5)

@@ -299,3 +299,37 @@ def test_submit_names_a_results_folder_that_holds_no_verdict(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "--results" in err and "no evaluations/ folder" in err and len(err.splitlines()) == 1, err
     assert not (tmp_path / "card").exists()
+
+
+@pytest.mark.parametrize("version", [99, -1, "1", True, 1.5])
+def test_a_record_of_an_unknown_schema_version_is_one_line(tmp_path, version, capsys):
+    # Reference: the schema version this code writes (flutter_env.records.files.SCHEMA_VERSION):
+    # a ladder record claiming another is refused by name before any comparison is made
+    import json
+
+    from benchmarks.cli import main
+    from flutter_env.records.files import SCHEMA_VERSION, read_record
+
+    p = tmp_path / "ladder.json"
+    p.write_text(json.dumps({"schema_version": version, "rows": []}))
+    with pytest.raises(FlutterInputError, match=rf"schema_version {version!r} is not one this code reads "
+                                                rf"\(valid: 0 to {SCHEMA_VERSION}\)"):
+        read_record(p)
+    assert main(["compare", "--pair", "lqg-gust", "ppo-partial", "--ladder", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "schema_version" in err
+
+
+def test_a_record_written_today_carries_its_version_and_reads_back(tmp_path):
+    # Reference: the writer and the reader of flutter_env.records.files: the version first, the
+    # record unchanged; a record without one predates the field (version 0) and still reads
+    import json
+
+    from flutter_env.records.files import SCHEMA_VERSION, read_record, write_record
+
+    write_record(tmp_path / "r.json", {"rows": [1, 2]})
+    text = (tmp_path / "r.json").read_text()
+    assert text.startswith('{\n "schema_version": ') and read_record(tmp_path / "r.json") == {
+        "schema_version": SCHEMA_VERSION, "rows": [1, 2]}
+    (tmp_path / "old.json").write_text(json.dumps({"rows": []}))
+    assert read_record(tmp_path / "old.json") == {"rows": []}

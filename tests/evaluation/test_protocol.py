@@ -16,7 +16,7 @@ import pytest
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_seed_ranges_are_disjoint_and_each_default_is_in_its_range():

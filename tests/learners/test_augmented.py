@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_ppo import TINY, assert_resume_exact  # the tests folder is on the path (pytest rootdir)
+from training_helpers import TINY, assert_resume_exact  # tests/training_helpers.py
 
 from agents.controllers.augmented import Augmentation, HistoryLaw, ResidualLaw, history_linearization
 from agents.controllers.interface import LinearizedController
@@ -109,7 +109,7 @@ def test_training_wrapper_hands_the_policy_what_the_law_computes(aug, obs):
 
 @pytest.mark.slow
 def test_history_and_residual_runs_resume_exactly(tmp_path):
-    # Reference: the uninterrupted run (as tests/test_ppo.py): the wrapper's memory is in the
+    # Reference: the uninterrupted run (as tests/learners/test_ppo.py): the wrapper's memory is in the
     # checkpoint, so the resumed run's weights agree bit for bit; the folders load as laws
     cfg = tmp_path / "tiny.yml"
     cfg.write_text(TINY.replace("3072", "2048"))
@@ -206,7 +206,7 @@ def test_a_residual_trains_on_the_base_designed_at_each_episodes_mach():
     wrapped.reset()
     starts = np.ones(6, dtype=bool)
     for _ in range(60):
-        o, mach = wrapped.obs.copy(), venv.core.cond_mach.copy()
+        o, mach = wrapped.obs.copy(), venv.core.per_copy.mach.copy()
         assert set(np.round(mach, 6)) <= {0.7, 0.9}
         for m, law in alone.items():
             a, states[m] = law.predict(o, states[m], starts)

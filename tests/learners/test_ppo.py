@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from training_helpers import TINY, assert_resume_exact  # tests/training_helpers.py
 
 from agents.certificate import certify, finite_difference_jacobian, observation_jacobian
 from agents.controllers.learned import load_learned
@@ -19,23 +20,6 @@ SHIPPED = tuple(n for n in names() if is_learned(n))
 
 def load_policy(name):
     return load_learned(policy_path(name), name)
-
-# constant learning rate: with rl-zoo's linear decay the last update has rate 0 and could not
-# show a resume that went wrong
-TINY = """
-FlutterSuppression-v0:
-  n_envs: 4
-  n_timesteps: 3072
-  policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
-  n_steps: 256
-  batch_size: 256
-  n_epochs: 2
-  gamma: 0.99
-  learning_rate: !!float 3e-4
-  policy_kwargs: "dict(net_arch=[16, 16], log_std_init=-1.5)"
-"""
-
 
 @pytest.fixture(scope="module")
 def tiny_runs(tmp_path_factory):
@@ -170,7 +154,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
         # (benchmarks/results/tasks/tasks.json, the same records)
         from benchmarks.studies.task_scores import score
 
-        res = json.loads((Path(__file__).resolve().parent.parent / "benchmarks" / "results" / "tasks" /
+        res = json.loads((Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "tasks" /
                           "tasks.json").read_text())
         want = next(t for t in res["tasks"] if t["id"] == task_id)["laws"][name]
         got = score(pol, task_id, pol.observation, want["episodes"], want["seed"])
@@ -183,7 +167,7 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
         return
     from benchmarks.measure.split import evaluate_on_split, load_split
 
-    results = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
+    results = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
     study = results / "study" / "evaluations" / f"{info['run']}.json"
     if not study.is_file():  # a family of a later study: its median seed's row on test split v4, first
         return _promoted_on_split_v4(name, results)  # 100 records of the first condition
@@ -254,15 +238,3 @@ def _promoted_on_split_v4(name: str, results: Path) -> None:
     assert got["seed"] == want["seed"] and got["survived"] == want["survived"][:100]
     np.testing.assert_allclose([np.nan if v is None else v for v in got["rms_delta_deg_per_mps"]],
                                [np.nan if v is None else v for v in want["rms_delta_deg_per_mps"][:100]], rtol=1e-6)
-
-
-def assert_resume_exact(root, stop_at: int, **kw) -> None:
-    """Train ``kw`` uninterrupted into root/full and interrupted at ``stop_at`` then resumed into
-    root/part; the final weights agree bit for bit (the tests' reference for an exact resume)."""
-    kw = dict(eval_every=1024, eval_episodes=2, eval_duration=0.4, checkpoint_every=1024, progress=False, **kw)
-    train(out=root / "full", **kw)
-    train(out=root / "part", _stop_at=stop_at, **kw)
-    train(resume=root / "part", progress=False)
-    a, b = load_learned(root / "full" / "final"), load_learned(root / "part" / "final")
-    for va, vb in zip(a.policy.state_dict().values(), b.policy.state_dict().values()):
-        np.testing.assert_array_equal(va.numpy(), vb.numpy())

@@ -9,7 +9,7 @@ import pytest
 
 from benchmarks.studies.reproduce import PAGES, reproduce
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_readme_snippet_runs():
