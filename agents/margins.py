@@ -337,13 +337,13 @@ def margin_curve(policy, core, mach: float, ratios, tol: float = 0.005, design_r
         d = float(design_ratio)
         up = [(r, m) for r, m in zip(rs, ms) if r > d + 1e-12]
         rs, ms = [d] + [r for r, _ in up], [at(d)] + [m for _, m in up]
-    for key, ok in (("robust_mil_ratio", lambda m: m.meets_mil_spec), ("robust_disk_ratio", lambda m: m.meets_disk)):
+    for kind, ok in (("mil", lambda m: m.meets_mil_spec), ("disk", lambda m: m.meets_disk)):
+        key, status = f"robust_{kind}_boundary_ratio", f"robust_{kind}_status"
         passed = [ok(m) for m in ms]
-        status = key.replace("_ratio", "_status")
         if not passed[0]:
             out[key] = None
             where = "the design point" if design_ratio is not None else f"q̄/q̄_F = {rs[0]:g}"
-            out[status] = f"not met at {where}: {shortfall(ms[0], disk=key == 'robust_disk_ratio')}"
+            out[status] = f"not met at {where}: {shortfall(ms[0], disk=kind == 'disk')}"
             continue
         j = passed.index(False) if False in passed else len(rs)
         if j == len(rs):
@@ -365,4 +365,5 @@ def robust_boundary(policy, core, mach: float, lo: float = 1.0, hi: float = 5.0,
                     tol: float = 0.005) -> dict:
     """:func:`margin_curve`'s robust boundaries over the ratios lo, lo + step, … hi."""
     c = margin_curve(policy, core, mach, np.round(np.arange(lo, hi + step / 2, step), 6), tol)
-    return {"robust_mil_ratio": c["robust_mil_ratio"], "robust_disk_ratio": c["robust_disk_ratio"], "range": [lo, hi]}
+    keys = ("robust_mil_boundary_ratio", "robust_disk_boundary_ratio")
+    return {**{k: c[k] for k in keys}, "range": [lo, hi]}

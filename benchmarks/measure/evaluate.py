@@ -232,7 +232,7 @@ def closed_loop_boundary(controller: Controller, name: str, wing, mach: float, e
     res["small_signal_boundary_ratio"] = small["qbar_ratio"]
     curve = margin_curve(law, core, mach, protocol.ladder_ratios, design_ratio=protocol.design_margin)
     res["margins"] = curve
-    res["robust_mil_boundary_ratio"] = curve["robust_mil_ratio"]
-    res["robust_disk_boundary_ratio"] = curve["robust_disk_ratio"]
+    res["robust_mil_boundary_ratio"] = curve["robust_mil_boundary_ratio"]
+    res["robust_disk_boundary_ratio"] = curve["robust_disk_boundary_ratio"]
     res["robust_mil_status"], res["robust_disk_status"] = curve["robust_mil_status"], curve["robust_disk_status"]
     return res

@@ -74,7 +74,7 @@ def _margins_row(r: dict, gain_end_db: float, delay_end_steps: int) -> tuple:
 def _boundary(lin: dict, kind: str) -> str:
     """A robust boundary: its ratio, or what the loop misses at the design point (records made
     before the status existed: the ratio alone)."""
-    r, status = lin.get(f"robust_{kind}_ratio"), lin.get(f"robust_{kind}_status")
+    r, status = lin.get(f"robust_{kind}_boundary_ratio"), lin.get(f"robust_{kind}_status")
     if r is None and status:
         return status
     return _fmt(r, ".3g")

@@ -42,6 +42,17 @@ def classical_side(design_choice: dict) -> dict:
     return out
 
 
+def json_kwargs(kw: dict) -> str:
+    """Environment arguments as the command line spells them (``mach=0.7|0.9, qbar_ratio=1:2``)."""
+    def one(v):
+        if isinstance(v, dict) and "choice" in v:
+            return "|".join(f"{x:g}" if isinstance(x, float) else str(x) for x in v["choice"])
+        if isinstance(v, dict) and "uniform" in v:
+            return ":".join(f"{x:g}" for x in v["uniform"])
+        return str(v)
+    return ", ".join(f"{k}={one(v)}" for k, v in kw.items())
+
+
 def learned_side(search: dict) -> dict:
     b = search["budget"]
     return {"family": search["family"], "task": search["task"], "candidates": b["candidates"],
@@ -57,7 +68,11 @@ def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> 
         rec = _read(Path(s) / "tuning.json", "search record")
         if rec.get("side") != "learned" or "budget" not in rec:
             raise FlutterInputError(f"{s}/tuning.json is not a search's tuning record")
-        learned[f"{rec['family']} @ {rec['task'] or 'FlutterPaperWing-v0'}"] = {"search": str(s), **learned_side(rec)}
+        kw = rec.get("env_kwargs")
+        where = (rec["task"] or "FlutterPaperWing-v0") + (f" with {json_kwargs(kw)}" if kw else "")
+        name = f"{rec['family']} @ {where}"
+        learned[name if name not in learned else f"{name} ({Path(s).name})"] = {"search": str(s),
+                                                                                 **learned_side(rec)}
     classical = classical_side(_read(Path(design_choice), "design choice record"))
     known = [v["cpu_hours"] for v in classical.values()]
     total = None if None in known else sum(known)

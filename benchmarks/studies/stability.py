@@ -59,7 +59,7 @@ def linearised(name: str, law, mach: float) -> dict:
     bound = law.for_env(core)
     out = law_margins(bound, core)
     curve = margin_curve(bound, core, mach, PROTOCOL.ladder_ratios, design_ratio=PROTOCOL.design_margin)
-    out.update({k: curve[k] for k in ("robust_mil_ratio", "robust_disk_ratio", "robust_mil_status",
+    out.update({k: curve[k] for k in ("robust_mil_boundary_ratio", "robust_disk_boundary_ratio", "robust_mil_status",
                                       "robust_disk_status")})
     return out
 

@@ -112,9 +112,24 @@ def check_version(data, path: str | Path, version: int = SCHEMA_VERSION):
     return data
 
 
+#: result keys of earlier records and today's name of the same quantity: a record is read through
+#: this one mapping (:func:`read_record`), so no reader knows the old names
+LEGACY_KEYS = {"robust_mil_ratio": "robust_mil_boundary_ratio", "robust_disk_ratio": "robust_disk_boundary_ratio"}
+
+
+def today_keys(obj):
+    """``obj`` with every key of :data:`LEGACY_KEYS` renamed, at any depth."""
+    if isinstance(obj, dict):
+        return {LEGACY_KEYS.get(k, k): today_keys(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [today_keys(v) for v in obj]
+    return obj
+
+
 def read_record(path: str | Path, version: int = SCHEMA_VERSION) -> dict:
-    """:func:`read_json` of a record, its schema version checked (:func:`check_version`)."""
-    return check_version(read_json(path), path, version)
+    """:func:`read_json` of a record, its schema version checked (:func:`check_version`) and its
+    keys today's (:func:`today_keys`)."""
+    return today_keys(check_version(read_json(path), path, version))
 
 
 def read_json(path: str | Path):

@@ -143,8 +143,8 @@ def test_robust_boundary_lies_below_the_small_signal_one(wing_loop):
     core, law, _ = wing_loop
     rb = robust_boundary(law, core, 0.9, lo=0.5, hi=3.0)
     small = linearized_boundary(law, core, 0.9, hi=3.0)["qbar_ratio"]
-    assert rb["robust_disk_ratio"] is not None and rb["robust_disk_ratio"] < small
-    assert rb["robust_mil_ratio"] is None or rb["robust_mil_ratio"] <= small
+    assert rb["robust_disk_boundary_ratio"] is not None and rb["robust_disk_boundary_ratio"] < small
+    assert rb["robust_mil_boundary_ratio"] is None or rb["robust_mil_boundary_ratio"] <= small
 
 
 def test_loop_perturbation_arguments_recover_the_linearised_margins(newsom_models):
@@ -227,7 +227,7 @@ def test_robust_boundary_is_read_from_the_design_point_up(wing_loop):
         c = margin_curve(law, core, 0.9, ratios, design_ratio=design)
         at = margins(command_loop(core, core.condition(0.9, design), linearize(law, core.obs_dim)))
         if at.meets_mil_spec:
-            assert c["robust_mil_ratio"] >= design and c["robust_mil_status"].startswith("met up to")
+            assert c["robust_mil_boundary_ratio"] >= design and c["robust_mil_status"].startswith("met up to")
         else:
-            assert c["robust_mil_ratio"] is None
+            assert c["robust_mil_boundary_ratio"] is None
             assert c["robust_mil_status"] == f"not met at the design point: {shortfall(at)}" and shortfall(at)

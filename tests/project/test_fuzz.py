@@ -333,3 +333,16 @@ def test_a_record_written_today_carries_its_version_and_reads_back(tmp_path):
         "schema_version": SCHEMA_VERSION, "rows": [1, 2]}
     (tmp_path / "old.json").write_text(json.dumps({"rows": []}))
     assert read_record(tmp_path / "old.json") == {"rows": []}
+
+
+def test_old_result_keys_are_read_as_todays(tmp_path):
+    # Reference: flutter_env.records.files.LEGACY_KEYS, the one mapping of earlier result keys:
+    # a stability record of the earlier generation reads with today's names at any depth
+    import json
+
+    from flutter_env.records.files import read_record
+
+    (tmp_path / "s.json").write_text(json.dumps({"rows": [{"linearised": {"robust_mil_ratio": 1.4,
+                                                                          "robust_disk_ratio": None}}]}))
+    row = read_record(tmp_path / "s.json")["rows"][0]["linearised"]
+    assert row == {"robust_mil_boundary_ratio": 1.4, "robust_disk_boundary_ratio": None}
