@@ -145,6 +145,9 @@ register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
 register(Entry("ppo-partial-h4", "learned", _learned, POLICY_DIR / "ppo-partial-h4",
                "shipped PPO policy with memory on the partial state: the last 4 observations and 3 actions; the "
                "validation-median seed of its 5-seed family (the sweep's recipe, 6 M steps)"))
+register(Entry("ppo-sensors-h4", "learned", _learned, POLICY_DIR / "ppo-sensors-h4",
+               "shipped PPO policy with memory on the accelerometers: the last 4 observations and 3 actions; the "
+               "validation-median seed of its 5-seed family (the sweep's recipe, 6 M steps)"))
 register(Entry("residual-lqg-gust", "learned", _learned, POLICY_DIR / "residual-lqg-gust",
                "lqg-gust plus a learned PPO correction bounded to 0.05 of the command scale (residual RL, the base "
                "designed at each Mach number); the validation-median seed of its 5-seed family (6 M steps)"))

@@ -170,7 +170,8 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     results = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
     study = results / "study" / "evaluations" / f"{info['run']}.json"
     if not study.is_file():  # a family of a later study: its median seed's row on test split v4, first
-        return _promoted_on_split_v4(name, results)  # 100 records of the first condition
+        own = results.parent.parent / info["sweep"] / "evaluations" / f"{info['run']}.json"  # 100 records of
+        return _promoted_on_split_v4(name, results, own if own.is_file() else None)  # the first condition
     recorded = json.loads(study.read_text())
     want = recorded["rows"][0]
     split = load_split()
@@ -223,13 +224,15 @@ def test_resume_with_state_dependent_exploration_is_exact(tmp_path):
     assert_resume_exact(tmp_path, 2048, obs="partial", seed=4, config=cfg)
 
 
-def _promoted_on_split_v4(name: str, results: Path) -> None:
+def _promoted_on_split_v4(name: str, results: Path, recorded_path: Path | None = None) -> None:
     """Reference: the shipped verdict's evaluation of ``name`` on test split v4
-    (benchmarks/results/verdict-shipped-v4/evaluations/NAME.json): its first condition's first 100
-    records survive and fail alike, with the same rms δ, when the law is made by its name (per Mach)."""
+    (benchmarks/results/verdict-shipped-v4/evaluations/NAME.json), or the evaluation of its run in
+    the sweep it was promoted from (``recorded_path``): its first condition's first 100 records
+    survive and fail alike, with the same rms δ, when the law is made by its name (per Mach)."""
     from benchmarks.measure.split import evaluate_on_split, load_split
 
-    recorded = json.loads((results / "verdict-shipped-v4" / "evaluations" / f"{name}.json").read_text())
+    recorded_path = recorded_path or results / "verdict-shipped-v4" / "evaluations" / f"{name}.json"
+    recorded = json.loads(recorded_path.read_text())
     split = load_split(results.parent / "test_split_v4.json")
     split = split.only(split.names[0])
     law = load_policy(name)
