@@ -60,7 +60,7 @@ def test_tiny_sweep_and_resume(tmp_path):
     assert (out / "report.md").is_file() and (out / "profile.png").stat().st_size > 0
     stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*.json") if "runs" in p.parts or "evaluations" in p.parts}
     again = run_sweep(cfg, out, progress=False)
-    assert json.loads((out / "sweep.json").read_text()) == cfg.to_json()  # the configuration, recorded
+    assert json.loads((out / "sweep.json").read_text()) == {"schema_version": 1, **cfg.to_json()}  # recorded
     assert again["families"] == agg["families"]
     assert all(p.stat().st_mtime_ns == t for p, t in stamps.items())  # nothing retrained or re-evaluated
     # a rerun with other settings is refused, never a silent reuse of the old runs or evaluations
