@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Sequence
 
 from flutter_env._validate import FlutterInputError
+from flutter_env.evaluation.distributions import describe, distribution
 from flutter_env.records.files import finite_or_null
 
 SCHEMA_VERSION = 1
@@ -43,14 +44,10 @@ def classical_side(design_choice: dict) -> dict:
 
 
 def json_kwargs(kw: dict) -> str:
-    """Environment arguments as the command line spells them (``mach=0.7|0.9, qbar_ratio=1:2``)."""
-    def one(v):
-        if isinstance(v, dict) and "choice" in v:
-            return "|".join(f"{x:g}" if isinstance(x, float) else str(x) for x in v["choice"])
-        if isinstance(v, dict) and "uniform" in v:
-            return ":".join(f"{x:g}" for x in v["uniform"])
-        return str(v)
-    return ", ".join(f"{k}={one(v)}" for k, v in kw.items())
+    """Recorded environment arguments in words (``mach choice 0.7, 0.9, qbar_ratio range [1, 2]``;
+    a distribution through :func:`flutter_env.evaluation.distributions.describe`)."""
+    return ", ".join(f"{k} {describe(distribution(k, v, float)) if isinstance(v, (dict, list, tuple)) else v}"
+                     for k, v in kw.items())
 
 
 def learned_side(search: dict) -> dict:

@@ -25,7 +25,7 @@ from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_record, write_record, write_text
+from flutter_env.records.files import read_record, write_study
 from flutter_env.records.markdown import table
 
 ALPHA = 0.05
@@ -139,6 +139,5 @@ def report(res: dict) -> str:
 def run(pairs, evaluations, ladder, out: Path | None, n_resamples: int = 2000) -> dict:
     res = compare(pairs, evaluations, ladder, n_resamples)
     if out is not None:
-        write_record(Path(out) / "compare.json", res, default=float)
-        write_text(Path(out) / "compare.md", report(res))
+        write_study(out, "compare", res, report(res), default=float)
     return res

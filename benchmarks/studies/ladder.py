@@ -25,7 +25,7 @@ from benchmarks.measure.evaluate import evaluate_cell
 from benchmarks.report.format import episode_key
 from benchmarks.report.ladder import ladder_report
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_record, write_record, write_text
+from flutter_env.records.files import read_record, write_study
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
@@ -102,10 +102,7 @@ def from_args(args) -> dict:
     out = Path(args.out)
     if args.update and (out / "ladder.json").is_file():
         ladder = merge(read_record(out / "ladder.json"), ladder)
-    write_record(out / "ladder.json", ladder)
-    text = ladder_report(ladder)
-    write_text(out / "ladder.md", text)
-    print(text)
+    print(write_study(out, "ladder", ladder, ladder_report(ladder)))
     return ladder
 
 

@@ -25,7 +25,7 @@ from benchmarks.measure.statistics import holm, mcnemar_exact
 from benchmarks.studies.task_scores import nominal_mach, score
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import write_record, write_text
+from flutter_env.records.files import write_study
 from flutter_env.records.markdown import table
 from flutter_env.tasks import task, task_wing
 
@@ -94,8 +94,5 @@ def add_arguments(ap) -> None:
 def from_args(args) -> dict:
     task(args.task)
     res = run(args.runs, args.task, args.episodes, args.seed)
-    write_record(Path(args.out) / "selection.json", res)
-    text = report(res)
-    write_text(Path(args.out) / "selection.md", text)
-    print(text)
+    print(write_study(args.out, "selection", res, report(res)))
     return res

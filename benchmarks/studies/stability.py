@@ -36,7 +36,7 @@ from flutter_env.config import EnvConfig
 from flutter_env.evaluation.engine import run_batch
 from flutter_env.evaluation.episodes import Cell
 from flutter_env.evaluation.runs import PROTOCOL, wilson_interval
-from flutter_env.records.files import write_record, write_text
+from flutter_env.records.files import write_study
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",
@@ -147,10 +147,7 @@ def from_args(args) -> dict:
     with np.errstate(all="ignore"), tqdm(total=len(laws) * len(MACHS), desc="margins", unit="law") as bar:
         res = run(laws, empirical_too=not args.no_empirical, bar=bar)
     out = Path(args.out)
-    write_record(out / "stability.json", res, default=float)
-    text = stability_report(res)
-    write_text(out / "stability.md", text)
-    print(text)
+    print(write_study(out, "stability", res, stability_report(res), default=float))
     return res
 
 

@@ -30,7 +30,7 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.envs.vector import FlutterVectorEnv
 from flutter_env.evaluation.engine import bind_policy
 from flutter_env.evaluation.runs import DESIGN_CONDITION, PROTOCOL, wilson_interval
-from flutter_env.records.files import write_record, write_text
+from flutter_env.records.files import write_study
 from flutter_env.records.summaries import flutter_summary
 from flutter_env.tasks import TASKS, design_condition, task, task_wing
 
@@ -164,8 +164,7 @@ def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path =
     for tid in tqdm(ids, desc="tasks", unit="task", disable=not progress):
         res["tasks"].append(task_scores(tid, learned=chosen.get(tid), episodes=episodes))
     out = Path(out)
-    write_record(out / "tasks.json", res, default=float)
-    write_text(out / "tasks.md", tasks_report(res))
+    write_study(out, "tasks", res, tasks_report(res), default=float)
     return res
 
 

@@ -100,6 +100,14 @@ def write_record(path: str | Path, record: dict, version: int = SCHEMA_VERSION, 
     return write_text(path, json.dumps(data, indent=indent, default=default) + "\n")
 
 
+def write_study(folder: str | Path, stem: str, record: dict, report: str, default=None) -> str:
+    """A study's two outputs: ``stem.json`` (:func:`write_record`) and ``stem.md`` (its report);
+    returns the report."""
+    write_record(Path(folder) / f"{stem}.json", record, default=default)
+    write_text(Path(folder) / f"{stem}.md", report)
+    return report
+
+
 def check_version(data, path: str | Path, version: int = SCHEMA_VERSION):
     """``data`` as read from ``path``, refused in one line where it is not a JSON object or a newer
     ``schema_version`` than this code reads (a record without one predates the field: version 0)."""
