@@ -3,7 +3,7 @@
 A task is the environment ``FlutterSuppression`` with fixed arguments; its id names the wing
 and the difficulty, and its version changes whenever the dynamics or the reward of those
 arguments change (the spec's ``versions``).  Reference scores live in
-``benchmarks/results/tasks.json`` (``flutter-bench tasks``), and ``docs/tasks.md`` shows them.
+``results/tasks.json`` (``flutter-bench tasks``), and ``docs/tasks.md`` shows them.
 
 =========================  ======  ==========================================================
 id                         tier    what

@@ -48,7 +48,7 @@ from flutter_env.envs.observation import observation_on_loop, observation_scale
 from flutter_env.envs.view import law_view
 
 #: (ρ, ρ_r, γ factor) per Mach number, chosen on the validation records
-#: (``flutter-bench design-choice``, ``benchmarks/results/design_choice.json``)
+#: (``flutter-bench design-choice``, ``results/design_choice.json``)
 WEIGHTS = {0.7: {"rho": 8.0, "rho_rate": 3.0, "gamma_factor": 5.0},
            0.9: {"rho": 4.0, "rho_rate": 1.0, "gamma_factor": 5.0}}
 RHO, RHO_RATE, GAMMA_FACTOR = (WEIGHTS[0.9][k] for k in ("rho", "rho_rate", "gamma_factor"))

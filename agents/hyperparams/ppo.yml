@@ -22,7 +22,7 @@
 #   x q̄_F from the start, most samples come from long low-q̄ episodes whose divergence lies
 #   beyond this horizon, and the agent learns to command nothing (measured: 0 % validation
 #   survival in 6 M steps, `flutter-bench sweep --no-curriculum`, the study in
-#   benchmarks/results/study-no-curriculum/).  The sweep therefore trains with a curriculum
+#   results/study-no-curriculum/).  The sweep therefore trains with a curriculum
 #   (`flutter-bench sweep --curriculum 1.5:0.5`, the default): q̄ fixed at 1.5 x q̄_F until
 #   half the design-point evaluation episodes survive, then drawn from the range.
 # - linear learning-rate decay: late updates refine the nearly linear law instead of

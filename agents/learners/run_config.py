@@ -110,6 +110,10 @@ def algorithm_kwargs(hp: dict) -> dict:
     return kw
 
 
+#: the hand-set curriculum of the shipped envelope laws (the sweep's default ``--curriculum 1.5:0.5``)
+SHIPPED_CURRICULUM = {"qbar_ratio": 1.5, "survival": 0.5}
+
+
 def check_curriculum(curriculum: dict | None, env_kwargs: dict) -> dict | None:
     """A run's curriculum, validated: ``{"qbar_ratio": q, "survival": s}`` trains with the q̄
     ratio fixed at q until a periodic evaluation survives a share >= s of its episodes, then

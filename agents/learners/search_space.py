@@ -235,6 +235,53 @@ def apply_params(algo: str, hp: dict, params: dict) -> tuple[dict, dict | None]:
     return hp, curriculum
 
 
+def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict) -> dict:
+    """The point of ``space`` that :func:`apply_params` maps onto the algorithm's shipped entry
+    (:func:`base_entry`, the hand-set values) and ``curriculum``: the inverse of
+    :func:`apply_params`, a name absent from the entry read as the constructor's default. A
+    value outside the searched range is a one-line error naming it."""
+    import inspect
+
+    hp = base_entry(algo)
+    pk = hp.get("policy_kwargs") or {}
+    defaults = {k: v.default for k, v in inspect.signature(get_algorithm(algo).load_class()).parameters.items()
+                if v.default is not inspect.Parameter.empty}
+    lr = hp.get("learning_rate", defaults.get("learning_rate"))
+    arch = pk.get("net_arch", [64, 64])
+    arch = arch.get("pi", [64]) if isinstance(arch, dict) else arch
+    norm = hp.get("normalize") or {}
+    known = {
+        "learning_rate": float(lr[4:]) if isinstance(lr, str) and lr.startswith("lin_") else float(lr),
+        "lr_schedule": "linear" if isinstance(lr, str) and lr.startswith("lin_") else "constant",
+        "net_width": int(arch[0]),
+        "norm_reward": bool(norm.get("norm_reward", True)) if norm else False,
+        "curriculum_qbar_ratio": float(curriculum["qbar_ratio"]),
+        "curriculum_survival": float(curriculum["survival"]),
+        "log_std_init": float(pk.get("log_std_init", 0.0)),
+        "lstm_hidden_size": int(pk.get("lstm_hidden_size", 256)),
+    }
+    point = {}
+    for p in space:
+        if p.name in known:
+            value = known[p.name]
+        elif p.name == "minibatches":
+            value = int(hp["n_envs"]) * int(hp.get("n_steps", defaults.get("n_steps"))) // int(hp["batch_size"])
+        elif p.name in hp or p.name in defaults:
+            value = hp.get(p.name, defaults.get(p.name))
+        else:
+            raise FlutterInputError(f"enqueue: {algo}'s shipped entry and constructor give no value for {p.name}")
+        integral = p.kind == "int" or (p.kind == "choice" and all(type(c) is int for c in p.choices))
+        if integral and isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if p.kind in ("log", "uniform"):
+            value = float(value)
+        if not p.contains(value):
+            raise FlutterInputError(f"enqueue: the shipped {algo} {p.name} = {value!r} lies outside the searched "
+                                    f"{p.to_data()}")
+        point[p.name] = value
+    return point
+
+
 def base_entry(algo: str) -> dict:
     """The algorithm's shipped rl-zoo entry as data (policy_kwargs a mapping, normalize a dict)."""
     import ast
@@ -247,4 +294,5 @@ def base_entry(algo: str) -> dict:
     return hp
 
 
-__all__ = ["Param", "SPACES", "active", "apply_params", "base_entry", "check_space", "space_from_data", "space_to_data"]
+__all__ = ["Param", "SPACES", "active", "apply_params", "base_entry", "check_space", "shipped_point", "space_from_data",
+           "space_to_data"]

@@ -4,6 +4,7 @@ value and the valid range (argparse ``type=`` callables, and the NAME=VALUE item
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Sequence
 
@@ -87,9 +88,12 @@ def floats_arg(text: str | None, name: str) -> tuple[float, ...] | None:
     if text is None:
         return None
     try:
-        return tuple(float(v) for v in text.split(","))
+        values = tuple(float(v) for v in text.split(","))
     except ValueError:
         raise FlutterInputError(f"--{name} needs comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise FlutterInputError(f"--{name} needs finite numbers, got {text!r}")
+    return values
 
 
 def typed(kind: str, check):
@@ -211,15 +215,24 @@ def budget_arg(text: str | None) -> int | dict | None:
     return timesteps
 
 
+def earlier_name(sp, action, old: str):
+    """Accept ``old`` as the hidden earlier name of ``action``'s option (one name per quantity,
+    commands written before the rename still run); returns ``action``."""
+    sp.add_argument(old, dest=action.dest, type=action.type, help=argparse.SUPPRESS)
+    return action
+
+
 def dataclass_options(sp, cls, quick: dict | None = None) -> None:
     """argparse options from a frozen dataclass's fields (their metadata: ``help``, ``choices``,
     ``low`` for a count (``high`` its top, checked by the dataclass), ``unit`` for a positive
     number, ``floats`` for a comma-separated list,
     ``parse`` a function of the option's text, ``none``: what a None default means, ``shown``:
     the default as --help prints it, ``flag``: the option's name where it is not the field's;
-    ``cli`` False or no metadata: not an option): ``--field-name``, with the unit, range and
-    default in --help, parsed into ``args.field_name``.  ``quick``: the values of a reduced form
-    (the option's default is then None, so that either default applies)."""
+    ``was``: an earlier name, still accepted and not shown; ``cli`` False or no metadata: not an
+    option; a ``bool`` field: a switch, off by default):
+    ``--field-name``, with the unit, range and default in --help, parsed into ``args.field_name``.
+    ``quick``: the values of a reduced form (the option's default is then None, so that either
+    default applies)."""
     import dataclasses
 
     for f in dataclasses.fields(cls):
@@ -236,6 +249,10 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
             q = quick[f.name]
             shown = f"{shown}; --quick {','.join(f'{v:g}' for v in q) if isinstance(q, tuple) else format(q, 'g')}"
         kw: dict = {"default": None if quick is not None else default, "dest": f.name}
+        if f.type in (bool, "bool"):  # a switch, off by default
+            sp.add_argument("--" + m.get("flag", f.name).replace("_", "-"), action="store_true", dest=f.name,
+                            help=m["help"])
+            continue
         if "parse" in m:
             kw["type"] = typed(f.name.replace("_", " "), m["parse"])
             text = f"{m['help']} (default {shown})"
@@ -257,7 +274,9 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
             text = f"{m['help']} (default {shown})"
         if "flag" in m:
             kw["metavar"] = m["flag"].upper()
-        sp.add_argument("--" + m.get("flag", f.name).replace("_", "-"), help=text, **kw)
+        action = sp.add_argument("--" + m.get("flag", f.name).replace("_", "-"), help=text, **kw)
+        if "was" in m:
+            earlier_name(sp, action, "--" + m["was"].replace("_", "-"))
 
 
 def dataclass_values(args, cls) -> dict:

@@ -12,7 +12,7 @@ import numpy as np
 
 from agents.controllers.external import check_stabilising
 from agents.controllers.registry import check_controller, is_learned, make_controller
-from agents.learners.run_config import TrainConfig
+from agents.learners.run_config import SHIPPED_CURRICULUM, TrainConfig
 from agents.learners.search_space import space_from_data
 from agents.learners.train import train
 from benchmarks.cli.args import (
@@ -51,7 +51,7 @@ from flutter_env.wings import get_wing
 
 #: the sweep's curriculum: the design margin's q̄ ratio until half the design-point
 #: evaluation episodes survive (measured: without it no agent learns on the train split)
-SWEEP_CURRICULUM = "1.5:0.5"
+SWEEP_CURRICULUM = "{qbar_ratio:g}:{survival:g}".format(**SHIPPED_CURRICULUM)
 
 
 def wing_of(args):
@@ -153,7 +153,7 @@ def cmd_describe(args) -> int:
 
 def cmd_gust(args) -> int:
     wing = wing_of(args)
-    out = gust_summary(wing, args.mach, args.sigma, args.scale, args.band_factor, args.out)
+    out = gust_summary(wing, args.mach, args.gust_intensity, args.scale, args.band_factor, args.out)
     show(out, args.json)
     return 0
 
@@ -249,11 +249,9 @@ def cmd_run(args) -> int:
 # -- argument types: each names the option, the value and the valid range -------------------------
 
 def cmd_compare(args) -> int:
-    if not args.evaluations and args.ladder is None:
-        raise FlutterInputError("compare needs --evaluations DIR (split evaluations) or --ladder FILE, or both")
-    res = compare.run([tuple(p) for p in args.pair], [Path(d) for d in args.evaluations],
-                      None if args.ladder is None else Path(args.ladder), None if args.out is None else Path(args.out))
-    print(compare.report(res))
+    print(compare.from_options([tuple(p) for p in args.pair], [Path(d) for d in args.evaluations],
+                               None if args.ladder is None else Path(args.ladder), args.contest,
+                               None if args.out is None else Path(args.out)))
     return 0
 
 
@@ -320,8 +318,8 @@ def cmd_sweep(args) -> int:
     elif args.jobs and args.jobs > 1:
         executor = ProcessExecutor(args.jobs)
     train_env = None
-    if args.train_qbar is not None or args.randomise:
-        train_env = train_split(args.train_qbar, randomise_arg(args.randomise))
+    if args.train_qbar_ratio is not None or args.randomise:
+        train_env = train_split(args.train_qbar_ratio, randomise_arg(args.randomise))
     config = SweepConfig(**dataclass_values(args, SweepConfig), train_env=train_env,
                          curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum or SWEEP_CURRICULUM))
     agg = run_sweep(config, args.out, progress=not args.no_progress, executor=executor, trainer=trainer)

@@ -19,9 +19,11 @@ from typing import Sequence
 
 from agents.controllers.registry import names as controller_names
 from agents.learners.run_config import TrainConfig
+from benchmarks.cli import commands
 from benchmarks.cli.args import (
     check_out_folder,
     dataclass_options,
+    earlier_name,
     flight_mach_arg,
     int_at_least,
     mach_arg,
@@ -29,26 +31,7 @@ from benchmarks.cli.args import (
     positive,
     range_arg,
 )
-from benchmarks.cli.commands import (
-    SWEEP_CURRICULUM,
-    cmd_compare,
-    cmd_describe,
-    cmd_evaluate,
-    cmd_flutter,
-    cmd_gust,
-    cmd_modes,
-    cmd_paper,
-    cmd_promote,
-    cmd_reproduce,
-    cmd_run,
-    cmd_search,
-    cmd_split_design,
-    cmd_submit,
-    cmd_sweep,
-    cmd_tasks,
-    cmd_train,
-    cmd_tuning,
-)
+from benchmarks.cli.commands import SWEEP_CURRICULUM
 from benchmarks.studies import design_choice, ladder, selection, stability
 from benchmarks.studies.design_choice import OUT as DESIGN_CHOICE
 from benchmarks.studies.grid import DEFAULT_CONTROLLERS, MAX_RUN_ENV_STEPS, Grid
@@ -78,7 +61,7 @@ def wing_args(sp) -> None:
 def _add_modes(sub) -> None:
     sp = sub.add_parser("modes", help="natural frequencies of a wing")
     wing_args(sp)
-    sp.set_defaults(func=cmd_modes)
+    sp.set_defaults(func=commands.cmd_modes)
 
 
 def _add_flutter(sub) -> None:
@@ -96,26 +79,27 @@ def _add_flutter(sub) -> None:
                     help="fixed density for a velocity sweep (kg/m^3, > 0)")
     sp.add_argument("--velocity", type=positive("velocity", "m/s"), default=None,
                     help="fixed airspeed for a density sweep (m/s, > 0)")
-    sp.set_defaults(func=cmd_flutter)
+    sp.set_defaults(func=commands.cmd_flutter)
 
 
 def _add_describe(sub) -> None:
     sp = sub.add_parser("describe", help="the wing's card and pictures (planform, modes, root locus)")
     wing_args(sp)
     sp.add_argument("--out", default=None, help="folder for card.md and PNG figures")
-    sp.set_defaults(func=cmd_describe)
+    sp.set_defaults(func=commands.cmd_describe)
 
 
 def _add_gust(sub) -> None:
     sp = sub.add_parser("gust", help="von Kármán forming filter at the wing's airspeed, against the exact PSD")
     wing_args(sp)
     sp.add_argument("--mach", type=mach_arg(False), default=None, help="Mach number in [0, 1)")
-    sp.add_argument("--sigma", type=positive("sigma", "m/s"), default=1.0, help="rms gust velocity (m/s, > 0)")
+    earlier_name(sp, sp.add_argument("--gust-intensity", type=positive("gust_intensity", "m/s"), default=1.0,
+                                     help="rms gust velocity σ_w (m/s, > 0)"), "--sigma")
     sp.add_argument("--scale", type=positive("scale", "m"), default=None, help="scale length L (m, > 0), default 762")
     sp.add_argument("--band-factor", type=positive("band_factor"), default=1.5,
                     help="band top as a multiple of the highest mode (> 0)")
     sp.add_argument("--out", default=None, help="folder for the PSD comparison plot")
-    sp.set_defaults(func=cmd_gust)
+    sp.set_defaults(func=commands.cmd_gust)
 
 
 def _add_paper(sub) -> None:
@@ -123,7 +107,7 @@ def _add_paper(sub) -> None:
     wing_args(sp)
     sp.add_argument("--out", default="out/paper", help="folder for the report (default out/paper)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sp.set_defaults(func=cmd_paper)
+    sp.set_defaults(func=commands.cmd_paper)
 
 
 def _add_evaluate(sub) -> None:
@@ -149,7 +133,7 @@ def _add_evaluate(sub) -> None:
     sp.add_argument("--boundary", action="store_true",
                     help="also the survival curve over the protocol's q̄ ladder, its survival boundary and the "
                          "small-signal boundary")
-    sp.set_defaults(func=cmd_evaluate)
+    sp.set_defaults(func=commands.cmd_evaluate)
 
 
 def _add_train(sub) -> None:
@@ -169,7 +153,7 @@ def _add_train(sub) -> None:
                     help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
                          "q̄ distribution of --env-kwarg qbar_ratio=LOW:HIGH (the sweep's default: 1.5:0.5)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sp.set_defaults(func=cmd_train)
+    sp.set_defaults(func=commands.cmd_train)
 
 
 def _add_run(sub) -> None:
@@ -190,18 +174,18 @@ def _add_run(sub) -> None:
     sp.add_argument("--max-env-steps", type=int_at_least("max-env-steps", 1), default=MAX_RUN_ENV_STEPS,
                     help="refuse a grid whose env steps (every episode to its end) exceed this, before any work "
                          f"(integer >= 1; default {MAX_RUN_ENV_STEPS:.0e}, about 13 x the default grid)")
-    dataclass_options(sp, Grid, quick=Grid.QUICK)  # --machs, --ratios, --gusts, --actuator, --episodes, ...
+    dataclass_options(sp, Grid, quick=Grid.QUICK)  # --machs, --qbar-ratios, --gust-intensities, --episodes, ...
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sp.set_defaults(func=cmd_run)
+    sp.set_defaults(func=commands.cmd_run)
 
 
 def _add_sweep(sub) -> None:
     sp = sub.add_parser("sweep", help="train every (algorithm, observation, seed) on the train split, judge on the "
                                       "held-out test split with the classical laws, aggregate (IQM, bootstrap CIs)")
     dataclass_options(sp, SweepConfig)  # --algos --obs --seeds --families --timesteps --n-envs --split ...
-    sp.add_argument("--train-qbar", type=range_arg("train_qbar"), default=None,
-                    help="the train split's q̄ ratio range LOW:HIGH (default 1.0:2.0)")
+    earlier_name(sp, sp.add_argument("--train-qbar-ratio", type=range_arg("train_qbar_ratio"), default=None,
+                                     help="the train split's q̄ ratio range LOW:HIGH (default 1.0:2.0)"), "--train-qbar")
     either = sp.add_mutually_exclusive_group()
     either.add_argument("--curriculum", default=None, metavar="Q:S",
                         help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "
@@ -229,7 +213,7 @@ def _add_sweep(sub) -> None:
                     help="with --backend ray: trainings as plain Ray tasks instead of Tune trials")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.add_argument("--no-progress", action="store_true", help="no progress bars")
-    sp.set_defaults(func=cmd_sweep)
+    sp.set_defaults(func=commands.cmd_sweep)
 
 
 def _add_search(sub) -> None:
@@ -246,7 +230,7 @@ def _add_search(sub) -> None:
                          "validation records (selection.json)")
     sp.add_argument("--json", action="store_true", help="the tuning record as JSON")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sp.set_defaults(func=cmd_search)
+    sp.set_defaults(func=commands.cmd_search)
 
 
 def _add_tuning(sub) -> None:
@@ -254,9 +238,10 @@ def _add_tuning(sub) -> None:
                                        "design choices' candidates, CPU-hours, records and chosen values")
     sp.add_argument("searches", nargs="+", help="search folders (flutter-bench search --out)")
     sp.add_argument("--design-choice", default=str(DESIGN_CHOICE),
-                    help="the classical design choices' record (default benchmarks/results/design_choice.json)")
+                    help="the classical design choices' record (default results/design_choice.json in the working "
+                         "folder)")
     sp.add_argument("--out", required=True, help="the record to write (JSON)")
-    sp.set_defaults(func=cmd_tuning)
+    sp.set_defaults(func=commands.cmd_tuning)
 
 
 def _add_split_design(sub) -> None:
@@ -272,19 +257,22 @@ def _add_split_design(sub) -> None:
     sp.add_argument("--out", default="out/split-design", help="folder for validation.json, split.json, design.json")
     sp.add_argument("--json", action="store_true", help="the design record as JSON")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sp.set_defaults(func=cmd_split_design)
+    sp.set_defaults(func=commands.cmd_split_design)
 
 
 def _add_compare(sub) -> None:
     sp = sub.add_parser("compare", help="paired comparisons of two laws on common records: exact McNemar per "
                                         "condition, Holm over all, the split's aggregate with a joint bootstrap")
-    sp.add_argument("--pair", action="append", nargs=2, required=True, metavar=("A", "B"),
+    sp.add_argument("--pair", action="append", nargs=2, default=[], metavar=("A", "B"),
                     help="two law names (evaluation files' names); repeat for each pair of the declared family")
+    sp.add_argument("--contest", action="store_true",
+                    help="instead of --pair: at each condition the best classical law against the best learned law "
+                         "(contest.json, contest.md; one --evaluations folder)")
     sp.add_argument("--evaluations", action="append", default=[], metavar="DIR",
                     help="a sweep folder whose evaluations/ hold split evaluations (repeatable; searched in order)")
     sp.add_argument("--ladder", default=None, metavar="FILE", help="a ladder.json (the reporting records)")
     sp.add_argument("--out", default=None, help="folder for compare.json and compare.md (default: print only)")
-    sp.set_defaults(func=cmd_compare)
+    sp.set_defaults(func=commands.cmd_compare)
 
 
 def _add_promote(sub) -> None:
@@ -292,7 +280,7 @@ def _add_promote(sub) -> None:
     sp.add_argument("--sweep", required=True, help="the sweep's --out folder")
     sp.add_argument("--family", required=True, help="ALGO-OBS, e.g. ppo-partial")
     sp.add_argument("--to", required=True, help="policy folder to write (e.g. agents/policies/ppo-partial)")
-    sp.set_defaults(func=cmd_promote)
+    sp.set_defaults(func=commands.cmd_promote)
 
 
 def _add_tasks(sub) -> None:
@@ -300,7 +288,7 @@ def _add_tasks(sub) -> None:
                                       "classical laws, a learned law)")
     task_arguments(sp)
     sp.add_argument("--json", action="store_true", help="machine-readable output")
-    sp.set_defaults(func=cmd_tasks)
+    sp.set_defaults(func=commands.cmd_tasks)
 
 
 def _add_studies(sub) -> None:
@@ -321,7 +309,7 @@ def _add_reproduce(sub) -> None:
                                           "the shipped result files; --check: fail on a stale one)")
     reproduce_arguments(sp)
     sp.add_argument("--json", action="store_true", help="machine-readable output")
-    sp.set_defaults(func=cmd_reproduce)
+    sp.set_defaults(func=commands.cmd_reproduce)
 
 
 def _add_submit(sub) -> None:
@@ -337,9 +325,9 @@ def _add_submit(sub) -> None:
     sp.add_argument("--no-empirical", action="store_true", help="linearised margins only (no engine batch)")
     sp.add_argument("--results", default=None, metavar="DIR",
                     help="the shipped verdict's folder whose evaluations are reused (default: the one the package "
-                         "ships, benchmarks/results/verdict-shipped)")
+                         "ships, benchmarks/data/verdict-shipped)")
     sp.add_argument("--json", action="store_true", help="the whole card as JSON")
-    sp.set_defaults(func=cmd_submit)
+    sp.set_defaults(func=commands.cmd_submit)
 
 
 ADDERS = (_add_modes, _add_flutter, _add_describe, _add_gust, _add_paper,

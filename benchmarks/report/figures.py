@@ -133,11 +133,11 @@ def _rms_survival_plots(results: dict, out: Path, plt, save_figure) -> list[str]
     ctrls = g["controllers"]
     names = []
     for mach in g["machs"]:
-        gusts = list(g["gusts"])
+        gusts = list(g["gust_intensities"])
         fig, axes = plt.subplots(2, len(gusts), figsize=(5.2 * len(gusts) + 2.2, 7.0), sharex=True, squeeze=False)
         for col, gust in enumerate(gusts):
             a1, a2 = axes[0, col], axes[1, col]
-            rows_here = [r for r in results["rows"] if r["mach"] == mach and r["gust_m_s"] == gust]
+            rows_here = [r for r in results["rows"] if r["mach"] == mach and r["gust_intensity_m_s"] == gust]
             for i, c in enumerate(ctrls):
                 color, ls = _style(i)
                 rs = sorted((r for r in rows_here if r["controller"] == c), key=lambda r: r["qbar_ratio"])

@@ -23,6 +23,6 @@ def split_design_table(rec: dict) -> str:
             f"{pw['episodes_needed']} episodes a condition detect a {pw['delta'] * 100:.0f}-point survival "
             f"difference at power "
             f"{pw['power']:.0%}, two-sided α {pw['alpha']:g} / {pw['tests']} (exact McNemar, normal approximation); "
-            f"the split uses {pw['episodes_used']}. Record: `benchmarks/results/split-design/design.json`.")
+            f"the split uses {pw['episodes_used']}. Record: `results/split-design/design.json`.")
     return "\n".join(markdown.table(("condition", "factor group", "training ranges",
                                      *(f"{law}, validation survival" for law in laws)), rows) + ["", note])

@@ -23,9 +23,10 @@ def design_rows(results: dict) -> tuple[list[dict], dict]:
     nearest the grid has."""
     g = results["grid"]
     mach = DESIGN["mach"] if DESIGN["mach"] in g["machs"] else g["machs"][0]
-    ratio = min(g["ratios"], key=lambda r: abs(r - DESIGN["qbar_ratio"]))
-    gust = g["gusts"][0]
-    rows = [r for r in results["rows"] if r["mach"] == mach and r["qbar_ratio"] == ratio and r["gust_m_s"] == gust]
+    ratio = min(g["qbar_ratios"], key=lambda r: abs(r - DESIGN["qbar_ratio"]))
+    gust = g["gust_intensities"][0]
+    rows = [r for r in results["rows"]
+            if r["mach"] == mach and r["qbar_ratio"] == ratio and r["gust_intensity_m_s"] == gust]
     return rows, {"mach": mach, "qbar_ratio": ratio, "gust": gust}
 
 
@@ -108,7 +109,7 @@ def paired_table(results: dict, rows: list[dict], alpha: float = 0.05) -> str:
     eps = results.get("episodes", {})
     data = {}
     for r in rows:
-        e = eps.get(episode_key(r["controller"], r["mach"], r["qbar_ratio"], r["gust_m_s"]))
+        e = eps.get(episode_key(r["controller"], r["mach"], r["qbar_ratio"], r["gust_intensity_m_s"]))
         if e is not None:
             data[r["controller"]] = e
     if len(data) < 2:
@@ -194,13 +195,14 @@ def write_report(results: dict, out: str | Path) -> str:
              "## Headline", "", head, "",
              "## Boundaries (q̄ / q̄_F)", ""] + boundary_table(results)
     lines += ["", "## Paired comparisons at the design condition", "", design_ranking(results)]
-    cells = [(r["controller"], r["mach"], r["qbar_ratio"], r["gust_m_s"], f"{r['survival_rate']:.0%}",
+    cells = [(r["controller"], r["mach"], r["qbar_ratio"], r["gust_intensity_m_s"], f"{r['survival_rate']:.0%}",
               _fmt(r["td_rms_delta_deg_per_mps"]), _fmt(r["td_rms_delta_rate_deg_s_per_mps"]),
               _fmt(r["fd_rms_delta_deg_per_mps"]), _fmt(r["within_allowable"])) for r in results["rows"]]
     lines += ["", "## Every cell", ""] + markdown.table(
         ("controller", "Mach", "q̄/q̄_F", "σ_w", "survival", "rms δ", "rms δ̇", "fd rms δ", "within allowable"), cells)
-    lines += ["", f"Grid: controllers {', '.join(g['controllers'])}; Mach {g['machs']}; q̄ ratios {g['ratios']}; "
-              f"gusts {g['gusts']} m/s; seed {g['seed']}. Schema of results.csv: `results.json` → `columns`.", "",
+    lines += ["", f"Grid: controllers {', '.join(g['controllers'])}; Mach {g['machs']}; q̄ ratios "
+              f"{g['qbar_ratios']}; gusts {g['gust_intensities']} m/s; seed {g['seed']}. Schema of results.csv: "
+              "`results.json` → `columns`.", "",
               "## Figures", ""] + [f"![{n}]({n})" for n in figs]
     write_text(out / "report.md", "\n".join(lines) + "\n")
     return head

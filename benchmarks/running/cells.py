@@ -10,7 +10,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from flutter_env.records.files import finite_or_null, read_json, write_json
+from flutter_env.records.files import finite_or_null, read_json, today_keys, write_json
 
 
 def _checksum(result: dict) -> str:
@@ -31,7 +31,7 @@ def read_cell(path: Path, task_id: str) -> dict | None:
         r = data["result"]
         if data["checksum"] != _checksum(r) or r.get("id") != task_id:
             raise ValueError("checksum or task id differs")
-        return r
+        return today_keys(r)
     except (OSError, ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         bad = path.parent / ".damaged"
         bad.mkdir(exist_ok=True)

@@ -13,6 +13,13 @@ files) and on the ladder's reporting records (``ladder.json``):
 * the rms δ difference over the episodes both survive (:func:`benchmarks.measure.statistics.paired_difference`).
 
 A claim "A beats B" at a condition is a corrected p < 0.05 with A's survival the higher.
+
+The contest (:func:`contest`, ``flutter-bench compare --contest``) fixes its pairs by a rule
+instead: at each condition of the split and each design point of the ladder, the best
+classical law against the best learned law, each the one of its side with the most surviving
+episodes at that condition (then the lowest mean rms δ of its survivors). Both sides are
+chosen alike on the same records the test reads, so a corrected p is that of the two best; the
+family is every condition given, fixed before the laws' outcomes are read.
 """
 
 from __future__ import annotations
@@ -21,11 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.controllers.registry import entry, is_learned, policy_path
 from benchmarks.measure.statistics import holm, mcnemar_exact, paired_difference
 from benchmarks.report.format import episode_key
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
-from flutter_env.records.files import read_record, write_study
+from flutter_env.records.files import read_json, read_record, write_study
 from flutter_env.records.markdown import table
 
 ALPHA = 0.05
@@ -41,11 +49,17 @@ def _split_file(name: str, folders: list[Path]) -> dict:
                             "(each folder's evaluations/NAME.json)")
 
 
+def _finite(values) -> np.ndarray:
+    return np.array([np.nan if v is None else float(v) for v in values])
+
+
 def _records(ep: dict) -> tuple:
-    """(survived 0/1, rms δ with NaN where failed, seed of the first record) of one cell's
-    per-episode data (a split row's or the ladder's)."""
-    return (np.asarray(ep["survived"], dtype=bool),
-            np.array([np.nan if v is None else float(v) for v in ep["rms_delta_deg_per_mps"]]), ep.get("seed"))
+    """(survived 0/1, rms δ with NaN where failed, seed of the first record, rms δ̇ with NaN where
+    failed or not recorded) of one cell's per-episode data (a split row's or the ladder's)."""
+    s = np.asarray(ep["survived"], dtype=bool)
+    rate = ep.get("rms_delta_rate_deg_s_per_mps")
+    return (s, _finite(ep["rms_delta_deg_per_mps"]), ep.get("seed"),
+            _finite(rate) if rate is not None else np.full(s.shape, np.nan))
 
 
 def _episodes(ev: dict) -> dict:
@@ -60,16 +74,17 @@ def _episodes(ev: dict) -> dict:
 
 
 def _test(a, b, condition: str, pair: tuple[str, str], where: str) -> dict:
-    (sa, ra, seed_a), (sb, rb, seed_b) = a, b
+    (sa, ra, seed_a, qa), (sb, rb, seed_b, qb) = a, b
     if sa.shape != sb.shape or seed_a != seed_b:
         raise FlutterInputError(f"{pair[0]} and {pair[1]} at {condition!r} ({where}) are not on common records: "
                                 f"{sa.size} episodes from seed {seed_a} against {sb.size} from seed {seed_b}")
     m = mcnemar_exact(sa, sb)
-    d = paired_difference(ra, rb)
+    d, q = paired_difference(ra, rb), paired_difference(qa, qb)
     return {"a": pair[0], "b": pair[1], "where": where, "condition": condition, **m,
             "survival_a": float(sa.mean()), "survival_b": float(sb.mean()),
             "rms_delta_difference_deg_per_mps": d["mean_difference"], "rms_delta_difference_ci95": d["ci95"],
-            "rms_pairs": d["pairs"]}
+            "rms_delta_rate_difference_deg_s_per_mps": q["mean_difference"],
+            "rms_delta_rate_difference_ci95": q["ci95"], "rms_pairs": d["pairs"]}
 
 
 def joint_survival_difference(a: dict, b: dict, conditions: list[str], n_resamples: int = 2000,
@@ -134,6 +149,118 @@ def report(res: dict) -> str:
                        f"[{g['ci95'][0]:+.3f}, {g['ci95'][1]:+.3f}]", f"{g['episodes']} × {g['conditions']}")
                       for g in res["aggregates"]])
     return "\n".join(out) + "\n"
+
+
+def _side(name: str) -> str | None:
+    """'learned' (a learned policy's command), 'hybrid' (a learned correction on a classical
+    law's command: in neither side), 'classical', or None (open loop, an oracle redesign, a law
+    no longer registered)."""
+    if name == "open-loop" or name.endswith(" (oracle redesign)") or name.endswith(".oracle"):
+        return None
+    try:
+        entry(name)
+    except FlutterInputError:
+        return None
+    if not is_learned(name):
+        return "classical"
+    aug = read_json(policy_path(name) / "config.json").get("augmentation") or {}
+    return "hybrid" if aug.get("residual") else "learned"
+
+
+def _best(records: dict) -> str:
+    """The law of ``records`` (name → :func:`_records`) with the most survivors, then the lowest
+    mean rms δ of its survivors, then the name."""
+    def key(name):
+        s, r = records[name][:2]
+        return (-int(s.sum()), float(np.nanmean(r)) if s.any() else np.inf, name)
+
+    return min(records, key=key)
+
+
+def _contest_cells(evaluations: Path | None, ladder: Path | None) -> list[tuple[str, str, dict]]:
+    """(condition, where, law → records) of every condition of the split folder and the ladder."""
+    cells = []
+    if evaluations is not None:
+        files = sorted(p for p in (Path(evaluations) / "evaluations").glob("*.json") if _side(p.stem))
+        if not files:
+            raise FlutterInputError(f"--evaluations {evaluations}: no evaluations/NAME.json of a registered law")
+        by_law = {p.stem: _episodes(read_record(p)) for p in files}
+        for c in next(iter(by_law.values())):
+            cells.append((c, "split", {n: ev[c] for n, ev in by_law.items() if c in ev}))
+    if ladder is not None:
+        lad = read_record(Path(ladder))
+        for mach in sorted({r["mach"] for r in lad["rows"]}):
+            laws = {r["controller"] for r in lad["rows"] if r["mach"] == mach and _side(r["controller"])}
+            recs = {n: _records(lad["episodes"][episode_key(n, mach, PROTOCOL.design_margin, 1.0)]) for n in laws}
+            cells.append((f"Mach {mach:g}, {PROTOCOL.design_margin:g} x q̄_F", "ladder", recs))
+    return cells
+
+
+def contest(evaluations: Path | None, ladder: Path | None) -> dict:
+    """The contest (module docstring): at every condition, the best classical against the best
+    learned law, exact McNemar, Holm over the conditions; A is always the classical side."""
+    tests = []
+    for condition, where, recs in _contest_cells(evaluations, ladder):
+        sides = {s: {n: r for n, r in recs.items() if _side(n) == s} for s in ("classical", "learned")}
+        if not sides["classical"] or not sides["learned"]:
+            raise FlutterInputError(f"{condition!r} ({where}) needs a classical and a learned law; has "
+                                    f"{', '.join(sorted(recs)) or 'none'}")
+        a, b = _best(sides["classical"]), _best(sides["learned"])
+        laws = {s: sorted(n for n in recs if _side(n) == s) for s in ("classical", "learned", "hybrid")}
+        tests.append({**_test(recs[a], recs[b], condition, (a, b), where), "laws": laws})
+    for t, p in zip(tests, holm([t["p_value"] for t in tests])):
+        t["p_holm"] = p
+        t["verdict"] = ("classical better" if t["survival_a"] > t["survival_b"] else "learned better") \
+            if p < ALPHA else "tie"
+    count = {v: sum(t["verdict"] == v for t in tests) for v in ("classical better", "learned better", "tie")}
+    return {"contest": "best classical (A) against best learned (B) at each condition", "tests": tests,
+            "aggregates": [], "alpha": ALPHA, "family": f"{len(tests)} conditions, Holm", "count": count,
+            "pairs": sorted({(t["a"], t["b"]) for t in tests})}
+
+
+def contest_report(res: dict) -> str:
+    """The contest as markdown: a row per condition and the count of each verdict."""
+    def diff(t, key, digits):
+        d, ci = t.get(key), t.get(key.rsplit("_deg", 1)[0] + "_ci95")
+        if d is None or not ci or ci[0] is None:
+            return "–"
+        return f"{d:+.{digits}f} [{ci[0]:+.{digits}f}, {ci[1]:+.{digits}f}]"
+
+    rows = [(t["where"], t["condition"], f"{t['a']} {t['survival_a']:.1%}", f"{t['b']} {t['survival_b']:.1%}",
+             f"{t['only_a']}/{t['only_b']}", f"{t['p_holm']:.3g}", t["verdict"],
+             diff(t, "rms_delta_difference_deg_per_mps", 2), diff(t, "rms_delta_rate_difference_deg_s_per_mps", 0))
+            for t in res["tests"]]
+    c = res["count"]
+    return "\n".join([
+        f"At each condition the best classical law (A) against the best learned law (B), each chosen on the "
+        f"condition's own records (most survivors, then lowest rms δ; a residual hybrid is on neither side); "
+        f"exact McNemar, {res['family']}:", "",
+        *table(("records", "condition", "best classical", "best learned", "only A / only B", "p (Holm)", "verdict",
+                "rms δ A − B (deg/(m/s))", "rms δ̇ A − B (deg/s/(m/s))"), rows), "",
+        "The rms differences are over the episodes both laws survive, with a 95 % paired bootstrap.", "",
+        f"Classical better at {c['classical better']}, learned better at {c['learned better']}, tie at {c['tie']} "
+        f"of {len(res['tests'])} conditions."]) + "\n"
+
+
+def run_contest(evaluations: Path | None, ladder: Path | None, out: Path | None) -> dict:
+    res = contest(evaluations, ladder)
+    if out is not None:
+        write_study(out, "contest", res, contest_report(res), default=float)
+    return res
+
+
+def from_options(pairs: list, evaluations: list[Path], ladder: Path | None, contest: bool, out: Path | None) -> str:
+    """``flutter-bench compare``: the pairs' tests or the contest, written to ``out``; its report."""
+    if not evaluations and ladder is None:
+        raise FlutterInputError("compare needs --evaluations DIR (split evaluations) or --ladder FILE, or both")
+    if contest:
+        if pairs or len(evaluations) > 1:
+            raise FlutterInputError("compare --contest chooses its own pairs from one --evaluations folder: give no "
+                                    f"--pair and at most one --evaluations (got {len(pairs)} and {len(evaluations)})")
+        return contest_report(run_contest(evaluations[0] if evaluations else None, ladder, out))
+    if not pairs:
+        raise FlutterInputError("compare needs --pair A B (repeatable) or --contest")
+    return report(run(pairs, evaluations, ladder, out))
 
 
 def run(pairs, evaluations, ladder, out: Path | None, n_resamples: int = 2000) -> dict:

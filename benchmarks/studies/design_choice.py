@@ -13,7 +13,7 @@ range ranks below every stable one.
 
 Candidates: the H2 laws' rate weight ρ (``lqg-gust``, ``h2-gust``: 10⁻⁹ … 10⁻² s², 15 values) and the
 H∞ law's (ρ, ρ_r, γ factor) over {4, 8, 16} × {1, 2, 3} × {1.5, 3, 5}.  The result is written to
-``benchmarks/results/design_choice.json``; the constants of :mod:`agents.controllers.h2` and
+``results/design_choice.json``; the constants of :mod:`agents.controllers.h2` and
 :mod:`agents.controllers.hinf` are that file's choices (a test holds them equal).
 """
 
@@ -28,7 +28,6 @@ import numpy as np
 from agents.certificate import certify, linearize
 from agents.controllers.h2 import design_h2
 from agents.controllers.hinf import design_hinf
-from benchmarks import BENCHMARKS_DIR
 from benchmarks.cli.args import int_at_least
 from benchmarks.measure.evaluate import law_core
 from flutter_env._validate import FlutterInputError
@@ -36,7 +35,8 @@ from flutter_env.evaluation.runs import PROTOCOL, run_episodes
 from flutter_env.records.files import read_record, write_record
 from flutter_env.wings import get_wing
 
-OUT = BENCHMARKS_DIR / "results" / "design_choice.json"
+#: the record, relative to the working folder (a checkout's root: its results/; never the installed package)
+OUT = Path("results") / "design_choice.json"
 MACHS = (0.7, 0.9)
 RATE_GRID = tuple(float(f"{v:.3g}") for v in np.geomspace(1e-9, 1e-2, 15))
 HINF_GRID = tuple({"rho": a, "rho_rate": b, "gamma_factor": g}
@@ -122,7 +122,8 @@ def add_arguments(ap) -> None:
     ap.add_argument("--laws", default=",".join(LAWS), help=f"comma-separated of {', '.join(LAWS)}")
     ap.add_argument("--episodes", type=int_at_least("episodes", 1), default=64,
                     help="validation episodes per candidate (integer >= 1; default 64)")
-    ap.add_argument("--out", default=str(OUT), help="the JSON record (default benchmarks/results/design_choice.json)")
+    ap.add_argument("--out", default=str(OUT),
+                    help="the JSON record (default results/design_choice.json in the working folder)")
 
 
 def from_args(args) -> dict:

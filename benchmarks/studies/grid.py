@@ -43,7 +43,7 @@ COLUMNS = {
     "mach": "Mach number",
     "qbar_ratio": "dynamic pressure / open-loop flutter q̄ at that Mach",
     "qbar_pa": "dynamic pressure (Pa)",
-    "gust_m_s": "rms gust intensity σ_w (m/s), von Kármán, L = 762 m",
+    "gust_intensity_m_s": "rms gust intensity σ_w (m/s), von Kármán, L = 762 m",
     "actuator": "limited | ideal",
     **{k: v for k, v in CELL_COLUMNS.items()},
     "fd_rms_delta_deg_per_mps": "frequency-domain rms δ: Eq. 17 for linear laws (continuous law, ideal "
@@ -90,10 +90,10 @@ class Grid:
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
     machs: tuple[float, ...] = field(default=DEFAULT_MACHS, metadata={"help": "Mach numbers in (0, 1)",
                                                                       "floats": True})
-    ratios: tuple[float, ...] = field(default=DEFAULT_RATIOS, metadata={"help": "q̄ / open-loop flutter q̄ (> 0)",
-                                                                        "floats": True})
-    gusts: tuple[float, ...] = field(default=DEFAULT_GUSTS, metadata={"help": "rms gust intensities (m/s, > 0)",
-                                                                      "floats": True})
+    qbar_ratios: tuple[float, ...] = field(default=DEFAULT_RATIOS, metadata={
+        "help": "q̄ / open-loop flutter q̄ (> 0)", "floats": True, "was": "ratios"})
+    gust_intensities: tuple[float, ...] = field(default=DEFAULT_GUSTS, metadata={
+        "help": "rms gust intensities (m/s, > 0)", "floats": True, "was": "gusts"})
     actuator: str = field(default="limited", metadata={"help": "actuator of every cell: limited (the paper's "
                                                                "limits) | ideal (linear, ±90 deg)",
                                                        "choices": ("limited", "ideal")})
@@ -107,8 +107,8 @@ class Grid:
     wing: str = "newsom"
 
     #: ``--quick``: every law on a small grid (about a minute on two cores)
-    QUICK = {"machs": (0.9,), "ratios": (1.0, 1.5, 2.0), "gusts": (1.0,), "episodes": 20, "duration": 10.0,
-             "boundary_episodes": 16, "boundary_duration": 5.0, "boundary_step": 0.1}
+    QUICK = {"machs": (0.9,), "qbar_ratios": (1.0, 1.5, 2.0), "gust_intensities": (1.0,), "episodes": 20,
+             "duration": 10.0, "boundary_episodes": 16, "boundary_duration": 5.0, "boundary_step": 0.1}
 
     @classmethod
     def quick(cls, **kw) -> "Grid":
@@ -128,10 +128,10 @@ def validate_grid(g: Grid) -> Grid:
     or does not load, Mach outside (0, 1), ratios outside (0, 50], non-positive intensities
     or durations."""
 
-    if not g.controllers or not g.machs or not g.ratios or not g.gusts:
+    if not g.controllers or not g.machs or not g.qbar_ratios or not g.gust_intensities:
         raise FlutterInputError("the grid needs at least one controller, Mach number, q̄ ratio and gust intensity")
-    for name, values in (("controllers", g.controllers), ("machs", g.machs), ("ratios", g.ratios),
-                         ("gusts", g.gusts)):
+    for name, values in (("controllers", g.controllers), ("machs", g.machs), ("qbar-ratios", g.qbar_ratios),
+                         ("gust-intensities", g.gust_intensities)):
         twice = sorted({str(v) for v in values if list(values).count(v) > 1})
         if twice:
             raise FlutterInputError(f"--{name} lists {', '.join(twice)} more than once: name each once")
@@ -139,9 +139,9 @@ def validate_grid(g: Grid) -> Grid:
         check_controller(c)
     for m in g.machs:
         check_flight_mach(m)
-    for r in g.ratios:
+    for r in g.qbar_ratios:
         check_qbar_ratio(r)
-    for s in g.gusts:
+    for s in g.gust_intensities:
         check_positive("gust intensity", s, "m/s")
     if g.actuator not in ("limited", "ideal"):
         raise FlutterInputError(f"actuator must be 'limited' or 'ideal', got {g.actuator!r}")

@@ -48,8 +48,8 @@ def run_ladder(laws=LAWS, machs=MACHS, episodes: int = PROTOCOL.ladder_episodes,
                                seed=seed, analytic_boundary=False)
             key = episode_key(name, mach, PROTOCOL.design_margin, 1.0)
             eps[key] = ev["episode_data"]
-            rows.append({"controller": name, "mach": mach, "qbar_ratio": PROTOCOL.design_margin, "gust_m_s": 1.0,
-                         "observation": ctrl.observation,
+            rows.append({"controller": name, "mach": mach, "qbar_ratio": PROTOCOL.design_margin,
+                         "gust_intensity_m_s": 1.0, "observation": ctrl.observation,
                          "sensor_noise_m_s2": PROTOCOL.observation_kwargs(ctrl.observation).get("sensor_noise", 0.0),
                          **{k: ev.get(k) for k in ("survival_rate", "td_rms_delta_deg_per_mps", "td_rms_delta_ci_low",
                                                    "td_rms_delta_ci_high", "td_rms_delta_rate_deg_s_per_mps",

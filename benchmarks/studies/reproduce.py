@@ -9,7 +9,7 @@ A generated table sits between two markers naming its block,
 
 and :data:`BLOCKS` maps each name to its renderer (a function of the shipped result files) and
 the command that makes those files.  The full form reruns every command into
-``benchmarks/results/`` first (hours: the verdict trains three PPO seeds), then renders; ``--quick``
+``results/`` first (hours: the verdict trains three PPO seeds), then renders; ``--quick``
 renders from the shipped files only (seconds); ``--check`` writes nothing and fails, naming
 each stale block, where a page differs from what its files render (the CI runs
 ``--quick --check``).  Prose that quotes a number is not generated: it cites the table above it.
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from benchmarks import BENCHMARKS_DIR
+from benchmarks import CHECKOUT, DATA_DIR, RESULTS_DIR
 from benchmarks.measure.statistics import kaplan_meier
 from benchmarks.report.format import ci as _ci
 from benchmarks.report.format import episode_key, fmt
@@ -35,23 +35,24 @@ from benchmarks.report.split_design import split_design_table
 from benchmarks.report.stability import margins_table
 from benchmarks.report.suite import design_ranking, design_rows, headline
 from benchmarks.report.task_scores import tasks_report
+from benchmarks.studies.compare import contest_report
 from benchmarks.studies.compare import report as compare_report
 from benchmarks.studies.grid import SCHEMA_VERSION as GRID_SCHEMA_VERSION
 from flutter_env._validate import FlutterInputError
 from flutter_env.aeroelastic.calibration import compare_with_paper, residual_table
 from flutter_env.evaluation.runs import wilson_interval
 from flutter_env.records import markdown
-from flutter_env.records.files import SCHEMA_VERSION, read_json, read_record, write_text
+from flutter_env.records.files import SCHEMA_VERSION, read_json, read_record, today_keys, write_text
 from flutter_env.wings import NEWSOM
 
-ROOT = BENCHMARKS_DIR.parent
-RESULTS = ROOT / "benchmarks" / "results"
+ROOT = CHECKOUT
+RESULTS = RESULTS_DIR
 PAGES = ("README.md", "docs/results.md", "docs/tasks.md", "docs/reference.md", "docs/model.md", "docs/cli.md")
 MARK = re.compile(r"(<!-- begin: (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- end: (?P=name) -->)", re.S)
 
 
-def _json(rel: str, version: int = SCHEMA_VERSION) -> dict:
-    p = RESULTS / rel
+def _json(rel: str, version: int = SCHEMA_VERSION, base: Path = RESULTS) -> dict:
+    p = base / rel
     if not p.is_file():
         raise FlutterInputError(f"reproduce: {p} is missing; run its command first (flutter-bench reproduce)")
     return read_record(p, version)
@@ -74,7 +75,7 @@ def ladder_table() -> str:
                            table)
     rec = lad["records"]
     lines += ["", f"Records: seeds {rec['seed']} on ({rec['seed_range']} range), {rec['episodes']} × "
-                  f"{rec['duration_s']:g} s a law (`benchmarks/results/ladder/ladder.json`)."]
+                  f"{rec['duration_s']:g} s a law (`results/ladder/ladder.json`)."]
     return "\n".join(lines)
 
 
@@ -89,13 +90,13 @@ def verdict_table(rel: str = "verdict/aggregate.json") -> str:
     s = agg["split"]
     lines += ["", f"Records: `{s['path']}` version {s['version']}, {len(agg['conditions'])} conditions × "
                   f"{agg['episodes']} episodes, seeds from {s['seed']} ({s['seed_range']} range); "
-                  f"`benchmarks/results/{rel}`."]
+                  f"`results/{rel}`."]
     return "\n".join(lines)
 
 
 def shipped_table() -> str:
     """The shipped learned laws on the test split against ``lqg-gust``."""
-    agg = _json("verdict-shipped/aggregate.json")
+    agg = _json("verdict-shipped/aggregate.json", base=DATA_DIR)
     fams = sorted(agg["families"].items(), key=lambda kv: -kv[1]["survival_mean"]["value"])
     rows = [(name, _ci(e["survival_mean"]), "–" if (poi := e["probability_of_improvement"].get("lqg-gust")) is None
              else _ci(poi, False)) for name, e in fams]
@@ -118,6 +119,12 @@ def stability_block() -> str:
 def memory_block() -> str:
     """The memory and hybrid comparisons (``memory-study/compare.json``: flutter-bench compare)."""
     return compare_report(_json("memory-study/compare.json")).rstrip("\n")
+
+
+def contest_block() -> str:
+    """The best classical law against the best learned one at each condition
+    (``contest/contest.json``: flutter-bench compare --contest)."""
+    return contest_report(_json("contest/contest.json")).rstrip("\n")
 
 
 def tasks_block() -> str:
@@ -148,7 +155,7 @@ def reference_block() -> str:
     for key, ep in lad["episodes"].items():
         law, mach = key.split("|")[:2]
         by_law.setdefault(law, []).append((f"ladder {mach} design point", ep))
-    ev_dir = RESULTS / "verdict-shipped" / "evaluations"
+    ev_dir = DATA_DIR / "verdict-shipped" / "evaluations"
     for f in sorted(ev_dir.glob("*.json")):
         if ".oracle" in f.name:
             continue
@@ -168,7 +175,7 @@ def suite_extract(results: dict) -> dict:
     ``results.json``: the grid, the protocol, the records, every row, and the per-episode data
     of the design condition's cells only (the whole file is tens of MB)."""
     rows, _ = design_rows(results)
-    keys = {episode_key(r["controller"], r["mach"], r["qbar_ratio"], r["gust_m_s"]) for r in rows}
+    keys = {episode_key(r["controller"], r["mach"], r["qbar_ratio"], r["gust_intensity_m_s"]) for r in rows}
     return {k: results[k] for k in ("schema_version", "grid", "protocol", "records", "rows", "env_steps")
             if k in results} | {"episodes": {k: v for k, v in results.get("episodes", {}).items() if k in keys}}
 
@@ -194,8 +201,8 @@ def suite_ranking() -> str:
 
 
 def save_suite_extract(results_json: str | Path = "out/bench/results.json") -> Path:
-    """Write :func:`suite_extract` of a run's results.json into ``benchmarks/results/``."""
-    return write_text(RESULTS / SUITE_EXTRACT, json.dumps(suite_extract(read_json(Path(results_json))),
+    """Write :func:`suite_extract` of a run's results.json into ``results/``."""
+    return write_text(RESULTS / SUITE_EXTRACT, json.dumps(suite_extract(today_keys(read_json(Path(results_json)))),
                                                           indent=1, sort_keys=True) + "\n")
 
 
@@ -246,32 +253,35 @@ BLOCKS: dict[str, Block] = {
     "suite-headline": Block(suite_headline, ("-m", "benchmarks.cli", "run", "--out", "out/bench"), hours=False),
     "suite-stability": Block(suite_stability, ()),
     "suite-ranking": Block(suite_ranking, ()),
-    "ladder": Block(ladder_table, ("-m", "benchmarks.cli", "ladder", "--out", "benchmarks/results/ladder")),
+    "ladder": Block(ladder_table, ("-m", "benchmarks.cli", "ladder", "--out", "results/ladder")),
     "verdict": Block(verdict_table, ("-m", "benchmarks.cli", "sweep", "--families", "ppo:partial", "--seeds", "3",
-                                     "--timesteps", "ppo=6000000", "--out", "benchmarks/results/verdict"), hours=True),
+                                     "--timesteps", "ppo=6000000", "--out", "results/verdict"), hours=True),
     "verdict-shipped": Block(shipped_table, ("-m", "benchmarks.cli", "sweep", "--policies",
                                              "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors",
-                                             "--out", "benchmarks/results/verdict-shipped")),
+                                             "--out", "benchmarks/data/verdict-shipped")),
     "split-v4": Block(split_v4_block, ("-m", "benchmarks.cli", "split-design", "--out",
-                                       "benchmarks/results/split-design")),
+                                       "results/split-design")),
     "verdict-v4": Block(lambda: verdict_table("verdict-shipped-v4/aggregate.json"),
                         ("-m", "benchmarks.cli", "sweep", "--policies",
                          "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors,ppo-partial-h4,"
                          "residual-lqg-gust", "--split",
-                         "benchmarks/test_split_v4.json", "--out", "benchmarks/results/verdict-shipped-v4")),
-    "stability": Block(stability_block, ("-m", "benchmarks.cli", "stability", "--out", "benchmarks/results/stability")),
+                         "benchmarks/test_split_v4.json", "--out", "results/verdict-shipped-v4")),
+    "stability": Block(stability_block, ("-m", "benchmarks.cli", "stability", "--out", "results/stability")),
     "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",
                                  "--learned", "FlutterGoland-v0=ppo-goland", "--learned",
                                  "FlutterSection-v1=ppo-section", "--learned", "FlutterGoland-v1=ppo-goland-v1",
-                                 "--out", "benchmarks/results/tasks")),
+                                 "--out", "results/tasks")),
     "reference": Block(reference_block, ()),
     "calibration": Block(calibration_block, ()),
     "cli-options": Block(cli_block, ()),
+    "contest": Block(contest_block, ("-m", "benchmarks.cli", "compare", "--contest", "--evaluations",
+                                     "results/verdict-shipped-v4", "--ladder", "results/ladder/ladder.json", "--out",
+                                     "results/contest")),
     "memory-study": Block(memory_block, ("-m", "benchmarks.cli", "compare", "--pair", "ppo-partial-h4", "ppo-partial",
                                          "--pair", "residual-lqg-gust", "lqg-gust", "--evaluations",
-                                         "benchmarks/results/verdict-shipped-v4", "--ladder",
-                                         "benchmarks/results/ladder/ladder.json", "--out",
-                                         "benchmarks/results/memory-study")),
+                                         "results/verdict-shipped-v4", "--ladder",
+                                         "results/ladder/ladder.json", "--out",
+                                         "results/memory-study")),
 }
 
 

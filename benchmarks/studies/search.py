@@ -40,8 +40,17 @@ from pathlib import Path
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import StopTraining, read_best
 from agents.learners.checkpoint import has_checkpoint
-from agents.learners.run_config import TrainConfig
-from agents.learners.search_space import SPACES, Param, active, apply_params, base_entry, space_from_data, space_to_data
+from agents.learners.run_config import SHIPPED_CURRICULUM, TrainConfig
+from agents.learners.search_space import (
+    SPACES,
+    Param,
+    active,
+    apply_params,
+    base_entry,
+    shipped_point,
+    space_from_data,
+    space_to_data,
+)
 from agents.learners.train import train
 from benchmarks.running.executors import single_threaded
 from benchmarks.studies.search_record import (
@@ -98,6 +107,8 @@ class SearchConfig:
                                  metadata={"help": "length of a selection episode", "unit": "s", "high": 3600.0})
     seed: int = field(default=0, metadata={"help": "the sampler's and the trials' seed", "low": 0,
                                            "high": PROTOCOL.training_seeds[1] - 1})
+    enqueue_shipped: bool = field(default=False, metadata={
+        "help": "make the first candidate the algorithm's shipped (hand-set) hyperparameters and curriculum"})
     space: tuple[Param, ...] = field(default=(), metadata={"cli": False})
 
     def __post_init__(self) -> None:
@@ -119,10 +130,14 @@ class SearchConfig:
         for name, high in (("budget_cpu_hours", 1000.0), ("eval_duration", 3600.0)):
             if check_positive(name, getattr(self, name)) > high:
                 raise FlutterInputError(f"{name} must be in (0, {high:g}], got {getattr(self, name)!r}")
+        if not isinstance(self.enqueue_shipped, bool):
+            raise FlutterInputError(f"enqueue_shipped must be true or false, got {self.enqueue_shipped!r}")
         if self.trial_timesteps // self.rungs < 1:
             raise FlutterInputError(f"trial_timesteps {self.trial_timesteps} is fewer than rungs {self.rungs}")
         space = self.space or SPACES[self.algo]
         object.__setattr__(self, "space", active(space_from_data(self.algo, {}, tuple(space)), self.draws_qbar))
+        if self.enqueue_shipped:  # fail now on a shipped value outside the space
+            shipped_point(self.algo, self.space, SHIPPED_CURRICULUM)
         TrainConfig(algo=self.algo, obs=self.obs, timesteps=self.trial_timesteps, n_envs=self.n_envs,
                     env_kwargs=self.env_kwargs)  # fail now on a bad environment
 
@@ -296,6 +311,8 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
         study = _study(config, sorted(finished, key=lambda t: t["number"]), number)
         if running:
             study.enqueue_trial(running[0]["params"])
+        elif number == 0 and config.enqueue_shipped:
+            study.enqueue_trial(shipped_point(config.algo, config.space, SHIPPED_CURRICULUM))
         trial = study.ask({p.name: p.distribution() for p in config.space})
         params = dict(trial.params)
         if not running:

@@ -104,7 +104,9 @@ def tuning_record(config: SearchConfig, out: Path, wall_s: float | None = None) 
            "rule": "most surviving selection episodes, then lowest rms δ of the survivors, then the longest time "
                    "survived (the run's selected checkpoint); TPE and the median pruner (each rung but the last) on "
                    "J = survival + time share / (episodes + 1)",
-           "space": space_to_data(config.space), "chosen": None, "trials": trials}
+           "space": space_to_data(config.space),
+           "first_candidate": "the shipped hyperparameters" if config.enqueue_shipped else "drawn",
+           "chosen": None, "trials": trials}
     if chosen is not None:
         _, curriculum = apply_params(config.algo, base_entry(config.algo), chosen["params"])
         rec["chosen"] = {"trial": chosen["number"], "params": chosen["params"],

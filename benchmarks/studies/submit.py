@@ -8,7 +8,7 @@ margin × q̄_F), else it is refused.  It is then evaluated on the reporting rec
 split (``benchmarks/test_split.json``: every condition, 100 episodes × 20 s, seeds from the
 split's) through the engine, and judged with the shipped laws of its observation — the
 classical ones (and their oracle-redesign rows) and the learned ones — on those same records,
-whose evaluations ship in ``benchmarks/results/verdict-shipped/evaluations`` and are reused
+whose evaluations ship in ``benchmarks/data/verdict-shipped/evaluations`` and are reused
 (checked to be of the same records): the aggregate over every condition with its hierarchical
 bootstrap interval (records only, one seed) and the paired per-condition tests with Holm's
 correction (:mod:`benchmarks.studies.verdict`).  Its loop margins at each Mach number's design point
@@ -26,7 +26,7 @@ from pathlib import Path
 
 from agents.controllers.external import FILE_KINDS, check_stabilising
 from agents.controllers.registry import check_controller, entry, make_controller, names
-from benchmarks import BENCHMARKS_DIR
+from benchmarks import DATA_DIR
 from benchmarks.measure.evaluate import law_core
 from benchmarks.measure.split import SPLIT_PATH, load_split
 from benchmarks.report.verdict import card_markdown
@@ -37,7 +37,7 @@ from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.files import read_record, write_record, write_text
 from flutter_env.wings import get_wing
 
-SHIPPED = BENCHMARKS_DIR / "results" / "verdict-shipped"
+SHIPPED = DATA_DIR / "verdict-shipped"
 CARD_SCHEMA = "flutter_env submission card"
 CARD_VERSION = 1
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9._-]{0,63}$")

@@ -88,13 +88,13 @@ def run_law(t: SuiteTask) -> dict:
     model = wing.model(t.mach)
     protocol = _grid_of(t).protocol
     fixed = {"actuator": t.actuator, **protocol.observation_kwargs(ctrl.observation)}
-    kw = {"wing": t.wing, "mach": t.mach, "observation": ctrl.observation, "qbar_ratio": t.ratios[0], **fixed}
+    kw = {"wing": t.wing, "mach": t.mach, "observation": ctrl.observation, "qbar_ratio": t.qbar_ratios[0], **fixed}
     core = trim_core(kw)
     bound = ctrl.for_env(core)
-    cells = [Cell(r, s) for r in t.ratios for s in t.gusts]
+    cells = [Cell(r, s) for r in t.qbar_ratios for s in t.gust_intensities]
     ladder = ladder_cells(protocol, t.seed)
     design = [j for j, c in enumerate(cells) if c.qbar_ratio == DESIGN["qbar_ratio"] and c.gust_intensity ==
-              t.gusts[0]] if t.mach == DESIGN["mach"] else []
+              t.gust_intensities[0]] if t.mach == DESIGN["mach"] else []
     # the curve's refinement joins the batch as soon as the ladder's episodes have ended
     fine = FollowUp(tuple(range(len(cells), len(cells) + len(ladder))), lambda done: ladder_cells(
         protocol, t.seed, refine_ratios(protocol, {e.cell.qbar_ratio: int(e.survived.sum()) for e in done})))
@@ -158,7 +158,7 @@ def _row(t: SuiteTask, c, ev: dict, td: dict, linear: bool) -> dict:
     ad, ar = ev["allowable_delta_deg_per_mps"], ev["allowable_delta_rate_deg_s_per_mps"]
     pd, pr = ev["paper_allowable_delta_deg_per_mps"], ev["paper_allowable_delta_rate_deg_s_per_mps"]
     return {"id": t.id, "kind": "cell", "controller": t.controller, "mach": t.mach,
-            "qbar_ratio": c.qbar_ratio, "qbar_pa": ev["design_qbar_pa"], "gust_m_s": c.gust_intensity,
+            "qbar_ratio": c.qbar_ratio, "qbar_pa": ev["design_qbar_pa"], "gust_intensity_m_s": c.gust_intensity,
             "actuator": t.actuator, **td,
             "fd_rms_delta_deg_per_mps": fd_d, "fd_rms_delta_rate_deg_s_per_mps": fd_r,
             "allowable_delta_deg_per_mps": ad, "allowable_delta_rate_deg_s_per_mps": ar,

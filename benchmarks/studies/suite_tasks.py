@@ -53,7 +53,7 @@ def task_work(t: SuiteTask) -> int:
     lo, hi, _ = PROTOCOL.boundary_ladder
     n = int(round((hi - lo) / t.boundary_step)) + 1 + 4
     return (n * t.boundary_episodes * int(round(t.boundary_duration / DEFAULT_DT))
-            + len(t.ratios) * len(t.gusts) * t.episodes * int(round(t.duration / DEFAULT_DT)))
+            + len(t.qbar_ratios) * len(t.gust_intensities) * t.episodes * int(round(t.duration / DEFAULT_DT)))
 
 
 def task_cost(t: SuiteTask) -> int:
@@ -78,8 +78,8 @@ class SuiteTask:
     kind: str
     controller: str
     mach: float
-    ratios: tuple[float, ...]
-    gusts: tuple[float, ...]
+    qbar_ratios: tuple[float, ...]
+    gust_intensities: tuple[float, ...]
     actuator: str
     episodes: int
     duration: float
@@ -98,11 +98,15 @@ def tasks(g: Grid) -> list[SuiteTask]:
     out = []
     for c in g.controllers:
         for m in g.machs:
-            fields = {"kind": "law", "controller": c, "mach": m, "ratios": list(g.ratios), "gusts": list(g.gusts),
+            # the id hashes the values under the names of results version 3 ("ratios", "gusts"), so
+            # that a run folder's cells written before the rename still resume
+            fields = {"kind": "law", "controller": c, "mach": m, "ratios": list(g.qbar_ratios),
+                      "gusts": list(g.gust_intensities),
                       "actuator": g.actuator, "episodes": g.episodes, "duration": g.duration, "seed": g.seed,
                       "boundary_episodes": g.boundary_episodes, "boundary_duration": g.boundary_duration,
                       "boundary_step": g.boundary_step, "wing": g.wing, "content": digests[c]}
-            out.append(SuiteTask(**{**fields, "ratios": tuple(g.ratios), "gusts": tuple(g.gusts)},
+            own = {k: v for k, v in fields.items() if k not in ("ratios", "gusts")}
+            out.append(SuiteTask(**own, qbar_ratios=tuple(g.qbar_ratios), gust_intensities=tuple(g.gust_intensities),
                                  id=_task_id(**fields)))
     return out
 

@@ -73,7 +73,7 @@ class SweepConfig:
         "none": "the algorithm's YAML"})
     n_envs: int | None = field(default=None, metadata={"help": "copies a run", "low": 1,
                                                        "none": "the algorithm's YAML"})
-    train_env: dict | None = None  # from --train-qbar and --randomise (benchmarks.studies.sweep.train_split)
+    train_env: dict | None = None  # from --train-qbar-ratio and --randomise (benchmarks.studies.sweep.train_split)
     curriculum: dict | None = None  # from --curriculum / --no-curriculum
     split_path: str = field(default=str(SPLIT_PATH), metadata={"help": "test split JSON", "flag": "split",
                                                                "shown": "benchmarks/test_split.json"})

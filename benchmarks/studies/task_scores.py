@@ -10,7 +10,7 @@ gust: the quadratic mean over the surviving episodes of each one's rms, as the e
 σ_w = 1 m/s), and the mean return (the environment's reward),
 every failure counted.  ``random`` draws actions uniformly in [-1, 1] (its own generator, seeded).
 
-Writes ``tasks.json`` and ``tasks.md`` to ``--out`` (the shipped ones: ``benchmarks/results/tasks/``).
+Writes ``tasks.json`` and ``tasks.md`` to ``--out`` (the shipped ones: ``results/tasks/``).
 """
 
 from __future__ import annotations

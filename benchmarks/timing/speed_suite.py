@@ -167,8 +167,8 @@ def time_old_path(grid) -> dict:
         for m in grid.machs:
             law = make_controller(c, wing, m)
             kw = {"wing": grid.wing, "mach": m, "observation": law.observation, "actuator": grid.actuator}
-            for r in grid.ratios:
-                for s in grid.gusts:
+            for r in grid.qbar_ratios:
+                for s in grid.gust_intensities:
                     steps += reference_cell(law, {**kw, "qbar_ratio": r, "gust_intensity": s}, grid.episodes,
                                             grid.duration, grid.seed)["env_steps"]
             reference_boundary(law, kw, grid.boundary_episodes, grid.boundary_duration,

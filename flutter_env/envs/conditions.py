@@ -6,7 +6,6 @@ state size."""
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Any
 
 import numpy as np
@@ -15,21 +14,8 @@ from flutter_env._validate import FlutterInputError
 from flutter_env.aeroelastic import published
 from flutter_env.analysis.discrete import factor_rank
 from flutter_env.analysis.regulator import activity_scale
+from flutter_env.envs.build import shared_model
 from flutter_env.envs.dynamics import Condition, sample_condition
-
-
-@functools.lru_cache(maxsize=32)
-def shared_model(wing, mach: float):
-    """``wing.model(mach)``, one per process for a (hashable, frozen) wing, with its flutter
-    point (kept on the model), computed once however many cores are built (the evaluation engine
-    builds one per batch) and on one BLAS thread, so that a result does not depend on which
-    caller, threaded or not, built the shared model first."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1):
-        model = wing.model(mach)
-        model.flutter()
-    return model
 
 
 class Conditions:

@@ -25,15 +25,14 @@ from typing import Any
 import numpy as np
 
 from flutter_env._validate import FlutterInputError
-from flutter_env.aeroelastic.published import DESIGN_MARGIN
-from flutter_env.analysis.discrete import factor_rank
 from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
+from flutter_env.envs.build import build_parts
 from flutter_env.envs.conditions import Conditions
 from flutter_env.envs.copies import Copies
 from flutter_env.envs.copy_state import CopyState
 from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
-from flutter_env.envs.dynamics import ACTION_MAX, Actuator, Condition, actuator_limits, advance_actuator, make_reward
-from flutter_env.envs.observation import OBS_BOUND, observation_map, observation_scale
+from flutter_env.envs.dynamics import ACTION_MAX, Condition, advance_actuator
+from flutter_env.envs.observation import OBS_BOUND
 from flutter_env.envs.readout import Readout
 
 __all__ = ["OBS_BOUND", "Condition", "FlutterCore"]
@@ -49,41 +48,16 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         if self.n < 1:
             raise FlutterInputError(f"num_envs must be >= 1, got {n}")
         self.config = cfg = env_config(config, **kwargs)
-        self.wing = cfg.wing
-        self.dt = cfg.dt
-        self.gust = cfg.gust
-        self.sigma = cfg.gust_intensity
-        self.divergence_tip = cfg.divergence_tip
-        self.max_steps = cfg.max_steps
-        self._models: dict[float, Any] = {}
-        self._conditions: dict[tuple[float, float], Condition] = {}
-        nominal = self.model(cfg.nominal_mach)
-        pos, rate, self._scale = actuator_limits(cfg, nominal)
-        self._limits = (pos, rate)
-        au = cfg.nominal_authority
-        self.actuator = Actuator(cfg.actuator, pos * au, rate * au, cfg.nominal_lag, cfg.dt, command_scale=pos)
-        mo = self.wing.modal_outputs() if hasattr(self.wing, "modal_outputs") else {}
-        if "tip_deflection" not in mo:
-            raise FlutterInputError(f"wing {self.wing.name!r} defines no tip deflection; the environment needs one")
-        self.tip_row = np.asarray(mo["tip_deflection"], dtype=float)
-        n_modes = nominal.structure.n
-        self.n_modes = n_modes
-        self.n_plant = (2 + nominal.fit.n_lags) * n_modes
-        self.obs_map = observation_map(cfg, self.wing, n_modes, nominal.fit.n_lags)
-        if cfg.obs_scale == "unit":
-            from dataclasses import replace as _replace
-
-            self.obs_map = _replace(self.obs_map, scale=observation_scale(self.obs_map, self.wing, nominal,
-                                                                          DESIGN_MARGIN))
-        self.reward_fn = make_reward(cfg, self.actuator, self.n_plant)
-        # validate every condition the copies may meet (dt against the fastest root)
-        self.nz = 0
-        corners = [self.condition(m, q) for m, q in cfg.corner_conditions()]
-        self.nz = max(c.Phi.shape[0] for c in corners)
-        # noise directions: the exact Q_d has numerical rank ≈ 6 (of 25 states) in double precision
-        self.nr = max(factor_rank(c.L) for c in corners)
-        self._conditions.clear()  # rebuilt padded to nz
-        self._allocate(cfg, au, per_copy_actuators, per_copy_loops)
+        parts = build_parts(cfg)  # the one pass from the configuration to the parts
+        self.wing, self.dt, self.gust, self.sigma = cfg.wing, cfg.dt, cfg.gust, cfg.gust_intensity
+        self.divergence_tip, self.max_steps = cfg.divergence_tip, cfg.max_steps
+        self._models: dict[float, Any] = dict(parts.models)
+        self._conditions: dict[tuple[float, float], Condition] = {}  # padded to nz, built as met
+        self._limits, self._scale = parts.rated_limits, parts.activity_scale
+        self.actuator, self.reward_fn, self.obs_map = parts.actuator, parts.reward_fn, parts.obs_map
+        self.tip_row, self.n_modes, self.n_plant = parts.tip_row, parts.n_modes, parts.n_plant
+        self.nz, self.nr = parts.nz, parts.nr  # every condition padded to nz states and nr noise directions
+        self._allocate(cfg, cfg.nominal_authority, per_copy_actuators, per_copy_loops)
 
     def _allocate(self, cfg: EnvConfig, au: float, per_copy_actuators: bool, per_copy_loops: bool) -> None:
         """The per-copy record (:class:`CopyState`, sized from ``nz``, ``nr`` and the observation)

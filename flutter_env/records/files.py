@@ -122,7 +122,8 @@ def check_version(data, path: str | Path, version: int = SCHEMA_VERSION):
 
 #: result keys of earlier records and today's name of the same quantity: a record is read through
 #: this one mapping (:func:`read_record`), so no reader knows the old names
-LEGACY_KEYS = {"robust_mil_ratio": "robust_mil_boundary_ratio", "robust_disk_ratio": "robust_disk_boundary_ratio"}
+LEGACY_KEYS = {"robust_mil_ratio": "robust_mil_boundary_ratio", "robust_disk_ratio": "robust_disk_boundary_ratio",
+               "gust_m_s": "gust_intensity_m_s", "ratios": "qbar_ratios", "gusts": "gust_intensities"}
 
 
 def today_keys(obj):

@@ -4,7 +4,7 @@ References: the protocol's own contract — the training, validation and reporti
 are disjoint; every figure's default records lie in the range its role names (the suite, the
 ladder and the test split: reporting; training's periodic evaluation and the design choices:
 validation); the classical laws' constants are the choices recorded on validation records
-(benchmarks/results/design_choice.json, written by python -m benchmarks.studies.design_choice).
+(results/design_choice.json, written by python -m benchmarks.studies.design_choice).
 """
 
 import json
@@ -47,7 +47,7 @@ def test_overlapping_or_misplaced_ranges_are_refused(edit, match):
 def test_classical_constants_are_the_choices_recorded_on_validation_records():
     from agents.controllers import h2, hinf
 
-    rec = json.loads((ROOT / "benchmarks" / "results" / "design_choice.json").read_text())
+    rec = json.loads((ROOT / "results" / "design_choice.json").read_text())
     assert rec["seed_range"] == "validation" and rec["seed"] == PROTOCOL.validation_seed
     for (name, mach), rho in h2.RATE_WEIGHT.items():
         assert rec["laws"][name][f"{mach:g}"]["chosen"] == {"rate_weight": rho}, (name, mach)

@@ -11,6 +11,7 @@ from agents.certificate import certify, finite_difference_jacobian, observation_
 from agents.controllers.learned import load_learned
 from agents.controllers.registry import is_learned, names, policy_path
 from agents.learners.train import train
+from benchmarks import BENCHMARKS_DIR, CHECKOUT, RESULTS_DIR
 from flutter_env._validate import FlutterInputError
 
 pytestmark = pytest.mark.slow  # trains, runs Ray or a subprocess suite (the slow lane)
@@ -143,7 +144,7 @@ def _promoted(name):
 def test_shipped_policy_loads_and_survives_short_episode(name):
     # A policy trained at the design point survives it; a sweep family's median seed (promoted,
     # trained across the envelope) is the one the shipped study judged: reference, its row of
-    # the first test-split condition in benchmarks/results/study/evaluations/
+    # the first test-split condition in results/study/evaluations/
     from flutter_env.evaluation.runs import run_episodes
 
     pol = load_policy(name)
@@ -151,11 +152,10 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
     task_id = (pol.config.get("trained_on") or {}).get("task")
     if task_id is not None:
         # Reference: the task's recorded reference score of this policy
-        # (benchmarks/results/tasks/tasks.json, the same records)
+        # (results/tasks/tasks.json, the same records)
         from benchmarks.studies.task_scores import score
 
-        res = json.loads((Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "tasks" /
-                          "tasks.json").read_text())
+        res = json.loads((RESULTS_DIR / "tasks" / "tasks.json").read_text())
         want = next(t for t in res["tasks"] if t["id"] == task_id)["laws"][name]
         got = score(pol, task_id, pol.observation, want["episodes"], want["seed"])
         assert got["survived"] == want["survived"]
@@ -167,11 +167,10 @@ def test_shipped_policy_loads_and_survives_short_episode(name):
         return
     from benchmarks.measure.split import evaluate_on_split, load_split
 
-    results = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
-    study = results / "study" / "evaluations" / f"{info['run']}.json"
-    if not study.is_file():  # a family of a later study: its median seed's row on test split v4, first
-        own = results.parent.parent / info["sweep"] / "evaluations" / f"{info['run']}.json"  # 100 records of
-        return _promoted_on_split_v4(name, results, own if own.is_file() else None)  # the first condition
+    own = CHECKOUT / info["sweep"] / "evaluations" / f"{info['run']}.json"  # the sweep it was promoted from
+    study = RESULTS_DIR / "study" / "evaluations" / f"{info['run']}.json"
+    if own.is_file() or not study.is_file():  # a family of a later study: its median seed's row on test split
+        return _promoted_on_split_v4(name, own if own.is_file() else None)  # v4, first 100 records of the first
     recorded = json.loads(study.read_text())
     want = recorded["rows"][0]
     split = load_split()
@@ -224,16 +223,16 @@ def test_resume_with_state_dependent_exploration_is_exact(tmp_path):
     assert_resume_exact(tmp_path, 2048, obs="partial", seed=4, config=cfg)
 
 
-def _promoted_on_split_v4(name: str, results: Path, recorded_path: Path | None = None) -> None:
+def _promoted_on_split_v4(name: str, recorded_path: Path | None = None) -> None:
     """Reference: the shipped verdict's evaluation of ``name`` on test split v4
-    (benchmarks/results/verdict-shipped-v4/evaluations/NAME.json), or the evaluation of its run in
+    (results/verdict-shipped-v4/evaluations/NAME.json), or the evaluation of its run in
     the sweep it was promoted from (``recorded_path``): its first condition's first 100 records
     survive and fail alike, with the same rms δ, when the law is made by its name (per Mach)."""
     from benchmarks.measure.split import evaluate_on_split, load_split
 
-    recorded_path = recorded_path or results / "verdict-shipped-v4" / "evaluations" / f"{name}.json"
+    recorded_path = recorded_path or RESULTS_DIR / "verdict-shipped-v4" / "evaluations" / f"{name}.json"
     recorded = json.loads(recorded_path.read_text())
-    split = load_split(results.parent / "test_split_v4.json")
+    split = load_split(BENCHMARKS_DIR / "test_split_v4.json")
     split = split.only(split.names[0])
     law = load_policy(name)
     got = evaluate_on_split(name, law.observation, split, episodes=100)["rows"][0]["episode_data"]

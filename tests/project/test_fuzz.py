@@ -346,3 +346,44 @@ def test_old_result_keys_are_read_as_todays(tmp_path):
                                                                           "robust_disk_ratio": None}}]}))
     row = read_record(tmp_path / "s.json")["rows"][0]["linearised"]
     assert row == {"robust_mil_boundary_ratio": 1.4, "robust_disk_boundary_ratio": None}
+
+
+def _typed_options():
+    """(command, option, its type function) of every option of every command that parses a value."""
+    from benchmarks.cli import build_parser
+
+    out = []
+    for command, sp in build_parser()._subparsers._group_actions[0].choices.items():
+        for a in sp._actions:
+            if a.option_strings and callable(a.type) and a.help != "==SUPPRESS==":
+                out.append((command, a.option_strings[0], a.type))
+    return out
+
+
+TYPED = _typed_options()
+BAD_TEXT = ["-1", "0", "-0", "nan", "NaN", "inf", "-inf", "abc", "", " ", "1e400", "2.5e-400", "1e12", "1,2,x",
+            "1:", ":2", "2:1", "1e9:1e10", "0x10", "1_0", "\x00", "é", "[1]", "--"]
+
+
+def test_every_option_that_parses_a_value_is_audited():
+    # Reference: the parser itself; the audit below covers every such option, not a hand list
+    assert len(TYPED) >= 40 and {c for c, _, _ in TYPED} >= {"run", "train", "evaluate", "sweep", "search", "submit"}
+
+
+@pytest.mark.parametrize("command, option, parse", TYPED, ids=[f"{c} {o}" for c, o, _ in TYPED])
+def test_a_bad_value_of_any_option_is_refused_in_one_line(command, option, parse):
+    # Every option's parser, on text a careless user or an attacker types: a value, or a
+    # one-line refusal in argparse's or the project's wording (never another exception, never
+    # a NaN or an infinity accepted silently)
+    import argparse
+    import math
+
+    for text in BAD_TEXT:
+        try:
+            value = parse(text)
+        except (argparse.ArgumentTypeError, FlutterInputError, ValueError) as exc:
+            assert str(exc).strip() and "\n" not in str(exc).strip(), (command, option, text, exc)
+            continue
+        for v in value if isinstance(value, (tuple, list)) else [value]:
+            if isinstance(v, float):
+                assert math.isfinite(v), (command, option, text, value)

@@ -1,5 +1,6 @@
 """The house: layers, the one transition, the configuration, controllers as plug-ins."""
 
+import argparse
 import ast
 import itertools
 from pathlib import Path
@@ -398,7 +399,7 @@ def test_train_and_run_options_are_generated_from_their_dataclasses():
 
     parsers = build_parser()._subparsers._group_actions[0].choices
     for command, cls in (("train", TrainConfig), ("run", Grid)):
-        dests = {a.dest: a for a in parsers[command]._actions}
+        dests = {a.dest: a for a in parsers[command]._actions if a.help != argparse.SUPPRESS}  # not the old names
         for f in dataclasses.fields(cls):
             if not f.metadata or f.metadata.get("cli") is False:
                 continue
@@ -432,3 +433,66 @@ def test_the_cores_per_copy_state_is_one_record(kwargs):
     both = kept.extend(rec)
     assert both.n == 15 and all(len(getattr(both, k)) == 15 for k in CopyState.array_names() + CopyState.list_names())
     assert core.bytes_per_copy() == sum(getattr(rec, k).nbytes // 13 for k in CopyState.array_names())
+
+
+def test_the_shipped_results_live_outside_the_code_packages():
+    # Reference: pyproject.toml's package-data (the runtime data a command reads from an installed
+    # package, declared); every other file of the three packages is code, and the studies' results
+    # are in the checkout's results/ folder, which no package holds
+    import fnmatch
+
+    import tomllib
+
+    declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    stray = []
+    for pkg in ("flutter_env", "agents", "benchmarks"):
+        for f in (ROOT / pkg).rglob("*"):
+            if not f.is_file() or f.suffix in (".py", ".pyc") or "__pycache__" in f.parts:
+                continue
+            rel = f.relative_to(ROOT / pkg).as_posix()
+            if not any(fnmatch.fnmatch(rel, g) for g in declared.get(pkg, ())):
+                stray.append(f"{pkg}/{rel}")
+    assert not stray, stray[:10]
+    assert (ROOT / "results" / "ladder" / "ladder.json").is_file()
+
+
+def test_the_core_is_built_in_one_pass_visiting_each_module_once():
+    # Reference: the build's order (flutter_env/envs/build.py's docstring): the calls made
+    # directly by build_parts, by the library module they enter, never return to a module
+    # already left; the core reads its parts from the one record (no second build)
+    import sys
+
+    from flutter_env.config import env_config
+    from flutter_env.envs import build
+
+    own = [build.build_parts.__code__]  # its frame and those of its comprehensions
+    own += [c for c in own[0].co_consts if hasattr(c, "co_code")]
+    for kwargs in ({}, {"observation": "sensors", "mach": Choice((0.7, 0.9))}, {"obs_scale": "unit"}):
+        cfg = env_config(None, **kwargs)
+        visits: list[str] = []
+
+        def profile(frame, event, arg, visits=visits):
+            if event == "call" and frame.f_back is not None and any(frame.f_back.f_code is c for c in own):
+                module = frame.f_globals.get("__name__", "")
+                if module.startswith("flutter_env") and module != "flutter_env.envs.build" and \
+                        (not visits or visits[-1] != module):
+                    visits.append(module)
+
+        sys.setprofile(profile)
+        try:
+            build.build_parts(cfg)
+        finally:
+            sys.setprofile(None)
+        assert len(visits) == len(set(visits)) >= 3, (kwargs, visits)
+    calls = []
+    real = build.build_parts
+    try:
+        build.build_parts = lambda cfg: calls.append(cfg) or real(cfg)
+        import flutter_env.envs.core as core
+
+        core.build_parts, saved = build.build_parts, core.build_parts
+        FlutterCore(2)
+    finally:
+        build.build_parts = real
+        core.build_parts = saved
+    assert len(calls) == 1

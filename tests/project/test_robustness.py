@@ -303,8 +303,8 @@ def test_sigterm_checkpoints_and_exits_non_zero(tmp_path):
 # -- the suite ---------------------------------------------------------------------------------------
 
 def _tiny(**kw):
-    base = dict(controllers=("open-loop", "lqr-partial"), machs=(0.9,), ratios=(1.5,), gusts=(1.0,), episodes=2,
-                duration=0.5, boundary_episodes=2, boundary_duration=0.5, boundary_step=0.25)
+    base = dict(controllers=("open-loop", "lqr-partial"), machs=(0.9,), qbar_ratios=(1.5,), gust_intensities=(1.0,),
+                episodes=2, duration=0.5, boundary_episodes=2, boundary_duration=0.5, boundary_step=0.25)
     base.update(kw)
     return Grid(**base)
 
@@ -393,8 +393,8 @@ def _as_from_a_shell() -> None:
 @pytest.mark.slow
 def test_ctrl_c_and_sigterm_stop_the_pool_and_kill_leaves_no_worker(tmp_path):
     argv = [sys.executable, "-m", "benchmarks.cli", "run", "--controllers", "lqr-partial,open-loop", "--machs", "0.9",
-            "--ratios", "1,1.25,1.5,1.75,2", "--gusts", "1", "--episodes", "4", "--duration", "30", "--jobs", "2",
-            "--no-progress"]
+            "--qbar-ratios", "1,1.25,1.5,1.75,2", "--gust-intensities", "1", "--episodes", "4", "--duration", "30",
+            "--jobs", "2", "--no-progress"]
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         out = tmp_path / sig.name
         proc = subprocess.Popen(argv + ["--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
@@ -549,8 +549,9 @@ def test_fuzz_cli_options_never_traceback(capsys, tmp_path, monkeypatch):
     options = {"evaluate": ["--mach", "--qbar-ratio", "--episodes", "--duration", "--seed", "--gust-intensity"],
                "train": ["--timesteps", "--seed", "--n-envs", "--eval-every", "--eval-episodes", "--eval-duration",
                          "--checkpoint-every", "--checkpoint-seconds"],
-               "run": ["--jobs", "--episodes", "--duration", "--seed", "--machs", "--ratios", "--gusts"],
-               "gust": ["--mach", "--sigma", "--scale", "--band-factor"],
+               "run": ["--jobs", "--episodes", "--duration", "--seed", "--machs", "--qbar-ratios",
+                       "--gust-intensities"],
+               "gust": ["--mach", "--gust-intensity", "--scale", "--band-factor"],
                "flutter": ["--mach", "--density", "--velocity"]}
     bad = ["-1", "0", "nan", "inf", "-inf", "abc", "", "1e400", "-0", "1,2,x", "2.5e-400"]
     for _ in range(60):

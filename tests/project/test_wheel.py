@@ -27,6 +27,9 @@ def test_the_wheel_runs_outside_the_checkout(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
                    check=True, capture_output=True)
     env = {**os.environ, "PYTHONPATH": str(site), "FLUTTER_ENV_CACHE": str(tmp_path / "cache")}
+    # the studies' records are the checkout's, not the package's; the runtime data is installed
+    assert not (site / "results").exists() and not (site / "benchmarks" / "results").exists()
+    assert (site / "benchmarks" / "data" / "verdict-shipped" / "aggregate.json").is_file()
 
     def run(*argv: str) -> subprocess.CompletedProcess:
         return subprocess.run([sys.executable, *argv], cwd=work, env=env, capture_output=True, text=True, timeout=900)

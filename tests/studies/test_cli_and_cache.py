@@ -152,7 +152,7 @@ def test_evaluate_prints_a_table_of_the_same_fields(capsys):
 
 
 def test_one_range_syntax():
-    # LOW:HIGH is a range everywhere (--env-kwarg, --train-qbar, --randomise, --curriculum);
+    # LOW:HIGH is a range everywhere (--env-kwarg, --train-qbar-ratio, --randomise, --curriculum);
     # a,b stays a pair (limits) and, for a drawable argument, the same range
     from benchmarks.cli.args import env_kwargs_arg, range_arg
     from flutter_env.config import EnvConfig, Uniform
@@ -160,4 +160,22 @@ def test_one_range_syntax():
     kw = env_kwargs_arg(["qbar_ratio=1.0:2.0", "authority=0.8,1.2", "limits=12,1200"])
     cfg = EnvConfig.from_kwargs(**kw)
     assert cfg.qbar_ratio == Uniform(1.0, 2.0) and cfg.authority == Uniform(0.8, 1.2) and cfg.limits == (12.0, 1200.0)
-    assert range_arg("train_qbar")("1.0:2.0") == range_arg("train_qbar")("1.0,2.0") == (1.0, 2.0)
+    assert range_arg("train_qbar_ratio")("1.0:2.0") == range_arg("train_qbar_ratio")("1.0,2.0") == (1.0, 2.0)
+
+
+@pytest.mark.parametrize("new, old, dest", [
+    (["run", "--qbar-ratios", "1,2"], ["run", "--ratios", "1,2"], "qbar_ratios"),
+    (["run", "--gust-intensities", "1.5"], ["run", "--gusts", "1.5"], "gust_intensities"),
+    (["gust", "--gust-intensity", "2"], ["gust", "--sigma", "2"], "gust_intensity"),
+    (["sweep", "--train-qbar-ratio", "1:1.5"], ["sweep", "--train-qbar", "1:1.5"], "train_qbar_ratio"),
+])
+def test_an_option_named_as_its_quantity_still_reads_its_earlier_name(new, old, dest, capsys):
+    # Reference: the option under today's name (one name per quantity; the earlier one hidden)
+    from benchmarks.cli.parsers import build_parser
+
+    parser = build_parser()
+    assert getattr(parser.parse_args(new), dest) == getattr(parser.parse_args(old), dest)
+    with pytest.raises(SystemExit):
+        parser.parse_args([new[0], "--help"])
+    shown = capsys.readouterr().out
+    assert new[1] in shown and old[1] + " " not in shown

@@ -59,3 +59,29 @@ def test_laws_on_other_records_or_missing_are_refused(tmp_path):
         compare([("A", "B")], [tmp_path])
     with pytest.raises(FlutterInputError, match="no split evaluation of 'C'"):
         compare([("A", "C")], [tmp_path])
+
+
+def test_the_contest_pairs_each_sides_best_law_per_condition(tmp_path):
+    # Reference: the rule by hand. Condition c1: lqg-gust (classical) 90/100, h2-gust 80, ppo-partial
+    # (learned) 60, sac-partial 70, the residual hybrid 100 (on neither side); c2: the learned side
+    # ahead. The counts of the discordant pairs and scipy's exact binomial test give the p-values.
+    from benchmarks.studies.compare import contest, contest_report
+
+    n = 100
+    idx = np.arange(n)
+    laws = {"lqg-gust": (90, 40), "h2-gust": (80, 30), "ppo-partial": (60, 95), "sac-partial": (70, 20),
+            "residual-lqg-gust": (100, 100), "open-loop": (100, 100)}
+    for name, (k1, k2) in laws.items():
+        _write(tmp_path, name, {"c1": idx < k1, "c2": idx < k2})
+    res = contest(tmp_path, None)
+    c1, c2 = res["tests"]
+    assert (c1["a"], c1["b"], c2["a"], c2["b"]) == ("lqg-gust", "sac-partial", "lqg-gust", "ppo-partial")
+    assert (c1["only_a"], c1["only_b"], c2["only_a"], c2["only_b"]) == (20, 0, 0, 55)
+    assert c1["p_value"] == pytest.approx(stats.binomtest(20, 20, 0.5).pvalue)
+    # Holm: c2's p is the smaller (doubled), c1's the larger (times one, at least the first's)
+    assert c2["p_holm"] == pytest.approx(2 * c2["p_value"])
+    assert c1["p_holm"] == pytest.approx(max(2 * c2["p_value"], c1["p_value"]))
+    assert (c1["verdict"], c2["verdict"]) == ("classical better", "learned better")
+    assert c1["laws"]["hybrid"] == ["residual-lqg-gust"] and "open-loop" not in sum(c1["laws"].values(), [])
+    assert res["count"] == {"classical better": 1, "learned better": 1, "tie": 0}
+    assert "Classical better at 1, learned better at 1, tie at 0 of 2 conditions." in contest_report(res)

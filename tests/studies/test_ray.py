@@ -26,8 +26,8 @@ def local_ray():
 
 
 def _grid():
-    return Grid(controllers=("open-loop", "lqr-partial"), machs=(0.9,), ratios=(0.8, 1.5), gusts=(1.0,), episodes=2,
-                duration=1.0, boundary_episodes=2, boundary_duration=1.0)
+    return Grid(controllers=("open-loop", "lqr-partial"), machs=(0.9,), qbar_ratios=(0.8, 1.5), gust_intensities=(1.0,),
+                episodes=2, duration=1.0, boundary_episodes=2, boundary_duration=1.0)
 
 
 def test_ray_backend_gives_the_local_results(local_ray, tmp_path):

@@ -8,7 +8,8 @@ import math
 import pytest
 
 import benchmarks.studies.search as search
-from agents.learners.search_space import SPACES, Param, apply_params, space_from_data
+from agents.learners.run_config import SHIPPED_CURRICULUM
+from agents.learners.search_space import SPACES, Param, apply_params, shipped_point, space_from_data
 from benchmarks.cli import main
 from benchmarks.studies.search import SearchConfig, base_entry, read_events, run_search, trials_of
 from flutter_env._validate import FlutterInputError
@@ -55,6 +56,35 @@ def test_the_curriculum_is_searched_only_where_the_run_draws_its_qbar():
     drawn = SearchConfig(env_kwargs={"qbar_ratio": {"uniform": [1.0, 2.0]}})
     assert "curriculum_qbar_ratio" not in [p.name for p in fixed.space]
     assert "curriculum_qbar_ratio" in [p.name for p in drawn.space]
+
+
+@pytest.mark.parametrize("algo", sorted(SPACES))
+def test_the_shipped_point_maps_back_onto_the_shipped_yaml(algo):
+    # reference: the algorithm's shipped YAML entry itself (apply_params of the point gives it back)
+    point = shipped_point(algo, SPACES[algo], SHIPPED_CURRICULUM)
+    assert set(point) == {p.name for p in SPACES[algo]}
+    assert all(p.contains(point[p.name]) for p in SPACES[algo])
+    hp, curriculum = apply_params(algo, base_entry(algo), point)
+    shipped = base_entry(algo)
+    lr = shipped["learning_rate"]
+    assert (float(lr[4:]) if isinstance(lr, str) else lr) == point["learning_rate"]
+    assert {k: v for k, v in hp.items() if k != "learning_rate" and v != shipped.get(k)} in ({}, {"use_sde": False})
+    assert curriculum == SHIPPED_CURRICULUM
+
+
+def test_a_shipped_value_outside_the_space_is_one_line():
+    narrow = space_from_data("ppo", {"gamma": {"uniform": [0.95, 0.98]}})
+    with pytest.raises(FlutterInputError, match=r"shipped ppo gamma = 0.99 lies outside the searched") as exc:
+        shipped_point("ppo", narrow, SHIPPED_CURRICULUM)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.slow
+def test_an_enqueued_search_trains_the_shipped_point_first(tmp_path):
+    config = SearchConfig(task="FlutterSection-v0", enqueue_shipped=True, **{**TINY, "trials": 1})
+    rec = run_search(config, tmp_path, progress=False)
+    assert rec["first_candidate"] == "the shipped hyperparameters"
+    assert rec["trials"][0]["params"] == shipped_point("ppo", config.space, SHIPPED_CURRICULUM)
 
 
 @pytest.mark.parametrize("kw, words", [({"trials": 0}, "trials must be an integer"),

@@ -11,8 +11,9 @@ from flutter_env._validate import FlutterInputError
 
 
 def _tiny(**kw):
-    base = dict(controllers=("open-loop", "lqr-partial", "ppo-partial"), machs=(0.9,), ratios=(0.8, 1.5),
-                gusts=(1.0,), episodes=2, duration=1.0, boundary_episodes=2, boundary_duration=1.0, boundary_step=0.25)
+    base = dict(controllers=("open-loop", "lqr-partial", "ppo-partial"), machs=(0.9,), qbar_ratios=(0.8, 1.5),
+                gust_intensities=(1.0,), episodes=2, duration=1.0, boundary_episodes=2, boundary_duration=1.0,
+                boundary_step=0.25)
     base.update(kw)
     return Grid(**base)
 
