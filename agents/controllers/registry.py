@@ -139,7 +139,11 @@ register(Entry("ppo-full", "learned", _learned, POLICY_DIR / "ppo-full", "shippe
 register(Entry("ppo-partial-design", "learned", _learned, POLICY_DIR / "ppo-partial-design",
                "shipped PPO policy, partial state, trained at the design point only (Mach 0.9, 1.5 x q̄_F)"))
 register(Entry("sac-partial", "learned", _learned, POLICY_DIR / "sac-partial",
-               "shipped SAC policy, partial state: the median seed of the study's sac-partial family"))
+               "shipped SAC policy, partial state: the validation-median seed of its 5-seed family (the sweep's "
+               "recipe, 1 M steps, results/study-offpolicy)"))
+register(Entry("td3-partial", "learned", _learned, POLICY_DIR / "td3-partial",
+               "shipped TD3 policy, partial state: the validation-median seed of its 5-seed family (the sweep's "
+               "recipe, 1 M steps, results/study-offpolicy)"))
 register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
                "shipped RecurrentPPO (LSTM) policy on the accelerometers: the median seed of the study's family"))
 register(Entry("ppo-partial-h4", "learned", _learned, POLICY_DIR / "ppo-partial-h4",

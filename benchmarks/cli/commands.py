@@ -35,12 +35,12 @@ from benchmarks.studies import task_scores as tasks
 from benchmarks.studies.grid import DEFAULT_CONTROLLERS, Grid, validate_grid
 from benchmarks.studies.reproduce import reproduce
 from benchmarks.studies.search import SearchConfig, run_search, selection_check
+from benchmarks.studies.seeds import promote, reaggregate
 from benchmarks.studies.split_design import main_run as split_design_run
 from benchmarks.studies.submit import submit
 from benchmarks.studies.suite import SuiteError, default_jobs, run_suite
-from benchmarks.studies.sweep import judge_policies, promote, run_sweep, train_split
+from benchmarks.studies.sweep import judge_policies, run_sweep, train_split
 from benchmarks.studies.sweep_config import SweepConfig
-from benchmarks.studies.verdict import reaggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.card import describe_wing

@@ -32,11 +32,12 @@ from agents.margins import law_margins, margin_curve
 from benchmarks.cli.args import registered_laws
 from benchmarks.measure.evaluate import law_core
 from benchmarks.report.stability import stability_report
+from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation.engine import run_batch
 from flutter_env.evaluation.episodes import Cell
 from flutter_env.evaluation.runs import PROTOCOL, wilson_interval
-from flutter_env.records.files import write_study
+from flutter_env.records.files import read_record, write_study
 from flutter_env.wings import get_wing
 
 LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",
@@ -137,6 +138,8 @@ def add_arguments(ap) -> None:
     ap.add_argument("--no-empirical", action="store_true", help="the linearised margins only (seconds)")
     ap.add_argument("--out", default="out/stability",
                     help="folder for stability.json and stability.md (default out/stability)")
+    ap.add_argument("--update", action="store_true",
+                    help="keep OUT/stability.json's rows of the other laws, replace those of --laws")
 
 
 def from_args(args) -> dict:
@@ -147,8 +150,21 @@ def from_args(args) -> dict:
     with np.errstate(all="ignore"), tqdm(total=len(laws) * len(MACHS), desc="margins", unit="law") as bar:
         res = run(laws, empirical_too=not args.no_empirical, bar=bar)
     out = Path(args.out)
+    if args.update and (out / "stability.json").is_file():
+        res = merged(read_record(out / "stability.json"), res, laws)
     print(write_study(out, "stability", res, stability_report(res), default=float))
     return res
+
+
+def merged(old: dict, new: dict, laws) -> dict:
+    """``new``'s rows of ``laws`` in place of ``old``'s, the other laws' rows kept (``--update``);
+    refused where the protocol or the grids differ (the rows would not be comparable)."""
+    for key in ("protocol", "gain_grid_db", "delay_grid_steps"):
+        if old.get(key) != new[key]:
+            raise FlutterInputError(f"--update: the stability record's {key} differs from this run's; rerun every "
+                                    "law into a new --out")
+    keep = [r for r in old["rows"] if r["controller"] not in set(laws)]
+    return {**new, "rows": keep + new["rows"]}
 
 
 if __name__ == "__main__":  # the study's one door is ``flutter-bench stability``; this spelling reaches it

@@ -34,8 +34,7 @@ from typing import Sequence
 
 from agents.controllers.learned import load_learned
 from agents.controllers.registry import check_controller, is_learned, make_controller
-from agents.learners.callbacks import read_best
-from agents.learners.checkpoint import atomic_dir, has_checkpoint
+from agents.learners.checkpoint import has_checkpoint
 from agents.learners.run_config import TrainConfig
 from agents.learners.train import train
 from benchmarks.measure.split import (
@@ -47,6 +46,7 @@ from benchmarks.measure.split import (
 )
 from benchmarks.report.verdict import profile_figure, sweep_report
 from benchmarks.running.executors import single_threaded
+from benchmarks.studies.seeds import median_seeds
 from benchmarks.studies.sweep_config import SweepConfig
 from benchmarks.studies.verdict import ORACLE, aggregate
 from flutter_env._validate import FlutterInputError
@@ -329,63 +329,6 @@ def judge_policies(policies: Sequence[str], out: str | Path, split_path: str | P
     write_text(out / "report.md", sweep_report(agg, evaluations))
     profile_figure(agg, out / "profile.png")
     return agg
-
-
-def validation_score(run: str | Path) -> tuple:
-    """A run's validation score: its best periodic evaluation on the train split's own
-    conditions (``best_score.json``: survival, then -rms δ), then that evaluation's mean return;
-    the test split plays no part."""
-    import math
-
-    path = Path(run) / "best_score.json"
-    sc = read_best(path)
-    if sc is None:
-        return (-math.inf, -math.inf, -math.inf)
-    return sc + (float(read_json(path)["evaluation"].get("mean_return", -math.inf)),)
-
-
-def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
-    """Each family's median seed by :func:`validation_score` (the lower median for an even
-    number of seeds): the run a family's shipped name points at."""
-    out = Path(out)
-    res = {}
-    for fam, runs in families.items():
-        score = {r: validation_score(out / "runs" / r) for r in runs}
-        ranked = sorted(runs, key=lambda r: (score[r], r))
-        pick = ranked[(len(ranked) - 1) // 2]
-        res[fam] = {"run": pick, "ranking_by_validation": ranked,
-                    "validation_score": [None if abs(v) == float("inf") else v for v in score[pick]]}
-    return res
-
-
-def promote(out: str | Path, family: str, target: str | Path) -> dict:
-    """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
-    under a temporary name, then renamed), its config.json carrying where it came from."""
-    import shutil
-
-    out = Path(out)
-    agg_path = out / "aggregate.json"
-    if not agg_path.is_file():
-        raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first)")
-    agg = read_record(agg_path)
-    med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
-    if family not in med:
-        raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")
-    run = med[family]["run"]
-    src = out / "runs" / run / "best"
-    if not (src / "policy.safetensors").is_file():
-        raise FlutterInputError(f"{src}: no policy.safetensors")
-    cfg = read_json(src / "config.json")
-    cfg["promoted_from"] = {"sweep": str(out), "family": family, "run": run,
-                            "validation_score": med[family]["validation_score"],
-                            "ranking_by_validation": med[family]["ranking_by_validation"]}
-
-    def write(tmp: Path) -> None:
-        shutil.copytree(src, tmp, dirs_exist_ok=True)
-        (tmp / "config.json").write_text(json.dumps(cfg, indent=2, default=str))
-
-    atomic_dir(Path(target), write)
-    return cfg["promoted_from"]
 
 
 __all__ = ["SPLIT_PATH", "Split", "aggregate", "evaluate_on_split", "load_split", "run_sweep"]

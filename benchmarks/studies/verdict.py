@@ -29,15 +29,12 @@ Per law, over **all** conditions (a condition where every law fails counts 0 for
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
 from benchmarks.measure.statistics import hierarchical_bootstrap, holm, paired_sign_test, performance_profile
-from benchmarks.report.verdict import profile_figure, sweep_report
 from flutter_env._validate import FlutterInputError
-from flutter_env.records.files import read_record, write_record, write_text
 
 ORACLE = " (oracle redesign)"
 ALPHA = 0.05
@@ -165,30 +162,5 @@ def aggregate(evaluations: dict, families: dict[str, list[str]], classical, cond
         out["classical"][c] = out["laws"][c]
     out["tests"] = condition_tests(laws, fams, classical, names)
     return out
-
-
-def reaggregate(out: str | Path, n_resamples: int = 2000) -> dict:
-    """A finished sweep's aggregate recomputed from its evaluations on disk (no training, no
-    evaluation: ``flutter-bench sweep --reaggregate``), for a change of the statistics; its
-    families, classical laws, split and median seeds kept from ``aggregate.json``."""
-    out = Path(out)
-    try:
-        old = read_record(out / "aggregate.json")
-        evaluations = {}
-        for name in [r for e in old["families"].values() for r in e["runs"]] + list(old["classical"]):
-            path = out / "evaluations" / f"{name.replace(ORACLE, '.oracle')}.json"
-            evaluations[name] = read_record(path)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise FlutterInputError(f"--reaggregate {out}: not a finished sweep's folder ({exc})") from None
-    families = {f: e["runs"] for f, e in old["families"].items()}
-    classical = [c for c in old["classical"] if not c.endswith(ORACLE)]
-    agg = aggregate(evaluations, families, classical, old["conditions"], n_resamples=n_resamples)
-    agg["split"] = old["split"]
-    if "median_seed" in old:
-        agg["median_seed"] = old["median_seed"]
-    write_record(out / "aggregate.json", agg, indent=2, default=float)
-    write_text(out / "report.md", sweep_report(agg, evaluations))
-    profile_figure(agg, out / "profile.png")
-    return agg
 
 

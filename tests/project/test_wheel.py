@@ -19,10 +19,16 @@ pytestmark = pytest.mark.slow  # builds a wheel and runs the commands in subproc
 def test_the_wheel_runs_outside_the_checkout(tmp_path):
     # Reference: the same commands from the checkout (the rest of the suite); here only that
     # each one finds its data in the installed package and exits 0
-    wheels, site, work = tmp_path / "wheels", tmp_path / "site", tmp_path / "elsewhere"
+    import shutil
+
+    wheels, site, work, src = tmp_path / "wheels", tmp_path / "site", tmp_path / "elsewhere", tmp_path / "src"
     work.mkdir()
+    # built from a copy of the sources: a checkout's own build/ may hold modules of an older layout,
+    # which setuptools would put into the wheel
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns("build", "dist", ".venv", ".git", "results", "out", "runs",
+                                                             "*.egg-info", "__pycache__", ".pytest_cache"))
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(wheels),
-                    str(ROOT)], check=True, capture_output=True)
+                    str(src)], check=True, capture_output=True)
     wheel = next(wheels.glob("flutter_env-*.whl"))
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
                    check=True, capture_output=True)

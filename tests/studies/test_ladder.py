@@ -49,3 +49,24 @@ def test_empirical_margins_of_a_law_in_one_batch(monkeypatch):
     assert e["delay_margin_ms"] == pytest.approx(80.0 if ok[5] and ok[6] else 2.0 if ok[5] else None)
     assert not ok[6]  # 80 ms of delay, seven times the linearised 11 ms: every episode diverges
     assert np.isfinite(e["env_steps"])
+
+
+def test_a_stability_update_replaces_only_the_given_laws_rows():
+    # Reference: the shipped stability record itself (results/stability/stability.json)
+    import json
+    from pathlib import Path
+
+    import pytest
+
+    from benchmarks.studies.stability import merged
+    from flutter_env._validate import FlutterInputError
+
+    old = json.loads((Path(__file__).resolve().parents[2] / "results" / "stability" / "stability.json").read_text())
+    fresh = [{**r, "linearised": {"marker": True}} for r in old["rows"] if r["controller"] == "sac-partial"]
+    res = merged(old, {**old, "rows": fresh}, ["sac-partial"])
+    assert len(res["rows"]) == len(old["rows"])
+    assert all(r.get("linearised") == {"marker": True} for r in res["rows"] if r["controller"] == "sac-partial")
+    assert [r for r in res["rows"] if r["controller"] != "sac-partial"] == \
+        [r for r in old["rows"] if r["controller"] != "sac-partial"]
+    with pytest.raises(FlutterInputError, match="gain_grid_db differs"):
+        merged(old, {**old, "gain_grid_db": [1.0]}, ["sac-partial"])

@@ -70,7 +70,7 @@ def test_tiny_sweep_and_resume(tmp_path):
         run_sweep(replace(cfg, episodes=3, n_resamples=2000), out, progress=False)
     # the family's median seed by validation score, promoted to a policy folder that loads as a law
     from agents.controllers.learned import load_learned
-    from benchmarks.studies.sweep import promote
+    from benchmarks.studies.seeds import promote
 
     assert agg["median_seed"]["ppo-partial"]["run"] in fam["runs"]
     info = promote(out, "ppo-partial", tmp_path / "policy")
@@ -82,7 +82,7 @@ def test_tiny_sweep_and_resume(tmp_path):
 
 def test_median_seed_is_chosen_by_validation_score(tmp_path):
     # Reference: the order written into each run's best_score.json (survival, then -rms δ, then return)
-    from benchmarks.studies.sweep import median_seeds
+    from benchmarks.studies.seeds import median_seeds
 
     scores = {"r0": ([0.5, -4.0], 10.0), "r1": ([1.0, -5.0], 1.0), "r2": ([0.0, None], 50.0),
               "r3": ([1.0, -4.2], 2.0), "r4": ([0.5, -4.0], 11.0)}
@@ -93,6 +93,17 @@ def test_median_seed_is_chosen_by_validation_score(tmp_path):
     med = median_seeds(tmp_path, {"fam": list(scores)})["fam"]
     assert med["ranking_by_validation"] == ["r2", "r0", "r4", "r1", "r3"]
     assert med["run"] == "r4"
+    # runs whose curriculum never widened (no best/): their last periodic evaluation, that of the
+    # final weights the sweep judges, on the same records; no evaluation at all ranks last
+    last = {"s0": [(0.2, 5.0, 1.0), (0.6, 5.5, 3.0)], "s1": [(0.5, 5.0, 2.0)], "s2": [(0.6, 5.2, 4.0)], "s3": [],
+            "s4": [(0.9, 6.0, 0.0), (0.1, None, 0.0)]}
+    for r, rows in last.items():
+        (tmp_path / "runs" / r).mkdir(parents=True)
+        (tmp_path / "runs" / r / "evaluations.jsonl").write_text("".join(
+            json.dumps({"survival_rate": s, "td_rms_delta_deg_per_mps": d, "mean_return": m}) + "\n"
+            for s, d, m in rows))
+    med = median_seeds(tmp_path, {"fam": list(last)})["fam"]
+    assert med["ranking_by_validation"] == ["s3", "s4", "s1", "s0", "s2"] and med["run"] == "s1"
 
 
 @pytest.mark.parametrize("kw,match", [({"seeds": 0}, "seeds"), ({"algos": ["dqn"]}, "algorithm"),

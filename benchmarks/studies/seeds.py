@@ -1,0 +1,114 @@
+"""After a sweep: each family's median seed by its validation score, the shipped policy folder
+promoted from it (``flutter-bench promote``), and the aggregate recomputed from the evaluations
+on disk (``flutter-bench sweep --reaggregate``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from agents.learners.callbacks import read_best
+from agents.learners.checkpoint import atomic_dir
+from benchmarks.report.verdict import profile_figure, sweep_report
+from benchmarks.studies.verdict import ORACLE, aggregate
+from flutter_env._validate import FlutterInputError
+from flutter_env.records.files import read_json, read_record, write_record, write_text
+
+
+def validation_score(run: str | Path) -> tuple:
+    """A run's validation score: its best periodic evaluation on the train split's own
+    conditions (``best_score.json``: survival, then -rms δ), then that evaluation's mean return;
+    for a run with no best/ (its curriculum never widened: the sweep judges its final weights)
+    its last periodic evaluation, that of the final weights, on the same records; the test
+    split plays no part."""
+    import math
+
+    path = Path(run) / "best_score.json"
+    sc = read_best(path)
+    if sc is not None:
+        return sc + (float(read_json(path)["evaluation"].get("mean_return", -math.inf)),)
+    rows = Path(run) / "evaluations.jsonl"
+    lines = rows.read_text().splitlines() if rows.is_file() else []
+    if not lines:
+        return (-math.inf, -math.inf, -math.inf)
+    last = json.loads(lines[-1])
+    rms = last.get("td_rms_delta_deg_per_mps")
+    return (float(last["survival_rate"]), -float(rms) if rms is not None else -math.inf,
+            float(last.get("mean_return", -math.inf)))
+
+
+def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
+    """Each family's median seed by :func:`validation_score` (the lower median for an even
+    number of seeds): the run a family's shipped name points at."""
+    out = Path(out)
+    res = {}
+    for fam, runs in families.items():
+        score = {r: validation_score(out / "runs" / r) for r in runs}
+        ranked = sorted(runs, key=lambda r: (score[r], r))
+        pick = ranked[(len(ranked) - 1) // 2]
+        res[fam] = {"run": pick, "ranking_by_validation": ranked,
+                    "validation_score": [None if abs(v) == float("inf") else v for v in score[pick]]}
+    return res
+
+
+def reaggregate(out: str | Path, n_resamples: int = 2000) -> dict:
+    """A finished sweep's aggregate recomputed from its evaluations on disk (no training, no
+    evaluation: ``flutter-bench sweep --reaggregate``), for a change of the statistics; its
+    families, classical laws and split kept from ``aggregate.json``, the median seeds recomputed
+    from the run folders (:func:`median_seeds`; kept where the runs are not on disk)."""
+    out = Path(out)
+    try:
+        old = read_record(out / "aggregate.json")
+        evaluations = {}
+        for name in [r for e in old["families"].values() for r in e["runs"]] + list(old["classical"]):
+            path = out / "evaluations" / f"{name.replace(ORACLE, '.oracle')}.json"
+            evaluations[name] = read_record(path)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise FlutterInputError(f"--reaggregate {out}: not a finished sweep's folder ({exc})") from None
+    families = {f: e["runs"] for f, e in old["families"].items()}
+    classical = [c for c in old["classical"] if not c.endswith(ORACLE)]
+    agg = aggregate(evaluations, families, classical, old["conditions"], n_resamples=n_resamples)
+    agg["split"] = old["split"]
+    if all((out / "runs" / r).is_dir() for runs in families.values() for r in runs):
+        agg["median_seed"] = median_seeds(out, families)
+    elif "median_seed" in old:
+        agg["median_seed"] = old["median_seed"]
+    write_record(out / "aggregate.json", agg, indent=2, default=float)
+    write_text(out / "report.md", sweep_report(agg, evaluations))
+    profile_figure(agg, out / "profile.png")
+    return agg
+
+
+def promote(out: str | Path, family: str, target: str | Path) -> dict:
+    """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
+    under a temporary name, then renamed), its config.json carrying where it came from."""
+    import shutil
+
+    out = Path(out)
+    agg_path = out / "aggregate.json"
+    if not agg_path.is_file():
+        raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first)")
+    agg = read_record(agg_path)
+    med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
+    if family not in med:
+        raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")
+    run = med[family]["run"]
+    src = out / "runs" / run / "best"  # as the sweep judged it: best/, else final/
+    if not (src / "policy.safetensors").is_file():
+        src = src.parent / "final"
+    if not (src / "policy.safetensors").is_file():
+        raise FlutterInputError(f"{src}: no policy.safetensors")
+    cfg = read_json(src / "config.json")
+    cfg["promoted_from"] = {"sweep": str(out), "family": family, "run": run,
+                            "validation_score": med[family]["validation_score"],
+                            "ranking_by_validation": med[family]["ranking_by_validation"]}
+
+    def write(tmp: Path) -> None:
+        shutil.copytree(src, tmp, dirs_exist_ok=True)
+        (tmp / "config.json").write_text(json.dumps(cfg, indent=2, default=str))
+
+    atomic_dir(Path(target), write)
+    return cfg["promoted_from"]
+
+
+__all__ = ["median_seeds", "promote", "reaggregate", "validation_score"]
