@@ -249,9 +249,9 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
             q = quick[f.name]
             shown = f"{shown}; --quick {','.join(f'{v:g}' for v in q) if isinstance(q, tuple) else format(q, 'g')}"
         kw: dict = {"default": None if quick is not None else default, "dest": f.name}
+        option = "--" + m.get("flag", f.name).replace("_", "-")
         if f.type in (bool, "bool"):  # a switch, off by default
-            sp.add_argument("--" + m.get("flag", f.name).replace("_", "-"), action="store_true", dest=f.name,
-                            help=m["help"])
+            sp.add_argument(option, action="store_true", dest=f.name, help=m["help"])
             continue
         if "parse" in m:
             kw["type"] = typed(f.name.replace("_", " "), m["parse"])
@@ -274,7 +274,7 @@ def dataclass_options(sp, cls, quick: dict | None = None) -> None:
             text = f"{m['help']} (default {shown})"
         if "flag" in m:
             kw["metavar"] = m["flag"].upper()
-        action = sp.add_argument("--" + m.get("flag", f.name).replace("_", "-"), help=text, **kw)
+        action = sp.add_argument(option, help=text, **kw)
         if "was" in m:
             earlier_name(sp, action, "--" + m["was"].replace("_", "-"))
 

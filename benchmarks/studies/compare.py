@@ -178,19 +178,20 @@ def _best(records: dict) -> str:
 
 
 def _contest_cells(evaluations: Path | None, ladder: Path | None) -> list[tuple[str, str, dict]]:
-    """(condition, where, law → records) of every condition of the split folder and the ladder."""
+    """(condition, where, law → records) of every condition of the split folder and the ladder,
+    every law that has a side (:func:`_side`)."""
     cells = []
     if evaluations is not None:
-        files = sorted(p for p in (Path(evaluations) / "evaluations").glob("*.json") if _side(p.stem))
-        if not files:
-            raise FlutterInputError(f"--evaluations {evaluations}: no evaluations/NAME.json of a registered law")
-        by_law = {p.stem: _episodes(read_record(p)) for p in files}
+        by_law = {p.stem: _episodes(read_record(p)) for p in sorted((Path(evaluations) / "evaluations").glob("*.json"))
+                  if not p.stem.endswith(".oracle")}
+        if not by_law:
+            raise FlutterInputError(f"--evaluations {evaluations}: no evaluations/NAME.json")
         for c in next(iter(by_law.values())):
             cells.append((c, "split", {n: ev[c] for n, ev in by_law.items() if c in ev}))
     if ladder is not None:
         lad = read_record(Path(ladder))
         for mach in sorted({r["mach"] for r in lad["rows"]}):
-            laws = {r["controller"] for r in lad["rows"] if r["mach"] == mach and _side(r["controller"])}
+            laws = {r["controller"] for r in lad["rows"] if r["mach"] == mach}
             recs = {n: _records(lad["episodes"][episode_key(n, mach, PROTOCOL.design_margin, 1.0)]) for n in laws}
             cells.append((f"Mach {mach:g}, {PROTOCOL.design_margin:g} x q̄_F", "ladder", recs))
     return cells
@@ -200,13 +201,14 @@ def contest(evaluations: Path | None, ladder: Path | None) -> dict:
     """The contest (module docstring): at every condition, the best classical against the best
     learned law, exact McNemar, Holm over the conditions; A is always the classical side."""
     tests = []
-    for condition, where, recs in _contest_cells(evaluations, ladder):
-        sides = {s: {n: r for n, r in recs.items() if _side(n) == s} for s in ("classical", "learned")}
-        if not sides["classical"] or not sides["learned"]:
+    cells = _contest_cells(evaluations, ladder)
+    side = {n: _side(n) for _, _, recs in cells for n in recs}  # each law's side, read once
+    for condition, where, recs in cells:
+        laws = {s: sorted(n for n in recs if side[n] == s) for s in ("classical", "learned", "hybrid")}
+        if not laws["classical"] or not laws["learned"]:
             raise FlutterInputError(f"{condition!r} ({where}) needs a classical and a learned law; has "
-                                    f"{', '.join(sorted(recs)) or 'none'}")
-        a, b = _best(sides["classical"]), _best(sides["learned"])
-        laws = {s: sorted(n for n in recs if _side(n) == s) for s in ("classical", "learned", "hybrid")}
+                                    f"{', '.join(sorted(n for n in recs if side[n])) or 'none'}")
+        a, b = (_best({n: recs[n] for n in laws[s]}) for s in ("classical", "learned"))
         tests.append({**_test(recs[a], recs[b], condition, (a, b), where), "laws": laws})
     for t, p in zip(tests, holm([t["p_value"] for t in tests])):
         t["p_holm"] = p
@@ -220,15 +222,15 @@ def contest(evaluations: Path | None, ladder: Path | None) -> dict:
 
 def contest_report(res: dict) -> str:
     """The contest as markdown: a row per condition and the count of each verdict."""
-    def diff(t, key, digits):
-        d, ci = t.get(key), t.get(key.rsplit("_deg", 1)[0] + "_ci95")
+    def diff(d, ci, digits):
         if d is None or not ci or ci[0] is None:
             return "–"
         return f"{d:+.{digits}f} [{ci[0]:+.{digits}f}, {ci[1]:+.{digits}f}]"
 
     rows = [(t["where"], t["condition"], f"{t['a']} {t['survival_a']:.1%}", f"{t['b']} {t['survival_b']:.1%}",
              f"{t['only_a']}/{t['only_b']}", f"{t['p_holm']:.3g}", t["verdict"],
-             diff(t, "rms_delta_difference_deg_per_mps", 2), diff(t, "rms_delta_rate_difference_deg_s_per_mps", 0))
+             diff(t["rms_delta_difference_deg_per_mps"], t["rms_delta_difference_ci95"], 2),
+             diff(t["rms_delta_rate_difference_deg_s_per_mps"], t["rms_delta_rate_difference_ci95"], 0))
             for t in res["tests"]]
     c = res["count"]
     return "\n".join([

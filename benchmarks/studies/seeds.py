@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from agents.controllers.policy_files import policy_folder
 from agents.learners.callbacks import read_best
 from agents.learners.checkpoint import atomic_dir
 from benchmarks.report.verdict import profile_figure, sweep_report
@@ -31,10 +32,10 @@ def validation_score(run: str | Path) -> tuple:
     lines = rows.read_text().splitlines() if rows.is_file() else []
     if not lines:
         return (-math.inf, -math.inf, -math.inf)
-    last = json.loads(lines[-1])
+    last = json.loads(lines[-1])  # the shape of best_score.json's score (callbacks.score), then the return
     rms = last.get("td_rms_delta_deg_per_mps")
     return (float(last["survival_rate"]), -float(rms) if rms is not None else -math.inf,
-            float(last.get("mean_return", -math.inf)))
+            float(last.get("time_fraction", -math.inf)), float(last.get("mean_return", -math.inf)))
 
 
 def median_seeds(out: str | Path, families: dict[str, list[str]]) -> dict:
@@ -93,9 +94,7 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     if family not in med:
         raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")
     run = med[family]["run"]
-    src = out / "runs" / run / "best"  # as the sweep judged it: best/, else final/
-    if not (src / "policy.safetensors").is_file():
-        src = src.parent / "final"
+    src = policy_folder(out / "runs" / run)  # as the sweep judged it: best/, else final/
     if not (src / "policy.safetensors").is_file():
         raise FlutterInputError(f"{src}: no policy.safetensors")
     cfg = read_json(src / "config.json")
