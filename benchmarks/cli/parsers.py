@@ -194,7 +194,9 @@ def _add_sweep(sub) -> None:
                         help="draw q̄ from the train split's range from the start")
     sp.add_argument("--randomise", default=None, metavar="NAME[=LOW:HIGH],...",
                     help="domain randomisation of the train split, drawn per episode: authority (default "
-                         "0.8:1.2, both actuator limits), lag (0:0.01 s), noise (0:0.05 m/s², accelerometers)")
+                         "0.8:1.2, both actuator limits), lag (0:0.01 s), noise (0:0.05 m/s², accelerometers), "
+                         "loop_gain (0.85:1.2) and loop_delay (0:1 steps, each whole step equally likely): "
+                         "robust training's loop perturbations")
     sp.add_argument("--policies", default=None, metavar="NAME,...",
                     help="no training: judge these registered learned laws (e.g. ppo-partial,sac-partial; each a "
                          "family of one seed) against the classical laws on the split")

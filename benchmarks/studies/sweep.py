@@ -65,11 +65,13 @@ LAW_OBSERVATION = {"lqr-partial": "partial", "lqr-full": "full", "h2-gust": "par
 #: the laws whose design reads the environment's actuator or sensors: shown redesigned per test
 #: condition as labelled "oracle redesign" rows (never their score)
 ORACLE_LAWS = ("hinf-sensors", "lqg-gust", "h2-gust")
-#: the train split and its domain randomisation (``--randomise``): the envelope task's
-#: (:data:`flutter_env.tasks.ENVELOPE`, :data:`flutter_env.tasks.FAULTS`)
+#: the train split and its domain randomisation (``--randomise``): the envelope task's faults
+#: (:data:`flutter_env.tasks.ENVELOPE`, :data:`flutter_env.tasks.FAULTS`) and robust training's
+#: loop perturbations, a gain (uniform) and a delay in steps (each integer of the range equally
+#: likely), their defaults the range chosen on validation for ``ppo-partial-robust``
 TRAIN_SPLIT = ENVELOPE
-RANDOMISE = FAULTS
-RANDOMISE_ARGS = FAULT_ARGS
+RANDOMISE = {**FAULTS, "loop_gain": (0.85, 1.2), "loop_delay": (0, 1)}
+RANDOMISE_ARGS = {**FAULT_ARGS, "loop_gain": "loop_gain", "loop_delay": "loop_delay"}
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -83,7 +85,7 @@ class SweepInterrupted(KeyboardInterrupt):
 def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Sequence[str] | None = None) -> dict:
     """The train split's environment arguments: :data:`TRAIN_SPLIT`, its q̄ ratio range
     replaced by ``qbar``, and domain randomisation of each name in ``randomise``
-    (authority, lag, noise: :data:`RANDOMISE`'s range, or a mapping name -> (low, high))."""
+    (authority, lag, noise, loop_gain, loop_delay: :data:`RANDOMISE`'s range, or a mapping name -> (low, high))."""
     env = dict(TRAIN_SPLIT)
     if qbar is not None:
         env["qbar_ratio"] = {"uniform": [float(qbar[0]), float(qbar[1])]}
@@ -92,7 +94,12 @@ def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Seque
         if name not in RANDOMISE:
             raise FlutterInputError(f"randomise: unknown name {name!r}; valid: {', '.join(RANDOMISE)}")
         lo, hi = RANDOMISE[name] if rng is None else rng
-        env[RANDOMISE_ARGS[name]] = {"uniform": [float(lo), float(hi)]}
+        if name == "loop_delay":
+            if not (float(lo).is_integer() and float(hi).is_integer() and 0 <= lo <= hi):
+                raise FlutterInputError(f"randomise: loop_delay must be whole steps 0 <= LOW <= HIGH, got {lo}:{hi}")
+            env["loop_delay"] = list(range(int(lo), int(hi) + 1))
+        else:
+            env[RANDOMISE_ARGS[name]] = {"uniform": [float(lo), float(hi)]}
 
     EnvConfig.from_kwargs(**{k: v for k, v in env.items()})  # fail now on a bad range
     return env

@@ -143,9 +143,26 @@ def test_sweep_train_split_randomise():
     assert env["qbar_ratio"] == {"uniform": [1.0, 1.6]} and env["authority"] == {"uniform": [0.8, 1.2]}
     assert env["sensor_noise"] == {"uniform": [0.0, 0.05]} and "actuator_lag" not in env
     assert EnvConfig.from_kwargs(**env).authority == Uniform(0.8, 1.2)
-    with pytest.raises(FlutterInputError, match="randomise: unknown name 'gain'; valid: authority, lag, noise"):
+    valid = "authority, lag, noise, loop_gain, loop_delay"
+    with pytest.raises(FlutterInputError, match=f"randomise: unknown name 'gain'; valid: {valid}"):
         train_split(None, ["gain"])
     assert math.isclose(train_split(None, {"lag": (0.0, 0.02)})["actuator_lag"]["uniform"][1], 0.02)
+
+
+def test_sweep_robust_randomisation_is_the_shipped_robust_runs_environment():
+    # Reference: the environment arguments ppo-partial-robust was trained on (its config.json,
+    # written by `flutter-bench train --env-kwarg loop_gain=0.85:1.2 --env-kwarg loop_delay=0|1`)
+    import json
+
+    from agents.controllers.registry import POLICY_DIR
+    from benchmarks.studies.sweep import train_split
+
+    shipped = json.loads((POLICY_DIR / "ppo-partial-robust" / "config.json").read_text())["env_kwargs"]
+    env = train_split(None, ["loop_gain", "loop_delay"])
+    assert {"observation": "partial", **env} == shipped
+    assert train_split(None, {"loop_delay": (0, 2)})["loop_delay"] == [0, 1, 2]
+    with pytest.raises(FlutterInputError, match="loop_delay must be whole steps 0 <= LOW <= HIGH, got 0.5:1"):
+        train_split(None, {"loop_delay": (0.5, 1)})
 
 
 
