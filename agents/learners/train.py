@@ -62,9 +62,12 @@ from flutter_env.records.files import check_inside, write_record, write_text
 
 
 @contextlib.contextmanager
-def torch_threads(n: int | None):
-    """Run a block with torch using ``n`` threads (None: unchanged), restored afterwards."""
+def compute_threads(n: int | None):
+    """Run a block with torch and the BLAS under numpy on ``n`` threads each (None: unchanged),
+    restored afterwards: a run's numbers then do not depend on the machine's core count, and
+    ``flutter-bench train --seed S`` trains what a sweep's worker (one thread) trains."""
     import torch
+    from threadpoolctl import threadpool_limits
 
     if n is None:
         yield
@@ -72,7 +75,8 @@ def torch_threads(n: int | None):
     old = torch.get_num_threads()
     torch.set_num_threads(int(n))
     try:
-        yield
+        with threadpool_limits(limits=int(n)):
+            yield
     finally:
         torch.set_num_threads(old)
 
@@ -212,7 +216,7 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
     ``options``: a :class:`agents.learners.run_config.TrainConfig`, or its fields by keyword
     (``algo=``, ``obs=``, ``timesteps=`` …), validated once.  ``resume``: a run folder with a
     checkpoint; the run continues with its recorded options (to the total ``timesteps`` given,
-    if one is).  ``threads``: torch threads for the run (restored afterwards).  ``_stop_at``
+    if one is).  ``threads``: torch and BLAS threads for the run (restored afterwards).  ``_stop_at``
     (tests) stops after the first checkpoint at or beyond that many steps, as an interruption
     would.  ``on_checkpoint(step)`` is called after each checkpoint is on disk (the Ray Tune
     backend reports the run folder to Tune there); ``on_evaluation(row)`` after each periodic
@@ -230,7 +234,7 @@ def train(options: TrainConfig | None = None, *, out: str | Path = "runs/ppo", r
         cfg = (options if options is not None else TrainConfig(**fields)).run_config()
         _prepare_out(out, force)
         write_text(out / "config.json", json.dumps(cfg, indent=2, default=str))
-    with torch_threads(threads):
+    with compute_threads(threads):
         summary = _learn(cfg, out, snap0, started, progress, on_checkpoint, _stop_at, fresh=snap0 is None,
                          on_evaluation=on_evaluation)
     write_record(out / "summary.json", summary, indent=2)

@@ -240,3 +240,30 @@ def _promoted_on_split_v4(name: str, recorded_path: Path | None = None) -> None:
     assert got["seed"] == want["seed"] and got["survived"] == want["survived"][:100]
     np.testing.assert_allclose([np.nan if v is None else v for v in got["rms_delta_deg_per_mps"]],
                                [np.nan if v is None else v for v in want["rms_delta_deg_per_mps"][:100]], rtol=1e-6)
+
+
+def test_a_training_runs_torch_and_the_blas_on_one_thread_whatever_the_caller_set(tmp_path):
+    # Reference: a sweep worker's threading (benchmarks.running.executors.single_threaded): a
+    # standalone `train` whose BLAS ran on the machine's cores trained other weights from the
+    # same seed and options than the sweep's worker (ppo-partial-robust's run against the robust
+    # sweep's seed 0: their first evaluations' returns 66.8 and 72.7).  Checked on the thread
+    # pools loaded before the run (those a caller's limit reaches too)
+    import torch
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    cfg = tmp_path / "tiny.yml"
+    cfg.write_text(TINY)
+    seen = []
+
+    def pools() -> dict:
+        return {i["filepath"]: i["num_threads"] for i in threadpool_info()}
+
+    torch_before = torch.get_num_threads()
+    with threadpool_limits(limits=2):
+        caller = pools()
+        train(out=tmp_path / "run", obs="partial", seed=0, config=cfg, eval_every=1024, eval_episodes=2,
+              eval_duration=0.4, checkpoint_every=1024, progress=False,
+              on_checkpoint=lambda step: seen.append((torch.get_num_threads(), pools())))
+        after = pools()
+    assert seen and all(t == 1 and all(p[f] == 1 for f in caller) for t, p in seen)
+    assert torch.get_num_threads() == torch_before and all(after[f] == n for f, n in caller.items())
