@@ -145,7 +145,8 @@ register(Entry("td3-partial", "learned", _learned, POLICY_DIR / "td3-partial",
                "shipped TD3 policy, partial state: the validation-median seed of its 5-seed family (the sweep's "
                "recipe, 1 M steps, results/study-offpolicy)"))
 register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
-               "shipped RecurrentPPO (LSTM) policy on the accelerometers: the median seed of the study's family"))
+               "shipped RecurrentPPO (LSTM) policy on the accelerometers: the validation-median seed of its "
+               "5-seed family (the sweep's recipe, 3 M steps, results/study-rppo)"))
 register(Entry("ppo-partial-h4", "learned", _learned, POLICY_DIR / "ppo-partial-h4",
                "shipped PPO policy with memory on the partial state: the last 4 observations and 3 actions; the "
                "validation-median seed of its 5-seed family (the sweep's recipe, 6 M steps)"))
@@ -166,7 +167,12 @@ register(Entry("ppo-goland-v1", "learned", _learned, POLICY_DIR / "ppo-goland-v1
                "the Goland wing's entry of agents/hyperparams/ppo.yml)"))
 register(Entry("ppo-partial-robust", "learned", _learned, POLICY_DIR / "ppo-partial-robust",
                "PPO on the partial state trained with the loop perturbed per episode (gain 0.85-1.2, delay 0-1 "
-               "step; the range chosen on validation records), the sweep's recipe otherwise; one seed"))
+               "step; the range chosen on validation records), the sweep's recipe otherwise; the validation-median "
+               "seed of its 5-seed family (results/study-robust-seeds)"))
+register(Entry("ppo-partial-searched", "learned", _learned, POLICY_DIR / "ppo-partial-searched",
+               "PPO on the partial state with the hyperparameters and curriculum its TPE search chose (0.6 CPU-h, "
+               "results/search/ppo-paper-curriculum-shipped); the validation-median seed of its 5-seed family "
+               "(the sweep's recipe, 6 M steps, results/study-searched)"))
 register(Entry("ppo", "learned", _learned, help="any PPO run or policy folder: ppo:PATH"), prefix=True)
 register(Entry("statespace", "linear", _statespace,
                help="any LTI law from a .npz or .mat file of A, B, C, D and its observation: statespace:PATH"),

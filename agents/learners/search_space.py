@@ -235,14 +235,14 @@ def apply_params(algo: str, hp: dict, params: dict) -> tuple[dict, dict | None]:
     return hp, curriculum
 
 
-def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict) -> dict:
+def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict, entry: str | None = None) -> dict:
     """The point of ``space`` that :func:`apply_params` maps onto the algorithm's shipped entry
-    (:func:`base_entry`, the hand-set values) and ``curriculum``: the inverse of
+    (:func:`base_entry`, the hand-set values of ``entry``) and ``curriculum``: the inverse of
     :func:`apply_params`, a name absent from the entry read as the constructor's default. A
     value outside the searched range is a one-line error naming it."""
     import inspect
 
-    hp = base_entry(algo)
+    hp = base_entry(algo, entry)
     pk = hp.get("policy_kwargs") or {}
     defaults = {k: v.default for k, v in inspect.signature(get_algorithm(algo).load_class()).parameters.items()
                 if v.default is not inspect.Parameter.empty}
@@ -282,12 +282,15 @@ def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict) -> dict
     return point
 
 
-def base_entry(algo: str) -> dict:
-    """The algorithm's shipped rl-zoo entry as data (policy_kwargs a mapping, normalize a dict)."""
+def base_entry(algo: str, entry: str | None = None) -> dict:
+    """The algorithm's shipped rl-zoo entry ``entry`` (an environment id; None: the file's first,
+    the paper wing's) as data (policy_kwargs a mapping, normalize a dict)."""
     import ast
 
     data = read_yaml(get_algorithm(algo).hyperparams)
-    hp = dict(next(iter(data.values())))
+    if entry is not None and entry not in data:
+        raise FlutterInputError(f"{get_algorithm(algo).hyperparams} has no entry {entry!r}; entries: {', '.join(data)}")
+    hp = dict(data[entry] if entry is not None else next(iter(data.values())))
     hp["policy_kwargs"] = policy_kwargs_data(hp.get("policy_kwargs"))
     norm = hp.get("normalize", False)
     hp["normalize"] = ast.literal_eval(norm) if isinstance(norm, str) else norm

@@ -258,14 +258,14 @@ BLOCKS: dict[str, Block] = {
                                      "--timesteps", "ppo=6000000", "--out", "results/verdict"), hours=True),
     "verdict-shipped": Block(shipped_table, ("-m", "benchmarks.cli", "sweep", "--policies",
                                              "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors,"
-                                             "td3-partial",
+                                             "td3-partial,ppo-partial-searched",
                                              "--out", "benchmarks/data/verdict-shipped")),
     "split-v4": Block(split_v4_block, ("-m", "benchmarks.cli", "split-design", "--out",
                                        "results/split-design")),
     "verdict-v4": Block(lambda: verdict_table("verdict-shipped-v4/aggregate.json"),
                         ("-m", "benchmarks.cli", "sweep", "--policies",
                          "ppo-partial,ppo-partial-design,ppo-full,sac-partial,rppo-sensors,ppo-partial-h4,"
-                         "residual-lqg-gust,td3-partial", "--split",
+                         "residual-lqg-gust,td3-partial,ppo-partial-searched", "--split",
                          "benchmarks/test_split_v4.json", "--out", "results/verdict-shipped-v4")),
     "stability": Block(stability_block, ("-m", "benchmarks.cli", "stability", "--out", "results/stability")),
     "tasks": Block(tasks_block, ("-m", "benchmarks.cli", "tasks", "--learned", "FlutterSection-v0=ppo-section",

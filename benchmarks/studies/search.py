@@ -40,7 +40,7 @@ from pathlib import Path
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import StopTraining, read_best
 from agents.learners.checkpoint import has_checkpoint
-from agents.learners.run_config import SHIPPED_CURRICULUM, TrainConfig
+from agents.learners.run_config import SHIPPED_CURRICULUM, TrainConfig, hyperparams_entry
 from agents.learners.search_space import (
     SPACES,
     Param,
@@ -137,9 +137,15 @@ class SearchConfig:
         space = self.space or SPACES[self.algo]
         object.__setattr__(self, "space", active(space_from_data(self.algo, {}, tuple(space)), self.draws_qbar))
         if self.enqueue_shipped:  # fail now on a shipped value outside the space
-            shipped_point(self.algo, self.space, SHIPPED_CURRICULUM)
+            shipped_point(self.algo, self.space, SHIPPED_CURRICULUM, self.entry)
         TrainConfig(algo=self.algo, obs=self.obs, timesteps=self.trial_timesteps, n_envs=self.n_envs,
                     env_kwargs=self.env_kwargs)  # fail now on a bad environment
+
+    @property
+    def entry(self) -> str:
+        """The algorithm's YAML entry a run on this search's wing reads
+        (:func:`agents.learners.run_config.hyperparams_entry`): the trials' base and the shipped point."""
+        return hyperparams_entry(None, self.algo, self.env_kwargs)
 
     @property
     def draws_qbar(self) -> bool:
@@ -175,7 +181,7 @@ def trial_options(config: SearchConfig, params: dict, folder: Path) -> TrainConf
     and curriculum."""
     import yaml
 
-    hp = base_entry(config.algo)
+    hp = base_entry(config.algo, config.entry)
     if config.n_envs is not None:
         hp["n_envs"] = int(config.n_envs)
     hp, curriculum = apply_params(config.algo, hp, params)
@@ -312,7 +318,7 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
         if running:
             study.enqueue_trial(running[0]["params"])
         elif number == 0 and config.enqueue_shipped:
-            study.enqueue_trial(shipped_point(config.algo, config.space, SHIPPED_CURRICULUM))
+            study.enqueue_trial(shipped_point(config.algo, config.space, SHIPPED_CURRICULUM, config.entry))
         trial = study.ask({p.name: p.distribution() for p in config.space})
         params = dict(trial.params)
         if not running:

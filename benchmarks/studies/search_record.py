@@ -108,7 +108,7 @@ def tuning_record(config: SearchConfig, out: Path, wall_s: float | None = None) 
            "first_candidate": "the shipped hyperparameters" if config.enqueue_shipped else "drawn",
            "chosen": None, "trials": trials}
     if chosen is not None:
-        _, curriculum = apply_params(config.algo, base_entry(config.algo), chosen["params"])
+        _, curriculum = apply_params(config.algo, base_entry(config.algo, config.entry), chosen["params"])
         rec["chosen"] = {"trial": chosen["number"], "params": chosen["params"],
                          "survival_rate": chosen["survival_rate"], "objective": chosen.get("objective"),
                          "td_rms_delta_deg_per_mps": chosen["td_rms_delta_deg_per_mps"],

@@ -228,6 +228,7 @@ def training_jobs(config: SweepConfig, out: str | Path) -> tuple[dict[str, list[
             name = f"{fam}-seed{s}"
             families[fam].append(name)
             opts = TrainConfig(algo=a, obs=o, timesteps=steps, seed=s, n_envs=config.n_envs, env_kwargs=env,
+                               config=config.config,
                                eval_every=config.eval_every, checkpoint_every=config.checkpoint_every,
                                curriculum=config.curriculum, history=aug.history, residual=aug.residual,
                                authority=aug.authority)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from agents.controllers.augmented import Augmentation
 from agents.learners.algorithms import get_algorithm
-from agents.learners.run_config import CHECKPOINT_EVERY
+from agents.learners.run_config import CHECKPOINT_EVERY, ENV_ID, load_hyperparams
 from benchmarks.cli.args import budget_arg
 from benchmarks.measure.split import SPLIT_PATH
 from flutter_env._validate import FlutterInputError, check_count
@@ -73,6 +73,9 @@ class SweepConfig:
         "none": "the algorithm's YAML"})
     n_envs: int | None = field(default=None, metadata={"help": "copies a run", "low": 1,
                                                        "none": "the algorithm's YAML"})
+    config: str | None = field(default=None, metadata={
+        "help": "rl-zoo YAML of every run's hyperparameters (one algorithm only; e.g. a search's "
+                "trials/NNNN/hyperparams.yml)", "none": "each algorithm's agents/hyperparams YAML"})
     train_env: dict | None = None  # from --train-qbar-ratio and --randomise (benchmarks.studies.sweep.train_split)
     curriculum: dict | None = None  # from --curriculum / --no-curriculum
     split_path: str = field(default=str(SPLIT_PATH), metadata={"help": "test split JSON", "flag": "split",
@@ -106,6 +109,12 @@ class SweepConfig:
             if o not in OBSERVATIONS:
                 raise FlutterInputError(f"unknown observation {o!r}; valid: {', '.join(OBSERVATIONS)}")
         check_count("seeds", self.seeds)
+        if self.config is not None:
+            if len(self.algos) != 1:
+                raise FlutterInputError(f"--config {self.config}: one YAML serves one algorithm; this sweep trains "
+                                        f"{', '.join(self.algos)}")
+            load_hyperparams(self.config, env_id=ENV_ID, algo=self.algos[0])  # fail now on a bad file
+            object.__setattr__(self, "config", str(self.config))
         for name in ("n_envs", "episodes", "eval_every", "checkpoint_every", "n_resamples"):
             if getattr(self, name) is not None:
                 check_count(name, getattr(self, name))

@@ -196,3 +196,22 @@ def test_the_budget_record_sets_each_search_against_the_classical_side(tmp_path)
     (tmp_path / "tuning.json").write_text("{}")
     with pytest.raises(FlutterInputError, match="not a search's tuning record"):
         budget_record([tmp_path], tmp_path / "design.json")
+
+
+def test_a_task_search_starts_from_its_wings_entry(tmp_path):
+    # Reference: agents/hyperparams/ppo.yml's FlutterGoland-v0 entry (gamma 0.998, GAE lambda 0.98,
+    # 512-step rollouts: the entry every run on the Goland wing reads); the paper wing's search
+    # keeps the file's first entry
+    from agents.learners.run_config import load_hyperparams
+    from benchmarks.studies.search import trial_options
+
+    goland = SearchConfig(task="FlutterGoland-v0", enqueue_shipped=True)
+    assert goland.entry == "FlutterGoland-v0" and SearchConfig().entry == "FlutterSuppression-v0"
+    point = shipped_point("ppo", goland.space, SHIPPED_CURRICULUM, goland.entry)
+    assert (point["gamma"], point["gae_lambda"], point["n_steps"]) == (0.998, 0.98, 512)
+    opts = trial_options(goland, point, tmp_path)
+    trial, shipped = opts.run_config()["hyperparams"], load_hyperparams(env_id="FlutterGoland-v0")
+    differ = {k: v for k, v in trial.items() if k not in ("n_timesteps", "learning_rate") and v != shipped.get(k)}
+    assert differ in ({}, {"use_sde": False}) and trial["learning_rate"] in ("lin_0.0003", "lin_3e-4")
+    with pytest.raises(FlutterInputError, match="has no entry 'FlutterMars-v0'; entries: FlutterSuppression-v0"):
+        base_entry("ppo", "FlutterMars-v0")

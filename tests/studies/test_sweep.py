@@ -109,7 +109,11 @@ def test_median_seed_is_chosen_by_validation_score(tmp_path):
 @pytest.mark.parametrize("kw,match", [({"seeds": 0}, "seeds"), ({"algos": ["dqn"]}, "algorithm"),
                                       ({"observations": ["pixels"]}, "observation"),
                                       ({"timesteps": {"ppo": 0}}, "timesteps for ppo"),
-                                      ({"pairs": [("ppo", "pixels")]}, "observation")])
+                                      ({"pairs": [("ppo", "pixels")]}, "observation"),
+                                      ({"algos": ["ppo", "sac"], "config": "agents/hyperparams/ppo.yml"},
+                                       "one YAML serves one algorithm; this sweep trains ppo, sac"),
+                                      ({"config": "agents/hyperparams/sac.yml"}, "unknown hyperparameter"),
+                                      ({"config": "no-such.yml"}, "config file not found: no-such.yml")])
 def test_bad_sweep_input_refused_before_training(tmp_path, kw, match):
     args = {"algos": ["ppo"], "observations": ["partial"], "seeds": 1}
     args.update(kw)
@@ -132,3 +136,22 @@ def test_bad_split_file(tmp_path, edit, match):
     p.write_text(json.dumps({**SMALL, **edit}))
     with pytest.raises(FlutterInputError, match=match):
         load_split(p)
+
+
+def test_a_sweeps_config_is_every_runs_hyperparameters():
+    # Reference: the search's trial YAML itself (what `train --config` reads); without --config a
+    # run reads its algorithm's shipped YAML
+    from agents.learners.run_config import load_hyperparams
+    from benchmarks.studies.sweep import training_jobs
+
+    trial = "results/search/ppo-paper-curriculum-shipped/trials/0006/hyperparams.yml"
+    def read(job) -> dict:
+        cfg = job.options.run_config()
+        return {**cfg["hyperparams"], "policy_kwargs": cfg["policy_kwargs"]}
+
+    _, jobs = training_jobs(SweepConfig(seeds=2, config=trial), "out")
+    assert [j.options.config for j in jobs] == [trial, trial]
+    assert all(read(j) == load_hyperparams(trial) for j in jobs)
+    assert read(jobs[0])["n_epochs"] == 9 and read(jobs[0])["policy_kwargs"]["log_std_init"] < -0.88
+    _, plain = training_jobs(SweepConfig(seeds=1), "out")
+    assert plain[0].options.config is None and read(plain[0]) == load_hyperparams()
