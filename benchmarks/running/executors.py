@@ -32,13 +32,22 @@ def _blas_single_thread():
     return threadpool_limits(limits=1)
 
 
-def single_threaded():
+class single_threaded:
     """torch and the BLAS on one thread inside the block, restored after (a task's threading
-    policy, whatever executor runs it): the training's own limit,
-    :func:`agents.learners.train.compute_threads`, at one thread."""
-    from agents.learners.train import compute_threads
+    policy, whatever executor runs it)."""
 
-    return compute_threads(1)
+    def __enter__(self):
+        import torch
+
+        self.torch, self.before = torch, torch.get_num_threads()
+        torch.set_num_threads(1)
+        self.limiter = _blas_single_thread()
+        return self
+
+    def __exit__(self, *exc):
+        self.limiter.restore_original_limits()
+        self.torch.set_num_threads(self.before)
+        return False
 
 
 def init_worker() -> None:
