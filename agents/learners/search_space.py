@@ -23,6 +23,9 @@ that matter for it); :func:`space_from_data` reads a user's space from JSON data
 - ``curriculum_qbar_ratio``, ``curriculum_survival``: the curriculum's start and threshold
   (:func:`agents.learners.run_config.check_curriculum`), searched only where the run draws its
   q̄ ratio (a range: the envelope);
+- ``history`` (a memory law's k, :class:`agents.controllers.augmented.Augmentation`) and
+  ``authority`` (a residual law's ε): searched only in a search of that kind, and handed to the
+  run's augmentation, not to the learner (:func:`augmentation_params`);
 - every other name is the algorithm's own constructor argument of that name.
 """
 
@@ -49,6 +52,8 @@ OWN = {
 }
 #: names that only a run drawing its q̄ ratio searches
 CURRICULUM = ("curriculum_qbar_ratio", "curriculum_survival")
+#: the augmentation's names: a memory search's k, a residual search's ε (:func:`augmentation_params`)
+AUGMENTATION = ("history", "authority")
 
 
 @dataclass(frozen=True)
@@ -144,12 +149,15 @@ SPACES: dict[str, tuple[Param, ...]] = {
     "sac": _OFF + (_p("log_std_init", "uniform", -3.5, -0.5),),
     "td3": _OFF + (_p("noise_std", "uniform", 0.02, 0.3),),
 }
+#: the augmentation's default ranges, added to a memory or a residual search's space: k of 2 to
+#: 8 observations, ε of 0.02 to 0.5 of the command scale
+AUGMENTATION_SPACE = {"history": _p("history", "int", 2, 8), "authority": _p("authority", "log", 0.02, 0.5)}
 
 
 def _known(algo: str) -> tuple[str, ...]:
     if algo not in OWN:
         raise FlutterInputError(f"unknown algorithm {algo!r}; valid: {', '.join(OWN)}")
-    return COMMON + OWN[algo]
+    return COMMON + OWN[algo] + AUGMENTATION
 
 
 def check_space(algo: str, space: tuple[Param, ...]) -> tuple[Param, ...]:
@@ -195,9 +203,24 @@ def space_to_data(space: tuple[Param, ...]) -> dict:
     return {p.name: p.to_data() for p in space}
 
 
-def active(space: tuple[Param, ...], draws_qbar: bool) -> tuple[Param, ...]:
-    """The parameters a run searches: the curriculum's only where it draws its q̄ ratio."""
-    return tuple(p for p in space if draws_qbar or p.name not in CURRICULUM)
+def active(space: tuple[Param, ...], draws_qbar: bool, augmentation: str | None = None) -> tuple[Param, ...]:
+    """The parameters a run searches: the curriculum's only where it draws its q̄ ratio; the
+    augmentation's ``history`` only in a memory search and ``authority`` only in a residual one
+    (``augmentation``: "history", "residual" or None), each added at its default range where the
+    space lacks it."""
+    wanted = {"history": "history", "residual": "authority"}.get(augmentation)
+    out = tuple(p for p in space if (draws_qbar or p.name not in CURRICULUM)
+                and (p.name not in AUGMENTATION or p.name == wanted))
+    if wanted is not None and wanted not in {p.name for p in out}:
+        out += (AUGMENTATION_SPACE[wanted],)
+    return out
+
+
+def augmentation_params(params: dict) -> tuple[dict, dict]:
+    """(the learner's point, the augmentation's values) of a sampled point: ``history`` and
+    ``authority`` go to the run's augmentation."""
+    rest = {k: v for k, v in params.items() if k not in AUGMENTATION}
+    return rest, {k: params[k] for k in AUGMENTATION if k in params}
 
 
 def apply_params(algo: str, hp: dict, params: dict) -> tuple[dict, dict | None]:
@@ -209,7 +232,7 @@ def apply_params(algo: str, hp: dict, params: dict) -> tuple[dict, dict | None]:
             raise FlutterInputError(f"search point: unknown hyperparameter {k!r} for {algo}")
     hp = dict(hp)
     pk = dict(hp.get("policy_kwargs") or {})
-    p = dict(params)
+    p = augmentation_params(params)[0]
     if "learning_rate" in p:
         lr = float(p.pop("learning_rate"))
         hp["learning_rate"] = f"lin_{lr!r}" if p.pop("lr_schedule", "constant") == "linear" else lr
@@ -235,11 +258,13 @@ def apply_params(algo: str, hp: dict, params: dict) -> tuple[dict, dict | None]:
     return hp, curriculum
 
 
-def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict, entry: str | None = None) -> dict:
+def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict, entry: str | None = None,
+                  augmentation: dict | None = None) -> dict:
     """The point of ``space`` that :func:`apply_params` maps onto the algorithm's shipped entry
-    (:func:`base_entry`, the hand-set values of ``entry``) and ``curriculum``: the inverse of
-    :func:`apply_params`, a name absent from the entry read as the constructor's default. A
-    value outside the searched range is a one-line error naming it."""
+    (:func:`base_entry`, the hand-set values of ``entry``), ``curriculum`` and ``augmentation``
+    (``history``, ``authority``): the inverse of :func:`apply_params`, a name absent from the
+    entry read as the constructor's default. A value outside the searched range is a one-line
+    error naming it."""
     import inspect
 
     hp = base_entry(algo, entry)
@@ -259,6 +284,7 @@ def shipped_point(algo: str, space: tuple[Param, ...], curriculum: dict, entry: 
         "curriculum_survival": float(curriculum["survival"]),
         "log_std_init": float(pk.get("log_std_init", 0.0)),
         "lstm_hidden_size": int(pk.get("lstm_hidden_size", 256)),
+        **(augmentation or {}),
     }
     point = {}
     for p in space:
@@ -297,5 +323,6 @@ def base_entry(algo: str, entry: str | None = None) -> dict:
     return hp
 
 
-__all__ = ["Param", "SPACES", "active", "apply_params", "base_entry", "check_space", "shipped_point", "space_from_data",
+__all__ = ["AUGMENTATION", "AUGMENTATION_SPACE", "Param", "SPACES", "active", "apply_params", "augmentation_params",
+           "base_entry", "check_space", "shipped_point", "space_from_data",
            "space_to_data"]

@@ -12,7 +12,9 @@ median pruner may stop it (a trial below the median of the earlier trials at the
 once ``pruner_startup`` trials have finished). A trial's score is its run's selected
 checkpoint: the most surviving selection episodes, then the lowest rms δ of the survivors — the
 rule of the classical laws' design choices (:mod:`benchmarks.studies.design_choice`) — then the longest
-time survived.  TPE and the pruner see the same order as one number, J = s + f / (n + 1) for
+time survived.  A memory law's search (``history`` > 1) also searches its k, a residual law's
+(``residual``, a classical base) its authority ε; ``history``/``authority`` are then the shipped
+candidate's.  TPE and the pruner see the same order as one number, J = s + f / (n + 1) for
 survival rate s, share of the episodes' time survived f and n episodes (one more survivor
 always outweighs any f), so that trials none of whose episodes survives still rank.
 
@@ -37,6 +39,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from agents.controllers.augmented import HISTORY_MAX, RESIDUAL_BASES, Augmentation
 from agents.learners.algorithms import get_algorithm
 from agents.learners.callbacks import StopTraining, read_best
 from agents.learners.checkpoint import has_checkpoint
@@ -46,6 +49,7 @@ from agents.learners.search_space import (
     Param,
     active,
     apply_params,
+    augmentation_params,
     base_entry,
     shipped_point,
     space_from_data,
@@ -109,6 +113,14 @@ class SearchConfig:
                                            "high": PROTOCOL.training_seeds[1] - 1})
     enqueue_shipped: bool = field(default=False, metadata={
         "help": "make the first candidate the algorithm's shipped (hand-set) hyperparameters and curriculum"})
+    history: int = field(default=1, metadata={
+        "help": "a memory law's search: its k is searched (2 to 8 unless --space says) and this is the shipped "
+                "candidate's (1: a plain law)", "low": 1, "high": HISTORY_MAX})
+    residual: str | None = field(default=None, metadata={
+        "help": "a residual law's search on this classical law: its authority is searched (0.02 to 0.5 unless "
+                "--space says)", "choices": tuple(RESIDUAL_BASES), "none": "none (a plain law)"})
+    authority: float = field(default=0.25, metadata={
+        "help": "the shipped candidate's residual authority", "high": 1.0, "unit": "fraction of the command scale"})
     space: tuple[Param, ...] = field(default=(), metadata={"cli": False})
 
     def __post_init__(self) -> None:
@@ -134,12 +146,21 @@ class SearchConfig:
             raise FlutterInputError(f"enqueue_shipped must be true or false, got {self.enqueue_shipped!r}")
         if self.trial_timesteps // self.rungs < 1:
             raise FlutterInputError(f"trial_timesteps {self.trial_timesteps} is fewer than rungs {self.rungs}")
+        aug = Augmentation(history=self.history, residual=self.residual, authority=self.authority)
         space = self.space or SPACES[self.algo]
-        object.__setattr__(self, "space", active(space_from_data(self.algo, {}, tuple(space)), self.draws_qbar))
+        object.__setattr__(self, "space", active(space_from_data(self.algo, {}, tuple(space)), self.draws_qbar,
+                                                 self.augmentation_kind))
         if self.enqueue_shipped:  # fail now on a shipped value outside the space
-            shipped_point(self.algo, self.space, SHIPPED_CURRICULUM, self.entry)
+            shipped_point(self.algo, self.space, SHIPPED_CURRICULUM, self.entry,
+                          {"history": aug.history, "authority": aug.authority})
         TrainConfig(algo=self.algo, obs=self.obs, timesteps=self.trial_timesteps, n_envs=self.n_envs,
-                    env_kwargs=self.env_kwargs)  # fail now on a bad environment
+                    env_kwargs=self.env_kwargs, history=self.history, residual=self.residual,
+                    authority=self.authority)  # fail now on a bad environment or a base of another observation
+
+    @property
+    def augmentation_kind(self) -> str | None:
+        """"history" (a memory law's search), "residual" or None (a plain law's)."""
+        return "residual" if self.residual is not None else ("history" if self.history > 1 else None)
 
     @property
     def entry(self) -> str:
@@ -154,7 +175,10 @@ class SearchConfig:
 
     @property
     def family(self) -> str:
-        return f"{self.algo}-{self.obs}"
+        """``ALGO-OBS``, with ``-history`` or ``-residual-BASE`` for a memory or residual search."""
+        kind = self.augmentation_kind
+        return f"{self.algo}-{self.obs}" + ("" if kind is None else "-history" if kind == "history"
+                                            else f"-residual-{self.residual}")
 
     def to_json(self) -> dict:
         d = json.loads(json.dumps(asdict(self), default=str))
@@ -185,6 +209,8 @@ def trial_options(config: SearchConfig, params: dict, folder: Path) -> TrainConf
     if config.n_envs is not None:
         hp["n_envs"] = int(config.n_envs)
     hp, curriculum = apply_params(config.algo, hp, params)
+    aug = {"history": config.history, "residual": config.residual, "authority": config.authority,
+           **augmentation_params(params)[1]}
     hp["n_timesteps"] = float(config.trial_timesteps)
     path = folder / "hyperparams.yml"
     write_text(path, yaml.safe_dump({ENV_ID: hp}, sort_keys=True))
@@ -192,7 +218,7 @@ def trial_options(config: SearchConfig, params: dict, folder: Path) -> TrainConf
     return TrainConfig(algo=config.algo, obs=config.obs, timesteps=config.trial_timesteps, seed=config.seed,
                        n_envs=config.n_envs, config=str(path), env_kwargs=config.env_kwargs, eval_every=every,
                        eval_episodes=config.eval_episodes, eval_duration=config.eval_duration,
-                       checkpoint_every=every, curriculum=curriculum if config.draws_qbar else None)
+                       checkpoint_every=every, curriculum=curriculum if config.draws_qbar else None, **aug)
 
 
 def _study(config: SearchConfig, finished: list[dict], number: int):
@@ -318,7 +344,8 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
         if running:
             study.enqueue_trial(running[0]["params"])
         elif number == 0 and config.enqueue_shipped:
-            study.enqueue_trial(shipped_point(config.algo, config.space, SHIPPED_CURRICULUM, config.entry))
+            study.enqueue_trial(shipped_point(config.algo, config.space, SHIPPED_CURRICULUM, config.entry,
+                                              {"history": config.history, "authority": config.authority}))
         trial = study.ask({p.name: p.distribution() for p in config.space})
         params = dict(trial.params)
         if not running:

@@ -8,13 +8,15 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from agents.controllers.learned import load_learned
+from agents.controllers.registry import make_controller
 from agents.learners.run_config import evaluation_kwargs
 from agents.learners.search_space import apply_params, base_entry, space_to_data
 from benchmarks.running.executors import single_threaded
 from flutter_env._validate import FlutterInputError
+from flutter_env.config import EnvConfig
 from flutter_env.evaluation.runs import PROTOCOL, run_episodes
 from flutter_env.records.files import finite_or_null, write_text
+from flutter_env.wings import get_wing
 
 if TYPE_CHECKING:
     from benchmarks.studies.search import SearchConfig
@@ -131,14 +133,16 @@ def selection_check(config: SearchConfig, out: str | Path, progress: bool = True
     out = Path(out)
     trials = [t for t in trials_of(read_events(out)).values() if t["state"] == "complete"]
     kw = {**evaluation_kwargs(config.env_kwargs), "observation": config.obs}
+    env = EnvConfig.from_kwargs(**kw)
+    wing, mach = get_wing(env.wing), env.nominal_mach
     rows = []
     for t in tqdm(trials, desc="selection check", unit="trial", disable=not progress):
         run = out / "trials" / f"{t['number']:04d}" / "run"
         if t["best_step"] is None or t["best_step"] == max(int(k) for k in t["rungs"]):
             continue  # nothing selected, or the selection is the final weights
-        with single_threaded():
-            ev = {k: run_episodes(load_learned(run / k), kw, config.eval_episodes, config.eval_duration, FRESH_SEED)
-                  for k in ("best", "final")}
+        with single_threaded():  # a residual: its base designed at the Mach number, as the registry does
+            ev = {k: run_episodes(make_controller(f"ppo:{run / k}", wing, mach), kw, config.eval_episodes,
+                                  config.eval_duration, FRESH_SEED) for k in ("best", "final")}
         rows.append({"trial": t["number"], "best_step": t["best_step"],
                      **{f"{k}_survival": v["survival_rate"] for k, v in ev.items()},
                      **{f"{k}_rms_delta_deg_per_mps": v["td_rms_delta_deg_per_mps"] for k, v in ev.items()}})

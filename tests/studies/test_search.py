@@ -215,3 +215,40 @@ def test_a_task_search_starts_from_its_wings_entry(tmp_path):
     assert differ in ({}, {"use_sde": False}) and trial["learning_rate"] in ("lin_0.0003", "lin_3e-4")
     with pytest.raises(FlutterInputError, match="has no entry 'FlutterMars-v0'; entries: FlutterSuppression-v0"):
         base_entry("ppo", "FlutterMars-v0")
+
+
+def test_a_memory_or_residual_search_searches_k_or_authority_and_trains_that_law(tmp_path):
+    # Reference: agents.controllers.augmented.Augmentation — a history law of k reads
+    # k * m + k - 1 features, a residual law m + 1; the searched k or ε reaches the run's
+    # configuration, the shipped candidate carries the option's own
+    from benchmarks.studies.search import trial_options
+
+    memory = SearchConfig(obs="partial", history=4, enqueue_shipped=True)
+    assert memory.family == "ppo-partial-history" and "history" in [p.name for p in memory.space]
+    assert "authority" not in [p.name for p in memory.space]
+    point = shipped_point("ppo", memory.space, SHIPPED_CURRICULUM, memory.entry, {"history": 4})
+    assert point["history"] == 4
+    opts = trial_options(memory, {**point, "history": 6}, tmp_path)
+    assert (opts.history, opts.residual) == (6, None)
+    residual = SearchConfig(obs="sensors", residual="lqg-gust", authority=0.05)
+    assert residual.family == "ppo-sensors-residual-lqg-gust"
+    assert [p.name for p in residual.space if p.name in ("history", "authority")] == ["authority"]
+    opts = trial_options(residual, {"authority": 0.1}, tmp_path)
+    assert (opts.residual, opts.authority, opts.history) == ("lqg-gust", 0.1, 1)
+    assert SearchConfig().family == "ppo-partial" and "history" not in [p.name for p in SearchConfig().space]
+    with pytest.raises(FlutterInputError, match="residual 'lqg-gust' reads the 'sensors' observation"):
+        SearchConfig(obs="partial", residual="lqg-gust")
+
+
+@pytest.mark.slow
+def test_a_residual_search_and_its_selection_check_run_the_law_on_its_base(tmp_path):
+    from benchmarks.studies.search import selection_check
+
+    config = SearchConfig(obs="sensors", residual="lqg-gust", authority=0.05,
+                          **{**TINY, "trials": 1, "rungs": 2, "eval_episodes": 2})
+    rec = run_search(config, tmp_path, progress=False)
+    run = json.loads((tmp_path / "trials" / "0000" / "run" / "config.json").read_text())
+    assert run["augmentation"]["residual"] == "lqg-gust"
+    assert run["augmentation"]["authority"] == rec["trials"][0]["params"]["authority"]
+    sel = selection_check(config, tmp_path, progress=False)
+    assert sel["trials_compared"] <= 1
