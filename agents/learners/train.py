@@ -53,32 +53,13 @@ from agents.learners.run_config import (
     evaluation_kwargs,
     recorded_hyperparams,
 )
+from agents.learners.threads import compute_threads
 from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.envs.sb3 import FlutterVecEnv
 from flutter_env.envs.view import law_view
 from flutter_env.evaluation.distributions import corners_of
 from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.files import check_inside, write_record, write_text
-
-
-@contextlib.contextmanager
-def compute_threads(n: int | None):
-    """Run a block with torch and the BLAS under numpy on ``n`` threads each (None: unchanged),
-    restored afterwards: a run's numbers then do not depend on the machine's core count, and
-    ``flutter-bench train --seed S`` trains what a sweep's worker (one thread) trains."""
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    if n is None:
-        yield
-        return
-    old = torch.get_num_threads()
-    torch.set_num_threads(int(n))
-    try:
-        with threadpool_limits(limits=int(n)):
-            yield
-    finally:
-        torch.set_num_threads(old)
 
 
 class Interrupted(Exception):

@@ -7,10 +7,10 @@ failing task never stops the others.  :class:`SerialExecutor` runs in this proce
 one job), :class:`RayExecutor` as Ray tasks on a cluster (``--backend ray``, the ``ray``
 extra).
 
-Every task runs torch and the BLAS under numpy on one thread (``threadpoolctl``), whatever
-the backend: several single-threaded workers beat one multi-threaded one on these small
-problems, and a result does not depend on where it was computed (a BLAS on two threads
-rounds some ill-conditioned eigenvalue problems differently in the tenth digit).  Workers ignore Ctrl-C (the parent
+Every task runs torch and the BLAS under numpy on one thread
+(:func:`agents.learners.threads.single_threaded`), whatever the backend: several
+single-threaded workers beat one multi-threaded one on these small problems, and a result does
+not depend on where it was computed.  Workers ignore Ctrl-C (the parent
 handles it and terminates the pool at once) and, on Linux, are sent SIGTERM when their
 parent dies, so that no worker outlives a killed run.
 """
@@ -21,6 +21,7 @@ import sys
 import traceback
 from typing import Any, Callable, Iterable, Iterator
 
+from agents.learners.threads import single_threaded
 from flutter_env._validate import FlutterInputError
 
 
@@ -30,24 +31,6 @@ def _blas_single_thread():
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1)
-
-
-class single_threaded:
-    """torch and the BLAS on one thread inside the block, restored after (a task's threading
-    policy, whatever executor runs it)."""
-
-    def __enter__(self):
-        import torch
-
-        self.torch, self.before = torch, torch.get_num_threads()
-        torch.set_num_threads(1)
-        self.limiter = _blas_single_thread()
-        return self
-
-    def __exit__(self, *exc):
-        self.limiter.restore_original_limits()
-        self.torch.set_num_threads(self.before)
-        return False
 
 
 def init_worker() -> None:

@@ -55,8 +55,8 @@ from agents.learners.search_space import (
     space_from_data,
     space_to_data,
 )
+from agents.learners.threads import single_threaded
 from agents.learners.train import train
-from benchmarks.running.executors import single_threaded
 from benchmarks.studies.search_record import (
     FRESH_SEED,
     TRIALS,

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from agents.controllers.registry import make_controller
 from agents.learners.run_config import evaluation_kwargs
 from agents.learners.search_space import apply_params, base_entry, space_to_data
-from benchmarks.running.executors import single_threaded
+from agents.learners.threads import single_threaded
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation.runs import PROTOCOL, run_episodes

@@ -35,12 +35,13 @@ import numpy as np
 
 from agents.certificate import certify
 from agents.controllers.registry import make_controller
+from agents.learners.threads import single_threaded
 from agents.margins import command_loop, frequency_grid
 from benchmarks.measure.evaluate import analyse_cell, closed_loop_boundary, is_linear_law, trim_core
 from benchmarks.report.format import episode_key
 from benchmarks.report.suite import write_report
 from benchmarks.running.cells import read_cell, write_cell
-from benchmarks.running.executors import local_executor, single_threaded
+from benchmarks.running.executors import local_executor
 from benchmarks.studies.grid import (
     COLUMNS,
     MARGIN_COLUMNS,

@@ -36,6 +36,7 @@ from agents.controllers.learned import load_learned
 from agents.controllers.registry import check_controller, is_learned, make_controller
 from agents.learners.checkpoint import has_checkpoint
 from agents.learners.run_config import TrainConfig
+from agents.learners.threads import single_threaded
 from agents.learners.train import train
 from benchmarks.measure.split import (
     SPLIT_PATH,
@@ -45,7 +46,6 @@ from benchmarks.measure.split import (
     load_split,
 )
 from benchmarks.report.verdict import profile_figure, sweep_report
-from benchmarks.running.executors import single_threaded
 from benchmarks.studies.seeds import median_seeds
 from benchmarks.studies.sweep_config import SweepConfig
 from benchmarks.studies.verdict import ORACLE, aggregate

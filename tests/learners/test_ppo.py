@@ -243,7 +243,7 @@ def _promoted_on_split_v4(name: str, recorded_path: Path | None = None) -> None:
 
 
 def test_a_training_runs_torch_and_the_blas_on_one_thread_whatever_the_caller_set(tmp_path):
-    # Reference: a sweep worker's threading (benchmarks.running.executors.single_threaded): a
+    # Reference: a sweep worker's threading (agents.learners.threads.single_threaded): a
     # standalone `train` whose BLAS ran on the machine's cores trained other weights from the
     # same seed and options than the sweep's worker (ppo-partial-robust's run against the robust
     # sweep's seed 0: their first evaluations' returns 66.8 and 72.7).  Checked on the thread
