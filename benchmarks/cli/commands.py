@@ -318,10 +318,17 @@ def cmd_sweep(args) -> int:
     elif args.jobs and args.jobs > 1:
         executor = ProcessExecutor(args.jobs)
     train_env = None
-    if args.train_qbar_ratio is not None or args.randomise:
+    if args.train_at_design_point:
+        given = [o for o, v in (("--train-qbar-ratio", args.train_qbar_ratio), ("--randomise", args.randomise),
+                                ("--curriculum", args.curriculum)) if v is not None]
+        if given:
+            raise FlutterInputError(f"--train-at-design-point trains at one fixed condition: leave out {given[0]}")
+        train_env = {}  # the environment's defaults: the design point
+    elif args.train_qbar_ratio is not None or args.randomise:
         train_env = train_split(args.train_qbar_ratio, randomise_arg(args.randomise))
+    fixed = args.no_curriculum or args.train_at_design_point
     config = SweepConfig(**dataclass_values(args, SweepConfig), train_env=train_env,
-                         curriculum=None if args.no_curriculum else curriculum_arg(args.curriculum or SWEEP_CURRICULUM))
+                         curriculum=None if fixed else curriculum_arg(args.curriculum or SWEEP_CURRICULUM))
     agg = run_sweep(config, args.out, progress=not args.no_progress, executor=executor, trainer=trainer)
     if args.json:
         show(agg, True)

@@ -186,6 +186,9 @@ def _add_sweep(sub) -> None:
     dataclass_options(sp, SweepConfig)  # --algos --obs --seeds --families --timesteps --n-envs --split ...
     earlier_name(sp, sp.add_argument("--train-qbar-ratio", type=range_arg("train_qbar_ratio"), default=None,
                                      help="the train split's q̄ ratio range LOW:HIGH (default 1.0:2.0)"), "--train-qbar")
+    sp.add_argument("--train-at-design-point", action="store_true",
+                    help="train at the environment's design point only (Mach 0.9, 1.5 × q̄_F, 1 m/s; no curriculum) "
+                         "instead of the train split, as ppo-full and ppo-partial-design were")
     either = sp.add_mutually_exclusive_group()
     either.add_argument("--curriculum", default=None, metavar="Q:S",
                         help="train at q̄ ratio Q until a periodic evaluation survives a share >= S, then on the "

@@ -155,3 +155,19 @@ def test_a_sweeps_config_is_every_runs_hyperparameters():
     assert read(jobs[0])["n_epochs"] == 9 and read(jobs[0])["policy_kwargs"]["log_std_init"] < -0.88
     _, plain = training_jobs(SweepConfig(seeds=1), "out")
     assert plain[0].options.config is None and read(plain[0]) == load_hyperparams()
+
+
+def test_a_sweep_at_the_design_point_trains_what_the_shipped_design_point_runs_trained(capsys):
+    # Reference: the shipped ppo-full's own config.json (`flutter-bench train --obs full`, the
+    # environment's defaults: the design point, no curriculum)
+    from benchmarks.cli import main
+    from benchmarks.studies.sweep import training_jobs
+
+    shipped = json.loads(open("agents/policies/ppo-full/config.json").read())
+    _, jobs = training_jobs(SweepConfig(pairs=(("ppo", "full"),), seeds=1, train_env={}, curriculum=None), "out")
+    cfg = jobs[0].options.run_config()
+    assert cfg["env_kwargs"] == shipped["env_kwargs"] and cfg["curriculum"] is None
+    for extra in (["--curriculum", "1.5:0.5"], ["--train-qbar-ratio", "1.0:1.5"]):
+        assert main(["sweep", "--train-at-design-point", *extra, "--out", "unused"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"leave out {extra[0]}" in err[0]
