@@ -135,9 +135,12 @@ register(Entry("mpc-gust", "predictive",
 register(Entry("ppo-partial", "learned", _learned, POLICY_DIR / "ppo-partial",
                "shipped PPO policy, partial state: the median seed of the study's ppo-partial family (trained across "
                "the envelope)"))
-register(Entry("ppo-full", "learned", _learned, POLICY_DIR / "ppo-full", "shipped PPO policy, full state"))
+register(Entry("ppo-full", "learned", _learned, POLICY_DIR / "ppo-full",
+               "PPO on the full state trained at the design point only (Mach 0.9, 1.5 x q̄_F; ppo_full.yml, 6 M steps); "
+               "the validation-median seed of its 5-seed family (results/study-design-full)"))
 register(Entry("ppo-partial-design", "learned", _learned, POLICY_DIR / "ppo-partial-design",
-               "shipped PPO policy, partial state, trained at the design point only (Mach 0.9, 1.5 x q̄_F)"))
+               "PPO on the partial state trained at the design point only (Mach 0.9, 1.5 x q̄_F; 6 M steps); the "
+               "validation-median seed of its 5-seed family (results/study-design-partial)"))
 register(Entry("sac-partial", "learned", _learned, POLICY_DIR / "sac-partial",
                "shipped SAC policy, partial state: the validation-median seed of its 5-seed family (the sweep's "
                "recipe, 1 M steps, results/study-offpolicy)"))
@@ -154,8 +157,10 @@ register(Entry("ppo-sensors-h4", "learned", _learned, POLICY_DIR / "ppo-sensors-
                "shipped PPO policy with memory on the accelerometers: the last 4 observations and 3 actions; the "
                "validation-median seed of its 5-seed family (the sweep's recipe, 6 M steps)"))
 register(Entry("residual-lqg-gust", "learned", _learned, POLICY_DIR / "residual-lqg-gust",
-               "lqg-gust plus a learned PPO correction bounded to 0.05 of the command scale (residual RL, the base "
-               "designed at each Mach number); the validation-median seed of its 5-seed family (6 M steps)"))
+               "lqg-gust plus a learned PPO correction bounded to 0.037 of the command scale (residual RL, the base "
+               "designed at each Mach number; the authority and hyperparameters its search chose, "
+               "results/search/ppo-paper-residual); the validation-median seed of its 5-seed family (6 M steps, "
+               "results/study-residual-searched)"))
 register(Entry("ppo-section", "learned", _learned, POLICY_DIR / "ppo-section",
                "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; one seed, the "
                "project's default budget of 6 M steps)"))

@@ -39,7 +39,7 @@ from benchmarks.studies.seeds import promote, reaggregate
 from benchmarks.studies.split_design import main_run as split_design_run
 from benchmarks.studies.submit import submit
 from benchmarks.studies.suite import SuiteError, default_jobs, run_suite
-from benchmarks.studies.sweep import judge_policies, run_sweep, train_split
+from benchmarks.studies.sweep import judge_policies, run_sweep, sweep_train_env
 from benchmarks.studies.sweep_config import SweepConfig
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
@@ -317,15 +317,8 @@ def cmd_sweep(args) -> int:
         raise FlutterInputError("--address, --storage and --ray-tasks need --backend ray")
     elif args.jobs and args.jobs > 1:
         executor = ProcessExecutor(args.jobs)
-    train_env = None
-    if args.train_at_design_point:
-        given = [o for o, v in (("--train-qbar-ratio", args.train_qbar_ratio), ("--randomise", args.randomise),
-                                ("--curriculum", args.curriculum)) if v is not None]
-        if given:
-            raise FlutterInputError(f"--train-at-design-point trains at one fixed condition: leave out {given[0]}")
-        train_env = {}  # the environment's defaults: the design point
-    elif args.train_qbar_ratio is not None or args.randomise:
-        train_env = train_split(args.train_qbar_ratio, randomise_arg(args.randomise))
+    train_env = sweep_train_env(args.train_qbar_ratio, randomise_arg(args.randomise),
+                                args.train_at_design_point, args.curriculum is not None)
     fixed = args.no_curriculum or args.train_at_design_point
     config = SweepConfig(**dataclass_values(args, SweepConfig), train_env=train_env,
                          curriculum=None if fixed else curriculum_arg(args.curriculum or SWEEP_CURRICULUM))

@@ -105,6 +105,20 @@ def train_split(qbar: tuple[float, float] | None = None, randomise: dict | Seque
     return env
 
 
+def sweep_train_env(qbar: tuple[float, float] | None, randomise: dict | None, at_design_point: bool,
+                    curriculum_given: bool) -> dict | None:
+    """The sweep's training environment: None (the train split), the train split with ``qbar``
+    and ``randomise`` (:func:`train_split`), or ``{}`` at the design point (the environment's
+    defaults, no curriculum: how the design-point laws are trained)."""
+    if at_design_point:
+        given = [o for o, v in (("--train-qbar-ratio", qbar is not None), ("--randomise", bool(randomise)),
+                                ("--curriculum", curriculum_given)) if v]
+        if given:
+            raise FlutterInputError(f"--train-at-design-point trains at one fixed condition: leave out {given[0]}")
+        return {}
+    return train_split(qbar, randomise) if qbar is not None or randomise else None
+
+
 def run_finished(run: str | Path) -> bool:
     """Whether a run folder holds a finished (not interrupted) training."""
     summary = Path(run) / "summary.json"
