@@ -1,25 +1,16 @@
-"""The house: layers, the one transition, the configuration, controllers as plug-ins."""
+"""The house: layers, the import graph, file sizes, one pass, one record, data outside the code."""
 
 import argparse
 import ast
-import itertools
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils import seeding
 
-from agents.certificate import certify, closed_loop, linearize
-from agents.controllers.interface import Controller, LinearizedController
 from agents.controllers.linear import design_law
-from agents.controllers.registry import check_controller, entry, make_controller, names
-from agents.learners.run_config import new_run_config
-from flutter_env._validate import FlutterInputError
-from flutter_env.config import EnvConfig
 from flutter_env.envs.core import FlutterCore
-from flutter_env.envs.observation import OBS_BOUND
-from flutter_env.evaluation.distributions import Choice, Uniform
+from flutter_env.evaluation.distributions import Choice
 from flutter_env.wings import NEWSOM
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -70,192 +61,6 @@ def test_module_names_are_unique_across_packages():
                 dup.append(f"{f.relative_to(ROOT)} and a module of {seen[f.stem]}")
             seen.setdefault(f.stem, pkg)
     assert not dup, dup
-
-
-# -- the one transition ------------------------------------------------------------------------
-
-ACTUATORS = [{"actuator": "ideal"}, {"actuator": "limited"}, {"actuator": "limited", "actuator_lag": 0.01}]
-REWARDS = [{"reward": "default"}, {"reward": "lqr", "lqr_Q": 1e3 * np.eye(15), "lqr_R": 2.0}]
-GUSTS = ["von_karman", "dryden", "white", "none"]
-OBSERVATIONS = ["full", "partial", "sensors"]
-
-
-@pytest.mark.parametrize("act, rew, gust, obs", list(itertools.product(ACTUATORS, REWARDS, GUSTS, OBSERVATIONS)),
-                         ids=lambda v: v if isinstance(v, str) else "-".join(str(x) for x in v.values())[:24])
-def test_fast_path_equals_the_one_transition(act, rew, gust, obs):
-    # Reference: FlutterCore.step (the one transition over arrays); the single environment's
-    # scalar path step1/observe1 must give the same numbers in every configuration
-    kw = dict(qbar_ratio=1.5, gust=gust, observation=obs, **act, **rew)
-    a, b = FlutterCore(1, **kw), FlutterCore(1, **kw)
-    a.reset_one(0, seeding.np_random(4)[0])
-    b.reset_one(0, seeding.np_random(4)[0])
-    actions = np.random.default_rng(1).uniform(-1.3, 1.3, 120)
-    for u in actions:
-        r1, te1, tr1, cl1, ps1, rs1, tip1 = a.step1(u)
-        out = b.step(np.array([u]))
-        np.testing.assert_allclose(a.observe1(), b.observe()[0], rtol=1e-12, atol=1e-300)
-        assert r1 == pytest.approx(out["reward"][0], rel=1e-12, abs=1e-15)
-        assert (te1, tr1, cl1, ps1, rs1) == (out["terminated"][0], out["truncated"][0], out["clipped"][0],
-                                             out["position_saturated"][0], out["rate_saturated"][0])
-        assert tip1 == pytest.approx(out["tip"][0], rel=1e-12, abs=1e-300)
-        if te1:
-            break
-
-
-def test_non_finite_state_observed_alike_in_both_paths():
-    # Pins a drift fixed by the one observation map: the batched path let NaN through while
-    # the single one clamped it; both now give +1e9 for NaN and ±1e9 for ±inf
-    core = FlutterCore(2, observation="full")
-    core.reset_one(0, seeding.np_random(0)[0])
-    core.reset_one(1, seeding.np_random(1)[0])
-    core.per_copy.v[:, 0] = np.nan
-    core.per_copy.v[:, 1] = np.inf
-    core.per_copy.v[:, 2] = -np.inf
-    batch, one = core.observe()[0], core.observe1()
-    np.testing.assert_array_equal(batch, one)
-    assert batch[0] == OBS_BOUND and batch[1] == OBS_BOUND and batch[2] == -OBS_BOUND
-    assert np.all(np.isfinite(batch))
-
-
-def test_core_state_round_trip_continues_identically():
-    kw = dict(mach=Choice(0.7, 0.9), qbar_ratio=Uniform(1.2, 1.8))
-    a = FlutterCore(3, **kw)
-    for i in range(3):
-        a.reset_one(i, seeding.np_random(10 + i)[0])
-    for _ in range(300):  # past a noise block
-        a.step(np.full(3, 0.1))
-    st = a.get_state()
-    b = FlutterCore(3, **kw)
-    b.set_state(st)
-    for _ in range(50):
-        oa, ob = a.step(np.full(3, -0.2)), b.step(np.full(3, -0.2))
-        np.testing.assert_array_equal(oa["tip"], ob["tip"])
-    np.testing.assert_array_equal(a.observe(), b.observe())
-
-
-# -- the configuration ---------------------------------------------------------------------------
-
-def test_explicit_distributions_and_their_shorthands():
-    cfg = EnvConfig.from_kwargs(mach=Choice(0.7, 0.9), qbar_ratio=Uniform(1.2, 1.8))
-    short = EnvConfig.from_kwargs(mach=[0.7, 0.9], qbar_ratio=(1.2, 1.8))
-    assert cfg.mach == short.mach == Choice(0.7, 0.9) and cfg.qbar_ratio == short.qbar_ratio == Uniform(1.2, 1.8)
-    # a JSON record reads back as the distribution that was written
-    again = EnvConfig.from_kwargs(**cfg.to_json())
-    assert again.mach == cfg.mach and again.qbar_ratio == cfg.qbar_ratio
-    rng1, rng2 = np.random.default_rng(3), np.random.default_rng(3)
-    assert [cfg.draw(rng1) for _ in range(5)] == [again.draw(rng2) for _ in range(5)]
-    with pytest.raises(FlutterInputError, match="unknown environment argument.*bogus.*valid: wing"):
-        EnvConfig.from_kwargs(bogus=1)
-
-
-def test_training_records_a_choice_as_a_choice():
-    # Pins a bug fixed here: training turned any two-element list for mach or qbar_ratio into
-    # a (low, high) range, so env_kwargs={"mach": [0.7, 0.9]} trained on Mach 0.7-0.9 uniform
-    cfg = new_run_config("ppo", "partial", 1024, 0, 2, None, {"mach": [0.7, 0.9], "qbar_ratio": (1.2, 1.8)},
-                         512, 2, 0.5, 512)
-    assert cfg["env_kwargs"]["mach"] == {"choice": [0.7, 0.9]}
-    assert cfg["env_kwargs"]["qbar_ratio"] == {"uniform": [1.2, 1.8]}
-    env = gym.make("FlutterSuppression-v0", **cfg["env_kwargs"])
-    seen = {env.reset(seed=s)[1]["mach"] for s in range(8)}
-    assert seen == {0.7, 0.9}
-
-
-# -- controllers ---------------------------------------------------------------------------------
-
-def test_registry_names_and_errors():
-    assert {"open-loop", "lqr-full", "lqr-partial", "lqr-weighted", "ppo-partial", "ppo-full"} <= set(names())
-    assert entry("ppo:/some/run").kind == "learned" and entry("lqr-full").kind == "linear"
-    with pytest.raises(FlutterInputError, match="unknown controller 'mpc-x'.*ppo:PATH"):
-        check_controller("mpc-x")
-    law = make_controller("lqr-partial", NEWSOM, 0.9)
-    assert law.observation == "partial" and make_controller("lqr-full", NEWSOM, 0.9).observation == "full"
-
-
-def test_linear_law_linearization_is_exact():
-    # Reference: central differences of the law's own predict (the base class's default)
-    core = FlutterCore(1, actuator="ideal", observation="partial")
-    core.reset_one(0, seeding.np_random(0)[0])
-    bound = design_law("lqr-partial", core.model(0.9)).for_env(core)
-    exact = bound.linearize(core.obs_dim).D[0]
-    fd = Controller.linearize(bound, core.obs_dim).D[0]
-    np.testing.assert_allclose(exact, fd, rtol=1e-5, atol=1e-9 * np.abs(exact).max())
-
-
-class _FilteredLaw(Controller):
-    """a = D o + c x_c, x_c' = α x_c + b·o: a linear law with one state of memory."""
-
-    name, observation = "filtered", "partial"
-
-    def __init__(self, D, b, alpha, c):
-        self.D, self.b, self.alpha, self.c = D, b, alpha, c
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        o = np.asarray(observation, dtype=float)
-        x = np.zeros(1) if state is None else state
-        a = np.array([self.D @ o + self.c * x[0]], dtype=np.float32)
-        return a, np.array([self.alpha * x[0] + self.b @ o])
-
-    def linearize(self, obs_dim):
-        return LinearizedController(np.array([[self.alpha]]), self.b[None, :], np.array([[self.c]]), self.D[None, :])
-
-
-@pytest.mark.parametrize("actuator, lag", [("ideal", 0.0), ("limited", 0.0), ("limited", 0.01)])
-def test_loop_matrix_with_controller_states_matches_simulation(actuator, lag):
-    # Reference: the environment stepped with the controller (no gust, no limit active); the
-    # certificate's loop matrix on [X, δ, δ_prev, x_c] must propagate the same states
-    kw = dict(actuator=actuator, actuator_lag=lag, gust="none", observation="partial", limits=(12.0, 1e5),
-              initial_tip=0.002)
-    core = FlutterCore(1, **kw)
-    core.reset_one(0, seeding.np_random(5)[0])
-    law = design_law("lqr-partial", core.model(0.9)).for_env(core)
-    D = law.linearize(core.obs_dim).D[0]
-    rng = np.random.default_rng(2)
-    ctrl = _FilteredLaw(D, 0.5 * D * rng.uniform(0.5, 1.5, core.obs_dim), 0.9, 0.2)
-    M = closed_loop(core, core.cond[0], linearize(ctrl, core.obs_dim))
-    N = core.n_plant
-    s = np.concatenate([core.z[0, :N], [0.0, 0.0, 0.0]])
-    state = None
-    for _ in range(150):
-        a, state = ctrl.predict(core.observe1(), state)
-        core.step1(float(a[0]))
-        s = M @ s
-    np.testing.assert_allclose(core.z[0, :N], s[:N], rtol=1e-4, atol=1e-6 * np.abs(s[:N]).max())
-    assert core.delta[0] == pytest.approx(s[N], rel=1e-4, abs=1e-9)
-    assert certify(ctrl, core).eigenvalues.size == N + 3
-
-
-def test_wilson_interval_matches_scipy():
-    # Reference: scipy.stats.binomtest(...).proportion_ci(method="wilson")
-    from scipy.stats import binomtest
-
-    from flutter_env.evaluation.runs import wilson_interval
-
-    for k, n in ((0, 16), (12, 16), (16, 16), (5, 8)):
-        ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
-        lo, hi = wilson_interval(k, n)
-        assert lo == pytest.approx(ref.low, abs=1e-9) and hi == pytest.approx(ref.high, abs=1e-9)
-
-
-def test_survival_boundary_of_the_open_loop_is_its_flutter_point():
-    # Reference: the open loop's own flutter point (ratio 1 by definition): with no control the
-    # wing survives below it and diverges above, so the survival curve falls through the
-    # protocol's level near 1, and the refinement brackets it at the fine step
-    from dataclasses import replace
-
-    from agents.controllers.registry import make_controller
-    from flutter_env.evaluation.runs import PROTOCOL, survival_curve, wilson_interval
-    from flutter_env.wings import NEWSOM
-
-    law = make_controller("open-loop", NEWSOM, 0.9)
-    p = replace(PROTOCOL, boundary_episodes=8, boundary_duration_s=3.0, boundary_ladder=(0.6, 1.6, 0.1),
-                boundary_refine_step=0.02)
-    res = survival_curve(law, {"observation": "partial", "mach": 0.9}, p)
-    assert res["found"] and 0.9 <= res["qbar_ratio"] <= 1.2
-    a, b = res["bracket"]
-    assert 0 < b - a <= 0.02 + 1e-9
-    cv = dict(zip(res["curve"]["qbar_ratio"], res["curve"]["survived"]))
-    assert wilson_interval(cv[a], 8)[0] >= 0.5 > wilson_interval(cv[b], 8)[0]
-    assert cv[0.6] == 8 and cv[1.6] == 0 and res["non_monotone"] == []
 
 
 # -- the import graph ---------------------------------------------------------------------------
