@@ -229,8 +229,8 @@ def cli_block() -> str:
         out += [f"### `flutter-bench {name}`", "", f"{helps.get(name, '')}", ""]
         rows = []
         for a in sp._actions:
-            if isinstance(a, argparse._HelpAction):
-                continue
+            if isinstance(a, argparse._HelpAction) or a.help == argparse.SUPPRESS:
+                continue  # help, and the earlier option names that still parse (hidden from --help)
             flag = ", ".join(f"`{o}`" for o in a.option_strings) or f"`{a.dest}`"
             value = ("" if a.nargs == 0 else " ".join(a.metavar) if isinstance(a.metavar, tuple)
                      else a.metavar or ("{" + ",".join(map(str, a.choices)) + "}" if a.choices else a.dest.upper()))

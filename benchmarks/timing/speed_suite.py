@@ -60,7 +60,7 @@ def reference_cell(policy, env_kwargs: dict, episodes: int, duration: float, see
     obs = venv.reset()
     pol = bind_policy(policy, venv)
     core = venv.core
-    sigma = core.sigma if core.sigma > 0 else 1.0
+    gust_intensity = core.gust_intensity if core.gust_intensity > 0 else 1.0
     alive = np.ones(n, dtype=bool)
     sq = np.zeros((2, n))
     counted = np.zeros(n)
@@ -74,7 +74,7 @@ def reference_cell(policy, env_kwargs: dict, episodes: int, duration: float, see
         sq += np.where(live, np.stack([core.delta, core.delta_rate]) ** 2, 0.0)
         counted += live
         alive &= ~term
-    per = np.sqrt(sq[:, alive] / np.maximum(counted[alive], 1)) * (180 / math.pi) / sigma
+    per = np.sqrt(sq[:, alive] / np.maximum(counted[alive], 1)) * (180 / math.pi) / gust_intensity
     return {"survival_rate": float(alive.mean()),
             "td_rms_delta_deg_per_mps": float(np.sqrt(np.mean(per[0] ** 2))) if alive.any() else None,
             "td_rms_delta_rate_deg_s_per_mps": float(np.sqrt(np.mean(per[1] ** 2))) if alive.any() else None,

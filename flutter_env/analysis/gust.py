@@ -31,22 +31,22 @@ VON_KARMAN_SCALE = 762.0  # m, the paper's characteristic gust length
 _A = 1.339
 
 
-def von_karman_psd(omega: np.ndarray, velocity: float, sigma: float = 1.0,
+def von_karman_psd(omega: np.ndarray, velocity: float, gust_intensity: float = 1.0,
                    scale: float = VON_KARMAN_SCALE) -> np.ndarray:
     """One-sided von Kármán vertical-gust PSD Φ(ω), (m/s)² per rad/s."""
     U = check_positive("velocity", velocity, "m/s")
     L = check_positive("scale", scale, "m")
     x = (_A * L / U * np.asarray(omega, dtype=float)) ** 2
-    return sigma**2 * L / (math.pi * U) * (1 + 8.0 / 3.0 * x) / (1 + x) ** (11.0 / 6.0)
+    return gust_intensity**2 * L / (math.pi * U) * (1 + 8.0 / 3.0 * x) / (1 + x) ** (11.0 / 6.0)
 
 
-def dryden_psd(omega: np.ndarray, velocity: float, sigma: float = 1.0,
+def dryden_psd(omega: np.ndarray, velocity: float, gust_intensity: float = 1.0,
                scale: float = VON_KARMAN_SCALE) -> np.ndarray:
     """One-sided Dryden vertical-gust PSD Φ(ω)."""
     U = check_positive("velocity", velocity, "m/s")
     L = check_positive("scale", scale, "m")
     x = (L / U * np.asarray(omega, dtype=float)) ** 2
-    return sigma**2 * L / (math.pi * U) * (1 + 3 * x) / (1 + x) ** 2
+    return gust_intensity**2 * L / (math.pi * U) * (1 + 3 * x) / (1 + x) ** 2
 
 
 @dataclass(frozen=True)
@@ -147,22 +147,22 @@ def fit_von_karman_normalised(top: float, per_decade: float) -> RationalFilter:
     return RationalFilter(1.0, tuple(float(v) for v in z), tuple(float(v) for v in p))
 
 
-def von_karman_filter(velocity: float, sigma: float = 1.0, scale: float = VON_KARMAN_SCALE,
+def von_karman_filter(velocity: float, gust_intensity: float = 1.0, scale: float = VON_KARMAN_SCALE,
                       omega_band: float = 600.0) -> RationalFilter:
     """Dimensional von Kármán forming filter for airspeed U, accurate for ω ≤ ``omega_band``."""
     U = check_positive("velocity", velocity, "m/s")
     L = check_positive("scale", scale, "m")
     a = _A * L / U
     g = fit_von_karman_filter(max(10.0, 1.2 * a * check_positive("omega_band", omega_band, "rad/s")))
-    return RationalFilter(sigma * math.sqrt(L / (math.pi * U)), tuple(z / a for z in g.zeros),
+    return RationalFilter(gust_intensity * math.sqrt(L / (math.pi * U)), tuple(z / a for z in g.zeros),
                           tuple(p / a for p in g.poles))
 
 
-def dryden_filter(velocity: float, sigma: float = 1.0, scale: float = VON_KARMAN_SCALE) -> RationalFilter:
+def dryden_filter(velocity: float, gust_intensity: float = 1.0, scale: float = VON_KARMAN_SCALE) -> RationalFilter:
     """Dryden forming filter σ √(L/(πU)) (1 + √3 (L/U) s)/(1 + (L/U) s)²."""
     U = check_positive("velocity", velocity, "m/s")
     T = scale / U
-    return RationalFilter(sigma * math.sqrt(scale / (math.pi * U)), (1 / (math.sqrt(3) * T),), (1 / T, 1 / T))
+    return RationalFilter(gust_intensity * math.sqrt(scale / (math.pi * U)), (1 / (math.sqrt(3) * T),), (1 / T, 1 / T))
 
 
 def filter_variance(f: RationalFilter) -> float:
@@ -189,7 +189,7 @@ class GustSpec:
 
     kind: str
     velocity: float
-    sigma: float = 1.0
+    gust_intensity: float = 1.0
     scale: float = VON_KARMAN_SCALE
     band: float = 600.0
 
@@ -198,25 +198,25 @@ class GustSpec:
         check_positive("velocity", self.velocity, "m/s")
         check_positive("scale", self.scale, "m")
         check_positive("band", self.band, "rad/s")
-        check_nonnegative("sigma", self.sigma, "m/s")
+        check_nonnegative("gust_intensity", self.gust_intensity, "m/s")
 
     def psd(self, omega: np.ndarray) -> np.ndarray:
         """One-sided Φ(ω), (m/s)² per rad/s."""
         om = np.asarray(omega, dtype=float)
         if self.kind == "von_karman":
-            return von_karman_psd(om, self.velocity, self.sigma, self.scale)
+            return von_karman_psd(om, self.velocity, self.gust_intensity, self.scale)
         if self.kind == "dryden":
-            return dryden_psd(om, self.velocity, self.sigma, self.scale)
+            return dryden_psd(om, self.velocity, self.gust_intensity, self.scale)
         if self.kind == "white":
-            return np.where(om <= self.band, self.sigma**2 / self.band, 0.0)
+            return np.where(om <= self.band, self.gust_intensity**2 / self.band, 0.0)
         return np.zeros_like(om)
 
     def filter(self) -> RationalFilter | None:
         """The forming filter (None for white noise and no gust)."""
         if self.kind == "von_karman":
-            return von_karman_filter(self.velocity, self.sigma, self.scale, self.band)
+            return von_karman_filter(self.velocity, self.gust_intensity, self.scale, self.band)
         if self.kind == "dryden":
-            return dryden_filter(self.velocity, self.sigma, self.scale)
+            return dryden_filter(self.velocity, self.gust_intensity, self.scale)
         return None
 
 

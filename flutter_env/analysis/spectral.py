@@ -172,17 +172,17 @@ class RmsResult:
     method: str
     band: float | None
     psd_fraction: float | None
-    sigma: float
+    gust_intensity: float
 
     def __getitem__(self, name: str) -> float:
         return self.rms[self.outputs.index(name)]
 
     def per_unit_gust(self, name: str) -> float:
-        return self[name] / self.sigma if self.sigma > 0 else math.nan
+        return self[name] / self.gust_intensity if self.gust_intensity > 0 else math.nan
 
     def as_dict(self) -> dict:
         return {"method": self.method, "band_rad_s": self.band, "psd_fraction": self.psd_fraction,
-                "sigma_m_s": self.sigma, "rms": dict(zip(self.outputs, self.rms))}
+                "gust_intensity_m_s": self.gust_intensity, "rms": dict(zip(self.outputs, self.rms))}
 
 
 def _check_stable(Acl: np.ndarray, what: str) -> np.ndarray:
@@ -217,9 +217,9 @@ def rms_eq17(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str], gust:
         raise FlutterInputError(f"spectrum must be 'exact' or 'filter', got {spectrum!r}")
     Hr = solve(om) + D[:, None]
     var = (np.abs(Hr) ** 2 * phi[None, :]) @ wts
-    frac = float(phi @ wts) / gust.sigma**2 if gust.sigma > 0 else None
+    frac = float(phi @ wts) / gust.gust_intensity**2 if gust.gust_intensity > 0 else None
     return RmsResult(outputs=tuple(outputs), rms=tuple(float(v) for v in np.sqrt(var)), method="eq17",
-                     band=float(band), psd_fraction=frac, sigma=gust.sigma)
+                     band=float(band), psd_fraction=frac, gust_intensity=gust.gust_intensity)
 
 
 def augment_with_filter(A: np.ndarray, H: np.ndarray, f: RationalFilter
@@ -270,7 +270,7 @@ def rms_lyapunov(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str], g
     var = np.einsum("ij,jk,ik->i", Ca, P, Ca)
     return RmsResult(outputs=tuple(outputs), rms=tuple(float(v) for v in np.sqrt(np.maximum(var, 0.0))),
                      method="lyapunov" if band is None else "lyapunov-band", band=band, psd_fraction=None,
-                     sigma=gust.sigma)
+                     gust_intensity=gust.gust_intensity)
 
 
 def output_psd(ss: StateSpace, K: np.ndarray | None, outputs: Sequence[str], gust: GustSpec,
@@ -350,5 +350,6 @@ def rms_tabulated_inputs(model, K: np.ndarray, qbar: float, gust: GustSpec, band
     phi = gust.psd(om)
     var_d = np.trapezoid(np.abs(hd) ** 2 * phi, om)
     var_r = np.trapezoid(np.abs(hr) ** 2 * phi, om)
-    return {"rms_delta": float(np.sqrt(var_d)) / gust.sigma, "rms_delta_rate": float(np.sqrt(var_r)) / gust.sigma,
+    sw = gust.gust_intensity
+    return {"rms_delta": float(np.sqrt(var_d)) / sw, "rms_delta_rate": float(np.sqrt(var_r)) / sw,
             "band": wmax}

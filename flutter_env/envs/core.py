@@ -49,7 +49,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             raise FlutterInputError(f"num_envs must be >= 1, got {n}")
         self.config = cfg = env_config(config, **kwargs)
         parts = build_parts(cfg)  # the one pass from the configuration to the parts
-        self.wing, self.dt, self.gust, self.sigma = cfg.wing, cfg.dt, cfg.gust, cfg.gust_intensity
+        self.wing, self.dt, self.gust, self.gust_intensity = cfg.wing, cfg.dt, cfg.gust, cfg.gust_intensity
         self.divergence_tip, self.max_steps = cfg.divergence_tip, cfg.max_steps
         self._models: dict[float, Any] = dict(parts.models)
         self._conditions: dict[tuple[float, float], Condition] = {}  # padded to nz, built as met

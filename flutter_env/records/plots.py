@@ -118,11 +118,11 @@ def plot_gust_filter(spec, f, path: str | Path) -> Path:
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 6.2), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     a1.loglog(om, exact, "k-", lw=2, label="von Kármán, exact")
     a1.loglog(om, f.psd(om), "C1--", label=f"fitted filter, order {f.order}")
-    a1.loglog(om, dryden_psd(om, spec.velocity, spec.sigma, spec.scale), "C2:", label="Dryden")
+    a1.loglog(om, dryden_psd(om, spec.velocity, spec.gust_intensity, spec.scale), "C2:", label="Dryden")
     a1.axvline(spec.band, color="0.5", lw=0.8)
     a1.set_ylabel("Φ_w ((m/s)² per rad/s)")
-    a1.set_title(f"Vertical gust PSD, U = {spec.velocity:.1f} m/s, L = {spec.scale:g} m, σ_w = {spec.sigma:g} m/s",
-                 fontsize=10)
+    a1.set_title(f"Vertical gust PSD, U = {spec.velocity:.1f} m/s, L = {spec.scale:g} m, "
+                 f"σ_w = {spec.gust_intensity:g} m/s", fontsize=10)
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3, which="both")
     a2.semilogx(om, 100 * (f.psd(om) / exact - 1), "C1-")

@@ -48,7 +48,7 @@ def flutter_summary(wing, mach: float | None = None, aero: str | None = None, me
     return out
 
 
-def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | None = None,
+def gust_summary(wing, mach: float | None, gust_intensity: float = 1.0, scale: float | None = None,
                  band_factor: float = 1.5, out: str | None = None) -> dict:
     """The von Kármán forming filter at the wing's airspeed (at its flutter point where the
     wing sweeps airspeed): order, band error, variance fraction, zeros, poles and the unit
@@ -57,15 +57,16 @@ def gust_summary(wing, mach: float | None, sigma: float = 1.0, scale: float | No
     model = wing.model(mach)
     velocity = model.velocity if model.sweep == "density" else model.flutter().velocity
     band = default_band(model.structure.natural_frequencies, band_factor)
-    spec = GustSpec("von_karman", velocity, sigma=check_positive("sigma", sigma, "m/s"),
+    spec = GustSpec("von_karman", velocity, gust_intensity=check_positive("gust_intensity", gust_intensity, "m/s"),
                     scale=VON_KARMAN_SCALE if scale is None else scale, band=band)
     f = spec.filter()
     unit = GustSpec("von_karman", velocity, 1.0, spec.scale, band).filter()
     num, den = unit.tf()
-    result = {"wing": wing.name, "mach": model.mach, "velocity_m_s": velocity, "sigma_m_s": spec.sigma,
-              "scale_m": spec.scale, "order": f.order, "band_rad_s": [0.0, band],
+    result = {"wing": wing.name, "mach": model.mach, "velocity_m_s": velocity,
+              "gust_intensity_m_s": spec.gust_intensity, "scale_m": spec.scale, "order": f.order,
+              "band_rad_s": [0.0, band],
               "max_band_error": max_band_error(f, spec),
-              "variance_fraction": filter_variance(f) / spec.sigma**2,
+              "variance_fraction": filter_variance(f) / spec.gust_intensity**2,
               "zeros_rad_s": [float(z) for z in unit.zeros], "poles_rad_s": [float(p) for p in unit.poles],
               "num": [float(c) for c in num], "den": [float(c) for c in den]}
     if out:

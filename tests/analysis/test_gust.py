@@ -35,16 +35,16 @@ def test_filter_state_space_equals_transfer_function():
 
 def test_von_karman_psd_integrates_to_variance():
     # Reference: ∫₀^∞ Φ dω = σ_w² (the MIL-F-8785C normalisation)
-    val, _ = quad(lambda w: von_karman_psd(np.array([w]), 250.0, sigma=2.0)[0], 0, np.inf, limit=400)
+    val, _ = quad(lambda w: von_karman_psd(np.array([w]), 250.0, gust_intensity=2.0)[0], 0, np.inf, limit=400)
     assert val == pytest.approx(4.0, rel=1e-4)
-    assert filter_variance(von_karman_filter(250.0, sigma=2.0)) == pytest.approx(4.0, rel=0.01)
+    assert filter_variance(von_karman_filter(250.0, gust_intensity=2.0)) == pytest.approx(4.0, rel=0.01)
 
 
 def test_dryden_exact_variance_and_filter():
     # Reference: the Dryden filter's |H|² equals the Dryden PSD exactly, variance σ_w²
-    f = dryden_filter(200.0, sigma=1.5)
+    f = dryden_filter(200.0, gust_intensity=1.5)
     om = np.logspace(-3, 3, 50)
-    np.testing.assert_allclose(f.psd(om), dryden_psd(om, 200.0, sigma=1.5), rtol=1e-12)
+    np.testing.assert_allclose(f.psd(om), dryden_psd(om, 200.0, gust_intensity=1.5), rtol=1e-12)
     assert filter_variance(f) == pytest.approx(1.5**2, rel=1e-10)
 
 

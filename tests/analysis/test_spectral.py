@@ -72,7 +72,7 @@ def test_gust_record_rms_matches_lyapunov():
     # Reference: the filter's Lyapunov variance.  The gust decorrelates over about
     # 1.339 L/U ≈ 3.8 s, so 64 stationary-started records of 300 s (19 200 s) are needed
     # for a standard error near 1 %; dt = 0.05 s is enough for the rms (exact sampling).
-    spec = GustSpec("von_karman", 265.0, sigma=1.5, band=560.0)
+    spec = GustSpec("von_karman", 265.0, gust_intensity=1.5, band=560.0)
     proc = GustProcess.build(spec.filter(), 0.05)
     rec = proc.sample(6000, np.random.default_rng(7), n_records=64)
     assert np.sqrt(np.mean(rec**2)) == pytest.approx(math.sqrt(filter_variance(spec.filter())), rel=0.03)
@@ -135,7 +135,7 @@ def test_white_noise_normalisation(design):
     # Reference: band-limited white noise Φ = σ²/Ω puts all of σ² in the band; a constant
     # output H_R = 1 (the gust itself, R = w_g through a unit feedthrough) has rms σ
     ss, K, band, _ = design
-    white = GustSpec("white", ss.velocity, sigma=2.0, band=band)
+    white = GustSpec("white", ss.velocity, gust_intensity=2.0, band=band)
     res = rms_eq17(ss, K, ["delta", "delta_rate"], white, band)
     assert res.psd_fraction == pytest.approx(1.0, rel=1e-12)
     om = np.linspace(1e-3, band, 20001)
@@ -174,8 +174,8 @@ def test_step_check_and_gust_spec_validation():
     assert check_step(np.array([-1 + 372j]), 0.002) == 0.002
     with pytest.raises(FlutterInputError, match="gust kind must be one of"):
         GustSpec("kaimal", 200.0)
-    with pytest.raises(FlutterInputError, match="sigma must be >= 0"):
-        GustSpec("dryden", 200.0, sigma=-1.0)
+    with pytest.raises(FlutterInputError, match="gust_intensity must be >= 0"):
+        GustSpec("dryden", 200.0, gust_intensity=-1.0)
     assert filter_variance(dryden_filter(100.0)) == pytest.approx(1.0, rel=1e-10)
 
 
