@@ -37,5 +37,13 @@ def tuning_table(rec: dict) -> str:
             f"{', '.join(f'{b:g}' for b in ck['learned_declared_cpu_hours'])} CPU-h each "
             f"(equal: {'yes' if ck['learned_budgets_equal'] else 'no'}); every learned family spent at least the "
             f"classical side: {'–' if at_least is None else ('yes' if at_least else 'no')}.")
+    sel = rec.get("selection")
+    if sel and sel["trials_compared"]:
+        r, s = sel["rule"], sel["survival"]
+        p = "–" if sel["sign_test_p"] is None else f"{sel['sign_test_p']:.2g}"
+        note += (f" Selection checks ({len(sel['searches'])} searches, {sel['trials_compared']} trials whose selected "
+                 f"checkpoint is not the final one, fresh validation records): selected better / worse / tied by the "
+                 f"selection's rule (survival, then rms δ) {r['better']} / {r['worse']} / {r['ties']} (sign test "
+                 f"p {p}); on survival alone {s['better']} / {s['worse']} / {s['ties']}.")
     return "\n".join(markdown.table(("side", "tuned", "candidates", "CPU-hours", "records", "chosen"), rows)
                      + ["", note])

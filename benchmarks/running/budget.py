@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 from typing import Sequence
 
+from benchmarks.studies.search_record import selection_counts
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.distributions import describe, distribution
 from flutter_env.records.files import finite_or_null
@@ -58,6 +59,24 @@ def learned_side(search: dict) -> dict:
             "records": search["records"], "chosen": search["chosen"]}
 
 
+def selection_side(searches: Sequence[str | Path]) -> dict:
+    """Every search's selection check (``selection.json``, where it ran) in one count: the trials
+    whose selected checkpoint is not their final weights, selected against final on fresh
+    validation records (:func:`benchmarks.studies.search_record.selection_counts`), and the
+    two-sided sign test of the untied ones by the selection's rule."""
+    from scipy.stats import binomtest
+
+    rows, checked = [], []
+    for s in searches:
+        if (Path(s) / "selection.json").is_file():
+            rows += _read(Path(s) / "selection.json", "selection check")["rows"]
+            checked.append(str(s))
+    counts = selection_counts(rows)
+    untied = counts["rule"]["better"] + counts["rule"]["worse"]
+    return {"searches": checked, "trials_compared": len(rows), **counts,
+            "sign_test_p": None if not untied else float(binomtest(counts["rule"]["better"], untied).pvalue)}
+
+
 def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> dict:
     """The record of the module docstring."""
     learned = {}
@@ -70,6 +89,7 @@ def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> 
         name = f"{rec['family']} @ {where}"
         learned[name if name not in learned else f"{name} ({Path(s).name})"] = {"search": str(s),
                                                                                  **learned_side(rec)}
+    selection = selection_side(searches)
     classical = classical_side(_read(Path(design_choice), "design choice record"))
     known = [v["cpu_hours"] for v in classical.values()]
     total = None if None in known else sum(known)
@@ -79,7 +99,7 @@ def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> 
              "every_learned_family_at_least_the_classical_side": None if total is None else all(
                  v["cpu_hours"] >= total for v in learned.values())}
     return finite_or_null({"schema_version": SCHEMA_VERSION, "learned": learned, "classical": classical,
-                           "check": check})
+                           "check": check, "selection": selection})
 
 
-__all__ = ["budget_record", "classical_side"]
+__all__ = ["budget_record", "classical_side", "selection_side"]

@@ -9,7 +9,8 @@ on the protocol's selection records (``training_eval_episodes`` × ``training_ev
 of :class:`~flutter_env.evaluation.runs.EvaluationProtocol` at the wing's design condition, seeds
 from its ``training_eval_seed``: the validation range). After each rung but the last, Optuna's
 median pruner may stop it (a trial below the median of the earlier trials at the same rung,
-once ``pruner_startup`` trials have finished). A trial's score is its run's selected
+once ``pruner_startup`` trials have finished; a rung is its index k = 1 … ``rungs``, not the
+step, whose count depends on each point's rollout size: :func:`rung_of`). A trial's score is its run's selected
 checkpoint: the most surviving selection episodes, then the lowest rms δ of the survivors — the
 rule of the classical laws' design choices (:mod:`benchmarks.studies.design_choice`) — then the longest
 time survived.  A memory law's search (``history`` > 1) also searches its k, a residual law's
@@ -221,6 +222,14 @@ def trial_options(config: SearchConfig, params: dict, folder: Path) -> TrainConf
                        checkpoint_every=every, curriculum=curriculum if config.draws_qbar else None, **aug)
 
 
+def rung_of(config: SearchConfig, step: int) -> int:
+    """The rung k (1 … ``rungs``) of an evaluation at ``step``: round(step / (T // rungs)) for T
+    ``trial_timesteps``.  The pruner compares trials at the same k: the evaluation steps of two
+    points differ by their rollout sizes (n_envs × n_steps), and at raw steps it would compare a
+    trial with only the earlier trials of the same rollout size."""
+    return max(1, round(int(step) / max(config.trial_timesteps // config.rungs, 1)))
+
+
 def _study(config: SearchConfig, finished: list[dict], number: int):
     """An in-memory study holding the finished trials, its sampler seeded for trial ``number``."""
     import optuna
@@ -237,7 +246,7 @@ def _study(config: SearchConfig, finished: list[dict], number: int):
         value = t.get("objective") if state == optuna.trial.TrialState.COMPLETE else None
         study.add_trial(optuna.trial.create_trial(
             params=t["params"], distributions={k: dists[k] for k in t["params"]}, state=state,
-            value=value, intermediate_values={int(k): float(v) for k, v in t["rungs"].items()}))
+            value=value, intermediate_values={rung_of(config, int(k)): float(v) for k, v in t["rungs"].items()}))
     return study
 
 
@@ -273,7 +282,7 @@ def _run_trial(config: SearchConfig, out: Path, number: int, params: dict, trial
         _append(out, {"trial": number, "event": "rung", "step": step, "survival_rate": row["survival_rate"],
                       "time_fraction": row["time_fraction"], "objective": value,
                       "td_rms_delta_deg_per_mps": row["td_rms_delta_deg_per_mps"], "cpu_s": cpu})
-        trial.report(value, step)
+        trial.report(value, rung_of(config, step))
         if step < config.trial_timesteps and trial.should_prune():
             pruned.append(step)
             raise StopTraining()
@@ -283,7 +292,7 @@ def _run_trial(config: SearchConfig, out: Path, number: int, params: dict, trial
             path = run / "evaluations.jsonl"
             for line in (path.read_text().splitlines() if path.is_file() else []):
                 row = json.loads(line)
-                trial.report(objective(row, config.eval_episodes), int(row["timesteps"]))
+                trial.report(objective(row, config.eval_episodes), rung_of(config, int(row["timesteps"])))
             summary = train(resume=run, progress=progress, on_evaluation=on_evaluation)
         else:
             summary = train(options, out=run, progress=progress, force=True, on_evaluation=on_evaluation)

@@ -4,6 +4,7 @@ describe, the choice, ``tuning.json`` and the selection check's ``selection.json
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -123,6 +124,22 @@ def tuning_record(config: SearchConfig, out: Path, wall_s: float | None = None) 
 FRESH_SEED = 40_000
 
 
+def selection_counts(rows: list[dict]) -> dict:
+    """Selected against final weights over a selection check's ``rows``: better / worse / ties on
+    survival alone (``survival``), and by the selection's own rule (``rule``: survival, then the
+    lower rms δ of the survivors; no survivor ranks below any)."""
+    def key(r: dict, which: str) -> tuple:
+        rms = r[f"{which}_rms_delta_deg_per_mps"]
+        return r[f"{which}_survival"], -math.inf if rms is None else -rms
+
+    out = {}
+    for name, k in (("survival", lambda r, w: r[f"{w}_survival"]), ("rule", key)):
+        better = sum(k(r, "best") > k(r, "final") for r in rows)
+        worse = sum(k(r, "best") < k(r, "final") for r in rows)
+        out[name] = {"better": better, "worse": worse, "ties": len(rows) - better - worse}
+    return out
+
+
 def selection_check(config: SearchConfig, out: str | Path, progress: bool = True) -> dict:
     """Whether the protocol's selection picks a better checkpoint than the final weights: every
     complete trial whose selected checkpoint (best/) is not its final one, both evaluated on
@@ -146,15 +163,16 @@ def selection_check(config: SearchConfig, out: str | Path, progress: bool = True
         rows.append({"trial": t["number"], "best_step": t["best_step"],
                      **{f"{k}_survival": v["survival_rate"] for k, v in ev.items()},
                      **{f"{k}_rms_delta_deg_per_mps": v["td_rms_delta_deg_per_mps"] for k, v in ev.items()}})
-    better = sum(r["best_survival"] > r["final_survival"] for r in rows)
-    worse = sum(r["best_survival"] < r["final_survival"] for r in rows)
+    counts = selection_counts(rows)
     rec = {"schema_version": SCHEMA_VERSION, "records": {"seed": FRESH_SEED, "seed_range": PROTOCOL.seed_range(
         FRESH_SEED, config.eval_episodes), "episodes": config.eval_episodes, "duration_s": config.eval_duration},
-        "trials_compared": len(rows), "best_better": better, "best_worse": worse,
-        "ties": len(rows) - better - worse, "rows": rows}
+        "trials_compared": len(rows), "best_better": counts["survival"]["better"],
+        "best_worse": counts["survival"]["worse"], "ties": counts["survival"]["ties"],
+        "by_rule": counts["rule"], "rows": rows}
     write_text(out / "selection.json", json.dumps(finite_or_null(rec), indent=1, allow_nan=False) + "\n")
     return rec
 
 
-__all__ = ["FRESH_SEED", "append_event", "objective", "rank_key", "read_events", "selection_check", "trials_of",
+__all__ = ["FRESH_SEED", "append_event", "objective", "rank_key", "read_events", "selection_check",
+           "selection_counts", "trials_of",
            "tuning_record"]

@@ -252,3 +252,36 @@ def test_a_residual_search_and_its_selection_check_run_the_law_on_its_base(tmp_p
     assert run["augmentation"]["authority"] == rec["trials"][0]["params"]["authority"]
     sel = selection_check(config, tmp_path, progress=False)
     assert sel["trials_compared"] <= 1
+
+
+def test_the_pruner_compares_trials_at_the_same_rung_whatever_their_rollout_size():
+    # Reference: Optuna's median pruner compares intermediate values at equal step keys only. Two
+    # points with rollouts of 64 × 128 and 64 × 64 steps evaluate at 1 507 328 and 1 503 232
+    # steps; keyed by the step, a third trial would be compared with one of them alone (the
+    # fault that pruned the Section search's trial 4 with the best trial's survival).
+    config = SearchConfig(trial_timesteps=6_000_000, rungs=4, pruner_startup=2)
+    assert [search.rung_of(config, s) for s in (1507328, 1503232, 3006464, 3002368, 6012928)] == [1, 1, 2, 2, 4]
+    finished = [{"params": {"gamma": 0.99}, "state": "complete", "objective": j,
+                 "rungs": {str(s): j, str(2 * s): j}} for j, s in ((0.87, 1507328), (0.0, 1503232), (0.13, 1507328))]
+    study = search._study(config, finished, 3)
+    assert [sorted(t.intermediate_values) for t in study.trials] == [[1, 2]] * 3
+    trial = study.ask()
+    trial.report(0.8737, search.rung_of(config, 1507328))
+    assert not trial.should_prune()  # above the median (0.13) of the three at rung 1
+    trial = study.ask()
+    trial.report(0.05, 1)
+    assert trial.should_prune()
+
+
+def test_the_selection_check_counts_by_the_selections_own_rule():
+    # Reference: the selection's rule (survival, then the lower rms δ of the survivors), worked by
+    # hand on four rows: a survival win, an rms win at equal survival, an rms loss, a tie at zero
+    from benchmarks.studies.search_record import selection_counts
+
+    def row(bs, fs, br, fr):
+        return {"best_survival": bs, "final_survival": fs, "best_rms_delta_deg_per_mps": br,
+                "final_rms_delta_deg_per_mps": fr}
+
+    rows = [row(0.9, 0.8, 2.0, 1.0), row(0.9, 0.9, 1.0, 1.2), row(0.5, 0.5, 3.0, 2.0), row(0.0, 0.0, None, None)]
+    assert selection_counts(rows) == {"survival": {"better": 1, "worse": 0, "ties": 3},
+                                      "rule": {"better": 2, "worse": 1, "ties": 1}}
