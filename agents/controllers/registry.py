@@ -150,6 +150,9 @@ register(Entry("td3-partial", "learned", _learned, POLICY_DIR / "td3-partial",
 register(Entry("rppo-sensors", "learned", _learned, POLICY_DIR / "rppo-sensors",
                "shipped RecurrentPPO (LSTM) policy on the accelerometers: the validation-median seed of its "
                "5-seed family (the sweep's recipe, 3 M steps, results/study-rppo)"))
+register(Entry("rppo-partial", "learned", _learned, POLICY_DIR / "rppo-partial",
+               "shipped RecurrentPPO (LSTM) policy on the partial state (q̇, q̈): the validation-median seed of its "
+               "5-seed family (the sweep's recipe, 3 M steps, results/study-rppo-partial)"))
 register(Entry("ppo-partial-h4", "learned", _learned, POLICY_DIR / "ppo-partial-h4",
                "shipped PPO policy with memory on the partial state: the last 4 observations and 3 actions; the "
                "validation-median seed of its 5-seed family (the sweep's recipe, 6 M steps)"))
@@ -162,8 +165,9 @@ register(Entry("residual-lqg-gust", "learned", _learned, POLICY_DIR / "residual-
                "results/search/ppo-paper-residual); the validation-median seed of its 5-seed family (6 M steps, "
                "results/study-residual-searched)"))
 register(Entry("ppo-section", "learned", _learned, POLICY_DIR / "ppo-section",
-               "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; one seed, the "
-               "project's default budget of 6 M steps)"))
+               "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; the "
+               "validation-median seed of five, 6 M steps, the entry its search chose: results/search/ppo-section, "
+               "results/study-section)"))
 register(Entry("ppo-goland", "learned", _learned, POLICY_DIR / "ppo-goland",
                "shipped PPO policy of the medium task FlutterGoland-v0 (partial state; the validation-median seed of "
                "five, 8 M steps, the task's own entry of agents/hyperparams/ppo.yml: a 1-s discount horizon)"))

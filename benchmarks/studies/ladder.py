@@ -28,9 +28,11 @@ from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.files import read_record, write_study
 from flutter_env.wings import get_wing
 
+#: every law of the shipped ladder (results/ladder): a full run reproduces it
 LAWS = ("lqr-partial", "lqg-sensors", "mpc", "mpc-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "mpc-gust",
-        "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors", "ppo-partial-h4",
-        "residual-lqg-gust", "ppo-partial-robust")
+        "ppo-full", "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors", "open-loop", "lqr-full",
+        "lqr-weighted", "ppo-partial-h4", "residual-lqg-gust", "ppo-partial-robust", "ppo-sensors-h4", "td3-partial",
+        "ppo-partial-searched", "rppo-partial")
 MACHS = (0.9, 0.7)
 
 

@@ -82,15 +82,22 @@ def reaggregate(out: str | Path, n_resamples: int = 2000) -> dict:
 
 def promote(out: str | Path, family: str, target: str | Path) -> dict:
     """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
-    under a temporary name, then renamed), its config.json carrying where it came from."""
+    under a temporary name, then renamed), its config.json carrying where it came from.  ``out``
+    is a sweep's folder, or a folder of a task's seed runs (``runs/FAMILY-seedK``, trained by
+    ``flutter-bench train --task``: no sweep aggregate), whose family is the runs so named."""
     import shutil
 
     out = Path(out)
     agg_path = out / "aggregate.json"
-    if not agg_path.is_file():
-        raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first)")
-    agg = read_record(agg_path)
-    med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
+    if agg_path.is_file():
+        agg = read_record(agg_path)
+        med = agg.get("median_seed") or median_seeds(out, {f: e["runs"] for f, e in agg["families"].items()})
+    else:
+        runs = sorted(p.name for p in (out / "runs").glob(f"{family}-seed*") if (p / "summary.json").is_file())
+        if not runs:
+            raise FlutterInputError(f"--sweep {out}: no aggregate.json (run the sweep to its end first) and no "
+                                    f"finished runs/{family}-seed*")
+        med = median_seeds(out, {family: runs})
     if family not in med:
         raise FlutterInputError(f"--family {family!r} is not in {out}; valid: {', '.join(med)}")
     run = med[family]["run"]

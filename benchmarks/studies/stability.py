@@ -40,8 +40,11 @@ from flutter_env.evaluation.runs import PROTOCOL, wilson_interval
 from flutter_env.records.files import read_record, write_study
 from flutter_env.wings import get_wing
 
-LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-full",
-        "ppo-partial-design", "ppo-partial", "sac-partial", "rppo-sensors", "ppo-partial-robust")
+#: every law of the shipped margins (results/stability): a full run reproduces them (the robust law's
+#: margins beside its study: results/study-robust/margins)
+LAWS = ("lqr-full", "lqr-partial", "lqg-sensors", "hinf-sensors", "lqg-gust", "h2-gust", "ppo-partial", "sac-partial",
+        "td3-partial", "rppo-sensors", "ppo-partial-searched", "ppo-partial-design", "ppo-full", "residual-lqg-gust",
+        "rppo-partial")
 MACHS = (0.9, 0.7)
 GAIN_DB = tuple(float(v) for v in range(1, 21))
 DELAY_STEPS = tuple(range(1, 21))

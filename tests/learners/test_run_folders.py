@@ -212,3 +212,20 @@ def test_resume_validates_the_recorded_options(tiny_run, tmp_path, edit, needle)
         (run / gen / "manifest.json").write_text(json.dumps(man))
     with pytest.raises(FlutterInputError, match=needle):
         train(resume=run, timesteps=4096, progress=False)
+
+
+def test_a_tasks_seed_runs_promote_their_validation_median_without_a_sweep(tiny_run, tmp_path):
+    # Reference: benchmarks.studies.seeds.median_seeds over the runs named FAMILY-seedK (the
+    # lower median of the validation scores), as a sweep's promotion picks it
+    from benchmarks.studies.seeds import median_seeds, promote
+
+    root, _, _ = tiny_run
+    for k in range(3):
+        shutil.copytree(root / "full", tmp_path / "runs" / f"ppo-task-seed{k}")
+    shutil.copytree(root / "full", tmp_path / "runs" / "other-seed0")
+    got = promote(tmp_path, "ppo-task", tmp_path / "policy")
+    want = median_seeds(tmp_path, {"ppo-task": [f"ppo-task-seed{k}" for k in range(3)]})["ppo-task"]
+    assert got["run"] == want["run"] and got["ranking_by_validation"] == want["ranking_by_validation"]
+    assert load_learned(tmp_path / "policy").observation == "partial"
+    with pytest.raises(FlutterInputError, match="no finished runs/nope-seed"):
+        promote(tmp_path, "nope", tmp_path / "p2")
