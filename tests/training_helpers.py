@@ -23,6 +23,15 @@ FlutterSuppression-v0:
 """
 
 
+def tiny_options(root, seed: int, checkpoint_every: int) -> dict:
+    """``train`` options of a tiny partial-state run: :data:`TINY` written to root/tiny.yml, short
+    periodic evaluations (the learner tests' module fixtures)."""
+    cfg = root / "tiny.yml"
+    cfg.write_text(TINY)
+    return dict(obs="partial", seed=seed, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4,
+                checkpoint_every=checkpoint_every, progress=False)
+
+
 def assert_resume_exact(root, stop_at: int, **kw) -> None:
     """Train ``kw`` uninterrupted into root/full and interrupted at ``stop_at`` then resumed into
     root/part; the final weights agree bit for bit (the tests' reference for an exact resume)."""

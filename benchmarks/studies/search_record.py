@@ -127,7 +127,8 @@ FRESH_SEED = 40_000
 def selection_counts(rows: list[dict]) -> dict:
     """Selected against final weights over a selection check's ``rows``: better / worse / ties on
     survival alone (``survival``), and by the selection's own rule (``rule``: survival, then the
-    lower rms δ of the survivors; no survivor ranks below any)."""
+    lower rms δ of the survivors, the first two keys of :func:`agents.learners.callbacks.score`:
+    the rows carry no time share; no survivor ranks below any)."""
     def key(r: dict, which: str) -> tuple:
         rms = r[f"{which}_rms_delta_deg_per_mps"]
         return r[f"{which}_survival"], -math.inf if rms is None else -rms

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from training_helpers import TINY, assert_resume_exact  # tests/training_helpers.py
+from training_helpers import TINY, assert_resume_exact, tiny_options  # tests/training_helpers.py
 
 from agents.certificate import certify, finite_difference_jacobian, observation_jacobian
 from agents.controllers.learned import load_learned
@@ -25,10 +25,7 @@ def load_policy(name):
 @pytest.fixture(scope="module")
 def tiny_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("ppo")
-    cfg = root / "tiny.yml"
-    cfg.write_text(TINY)
-    kw = dict(obs="partial", seed=3, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4,
-              checkpoint_every=1024, progress=False)
+    kw = tiny_options(root, seed=3, checkpoint_every=1024)
     full = train(out=root / "full", **kw)
     part = train(out=root / "part", _stop_at=2048, **kw)
     resumed = train(resume=root / "part", progress=False)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hostile import Payload
-from training_helpers import TINY  # tests/training_helpers.py
+from training_helpers import TINY, tiny_options  # tests/training_helpers.py
 
 import flutter_env  # noqa: F401
 from agents.controllers.learned import load_learned
@@ -28,14 +28,10 @@ from flutter_env._validate import FlutterInputError
 ROOT = Path(__file__).resolve().parents[2]
 
 
-
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("robust")
-    cfg = root / "tiny.yml"
-    cfg.write_text(TINY)
-    kw = dict(obs="partial", seed=5, config=cfg, eval_every=1024, eval_episodes=2, eval_duration=0.4,
-              checkpoint_every=512, progress=False)
+    kw = tiny_options(root, seed=5, checkpoint_every=512)
     full = train(out=root / "full", **kw)
     return root, kw, full
 
