@@ -25,22 +25,26 @@ from typing import Any
 import numpy as np
 
 from flutter_env._validate import FlutterInputError
+from flutter_env.analysis.discrete import factor_rank
 from flutter_env.config import LOOP_DELAY_MAX, EnvConfig, env_config
 from flutter_env.envs.build import build_parts
-from flutter_env.envs.conditions import Conditions
-from flutter_env.envs.copies import Copies
+from flutter_env.envs.conditions import ConditionCache, release_state, transition_rows
 from flutter_env.envs.copy_state import CopyState
-from flutter_env.envs.draws import NOISE_BLOCK, Draws, derived_rng
-from flutter_env.envs.dynamics import ACTION_MAX, Condition, advance_actuator
+from flutter_env.envs.draws import NOISE_BLOCK, derived_rng
+from flutter_env.envs.dynamics import ACTION_MAX, Actuator, Condition, advance_actuator
 from flutter_env.envs.observation import OBS_BOUND
+from flutter_env.envs.products import Products
 from flutter_env.envs.readout import Readout
 
 __all__ = ["OBS_BOUND", "Condition", "FlutterCore"]
 
 
-class FlutterCore(Conditions, Draws, Readout, Copies):
+class FlutterCore:
     """Batched wing simulation (module docstring) of one :class:`flutter_env.config.EnvConfig`
-    (``config``, or the environment's keyword arguments)."""
+    (``config``, or the environment's keyword arguments).  Its parts: the per-copy record
+    ``per_copy`` (:class:`flutter_env.envs.copy_state.CopyState`), the models and sampled
+    conditions ``conditions`` (:class:`flutter_env.envs.conditions.ConditionCache`), the
+    step's product layout ``products`` and what it reports, ``readout``."""
 
     def __init__(self, n: int = 1, config: EnvConfig | None = None, *, per_copy_actuators: bool = False,
                  per_copy_loops: bool = False, **kwargs: Any):
@@ -51,13 +55,15 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         parts = build_parts(cfg)  # the one pass from the configuration to the parts
         self.wing, self.dt, self.gust, self.gust_intensity = cfg.wing, cfg.dt, cfg.gust, cfg.gust_intensity
         self.divergence_tip, self.max_steps = cfg.divergence_tip, cfg.max_steps
-        self._models: dict[float, Any] = dict(parts.models)
-        self._conditions: dict[tuple[float, float], Condition] = {}  # padded to nz, built as met
-        self._limits, self._scale = parts.rated_limits, parts.activity_scale
+        self._limits = parts.rated_limits
         self.actuator, self.reward_fn, self.obs_map = parts.actuator, parts.reward_fn, parts.obs_map
         self.tip_row, self.n_modes, self.n_plant = parts.tip_row, parts.n_modes, parts.n_plant
         self.nz, self.nr = parts.nz, parts.nr  # every condition padded to nz states and nr noise directions
+        self.conditions = ConditionCache(cfg.wing, parts.nz, parts.models, parts.activity_scale)
+        self.products = Products()
         self._allocate(cfg, cfg.nominal_authority, per_copy_actuators, per_copy_loops)
+        self.readout = Readout(self.obs_map, self.tip_row, self.n_modes, self.n_plant, self.nz, self.gust == "white",
+                               self.divergence_tip, self._ns, self._dr, self.actuator.kind == "limited")
 
     def _allocate(self, cfg: EnvConfig, au: float, per_copy_actuators: bool, per_copy_loops: bool) -> None:
         """The per-copy record (:class:`CopyState`, sized from ``nz``, ``nr`` and the observation)
@@ -68,7 +74,6 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         n_sens = self.obs_map.sensor_rows.shape[0]
         self._ns = n_sens if ((cfg.max_sensor_noise > 0 or per_copy_actuators)
                               and self.obs_map.mode == "sensors") else 0
-        self.sensor_noise = cfg.nominal_sensor_noise
         # domain randomisation: each copy's actuator and noise of its episode (drawn at reset)
         # per_copy_actuators: each copy's actuator and sensor noise set by the caller
         # (:meth:`reset_copies`; the evaluation engine's test conditions), the nominal kept for the laws
@@ -77,27 +82,10 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         # loop_delay; each copy its own with per_copy_loops: the engine's empirical margins)
         gain, delay = cfg.nominal_loop  # drawn per episode where randomised (reset_one)
         self._perturbed = gain != 1.0 or delay > 0 or bool(per_copy_loops) or cfg.randomised_loop
-        act = self.actuator
-        # the sensors' noise comes from a generator of its own, seeded from the copy's
-        # generator's state at reset without drawing from it: the gust records are the same
-        # with and without sensor noise (common random numbers)
-        self.per_copy = CopyState(
-            v=np.zeros((n, nz + 3 + nr)), delta=np.zeros(n), delta_rate=np.zeros(n), w_white=np.zeros(n),
-            steps=np.zeros(n, dtype=np.int64), ptr=np.zeros(n, dtype=np.int64),
-            blocks=np.zeros((n, NOISE_BLOCK, nr + self._nw)), sblocks=np.zeros((n, NOISE_BLOCK, self._ns)),
-            meas_noise=np.zeros((n, self.obs_map.dim)),
-            draws=np.tile([au, cfg.nominal_lag, cfg.nominal_sensor_noise], (n, 1)),
-            loop_gain=np.full(n, gain), loop_delay=np.full(n, delay, dtype=np.int64),
-            loop_buffer=np.zeros((n, LOOP_DELAY_MAX + 1 if self._perturbed else 1)),
-            WT=np.zeros((n, nz + 3 + nr, nz + 1)), C_w=np.zeros((n, nz)), mach=np.zeros(n), qbar=np.zeros(n),
-            qbar_ratio=np.zeros(n), gust_intensity=np.full(n, float(cfg.gust_intensity)),
-            position_limit=np.full(n, act.position_limit), rate_step=np.full(n, act.rate_limit * cfg.dt),
-            rate_limit=np.full(n, act.rate_limit), alpha=np.full(n, act.alpha), lagged=np.full(n, act.lag > 0),
-            sensor_noise=np.full((n, 1), self.sensor_noise),
-            cond=[None] * n, rngs=[None] * n, srngs=[None] * n, actuators=[act] * n)
-        self._uniform = False
-        self._groups: list[tuple[int, int, int]] | None = None
-        self._layout_dirty = True
+        self.per_copy = CopyState.allocate(n, nz, nr, self._nw, self._ns, self.obs_map.dim,
+                                           LOOP_DELAY_MAX + 1 if self._perturbed else 1, self.actuator,
+                                           (au, cfg.nominal_lag, cfg.nominal_sensor_noise), (gain, delay),
+                                           cfg.gust_intensity)
         self._sync = True
 
     # -- the per-copy record's entries other layers read ---------------------------------
@@ -151,7 +139,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         the stationary gust state, the release displacement, then the first noise block."""
         if self._ns:
             self.per_copy.srngs[i] = derived_rng(rng)
-        c = self._draw_condition(rng, options)
+        c = self.condition(*self.config.draw(rng, options))
         if self._dr:
             self.set_actuator(i, *self.config.draw_actuator(rng))
         if self.config.randomised_loop:
@@ -182,40 +170,14 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             by.setdefault(id(c), []).append(i)
         for idx in by.values():
             self._install(np.asarray(idx), conditions[idx[0]])
-        self._sync = bool(np.all(self.per_copy.ptr == self.per_copy.ptr[0]))
+        self._sync = self.per_copy.in_step
 
     def _begin(self, i: int, rng: np.random.Generator, c: Condition) -> None:
         """:meth:`reset_one` after the draws of the condition and actuator: the stationary gust
         state, the release displacement, the first noise block."""
         s = self.per_copy
         s.rngs[i] = rng
-        N = self.n_plant
-        n_modes = self.n_modes
-        z = c.stationary @ rng.standard_normal(self.nz)
-        # initial modal displacement: random, scaled so that the modes' tip contributions
-        # have root-sum-square initial_tip (no mode contributes more than initial_tip)
-        # released at rest: q̇ = 0 and [q̈, lags] = -A_22⁻¹ A_20 q, so that their rates are 0 (no jerk from an
-        # aerodynamic lag state out of step with the deflection)
-        tip0 = self.config.release_tip
-        q0 = rng.standard_normal(n_modes)
-        rss = float(np.sqrt(np.sum((self.tip_row * q0) ** 2)))
-        q0 = q0 * (tip0 / rss) if rss > 1e-12 and tip0 else np.zeros(n_modes)
-        # the wing in static equilibrium under the first gust sample (A X* + H w_g = 0): the
-        # gust field is stationary and mostly slow, so the wing starts in its quasi-static
-        # response instead of meeting a sharp-edged gust of the first sample's size
-        if c.C_w.any():
-            z[:N] = c.static_gust * float(c.C_w @ z)
-        z[:n_modes] += q0
-        z[2 * n_modes:N] += c.release @ q0
-        s.v[i, :self.nz] = z
-        s.delta[i] = 0.0
-        s.delta_rate[i] = 0.0
-        s.w_white[i] = 0.0
-        s.steps[i] = 0
-        s.loop_buffer[i] = 0.0
-        if self._ns:
-            s.meas_noise[i, :self._ns] = s.sensor_noise[i, 0] * s.srngs[i].standard_normal(self._ns)
-        self._refill(i)
+        s.begin(i, release_state(c, rng, self.tip_row, self.n_plant, self.config.release_tip))
 
     def step(self, actions: np.ndarray) -> dict:
         """The one transition: advance every copy one step with actions in [-1, 1] (shape
@@ -229,7 +191,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
                                     f"it clipped and counted), got {a[i]}{where}")
         clipped = np.abs(a) > 1.0
         if self._perturbed:
-            a = self._perturb(a)
+            a = self.per_copy.perturb(a)
         s = self.per_copy
         d0 = s.delta
         nz = self.nz
@@ -243,8 +205,8 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
             pos_sat = np.abs(d1) >= self.position_limit * (1 - 1e-12)
         v[:, nz] = start
         v[:, nz + 1] = ramp
-        self._draw(v)
-        ze = self._transition(v)
+        s.draw(v, self.nr, self._sync)
+        ze = self.products.transition(v, s.WT, s.cond)
         z = ze[:, :nz]
         v[:, :nz] = z
         s.delta_rate = (d1 - d0) / self.dt
@@ -252,8 +214,8 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         s.steps += 1
         if s.ptr[0] >= NOISE_BLOCK or not self._sync:
             for i in np.flatnonzero(s.ptr >= NOISE_BLOCK):
-                self._refill(int(i))
-            self._sync = bool(np.all(s.ptr == s.ptr[0]))
+                s.refill(int(i))
+            self._sync = s.in_step
         tip = ze[:, nz]
         # NaN anywhere reaches q within a step; a NaN tip fails the comparison
         diverged = ~(np.abs(tip) <= self.divergence_tip)
@@ -269,42 +231,6 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
                 "clipped": clipped, "position_saturated": pos_sat, "rate_saturated": rate_sat,
                 "not_finite": ~np.isfinite(tip) if any_div else np.zeros(self.n, dtype=bool)}
 
-    def _transition(self, v: np.ndarray) -> np.ndarray:
-        """[z_{k+1}, tip_{k+1}] of every copy: ``v`` [z_k, s_k, r_k, w_k, ξ_k] times its
-        condition's [Φ Γ Γ_r Γ_w L | tip row]ᵀ, by the fewest products the layout allows."""
-        if self._layout_dirty:
-            self._refresh_layout()
-        WT = self.per_copy.WT
-        if self._uniform:
-            return v @ WT[0]
-        if self._groups is None:
-            return np.matmul(v[:, None, :], WT)[:, 0, :]
-        k = self.nz + 1
-        ze = np.empty((self.n, k))
-        for a, b, r in self._groups:
-            if b - a == r:
-                np.matmul(v[a:b], WT[a], out=ze[a:b])
-            else:  # (b - a) / r runs of r copies, each its own matrix
-                np.matmul(v[a:b].reshape(-1, r, v.shape[1]), WT[a:b:r], out=ze[a:b].reshape(-1, r, k))
-        return ze
-
-    def _draw(self, v: np.ndarray) -> None:
-        """This step's noise of every copy into its input columns of ``v`` (gust, held white
-        noise) and the accelerometers' noise."""
-        nz = self.nz
-        s = self.per_copy
-        p = int(s.ptr[0])
-        xi = s.blocks[:, p] if self._sync else s.blocks[np.arange(self.n), s.ptr]
-        s.ptr += 1
-        if self._nw:
-            w_white = s.gust_intensity * xi[:, self.nr]
-            v[:, nz + 2] = w_white
-            s.w_white = w_white
-        if self._ns:
-            s.meas_noise[:, :self._ns] = s.sensor_noise * (
-                s.sblocks[:, p] if self._sync else s.sblocks[np.arange(self.n), s.ptr - 1])
-        v[:, nz + 3:] = xi[:, :self.nr]
-
     def step1(self, action: float) -> tuple:
         """:meth:`step` for a single copy in Python floats (the single environment's fast path:
         the same objects and arithmetic, tested equal to :meth:`step` over every actuator ×
@@ -316,7 +242,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
                                     f"it clipped and counted), got {a}")
         clipped = a > 1.0 or a < -1.0
         if self._perturbed:
-            a = float(self._perturb(np.array([a]))[0])
+            a = float(self.per_copy.perturb(np.array([a]))[0])
         s = self.per_copy
         d0 = float(s.delta[0])
         nz = self.nz
@@ -345,7 +271,7 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         steps = int(s.steps[0]) + 1
         s.steps[0] = steps
         if p + 1 >= NOISE_BLOCK:
-            self._refill(0)
+            s.refill(0)
         tip = float(ze[nz])
         diverged = not abs(tip) <= self.divergence_tip
         if diverged:
@@ -355,4 +281,119 @@ class FlutterCore(Conditions, Draws, Readout, Copies):
         truncated = (not diverged) and steps >= self.max_steps
         return reward, diverged, truncated, clipped, pos_sat, rate_sat, tip
 
+    # -- the models and conditions (:class:`ConditionCache`) --------------------------------
+    def model(self, mach: float):
+        """The shared aeroelastic model at ``mach``."""
+        return self.conditions.model(mach)
 
+    def activity_scale(self):
+        return self.conditions.activity_scale(self.config)
+
+    def condition(self, mach: float, q: float, gust_intensity: float | None = None) -> Condition:
+        """The sampled condition at (Mach, q) (:meth:`ConditionCache.condition`)."""
+        return self.conditions.condition(self.config, mach, q, gust_intensity)
+
+    def redraw(self, **changes: Any) -> None:
+        """Draw the conditions of later episodes from changed ``mach`` / ``qbar_ratio``
+        distributions (a training curriculum); episodes under way keep theirs.  Every new
+        corner must fit the state size and noise directions sized at construction."""
+        bad = sorted(set(changes) - {"mach", "qbar_ratio"})
+        if bad:
+            raise FlutterInputError(f"redraw changes only mach and qbar_ratio, got {', '.join(bad)}")
+        new = self.config.replace(**changes)
+        for m, q in new.corner_conditions():
+            c = self.condition(m, q)
+            if factor_rank(c.L) > self.nr:
+                raise FlutterInputError(f"redraw: Mach {m:g}, q {q:g} needs {factor_rank(c.L)} noise directions, "
+                                        f"more than the {self.nr} sized at construction")
+        self.config = new
+
+    # -- per-copy settings and the copies kept --------------------------------------------------
+    def set_actuator(self, i: int, authority: float, lag: float, noise: float) -> None:
+        """Copy ``i``'s actuator for its episode: both limits × ``authority``, first-order
+        ``lag`` (s), and the accelerometers' noise rms ``noise`` (m/s²)."""
+        pos, rate = self._limits
+        a = Actuator(self.config.actuator, pos * authority, rate * authority, lag, self.dt, command_scale=pos)
+        self.per_copy.set_actuator(i, a, (authority, lag, noise))
+
+    def set_condition(self, i: int, c: Condition) -> None:
+        """Install the sampled matrices of condition ``c`` for copy ``i``."""
+        self._install(np.array([i]), c)
+        self._sync = self.per_copy.in_step
+
+    def _install(self, idx: np.ndarray, c: Condition) -> None:
+        if c.noise_rank > self.nr:
+            raise FlutterInputError(f"the noise of Mach {c.mach:g}, q̄ ratio {c.qbar_ratio:.4g} needs "
+                                    f"{c.noise_rank} directions, more than the {self.nr} sized at construction")
+        self.per_copy.install(idx, c, transition_rows(c, self.nr, self.tip_row))
+        self.products.stale = True
+
+    def set_loops(self, gains: np.ndarray, delays: np.ndarray) -> None:
+        """Each copy's loop perturbation (a core built with ``per_copy_loops``): the action times
+        ``gains[i]``, ``delays[i]`` steps late."""
+        if not self._perturbed:
+            raise FlutterInputError("set_loops needs a core built with per_copy_loops=True")
+        self.per_copy.set_loops(gains, delays)
+
+    def select(self, keep: np.ndarray) -> None:
+        """Keep only the copies ``keep`` (indices, in order): the others' episodes are dropped,
+        the kept copies go on exactly as they would have (the evaluation engine drops the
+        copies whose episodes have ended)."""
+        self._replace_copies(self.per_copy.select(keep))
+
+    def extend(self, other: FlutterCore) -> None:
+        """Append the copies of ``other`` (a reset core of the same configuration) after this
+        core's, each going on from its own state (the evaluation engine's follow-up cells join
+        a running batch so)."""
+        same = ("nz", "nr", "_nw", "_ns", "_dr", "_perturbed", "n_plant")
+        if (any(getattr(self, k) != getattr(other, k) for k in same)
+                or self.per_copy.loop_buffer.shape[1] != other.per_copy.loop_buffer.shape[1]):
+            raise FlutterInputError("extend: the cores differ in their state, noise or per-copy settings")
+        self._replace_copies(self.per_copy.extend(other.per_copy))
+
+    def _replace_copies(self, record: CopyState) -> None:
+        self.per_copy, self.n = record, record.n
+        self.products.stale = True
+        self._sync = record.in_step
+
+    # -- checkpoints --------------------------------------------------------------------------
+    def get_state(self) -> dict:
+        """Everything the next step depends on, as plain arrays and JSON-able values
+        (:meth:`CopyState.checkpoint`)."""
+        return self.per_copy.checkpoint()
+
+    def set_state(self, state: dict) -> None:
+        """Restore a :meth:`get_state` result (same configuration and number of copies)."""
+        if len(state["conditions"]) != self.n:
+            raise FlutterInputError(f"state holds {len(state['conditions'])} copies, this core {self.n}")
+        s = self.per_copy
+        s.restore(state)
+        if self._dr:
+            for i, d in enumerate(np.asarray(state["actuator_draws"], dtype=float)):
+                self.set_actuator(i, *d)
+        for i, key in enumerate(state["conditions"]):
+            if key is not None:
+                self.set_condition(i, self.condition(*key))
+        self._sync = s.in_step
+
+    # -- what the core reports (:class:`Readout` of the per-copy record) ----------------------
+    @property
+    def obs_dim(self) -> int:
+        return self.obs_map.dim
+
+    def observation_layout(self) -> list[int | None]:
+        """Position of each plant state in the observation (None where absent)."""
+        return self.obs_map.layout()
+
+    def observe(self) -> np.ndarray:
+        return self.readout.observe(self.per_copy)
+
+    def observe1(self) -> np.ndarray:
+        return self.readout.observe1(self.per_copy)
+
+    def info(self, i: int, flags: tuple | None = None, tip: float | None = None) -> dict:
+        return self.readout.info(self.per_copy, i, flags, tip)
+
+    def bytes_per_copy(self) -> int:
+        """Bytes one copy holds in the per-copy arrays."""
+        return self.per_copy.bytes_per_copy()

@@ -21,6 +21,7 @@ from flutter_env._validate import FlutterInputError, check_count
 from flutter_env.config import MAX_EPISODE_STEPS, EnvConfig, env_config
 from flutter_env.envs.core import OBS_BOUND, FlutterCore
 from flutter_env.envs.dynamics import check_actions
+from flutter_env.envs.readout import step_flags
 from flutter_env.envs.render import RENDER_FPS, FrameRenderer
 
 
@@ -134,13 +135,13 @@ class _Batch:
         elif self.full_info:
             infos = []
             for i in range(self.core.n):
-                info = self.core.info(i, self.core.step_flags(out, i))
+                info = self.core.info(i, step_flags(out, i))
                 info["clipped_actions"] = int(self.clipped_actions[i])
                 infos.append(info)
         else:  # per-copy arrays stay on self.core (delta, delta_rate, z); dicts only where episodes end
             infos = [{} for _ in range(self.core.n)]
             for i in np.flatnonzero(out["terminated"] | out["truncated"]):
-                infos[i] = self.core.info(int(i), self.core.step_flags(out, int(i)))
+                infos[i] = self.core.info(int(i), step_flags(out, int(i)))
         done = out["terminated"] | out["truncated"]
         final = {}
         for i in np.flatnonzero(done):
@@ -210,11 +211,11 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         pending = np.flatnonzero(self._pending)
         # the copies that ended last step are reset now, from their generators' states as
         # they were (the batched step below must not advance them)
-        saved = {int(i): self.core.rng_states(int(i)) for i in pending}
+        saved = {int(i): self.core.per_copy.rng_states(int(i)) for i in pending}
         out = self.core.step(check_actions(actions, self.core.n))
         self._record0(out)
         for i, st in saved.items():
-            self.core.restore_rng_states(i, st)
+            self.core.per_copy.restore_rng_states(i, st)
             self._reset_copy(i, None)
         reward = out["reward"].astype(np.float64)
         term, trunc = out["terminated"].copy(), out["truncated"].copy()
@@ -234,8 +235,9 @@ class FlutterVectorEnv(_Batch, VectorEnv):
         """Vector-convention infos from the core's arrays (no per-copy dicts)."""
         core = self.core
         n = self.num_envs
-        res = {"delta": core.delta.copy(), "delta_rate": core.delta_rate.copy(), "w_g": core.gusts(),
-               "tip_deflection": core.tip_deflections(), "mach": core.per_copy.mach.copy(),
+        s, r = core.per_copy, core.readout
+        res = {"delta": core.delta.copy(), "delta_rate": core.delta_rate.copy(), "w_g": r.gusts(s),
+               "tip_deflection": r.tip_deflections(s), "mach": core.per_copy.mach.copy(),
                "qbar": core.per_copy.qbar.copy(), "qbar_ratio": core.per_copy.qbar_ratio.copy(),
                "clipped_actions": self.clipped_actions.copy()}
         if self.full_info:
@@ -252,7 +254,7 @@ class FlutterVectorEnv(_Batch, VectorEnv):
             if term.any():
                 msg = np.empty(n, dtype=object)
                 for i in np.flatnonzero(term):
-                    msg[i] = core.info(int(i), core.step_flags(out, int(i))).get("divergence")
+                    msg[i] = core.info(int(i), step_flags(out, int(i))).get("divergence")
                 res["divergence"] = msg
                 res["_divergence"] = term.copy()
         return res

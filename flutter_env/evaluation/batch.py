@@ -24,6 +24,7 @@ from gymnasium.utils import seeding
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.envs.core import FlutterCore
+from flutter_env.envs.products import run_order
 from flutter_env.evaluation.episodes import FAIL_ACTION, FAIL_DIVERGED, Cell, Episodes
 
 #: the ended copies a batch carries (rested, their results kept) before it is compacted: at most
@@ -274,14 +275,15 @@ class Batch:
         bad = None if finite else ~np.isfinite(a)
         out = core.step(a if finite else np.where(bad, 0.0, a))
         term, reward = out["terminated"] if finite else out["terminated"] | bad, out["reward"]
-        dr, lim = np.stack([core.delta, core.delta_rate]), core.at_limits()
+        dr, lim = np.stack([core.delta, core.delta_rate]), core.readout.at_limits(core.per_copy)
         any_term = bool(term.any())
         if any_term:
             dr = np.where(term, 0.0, dr)  # a failing step is not counted
             lim &= ~term
         self.run.add(dr, lim, reward)
         for h, j in watched:
-            h.append((float(core.delta[j]), core.tip_deflection(j), core.gust_at(j)))
+            h.append((float(core.delta[j]), core.readout.tip_deflection(core.per_copy, j),
+                      core.readout.gust_at(core.per_copy, j)))
         running = m - self.n_done
         ending = None
         if any_term or k + 1 >= self.next_end:  # some episode ends with this step
@@ -295,7 +297,7 @@ class Batch:
             self.n_done += int(ending.sum())
             self._schedule()
         if any_term:
-            core.rest(np.flatnonzero(term))
+            core.per_copy.rest(np.flatnonzero(term))
         self.starts = done  # rested rows start afresh: a policy state never runs through a failure
         self.k += 1
         self.obs = None
@@ -316,7 +318,7 @@ class Batch:
         """Keep only the running copies (where ended ones make up more than COMPACT_SHARE)."""
         if self.n_done <= COMPACT_SHARE * self.live.size:
             return
-        keep = self.core.run_order(np.flatnonzero(~self.done))
+        keep = run_order(self.core.per_copy.cond, np.flatnonzero(~self.done))
         self.live, self.done, self.starts = self.live[keep], self.done[keep], self.starts[keep]
         self.n_done = 0
         self.core.select(keep)

@@ -39,7 +39,7 @@ def test_a_delay_of_k_steps_shifts_the_command_by_k():
     out = []
     for t in range(6):
         v.core.steps[:] = t
-        out.append(v.core._perturb(np.array([float(t + 1)])).item())
+        out.append(v.core.per_copy.perturb(np.array([float(t + 1)])).item())
     assert out == [0.0, 0.0, 1.0, 2.0, 3.0, 4.0]
 
 

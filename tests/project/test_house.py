@@ -2,6 +2,7 @@
 
 import argparse
 import ast
+import inspect
 from pathlib import Path
 
 import gymnasium as gym
@@ -238,6 +239,29 @@ def test_the_cores_per_copy_state_is_one_record(kwargs):
     both = kept.extend(rec)
     assert both.n == 15 and all(len(getattr(both, k)) == 15 for k in CopyState.array_names() + CopyState.list_names())
     assert core.bytes_per_copy() == sum(getattr(rec, k).nbytes // 13 for k in CopyState.array_names())
+
+
+def test_the_core_is_composed_of_parts_that_hold_no_core():
+    # Reference: the core's design (docs/decisions.md, "The core's parts as composition"): the
+    # core inherits from nothing, and each of its parts (per-copy record, condition cache,
+    # product layout, readout) is a plain object that holds no reference back to a core, so a
+    # part reads only what it was given
+    core = FlutterCore(3, observation="sensors", sensor_noise=(0.0, 0.05))
+    assert FlutterCore.__bases__ == (object,)
+    parts = [core.per_copy, core.conditions, core.products, core.readout]
+    held = [type(v).__name__ for p in parts for v in vars(p).values() if isinstance(v, FlutterCore)]
+    assert held == []
+    # and each part's class reads only the attributes it defines (its fields, what its methods
+    # assign, its own methods and properties): the AST of every ``self.X`` read
+    for part in parts:
+        cls = type(part)
+        tree = ast.parse(inspect.getsource(cls))
+        own = set(getattr(cls, "__dataclass_fields__", {})) | set(vars(cls))
+        own |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store)
+                and isinstance(n.value, ast.Name) and n.value.id == "self"}
+        read = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
+                and n.value.id == "self"}
+        assert read - own == set(), (cls.__name__, read - own)
 
 
 def test_the_shipped_results_live_outside_the_code_packages():
