@@ -35,6 +35,7 @@ from benchmarks.studies import task_scores as tasks
 from benchmarks.studies.grid import DEFAULT_CONTROLLERS, Grid, validate_grid
 from benchmarks.studies.reproduce import reproduce
 from benchmarks.studies.search import SearchConfig, run_search, selection_check
+from benchmarks.studies.search_replay import keep_unchanged
 from benchmarks.studies.seeds import promote, reaggregate
 from benchmarks.studies.split_design import main_run as split_design_run
 from benchmarks.studies.submit import submit
@@ -342,6 +343,10 @@ def cmd_search(args) -> int:
         space = space_from_data(args.algo, data)
     config = SearchConfig(**dataclass_values(args, SearchConfig), env_kwargs=env_kwargs_arg(args.env_kwarg),
                           space=space)
+    if args.keep_from:
+        kept = keep_unchanged(args.keep_from, args.out, config)
+        print(f"kept trials 0-{kept - 1} of {args.keep_from}: today's pruner makes their decisions and draws their "
+              "points" if kept else f"kept no trial of {args.keep_from}")
     rec = run_search(config, args.out, progress=not args.no_progress)
     if args.check_selection:
         sel = selection_check(config, args.out, progress=not args.no_progress)

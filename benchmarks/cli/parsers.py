@@ -230,6 +230,9 @@ def _add_search(sub) -> None:
     sp.add_argument("--space", default=None, metavar="FILE.json",
                     help="search space entries replacing the learner's defaults (agents/learners/search_space.py)")
     sp.add_argument("--out", required=True, help="the search's folder (new, or one to continue)")
+    sp.add_argument("--keep-from", default=None, metavar="SEARCH",
+                    help="a finished search of the same settings: a new --out starts with its trials that today's "
+                         "pruner leaves unchanged (benchmarks/studies/search_replay.py), then goes on")
     sp.add_argument("--check-selection", action="store_true",
                     help="after the search: each trial's selected checkpoint against its final weights on fresh "
                          "validation records (selection.json)")

@@ -3,6 +3,8 @@ and per classical law."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from flutter_env.records import markdown
 
 
@@ -45,5 +47,14 @@ def tuning_table(rec: dict) -> str:
                  f"checkpoint is not the final one, fresh validation records): selected better / worse / tied by the "
                  f"selection's rule (survival, then rms δ) {r['better']} / {r['worse']} / {r['ties']} (sign test "
                  f"p {p}); on survival alone {s['better']} / {s['worse']} / {s['ties']}.")
+    pr = rec.get("pruning")
+    if pr:
+        same = [Path(k).name for k, v in pr.items() if not v["changed"]]
+        moved = [f"{Path(k).name} (from trial {v['changed'][0]}; {v['unchanged']} kept)" for k, v in pr.items()
+                 if v["changed"]]
+        bad = sum(len(v["unreproduced"]) for v in pr.values())
+        note += (f" Pruning replayed from the records ({bad} recorded decisions not reproduced): today's rung-keyed "
+                 f"pruner decides as recorded in {', '.join(same) or 'none'}; it would differ in "
+                 f"{', '.join(moved) or 'none'}.")
     return "\n".join(markdown.table(("side", "tuned", "candidates", "CPU-hours", "records", "chosen"), rows)
                      + ["", note])

@@ -77,6 +77,21 @@ def selection_side(searches: Sequence[str | Path]) -> dict:
             "sign_test_p": None if not untied else float(binomtest(counts["rule"]["better"], untied).pvalue)}
 
 
+def pruning_side(searches: Sequence[str | Path]) -> dict:
+    """Per search its pruning replayed from the record (:func:`benchmarks.studies.search_replay.pruning_replay`):
+    the trials the step-keyed replay does not reproduce, those whose decision today's rung keys
+    change, and how many from the first a rerun would repeat."""
+    from benchmarks.studies.search_replay import pruning_replay
+
+    out = {}
+    for s in searches:
+        if not ((Path(s) / "search.json").is_file() and (Path(s) / "trials.jsonl").is_file()):
+            continue  # a tuning record alone: nothing to replay
+        rep = pruning_replay(s)
+        out[str(s)] = {k: rep[k] for k in ("trials", "unreproduced", "changed", "unchanged")}
+    return out
+
+
 def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> dict:
     """The record of the module docstring."""
     learned = {}
@@ -99,7 +114,7 @@ def budget_record(searches: Sequence[str | Path], design_choice: str | Path) -> 
              "every_learned_family_at_least_the_classical_side": None if total is None else all(
                  v["cpu_hours"] >= total for v in learned.values())}
     return finite_or_null({"schema_version": SCHEMA_VERSION, "learned": learned, "classical": classical,
-                           "check": check, "selection": selection})
+                           "check": check, "selection": selection, "pruning": pruning_side(searches)})
 
 
-__all__ = ["budget_record", "classical_side", "selection_side"]
+__all__ = ["budget_record", "classical_side", "pruning_side", "selection_side"]

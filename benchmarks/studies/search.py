@@ -230,11 +230,13 @@ def rung_of(config: SearchConfig, step: int) -> int:
     return max(1, round(int(step) / max(config.trial_timesteps // config.rungs, 1)))
 
 
-def _study(config: SearchConfig, finished: list[dict], number: int):
-    """An in-memory study holding the finished trials, its sampler seeded for trial ``number``."""
+def _study(config: SearchConfig, finished: list[dict], number: int, key=None):
+    """An in-memory study holding the finished trials, its sampler seeded for trial ``number``;
+    their rungs keyed by ``key(step)`` (default :func:`rung_of`)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    key = key or (lambda step: rung_of(config, step))
     sampler = optuna.samplers.TPESampler(n_startup_trials=config.startup_trials, seed=config.seed * 100_003 + number,
                                          multivariate=True, constant_liar=False)
     pruner = optuna.pruners.MedianPruner(n_startup_trials=config.pruner_startup, n_warmup_steps=0)
@@ -246,7 +248,7 @@ def _study(config: SearchConfig, finished: list[dict], number: int):
         value = t.get("objective") if state == optuna.trial.TrialState.COMPLETE else None
         study.add_trial(optuna.trial.create_trial(
             params=t["params"], distributions={k: dists[k] for k in t["params"]}, state=state,
-            value=value, intermediate_values={rung_of(config, int(k)): float(v) for k, v in t["rungs"].items()}))
+            value=value, intermediate_values={key(int(k)): float(v) for k, v in t["rungs"].items()}))
     return study
 
 

@@ -120,10 +120,6 @@ def tuning_record(config: SearchConfig, out: Path, wall_s: float | None = None) 
     return rec
 
 
-#: fresh validation records for the selection check (apart from the selection's own, 10 000 on)
-FRESH_SEED = 40_000
-
-
 def selection_counts(rows: list[dict]) -> dict:
     """Selected against final weights over a selection check's ``rows``: better / worse / ties on
     survival alone (``survival``), and by the selection's own rule (``rule``: survival, then the

@@ -45,6 +45,7 @@ def test_tiny_grid_writes_every_file_with_schema(tiny_run):
     assert lqr["gain_margin_up_db"] > 6 and lqr["gain_margin_down_db"] < 0 and lqr["phase_margin_deg"] > 0
 
 
+@pytest.mark.slow  # a pool of worker processes
 def test_rerun_is_identical_and_resumes(tiny_run, tmp_path):
     out, _ = tiny_run
     first = (out / "results.json").read_text()

@@ -180,6 +180,7 @@ def _die_once(item):
     return value * 2
 
 
+@pytest.mark.slow  # a pool of worker processes
 def test_a_killed_worker_is_rerun_not_a_hang(tmp_path):
     # Reference: the same tasks run serially; a worker SIGKILLed mid-task loses its task, which
     # the executor reruns in a rebuilt pool
