@@ -39,7 +39,7 @@ from agents.controllers.policy_files import (
 )
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.view import law_view
-from flutter_env.records.files import check_inside
+from flutter_env.records.files import check_inside, check_version
 
 
 class LearnedPolicy(Controller):
@@ -254,8 +254,8 @@ def load_learned(path: str | Path, name: str | None = None) -> LearnedPolicy:
                 f"a folder you trust with: python -m agents.controllers.learned --convert {p}")
         raise FlutterInputError(f"no policy at {path}: expected {SPEC} and {WEIGHTS}")
     try:
-        spec = json.loads((p / SPEC).read_text())
-        if not isinstance(spec, dict) or spec.get("format") != POLICY_FORMAT:
+        spec = check_version(json.loads((p / SPEC).read_text()), p / SPEC)
+        if spec.get("format") != POLICY_FORMAT:
             raise ValueError(f"format is not {POLICY_FORMAT!r}")
         norm = spec["normalization"]
         check_sizes(spec, p / WEIGHTS)

@@ -15,7 +15,7 @@ import numpy as np
 from agents.learners.algorithms import get_algorithm
 from flutter_env._validate import FlutterInputError
 from flutter_env.envs.observation import OBS_BOUND
-from flutter_env.records.files import user_mode
+from flutter_env.records.files import user_mode, write_record
 
 POLICY_FORMAT = "flutter_env-policy/1"
 
@@ -90,7 +90,7 @@ def write_policy_folder(folder: Path, policy, algo: str, policy_name: str, polic
             "policy_kwargs": policy_kwargs_to_data(policy_kwargs), "normalization": normalization}
     if getattr(policy, "use_sde", False):  # gSDE's log_std has another shape: the policy is built with it
         spec["use_sde"] = True
-    (folder / SPEC).write_text(json.dumps(spec, indent=2))
+    write_record(folder / SPEC, spec, indent=2)
     (folder / "config.json").write_text(json.dumps(config, indent=2, default=str))
 
 

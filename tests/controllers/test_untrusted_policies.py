@@ -82,6 +82,7 @@ def test_policy_folder_links_leaving_it_and_parent_config_are_not_read(tmp_path)
     ({"obs_dim": 12.5}, "obs_dim must be an integer in"),
     ({"policy_kwargs": {"net_arch": [100_000, 100_000]}}, "declares a network of at least"),
     ({"policy_kwargs": {"net_arch": [-4]}}, "net_arch must list positive integer widths"),
+    ({"schema_version": 99}, "schema_version 99 is not one this code reads"),
 ])
 def test_policy_json_sizes_are_checked_against_the_weights_first(tmp_path, edit, needle):
     # Reference: the weights file's own header; a 1 KB policy.json must not cost GiB (the peak
@@ -104,6 +105,9 @@ def test_policy_json_sizes_are_checked_against_the_weights_first(tmp_path, edit,
 
 
 def test_shipped_policies_are_data_only():
-    for name in ("ppo-partial", "ppo-full"):
-        files = sorted(p.name for p in (ROOT / "agents" / "policies" / name).iterdir())
-        assert files == ["config.json", "policy.json", "policy.safetensors"], files
+    # and each of their records names its schema version (flutter_env.records.files.write_record)
+    for folder in sorted((ROOT / "agents" / "policies").iterdir()):
+        files = sorted(p.name for p in folder.iterdir())
+        assert files == ["config.json", "policy.json", "policy.safetensors"], (folder.name, files)
+        assert all(json.loads((folder / f).read_text()).get("schema_version") == 1
+                   for f in ("config.json", "policy.json")), folder.name
