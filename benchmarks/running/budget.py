@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Sequence
 
 from benchmarks.studies.search_record import selection_counts
+from benchmarks.studies.search_replay import pruning_replay
 from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.distributions import describe, distribution
 from flutter_env.records.files import finite_or_null
@@ -81,8 +82,6 @@ def pruning_side(searches: Sequence[str | Path]) -> dict:
     """Per search its pruning replayed from the record (:func:`benchmarks.studies.search_replay.pruning_replay`):
     the trials the step-keyed replay does not reproduce, those whose decision today's rung keys
     change, and how many from the first a rerun would repeat."""
-    from benchmarks.studies.search_replay import pruning_replay
-
     out = {}
     for s in searches:
         if not ((Path(s) / "search.json").is_file() and (Path(s) / "trials.jsonl").is_file()):

@@ -189,7 +189,8 @@ class SearchConfig:
     @classmethod
     def from_json(cls, d: dict) -> "SearchConfig":
         try:
-            kw = {k: v for k, v in check_version(d, "search.json").items() if k != "schema_version"}
+            kw = {k: v for k, v in check_version(d, "search.json").items() if k not in ("schema_version",
+                                                                                     "pruner_keys")}
             kw["space"] = space_from_data(kw["algo"], kw.get("space") or {}, ())
             return cls(**kw)
         except (KeyError, TypeError) as exc:
@@ -220,6 +221,10 @@ def trial_options(config: SearchConfig, params: dict, folder: Path) -> TrainConf
                        n_envs=config.n_envs, config=str(path), env_kwargs=config.env_kwargs, eval_every=every,
                        eval_episodes=config.eval_episodes, eval_duration=config.eval_duration,
                        checkpoint_every=every, curriculum=curriculum if config.draws_qbar else None, **aug)
+
+
+#: how the pruner keys a trial's rungs, recorded in search.json ("step": the searches before the mend)
+PRUNER_KEYS = "rung"
 
 
 def rung_of(config: SearchConfig, step: int) -> int:
@@ -317,6 +322,9 @@ def _check_folder(config: SearchConfig, out: Path) -> None:
             old = SearchConfig.from_json(read_json(rec))
         except ValueError:
             raise FlutterInputError(f"{rec} is not JSON; the search folder is damaged") from None
+        if read_json(rec).get("pruner_keys") != PRUNER_KEYS and (out / TRIALS).is_file():
+            raise FlutterInputError(f"--out {out} holds a search run with the pruner keyed by evaluation step (before "
+                                    "the mend); continue it in a new folder with --keep-from")
         if old.key() != config.key():
             diff = [k for k, v in config.to_json().items() if old.to_json().get(k) != v
                     and k not in ("trials", "budget_cpu_hours")]
@@ -339,7 +347,7 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
     out = Path(out)
     _check_folder(config, out)
     out.mkdir(parents=True, exist_ok=True)
-    write_record(out / "search.json", config.to_json(), indent=2)
+    write_record(out / "search.json", {**config.to_json(), "pruner_keys": PRUNER_KEYS}, indent=2)
     started = time.time()
     trials = trials_of(read_events(out))
     bar = tqdm(total=config.trials, initial=sum(t["state"] != "running" for t in trials.values()),

@@ -16,7 +16,7 @@ from agents.learners.threads import single_threaded
 from flutter_env._validate import FlutterInputError
 from flutter_env.config import EnvConfig
 from flutter_env.evaluation.runs import PROTOCOL, run_episodes
-from flutter_env.records.files import finite_or_null, write_text
+from flutter_env.records.files import finite_or_null, read_record, write_text
 from flutter_env.wings import get_wing
 
 if TYPE_CHECKING:
@@ -141,10 +141,19 @@ def selection_check(config: SearchConfig, out: str | Path, progress: bool = True
     """Whether the protocol's selection picks a better checkpoint than the final weights: every
     complete trial whose selected checkpoint (best/) is not its final one, both evaluated on
     fresh validation records (the selection's count and length, seeds from
-    :data:`FRESH_SEED`); written to ``selection.json``."""
+    :data:`FRESH_SEED`); written to ``selection.json``.  A row the folder's ``selection.json``
+    already holds for the same trial, selected step and records is kept, not recomputed (a
+    kept trial of :func:`benchmarks.studies.search_replay.keep_unchanged` has no run folder)."""
     from tqdm import tqdm
 
     out = Path(out)
+    records = {"seed": FRESH_SEED, "seed_range": PROTOCOL.seed_range(FRESH_SEED, config.eval_episodes),
+               "episodes": config.eval_episodes, "duration_s": config.eval_duration}
+    done = {}
+    if (out / "selection.json").is_file():
+        old = read_record(out / "selection.json")
+        if old.get("records") == records:
+            done = {(r["trial"], r["best_step"]): r for r in old["rows"]}
     trials = [t for t in trials_of(read_events(out)).values() if t["state"] == "complete"]
     kw = {**evaluation_kwargs(config.env_kwargs), "observation": config.obs}
     env = EnvConfig.from_kwargs(**kw)
@@ -154,6 +163,9 @@ def selection_check(config: SearchConfig, out: str | Path, progress: bool = True
         run = out / "trials" / f"{t['number']:04d}" / "run"
         if t["best_step"] is None or t["best_step"] == max(int(k) for k in t["rungs"]):
             continue  # nothing selected, or the selection is the final weights
+        if (t["number"], t["best_step"]) in done:
+            rows.append(done[t["number"], t["best_step"]])
+            continue
         with single_threaded():  # a residual: its base designed at the Mach number, as the registry does
             ev = {k: run_episodes(make_controller(f"ppo:{run / k}", wing, mach), kw, config.eval_episodes,
                                   config.eval_duration, FRESH_SEED) for k in ("best", "final")}
@@ -161,11 +173,9 @@ def selection_check(config: SearchConfig, out: str | Path, progress: bool = True
                      **{f"{k}_survival": v["survival_rate"] for k, v in ev.items()},
                      **{f"{k}_rms_delta_deg_per_mps": v["td_rms_delta_deg_per_mps"] for k, v in ev.items()}})
     counts = selection_counts(rows)
-    rec = {"schema_version": SCHEMA_VERSION, "records": {"seed": FRESH_SEED, "seed_range": PROTOCOL.seed_range(
-        FRESH_SEED, config.eval_episodes), "episodes": config.eval_episodes, "duration_s": config.eval_duration},
-        "trials_compared": len(rows), "best_better": counts["survival"]["better"],
-        "best_worse": counts["survival"]["worse"], "ties": counts["survival"]["ties"],
-        "by_rule": counts["rule"], "rows": rows}
+    rec = {"schema_version": SCHEMA_VERSION, "records": records, "trials_compared": len(rows),
+           "best_better": counts["survival"]["better"], "best_worse": counts["survival"]["worse"],
+           "ties": counts["survival"]["ties"], "by_rule": counts["rule"], "rows": rows}
     write_text(out / "selection.json", json.dumps(finite_or_null(rec), indent=1, allow_nan=False) + "\n")
     return rec
 

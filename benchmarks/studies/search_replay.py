@@ -5,8 +5,9 @@ For each finished trial: the first rung at which Optuna's median pruner, given t
 finished before it, stops it, once with the rungs keyed by the raw evaluation step (the pruner
 of the searches before the mend of :func:`benchmarks.studies.search.rung_of`) and once keyed by
 the rung index; and whether today's study, holding the trials before it, proposes the point it
-recorded.  Only recorded values enter, so the step-keyed replay must reproduce what happened
-(each pruned trial stopped at its last rung, each complete one never): the replay's own check.
+recorded.  Only recorded values enter, so the replay keyed as the search ran (``pruner_keys`` in
+its search.json; "step" where it records none) must reproduce what happened (each pruned trial
+stopped at its last rung, each complete one never): the replay's own check.
 Before the first trial whose decision the rung keys change, today's search makes the same
 decisions on the same values and draws the same points, and training is deterministic: those
 trials are what a rerun would compute, and :func:`keep_unchanged` starts a rerun with them."""
@@ -18,10 +19,10 @@ import math
 import shutil
 from pathlib import Path
 
-from benchmarks.studies.search import SearchConfig, _study, rung_of
+from benchmarks.studies.search import PRUNER_KEYS, SearchConfig, _study, rung_of
 from benchmarks.studies.search_record import TRIALS, read_events, trials_of
 from flutter_env._validate import FlutterInputError
-from flutter_env.records.files import read_json, write_record, write_text
+from flutter_env.records.files import read_json, read_record, write_record, write_text
 
 
 def _stop(config: SearchConfig, before: list[dict], t: dict, key) -> int | str | None:
@@ -62,7 +63,9 @@ def pruning_replay(folder: str | Path) -> dict:
     replay does not reproduce; the trials whose decision the rung keys change; and how many
     trials from the first on today's search would repeat (``unchanged``)."""
     folder = Path(folder)
-    config = SearchConfig.from_json(read_json(folder / "search.json"))
+    settings = read_json(folder / "search.json")
+    config = SearchConfig.from_json(settings)
+    ran = settings.get("pruner_keys", "step")  # the searches before the mend recorded none
     trials = trials_of(read_events(folder))
     # the earliest searches scored survival alone and recorded no objective beside it
     done = [{**trials[k], "objective": trials[k].get("objective", trials[k].get("survival_rate"))}
@@ -74,14 +77,15 @@ def pruning_replay(folder: str | Path) -> dict:
                      "recorded_stop": last if t["state"] == "pruned" else None,
                      "stop_step_keys": _stop(config, done[:i], t, int),
                      "stop_rung_keys": _stop(config, done[:i], t, lambda s: rung_of(config, s))})
-    unreproduced = [r["trial"] for r in rows if r["state"] != "failed" and r["stop_step_keys"] != r["recorded_stop"]]
-    changed = [r["trial"] for r in rows if r["stop_step_keys"] != r["stop_rung_keys"]]
+    unreproduced = [r["trial"] for r in rows if r["state"] != "failed" and r[f"stop_{ran}_keys"] != r["recorded_stop"]]
+    changed = [r["trial"] for r in rows if r["stop_step_keys"] != r["stop_rung_keys"]] if ran == "step" else []
     unchanged = 0
     for i, t in enumerate(done):
         if t["number"] != i or (changed and i >= changed[0]) or unreproduced or not _proposed(config, done[:i], t):
             break
         unchanged += 1
-    return {"search": str(folder), "trials": len(rows), "unreproduced": unreproduced, "changed": changed,
+    return {"search": str(folder), "pruner_keys": ran, "trials": len(rows), "unreproduced": unreproduced,
+            "changed": changed,
             "unchanged": unchanged, "rows": rows}
 
 
@@ -103,7 +107,10 @@ def keep_unchanged(record: str | Path, out: str | Path, config: SearchConfig) ->
     for k in range(n):
         shutil.copytree(record / "trials" / f"{k:04d}", out / "trials" / f"{k:04d}")
     write_text(out / TRIALS, "".join(x + "\n" for x in lines))
-    write_record(out / "search.json", config.to_json(), indent=2)
+    if (record / "selection.json").is_file():  # the kept trials' selection rows (their run folders may be gone)
+        sel = read_record(record / "selection.json")
+        write_record(out / "selection.json", {**sel, "rows": [r for r in sel["rows"] if r["trial"] < n]})
+    write_record(out / "search.json", {**config.to_json(), "pruner_keys": PRUNER_KEYS}, indent=2)
     return n
 
 

@@ -23,17 +23,18 @@ from flutter_env.evaluation.runs import read_boundary
 from flutter_env.wings import NEWSOM
 
 
-@pytest.mark.parametrize("name", ["lqr-partial", "hinf-sensors", "ppo-partial-design", "rppo-sensors"])
-def test_engine_equals_the_per_cell_path(name):
+@pytest.mark.parametrize("name, duration", [("lqr-partial", 1.5), ("hinf-sensors", 1.5), ("ppo-partial-design", 1.5),
+                                            ("rppo-sensors", 0.75)])  # the LSTM's per-cell path is the slow one
+def test_engine_equals_the_per_cell_path(name, duration):
     law = make_controller(name, NEWSOM, 0.9)
     cells = [Cell(r, s) for r in (1.0, 1.5, 2.2) for s in (1.0, 1.83)]
     cfg = EnvConfig.from_kwargs(mach=0.9, observation=law.observation)
-    eps, stats = run_batch(law, cfg, cells, 5, 1.5, seed=3)
-    assert stats.copies == 30 and stats.env_steps < 30 * 750  # diverged copies were dropped
+    eps, stats = run_batch(law, cfg, cells, 5, duration, seed=3)
+    assert stats.copies == 30 and stats.env_steps < 30 * round(duration / cfg.dt)  # diverged copies were dropped
     some_failed = False
     for c, ep in zip(cells, eps):
         ref = reference_cell(law, {"mach": 0.9, "observation": law.observation, "qbar_ratio": c.qbar_ratio,
-                                   "gust_intensity": c.gust_intensity}, 5, 1.5, 3)
+                                   "gust_intensity": c.gust_intensity}, 5, duration, 3)
         got = summarise(ep)
         assert got.survival_rate == ref["survival_rate"], c
         some_failed |= got.survival_rate < 1

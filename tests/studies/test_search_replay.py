@@ -35,7 +35,7 @@ def _record(folder: Path) -> None:
         events += [{"trial": n, "event": "rung", "step": s, "survival_rate": v, "objective": v, "cpu_s": 1.0}
                    for s, v in rungs.items()]
         events.append({"trial": n, "event": "end", "state": state, "cpu_s": 1.0, "survival_rate": values[-1],
-                       "objective": values[-1]})
+                       "objective": values[-1], "best_step": None})
         done.append({"number": n, "params": params, "state": state, "objective": values[-1],
                      "rungs": {str(s): v for s, v in rungs.items()}})
         (folder / "trials" / f"{n:04d}").mkdir(parents=True)
@@ -66,6 +66,37 @@ def test_a_rerun_keeps_the_unchanged_trials_and_refuses_another_search(tmp_path)
 
 @pytest.mark.parametrize("folder", sorted(p.parent.name for p in (ROOT / "results" / "search").glob("*/search.json")))
 def test_the_shipped_searches_replay_as_recorded(folder):
-    # Reference: each shipped search's own trials.jsonl: keyed by the raw step, as they ran, the
-    # replay stops exactly the trials the record says were pruned, each at its last rung
+    # Reference: each shipped search's own trials.jsonl: keyed as it ran (by the raw step before
+    # the mend, by the rung index since), the replay stops exactly the trials the record says
+    # were pruned, each at its last rung
     assert pruning_replay(ROOT / "results" / "search" / folder)["unreproduced"] == []
+
+
+def test_a_search_run_before_the_mend_is_continued_only_in_a_new_folder(tmp_path):
+    _record(tmp_path / "old")  # its search.json names no pruner keys: the step-keyed pruner
+    with pytest.raises(FlutterInputError, match="keyed by evaluation step .* --keep-from"):
+        search.run_search(CONFIG, tmp_path / "old", progress=False)
+    keep_unchanged(tmp_path / "old", tmp_path / "new", CONFIG)
+    assert pruning_replay(tmp_path / "new")["pruner_keys"] == "rung"
+
+
+def test_the_selection_check_keeps_the_rows_it_holds_and_a_rerun_copies_the_kept_ones(tmp_path):
+    # Reference: a row on record for trial 0 (selected at its second rung, its run folder gone):
+    # the rerun's check returns it as recorded instead of loading weights that are not there
+    from benchmarks.studies.search_record import FRESH_SEED, selection_check
+    from flutter_env.evaluation.runs import PROTOCOL
+
+    _record(tmp_path / "old")
+    events = [json.loads(x) for x in (tmp_path / "old" / "trials.jsonl").read_text().splitlines()]
+    for e in events:
+        if e["trial"] == 0 and e["event"] == "end":
+            e["best_step"] = 2 * 1507328
+    (tmp_path / "old" / "trials.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    records = {"seed": FRESH_SEED, "seed_range": PROTOCOL.seed_range(FRESH_SEED, CONFIG.eval_episodes),
+               "episodes": CONFIG.eval_episodes, "duration_s": CONFIG.eval_duration}
+    row = {"trial": 0, "best_step": 2 * 1507328, "best_survival": 0.9, "final_survival": 0.8,
+           "best_rms_delta_deg_per_mps": 1.0, "final_rms_delta_deg_per_mps": 1.0}
+    write_record(tmp_path / "old" / "selection.json", {"records": records, "rows": [row]})
+    keep_unchanged(tmp_path / "old", tmp_path / "new", CONFIG)
+    rec = selection_check(CONFIG, tmp_path / "new", progress=False)
+    assert rec["rows"] == [row] and rec["by_rule"] == {"better": 1, "worse": 0, "ties": 0}
