@@ -350,6 +350,7 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
     write_record(out / "search.json", {**config.to_json(), "pruner_keys": PRUNER_KEYS}, indent=2)
     started = time.time()
     trials = trials_of(read_events(out))
+    before = len(trials) if not any(t["state"] == "running" for t in trials.values()) else -1
     bar = tqdm(total=config.trials, initial=sum(t["state"] != "running" for t in trials.values()),
                desc=f"search {config.family}", unit="trial", disable=not progress)
     while True:
@@ -375,7 +376,10 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
         bar.update(1)
         bar.set_postfix(best=f"{max((t.get('objective') or 0) for t in trials.values()):.3f}")
     bar.close()
-    record = tuning_record(config, out, time.time() - started)
+    wall = time.time() - started
+    if (out / "tuning.json").is_file() and len(trials) == before:  # nothing ran: the last session's wall stands
+        wall = read_record(out / "tuning.json").get("budget", {}).get("this_session_wall_s", wall)
+    record = tuning_record(config, out, wall)
     write_text(out / "tuning.json", json.dumps(finite_or_null(record), indent=2, allow_nan=False) + "\n")
     return record
 
