@@ -87,7 +87,7 @@ def pruning_side(searches: Sequence[str | Path]) -> dict:
         if not ((Path(s) / "search.json").is_file() and (Path(s) / "trials.jsonl").is_file()):
             continue  # a tuning record alone: nothing to replay
         rep = pruning_replay(s)
-        out[str(s)] = {k: rep[k] for k in ("trials", "unreproduced", "changed", "unchanged")}
+        out[str(s)] = {k: rep[k] for k in ("pruner_keys", "trials", "unreproduced", "changed", "unchanged")}
     return out
 
 
