@@ -227,6 +227,11 @@ def trial_options(config: SearchConfig, params: dict, folder: Path) -> TrainConf
 PRUNER_KEYS = "rung"
 
 
+def write_settings(config: SearchConfig, out: Path) -> None:
+    """The search's ``search.json``: its settings and the pruner's keys."""
+    write_record(out / "search.json", {**config.to_json(), "pruner_keys": PRUNER_KEYS}, indent=2)
+
+
 def rung_of(config: SearchConfig, step: int) -> int:
     """The rung k (1 … ``rungs``) of an evaluation at ``step``: round(step / (T // rungs)) for T
     ``trial_timesteps``.  The pruner compares trials at the same k: the evaluation steps of two
@@ -319,10 +324,11 @@ def _check_folder(config: SearchConfig, out: Path) -> None:
     rec = out / "search.json"
     if rec.is_file():
         try:
-            old = SearchConfig.from_json(read_json(rec))
+            settings = read_json(rec)
+            old = SearchConfig.from_json(settings)
         except ValueError:
             raise FlutterInputError(f"{rec} is not JSON; the search folder is damaged") from None
-        if read_json(rec).get("pruner_keys") != PRUNER_KEYS and (out / TRIALS).is_file():
+        if settings.get("pruner_keys") != PRUNER_KEYS and (out / TRIALS).is_file():
             raise FlutterInputError(f"--out {out} holds a search run with the pruner keyed by evaluation step (before "
                                     "the mend); continue it in a new folder with --keep-from")
         if old.key() != config.key():
@@ -347,10 +353,10 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
     out = Path(out)
     _check_folder(config, out)
     out.mkdir(parents=True, exist_ok=True)
-    write_record(out / "search.json", {**config.to_json(), "pruner_keys": PRUNER_KEYS}, indent=2)
+    write_settings(config, out)
     started = time.time()
     trials = trials_of(read_events(out))
-    before = len(trials) if not any(t["state"] == "running" for t in trials.values()) else -1
+    trained = False
     bar = tqdm(total=config.trials, initial=sum(t["state"] != "running" for t in trials.values()),
                desc=f"search {config.family}", unit="trial", disable=not progress)
     while True:
@@ -371,13 +377,14 @@ def run_search(config: SearchConfig, out: str | Path, progress: bool = True) -> 
         if not running:
             _append(out, {"trial": number, "event": "start", "params": params})
         end = _run_trial(config, out, number, params, trial, running[0]["cpu_s"] if running else 0.0, False)
+        trained = True
         _append(out, end)
         trials = trials_of(read_events(out))
         bar.update(1)
         bar.set_postfix(best=f"{max((t.get('objective') or 0) for t in trials.values()):.3f}")
     bar.close()
     wall = time.time() - started
-    if (out / "tuning.json").is_file() and len(trials) == before:  # nothing ran: the last session's wall stands
+    if (out / "tuning.json").is_file() and not trained:  # nothing ran: the last session's wall stands
         wall = read_record(out / "tuning.json").get("budget", {}).get("this_session_wall_s", wall)
     record = tuning_record(config, out, wall)
     write_text(out / "tuning.json", json.dumps(finite_or_null(record), indent=2, allow_nan=False) + "\n")

@@ -19,7 +19,7 @@ import math
 import shutil
 from pathlib import Path
 
-from benchmarks.studies.search import PRUNER_KEYS, SearchConfig, _study, rung_of
+from benchmarks.studies.search import SearchConfig, _study, rung_of, write_settings
 from benchmarks.studies.search_record import TRIALS, read_events, trials_of
 from flutter_env._validate import FlutterInputError
 from flutter_env.records.files import read_json, read_record, write_record, write_text
@@ -110,7 +110,7 @@ def keep_unchanged(record: str | Path, out: str | Path, config: SearchConfig) ->
     if (record / "selection.json").is_file():  # the kept trials' selection rows (their run folders may be gone)
         sel = read_record(record / "selection.json")
         write_record(out / "selection.json", {**sel, "rows": [r for r in sel["rows"] if r["trial"] < n]})
-    write_record(out / "search.json", {**config.to_json(), "pruner_keys": PRUNER_KEYS}, indent=2)
+    write_settings(config, out)
     return n
 
 

@@ -62,7 +62,7 @@ class FlutterCore:
         self.conditions = ConditionCache(cfg.wing, parts.nz, parts.models, parts.activity_scale)
         self.products = Products()
         self._allocate(cfg, cfg.nominal_authority, per_copy_actuators, per_copy_loops)
-        self.readout = Readout(self.obs_map, self.tip_row, self.n_modes, self.n_plant, self.nz, self.gust == "white",
+        self.readout = Readout(self.obs_map, self.tip_row, self.n_plant, self.nz, self.gust == "white",
                                self.divergence_tip, self._ns, self._dr, self.actuator.kind == "limited")
 
     def _allocate(self, cfg: EnvConfig, au: float, per_copy_actuators: bool, per_copy_loops: bool) -> None:

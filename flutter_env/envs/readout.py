@@ -15,14 +15,13 @@ from flutter_env.envs.observation import ObservationMap
 @dataclass(frozen=True, eq=False)
 class Readout:
     """The readings of a core's copies, each a function of a :class:`CopyState`: the
-    observation map, the tip-deflection row over the ``n_modes`` modes, the plant's ``n_plant``
+    observation map, the tip-deflection row over the modes, the plant's ``n_plant``
     and the sampled ``nz`` states, whether the gust is held white noise, the divergence
     threshold (m), the accelerometers that carry noise ``ns``, whether each copy has its own
     actuator draws (``randomised``) and whether the actuator is rate-limited."""
 
     obs_map: ObservationMap
     tip_row: np.ndarray
-    n_modes: int
     n_plant: int
     nz: int
     white: bool
@@ -54,11 +53,11 @@ class Readout:
 
     def tip_deflections(self, s: CopyState) -> np.ndarray:
         """Tip deflection (m) of every copy."""
-        return s.v[:, :self.n_modes] @ self.tip_row
+        return s.v[:, :self.tip_row.size] @ self.tip_row
 
     def tip_deflection(self, s: CopyState, i: int) -> float:
         """Tip deflection (m) of copy ``i``."""
-        return float(s.v[i, :self.n_modes] @ self.tip_row)
+        return float(s.v[i, :self.tip_row.size] @ self.tip_row)
 
     def info(self, s: CopyState, i: int, flags: tuple | None = None, tip: float | None = None) -> dict:
         """The info dict of copy ``i``; ``flags`` = (action clipped, position saturated, rate
