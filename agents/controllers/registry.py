@@ -166,8 +166,8 @@ register(Entry("residual-lqg-gust", "learned", _learned, POLICY_DIR / "residual-
                "results/study-residual-searched)"))
 register(Entry("ppo-section", "learned", _learned, POLICY_DIR / "ppo-section",
                "shipped PPO policy of the easy task FlutterSection-v0 (typical section, partial state; the "
-               "validation-median seed of five, 6 M steps, the entry its search chose: results/search/ppo-section, "
-               "results/study-section)"))
+               "validation-median seed of five, 6 M steps, the point its search chose: "
+               "results/search/ppo-section-mended, results/study-section-mended)"))
 register(Entry("ppo-goland", "learned", _learned, POLICY_DIR / "ppo-goland",
                "shipped PPO policy of the medium task FlutterGoland-v0 (partial state; the validation-median seed of "
                "five, 8 M steps, the task's own entry of agents/hyperparams/ppo.yml: a 1-s discount horizon)"))

@@ -174,6 +174,11 @@ def nonnegative(name: str, unit: str = ""):
     return typed("non-negative number", lambda t: check_nonnegative(name, _number(name, t), unit))
 
 
+def duration_arg(name: str, high: float):
+    """A length in seconds in (0, ``high``]."""
+    return typed("duration", lambda t: check_range(name, _number(name, t), 0.0, high, low_open=True, unit="s"))
+
+
 def mach_arg(low_open: bool):
     return typed("Mach number",
                  lambda t: check_range("mach", _number("mach", t), 0.0, 1.0, low_open=low_open, high_open=True))

@@ -257,13 +257,14 @@ def cmd_compare(args) -> int:
 
 
 def cmd_promote(args) -> int:
-    show(promote(args.sweep, args.family, args.to), True)
+    show(promote(args.sweep, args.family, args.to, args.task), True)
     return 0
 
 
 def cmd_tasks(args) -> int:
     res = tasks.run([t.strip() for t in args.tasks.split(",") if t.strip()], args.episodes,
-                    tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]))
+                    tasks.parse_learned(args.learned), args.out, "flutter-bench tasks " + " ".join(sys.argv[2:]),
+                    duration=args.duration)
     show(res if args.json else {"tasks.md": str(Path(args.out) / "tasks.md")}, args.json)
     return 0
 

@@ -288,6 +288,8 @@ def _add_promote(sub) -> None:
     sp.add_argument("--sweep", required=True, help="the sweep's --out folder")
     sp.add_argument("--family", required=True, help="ALGO-OBS, e.g. ppo-partial")
     sp.add_argument("--to", required=True, help="policy folder to write (e.g. agents/policies/ppo-partial)")
+    sp.add_argument("--task", default=None, metavar="ID", help="the task the runs were trained on (flutter-bench "
+                                                               "train --task): recorded as the policy's trained_on")
     sp.set_defaults(func=commands.cmd_promote)
 
 

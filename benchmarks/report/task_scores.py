@@ -8,7 +8,9 @@ from flutter_env.records import markdown
 def tasks_report(res: dict) -> str:
     """Markdown: one table per task."""
     lines = ["# Task reference scores", "",
-             f"Each task as registered (10-s episodes, its draws), {res['episodes']} episodes a law, copy i seeded "
+             ("Each task as registered (10-s episodes, its draws)" if "duration_s" not in res else
+              f"Each task as registered but for its time limit ({res['duration_s']:g}-s episodes; its draws)")
+             + f", {res['episodes']} episodes a law, copy i seeded "
              f"{res['seed']} + i (reporting records); laws designed once at the task's nominal condition and frozen. "
              "Survival with its Wilson 95 % interval over the records; rms δ over the surviving episodes. "
              f"Command: `{res['command']}`.", ""]

@@ -127,9 +127,9 @@ def contest_block() -> str:
     return contest_report(_json("contest/contest.json")).rstrip("\n")
 
 
-def tasks_block() -> str:
-    """The tasks' reference scores (``tasks/tasks.json``)."""
-    return tasks_report(_json("tasks/tasks.json")).split("\n", 2)[2].rstrip("\n")
+def tasks_block(folder: str = "tasks") -> str:
+    """The tasks' reference scores (``tasks/tasks.json``; ``tasks-60s/``: at the 60-s horizon)."""
+    return tasks_report(_json(f"{folder}/tasks.json")).split("\n", 2)[2].rstrip("\n")
 
 
 def _episode_rows(name: str, sets: list[tuple[str, dict]]) -> list[tuple]:
@@ -272,6 +272,10 @@ BLOCKS: dict[str, Block] = {
                                  "--learned", "FlutterGoland-v0=ppo-goland", "--learned",
                                  "FlutterSection-v1=ppo-section", "--learned", "FlutterGoland-v1=ppo-goland-v1",
                                  "--out", "results/tasks")),
+    "tasks-60s": Block(lambda: tasks_block("tasks-60s"),
+                       ("-m", "benchmarks.cli", "tasks", "--tasks", "FlutterSection-v0,FlutterGoland-v0", "--duration",
+                        "60", "--episodes", "200", "--learned", "FlutterSection-v0=ppo-section", "--learned",
+                        "FlutterGoland-v0=ppo-goland", "--out", "results/tasks-60s")),
     "reference": Block(reference_block, ()),
     "calibration": Block(calibration_block, ()),
     "cli-options": Block(cli_block, ()),

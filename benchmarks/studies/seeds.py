@@ -14,6 +14,7 @@ from benchmarks.report.verdict import profile_figure, sweep_report
 from benchmarks.studies.verdict import ORACLE, aggregate
 from flutter_env._validate import FlutterInputError
 from flutter_env.records.files import read_json, read_record, write_record, write_text
+from flutter_env.tasks import task
 
 
 def validation_score(run: str | Path) -> tuple:
@@ -80,11 +81,14 @@ def reaggregate(out: str | Path, n_resamples: int = 2000) -> dict:
     return agg
 
 
-def promote(out: str | Path, family: str, target: str | Path) -> dict:
+def promote(out: str | Path, family: str, target: str | Path, task_id: str | None = None) -> dict:
     """Copy a family's median seed (:func:`median_seeds`) as a policy folder ``target`` (written
     under a temporary name, then renamed), its config.json carrying where it came from.  ``out``
     is a sweep's folder, or a folder of a task's seed runs (``runs/FAMILY-seedK``, trained by
-    ``flutter-bench train --task``: no sweep aggregate), whose family is the runs so named."""
+    ``flutter-bench train --task``: no sweep aggregate), whose family is the runs so named; there
+    the ranking is written to ``out/median_seed.json``.  ``task_id``: the task the runs were
+    trained on (their recorded environment arguments must be the task's), recorded as the
+    policy's ``trained_on``, by which the task's reference scores find it."""
     import shutil
 
     out = Path(out)
@@ -108,6 +112,12 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
     cfg["promoted_from"] = {"sweep": str(out), "family": family, "run": run,
                             "validation_score": med[family]["validation_score"],
                             "ranking_by_validation": med[family]["ranking_by_validation"]}
+    if task_id is not None:
+        cfg["trained_on"] = _trained_on(task_id, cfg, src)
+    if not agg_path.is_file():  # the folder's other families' rankings kept
+        ranks = out / "median_seed.json"
+        kept = {k: v for k, v in read_record(ranks).items() if k != "schema_version"} if ranks.is_file() else {}
+        write_record(ranks, {**kept, family: med[family]}, indent=1, default=float)
 
     def write(tmp: Path) -> None:
         shutil.copytree(src, tmp, dirs_exist_ok=True)
@@ -115,6 +125,23 @@ def promote(out: str | Path, family: str, target: str | Path) -> dict:
 
     atomic_dir(Path(target), write)
     return cfg["promoted_from"]
+
+
+def _trained_on(task_id: str, cfg: dict, src: Path) -> dict:
+    """The ``trained_on`` record of a policy promoted for a task: the task's id, once every one of
+    its environment arguments is the run's (JSON-compared: a recorded tuple reads back a list)."""
+    want = json.loads(json.dumps(task(task_id).kwargs))
+    have = cfg.get("env_kwargs", {})
+    off = {k: (v, have.get(k)) for k, v in want.items() if have.get(k) != v}
+    if off:
+        k, (v, got) = next(iter(off.items()))
+        raise FlutterInputError(f"--task {task_id}: {src} was trained with {k}={got!r}, the task sets {k}={v!r}")
+    ev = cfg.get("eval") or {}
+    how = (f"{ev['episodes']} x {ev['duration_s']:g} s every {ev['every']} steps" if {"episodes", "duration_s", "every"}
+           <= set(ev) else "its periodic evaluation")
+    return {"task": task(task_id).id, "command": cfg.get("command"),
+            "note": f"the validation-median seed (promoted_from), the checkpoint its periodic evaluation selected "
+                    f"({how}; validation seeds, at the task's condition)"}
 
 
 __all__ = ["median_seeds", "promote", "reaggregate", "validation_score"]

@@ -23,10 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from agents.controllers.registry import check_controller, make_controller
-from benchmarks.cli.args import int_at_least
+from benchmarks.cli.args import duration_arg, int_at_least
 from benchmarks.measure.statistics import holm, mcnemar_exact
 from benchmarks.report.task_scores import tasks_report
-from flutter_env._validate import FlutterInputError
+from flutter_env._validate import FlutterInputError, check_range
+from flutter_env.arguments import DEFAULT_DT
 from flutter_env.envs.vector import FlutterVectorEnv
 from flutter_env.evaluation.engine import bind_policy
 from flutter_env.evaluation.runs import DESIGN_CONDITION, PROTOCOL, wilson_interval
@@ -34,6 +35,8 @@ from flutter_env.records.files import write_study
 from flutter_env.records.summaries import flutter_summary
 from flutter_env.tasks import TASKS, design_condition, task, task_wing
 
+#: the longest episode ``--duration`` accepts (s): the reporting horizon's ten times
+MAX_DURATION_S = 600.0
 #: the laws every task is scored with (a law that cannot act on a task's wing is reported as such)
 LAWS = ("random", "open-loop", "lqr-partial", "lqr-full", "h2-gust", "lqg-sensors", "lqg-gust", "hinf-sensors")
 CLASSICAL = tuple(n for n in LAWS if n not in ("random", "open-loop"))
@@ -61,10 +64,14 @@ def nominal_mach(wing) -> float:
     return float(design_condition(wing).get("mach", DESIGN_CONDITION["mach"]))
 
 
-def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int = PROTOCOL.reporting_seed) -> dict:
+def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int = PROTOCOL.reporting_seed,
+          duration: float | None = None) -> dict:
     """Survival, rms δ and mean return of ``policy`` (a controller, unbound) on a task (module
-    docstring)."""
+    docstring); ``duration`` (s) replaces the task's time limit (``round(duration / dt)`` steps)."""
     kw = {**task(task_id).kwargs, "observation": observation, **PROTOCOL.observation_kwargs(observation)}
+    if duration is not None:
+        kw["max_episode_steps"] = max(1, round(check_range("duration", duration, 0.0, MAX_DURATION_S, low_open=True)
+                                               / kw.get("dt", DEFAULT_DT)))
     env = FlutterVectorEnv(episodes, **kw)
     law = bind_policy(policy, env.core)
     obs, _ = env.reset(seed=int(seed))
@@ -96,7 +103,8 @@ def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int
             "mean_return": float(ret.mean()), "mean_length_s": float(steps.mean() * env.core.dt)}
 
 
-def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: int = 100) -> dict:
+def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: int = 100,
+                duration: float | None = None) -> dict:
     """Every law's :func:`score` on a task and its open-loop flutter point."""
     t = task(task_id)
     wing = task_wing(task_id)
@@ -107,7 +115,7 @@ def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: i
         t0 = time.perf_counter()
         try:
             law = RandomLaw(PROTOCOL.reporting_seed) if name == "random" else make_controller(name, wing, mach)
-            rows[name] = score(law, task_id, law.observation, episodes)
+            rows[name] = score(law, task_id, law.observation, episodes, duration=duration)
         except FlutterInputError as exc:
             rows[name] = {"not_applicable": str(exc)}
         rows[name]["wall_s"] = round(time.perf_counter() - t0, 2)
@@ -148,7 +156,7 @@ def best(rows: dict, names) -> str | None:
 
 
 def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path = "out/tasks",
-        command: str = "flutter-bench tasks", progress: bool = True) -> dict:
+        command: str = "flutter-bench tasks", progress: bool = True, duration: float | None = None) -> dict:
     """Every task's :func:`task_scores`, written to ``out`` (module docstring)."""
     from tqdm import tqdm
 
@@ -160,9 +168,12 @@ def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path =
     if len(set(ids)) != len(ids):
         raise FlutterInputError(f"--tasks lists a task twice: {', '.join(ids)}")
     chosen = {**LEARNED, **{task(k).id: check_controller(v) for k, v in (learned or {}).items()}}
-    res = {"episodes": episodes, "seed": PROTOCOL.reporting_seed, "tasks": [], "command": command}
+    if duration is not None:
+        check_range("duration", duration, 0.0, MAX_DURATION_S, low_open=True)
+    res = {"episodes": episodes, "seed": PROTOCOL.reporting_seed, "tasks": [], "command": command,
+           **({} if duration is None else {"duration_s": float(duration)})}
     for tid in tqdm(ids, desc="tasks", unit="task", disable=not progress):
-        res["tasks"].append(task_scores(tid, learned=chosen.get(tid), episodes=episodes))
+        res["tasks"].append(task_scores(tid, learned=chosen.get(tid), episodes=episodes, duration=duration))
     out = Path(out)
     write_study(out, "tasks", res, tasks_report(res), default=float)
     return res
@@ -186,6 +197,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--learned", action="append", default=[], metavar="ID=POLICY",
                     help="the learned law of a task (a registered name or ppo:PATH); the paper wing's tasks default "
                          "to ppo-partial")
+    ap.add_argument("--duration", type=duration_arg("duration", MAX_DURATION_S), default=None,
+                    help=f"episode length (s, in (0, {MAX_DURATION_S:g}]; default the task's registered time limit, "
+                         "10 s)")
     ap.add_argument("--out", default="out/tasks", help="folder for tasks.json and tasks.md (default out/tasks)")
 
 

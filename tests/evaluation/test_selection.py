@@ -9,7 +9,7 @@ import pytest
 
 from agents.controllers.registry import make_controller
 from agents.learners.train import train
-from benchmarks.studies.selection import run
+from benchmarks.studies.selection import report, run
 from benchmarks.studies.task_scores import score
 from flutter_env._validate import FlutterInputError
 from flutter_env.tasks import task
@@ -43,6 +43,13 @@ def test_selection_scores_best_and_final_on_the_same_records(tmp_path):
     assert m["episodes"] == 6 and m["only_a"] + m["only_b"] + m["both"] + m["neither"] == 6
     assert np.isclose(m["difference"], row["best"]["survival_rate"] - row["final"]["survival_rate"])
     assert row["verdict"] in ("chosen better", "final better", "tie")
+    # at another horizon: the same scoring at that length (task_scores.score's duration)
+    res = run([tmp_path / "r"], "FlutterSection-v0", episodes=4, seed=100_000, duration=2.0)
+    direct = score(law, "FlutterSection-v0", "partial", 4, 100_000, duration=2.0)
+    assert res["records"]["duration_s"] == 2.0 and res["rows"][0]["final"]["survival_rate"] == direct["survival_rate"]
+    assert "but for its 2-s episodes" in report(res)
+    with pytest.raises(FlutterInputError, match="duration"):
+        run([tmp_path / "r"], "FlutterSection-v0", episodes=2, seed=100_000, duration=0.0)
 
 
 def test_selection_refuses_a_folder_that_is_not_a_finished_run(tmp_path):

@@ -225,3 +225,13 @@ def test_a_tasks_seed_runs_promote_their_validation_median_without_a_sweep(tiny_
     assert load_learned(tmp_path / "policy").observation == "partial"
     with pytest.raises(FlutterInputError, match="no finished runs/nope-seed"):
         promote(tmp_path, "nope", tmp_path / "p2")
+    # the ranking recorded beside the runs; the task recorded only where the runs flew its condition
+    assert json.loads((tmp_path / "median_seed.json").read_text())["ppo-task"]["run"] == want["run"]
+    promote(tmp_path, "ppo-task", tmp_path / "p3", task_id="FlutterPaperWing-v0")
+    on = json.loads((tmp_path / "p3" / "config.json").read_text())["trained_on"]
+    run_cfg = json.loads((tmp_path / "runs" / want["run"] / "config.json").read_text())
+    assert on["task"] == "FlutterPaperWing-v0" and on["command"] == run_cfg["command"]
+    with pytest.raises(FlutterInputError, match="--task FlutterSection-v0: .* was trained with wing=None, "
+                                                "the task sets wing='typical-section-flap'"):
+        promote(tmp_path, "ppo-task", tmp_path / "p4", task_id="FlutterSection-v0")
+    assert not (tmp_path / "p4").exists()

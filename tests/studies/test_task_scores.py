@@ -52,3 +52,19 @@ def test_task_laws_are_compared_pairwise_on_the_same_records():
     ref = res["laws"]["lqr-partial"]["episode_survived"]
     assert res["best_classical"] == "lqr-partial" and c["only_a"] == 0 and c["only_b"] == sum(ref)
     assert c["p_value"] == mcnemar_exact(res["laws"]["open-loop"]["episode_survived"], ref)["p_value"]
+
+
+def test_a_task_scored_at_another_horizon_is_the_engines_cell_of_that_length(tmp_path):
+    # Reference: the engine's cell of the same records at the same length (a second method), as
+    # at the registered 10 s; a duration outside (0, 600] s is one line naming it
+    from benchmarks.studies.task_scores import run
+    from flutter_env._validate import FlutterInputError
+
+    law = make_controller("lqr-partial", NEWSOM, 0.9)
+    a = score(law, "FlutterPaperWing-v0", "partial", episodes=4, seed=100000, duration=3.0)
+    b = run_episodes(law, {"mach": 0.9, "qbar_ratio": 1.5}, episodes=4, duration=3.0, seed=100000)
+    assert a["mean_length_s"] == pytest.approx(3.0) and a["survival_rate"] == b["survival_rate"]
+    assert a["rms_delta_deg_per_mps"] == pytest.approx(b["td_rms_delta_deg_per_mps"], rel=1e-12)
+    for bad in (0.0, -1.0, 601.0, float("nan")):
+        with pytest.raises(FlutterInputError, match="duration"):
+            run(["FlutterSection-v0"], episodes=2, out=tmp_path, duration=bad, progress=False)
