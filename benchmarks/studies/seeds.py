@@ -130,7 +130,8 @@ def promote(out: str | Path, family: str, target: str | Path, task_id: str | Non
 def _trained_on(task_id: str, cfg: dict, src: Path) -> dict:
     """The ``trained_on`` record of a policy promoted for a task: the task's id, once every one of
     its environment arguments is the run's (JSON-compared: a recorded tuple reads back a list)."""
-    want = json.loads(json.dumps(task(task_id).kwargs))
+    t = task(task_id)
+    want = json.loads(json.dumps(t.kwargs))
     have = cfg.get("env_kwargs", {})
     off = {k: (v, have.get(k)) for k, v in want.items() if have.get(k) != v}
     if off:
@@ -139,7 +140,7 @@ def _trained_on(task_id: str, cfg: dict, src: Path) -> dict:
     ev = cfg.get("eval") or {}
     how = (f"{ev['episodes']} x {ev['duration_s']:g} s every {ev['every']} steps" if {"episodes", "duration_s", "every"}
            <= set(ev) else "its periodic evaluation")
-    return {"task": task(task_id).id, "command": cfg.get("command"),
+    return {"task": t.id, "command": cfg.get("command"),
             "note": f"the validation-median seed (promoted_from), the checkpoint its periodic evaluation selected "
                     f"({how}; validation seeds, at the task's condition)"}
 

@@ -22,8 +22,8 @@ import numpy as np
 from agents.controllers.registry import make_controller
 from benchmarks.cli.args import duration_arg, int_at_least
 from benchmarks.measure.statistics import holm, mcnemar_exact
-from benchmarks.studies.task_scores import MAX_DURATION_S, nominal_mach, score
-from flutter_env._validate import FlutterInputError, check_range
+from benchmarks.studies.task_scores import MAX_DURATION_S, check_duration, nominal_mach, score
+from flutter_env._validate import FlutterInputError
 from flutter_env.evaluation.protocol import PROTOCOL
 from flutter_env.records.files import write_study
 from flutter_env.records.markdown import table
@@ -53,8 +53,7 @@ def compare_run(run: Path, task_id: str, episodes: int, seed: int, duration: flo
 
 
 def run(runs: list[Path], task_id: str, episodes: int, seed: int, duration: float | None = None) -> dict:
-    if duration is not None:
-        check_range("duration", duration, 0.0, MAX_DURATION_S, low_open=True)
+    duration = check_duration(duration)
     rows = [compare_run(Path(r), task_id, episodes, seed, duration) for r in runs]
     for r, p in zip(rows, holm([r["mcnemar"]["p_value"] for r in rows])):
         r["p_holm"] = p

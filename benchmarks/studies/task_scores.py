@@ -58,6 +58,11 @@ class RandomLaw:
         return self.rng.uniform(-1.0, 1.0, (n, 1)).astype(np.float32), None
 
 
+def check_duration(duration: float | None) -> float | None:
+    """An episode length (s) in (0, :data:`MAX_DURATION_S`]; None (the task's own time limit) as is."""
+    return None if duration is None else check_range("duration", duration, 0.0, MAX_DURATION_S, low_open=True)
+
+
 def nominal_mach(wing) -> float:
     """The Mach number a law is designed at for a task on ``wing``: its wing's design condition
     (:func:`flutter_env.tasks.design_condition`; the design point's 0.9 for the paper's wing)."""
@@ -69,9 +74,9 @@ def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int
     """Survival, rms δ and mean return of ``policy`` (a controller, unbound) on a task (module
     docstring); ``duration`` (s) replaces the task's time limit (``round(duration / dt)`` steps)."""
     kw = {**task(task_id).kwargs, "observation": observation, **PROTOCOL.observation_kwargs(observation)}
+    duration = check_duration(duration)
     if duration is not None:
-        kw["max_episode_steps"] = max(1, round(check_range("duration", duration, 0.0, MAX_DURATION_S, low_open=True)
-                                               / kw.get("dt", DEFAULT_DT)))
+        kw["max_episode_steps"] = max(1, round(duration / kw.get("dt", DEFAULT_DT)))
     env = FlutterVectorEnv(episodes, **kw)
     law = bind_policy(policy, env.core)
     obs, _ = env.reset(seed=int(seed))
@@ -106,6 +111,7 @@ def score(policy, task_id: str, observation: str, episodes: int = 100, seed: int
 def task_scores(task_id: str, laws=LAWS, learned: str | None = None, episodes: int = 100,
                 duration: float | None = None) -> dict:
     """Every law's :func:`score` on a task and its open-loop flutter point."""
+    duration = check_duration(duration)  # before the laws' loop, which reports a law's bad input as such
     t = task(task_id)
     wing = task_wing(task_id)
     mach = nominal_mach(wing)
@@ -168,8 +174,6 @@ def run(ids, episodes: int = 100, learned: dict | None = None, out: str | Path =
     if len(set(ids)) != len(ids):
         raise FlutterInputError(f"--tasks lists a task twice: {', '.join(ids)}")
     chosen = {**LEARNED, **{task(k).id: check_controller(v) for k, v in (learned or {}).items()}}
-    if duration is not None:
-        check_range("duration", duration, 0.0, MAX_DURATION_S, low_open=True)
     res = {"episodes": episodes, "seed": PROTOCOL.reporting_seed, "tasks": [], "command": command,
            **({} if duration is None else {"duration_s": float(duration)})}
     for tid in tqdm(ids, desc="tasks", unit="task", disable=not progress):
